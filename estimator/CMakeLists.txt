@@ -7,10 +7,14 @@ add_library(rimodo_estimator
   rls_rate_filter.cc
   zero_velocity_detector.cc
   wheel_odometry.cc
+  speedometer_model.cc
+  speed_fusion.cc
+  wheel_ratio_estimator.cc
   odometry_estimator.cc)
 target_link_libraries(rimodo_estimator PUBLIC rimodo_common Eigen3::Eigen)
 rimodo_add_unit_test(estimator_test
   SOURCES static_bias_estimator_test.cc pseudo_measurement_bias_filter_test.cc rate_kalman_filter_test.cc
           rls_rate_filter_test.cc zero_velocity_detector_test.cc wheel_odometry_test.cc dead_reckoning_test.cc
-          odometry_estimator_test.cc
+          odometry_estimator_test.cc interval_update_test.cc speedometer_model_test.cc speed_fusion_test.cc
+          wheel_ratio_estimator_test.cc
   LIBS rimodo_estimator)
