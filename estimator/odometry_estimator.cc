@@ -6,10 +6,6 @@
 
 namespace rimodo::estimator {
 
-namespace {
-constexpr double kKphToMps = 1.0 / 3.6;
-}
-
 double OdometryEstimator::Options::gyro_noise_std_radps() const {
   return gyro_noise_density_radps_sqrt_hz * std::sqrt(0.5 * gyro_rate_hz);
 }
@@ -39,11 +35,17 @@ Status OdometryEstimator::Options::Check() const {
                          {wheel_accel_std_radps2, "filter.wheel_accel_std_radps2"},
                          {radius_rel_std, "wheels.radius_rel_std"}, {distance_noise_ratio, "estimator.distance_noise_ratio"},
                          {wheel_timeout_s, "estimator.wheel_timeout_s"}, {speedometer_timeout_s, "estimator.speedometer_timeout_s"},
-                         {max_sample_gap_s, "estimator.max_sample_gap_s"}, {accel_time_constant_s, "estimator.accel_time_constant_s"},
+                         {max_sample_gap_s, "estimator.max_sample_gap_s"},
                          {initial_yaw_std_rad, "estimator.initial_yaw_std_rad"}}) {
     if (Status s = positive(v, name); !s.ok()) return s;
   }
   if (Status s = RateFilterOptions().Check(); !s.ok()) return s;
+  if (Status s = fusion.Check(); !s.ok()) return s;
+  if (Status s = wheel_ratio.Check(); !s.ok()) return s;
+  if (!(gyro_full_scale_radps > 0.0)) return MakeError("sensor.gyro_full_scale_radps: must be > 0");
+  if (!(saturation_margin > 0.5 && saturation_margin <= 1.0)) {
+    return MakeError("sensor.saturation_margin: must be in (0.5, 1], got " + std::to_string(saturation_margin));
+  }
   return Status::Ok();
 }
 
@@ -57,8 +59,12 @@ OdometryEstimator::OdometryEstimator(const Options& options)
       zero_velocity_{ZeroVelocityDetector(options.zero_velocity), ZeroVelocityDetector(options.zero_velocity)},
       dead_reckoning_{DeadReckoning({options.track_m, options.distance_noise_ratio}),
                       DeadReckoning({options.track_m, options.distance_noise_ratio}),
-                      DeadReckoning({options.track_m, options.distance_noise_ratio})} {
+                      DeadReckoning({options.track_m, options.distance_noise_ratio})},
+      fusion_(options.fusion),
+      wheel_ratio_(options.wheel_ratio),
+      radius_scale_std_(options.radius_rel_std) {
   assert(options_.Check().ok());
+  fusion_.SetRadiusScale(radius_scale_, radius_scale_std_);
 }
 
 bool OdometryEstimator::Fresh(const WheelState& w, TimeNs now_ns) const {
@@ -109,6 +115,9 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
   const int i = static_cast<int>(sample.wheel);
   WheelState& w = wheels_[i];
   zero_velocity_[i].AddGyro(sample.t_ns, sample.rate_radps.z());
+  const double gz = sample.rate_radps.z();
+  const bool saturated =
+      sample.saturated || std::abs(gz) >= options_.saturation_margin * options_.gyro_full_scale_radps;
   if (!started_[i]) {
     // Still window at start: the mean also decides when the window is complete and still; the
     // paper's filter runs only when it is the configured estimator.
@@ -116,16 +125,19 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
     if (options_.bias_method == BiasMethod::kPaper) bias_paper_[i].Update(sample.rate_radps);
     if (bias_mean_[i].ready()) StartWheel(i);
     w.last_t_ns = sample.t_ns;
+    w.still = zero_velocity_[i].Standstill(sample.t_ns, SpeedometerState(sample.t_ns));
     if (started_[0] && started_[1] && !running_) StartRunning();
+    if (wheels_[0].still && wheels_[1].still) fusion_.AddZeroVelocity(sample.t_ns);
     return;
   }
   const double dt = w.last_t_ns ? ToSeconds(sample.t_ns - *w.last_t_ns) : 0.0;
   if (dt <= 0.0) return;  // duplicate or out of order: ignored
-  const double gz = sample.rate_radps.z();
   const bool still = zero_velocity_[i].Standstill(sample.t_ns, SpeedometerState(sample.t_ns));
-  w.saturated = sample.saturated;
+  w.still = still;
+  if (w.saturated && !saturated) kf_[i].Reset(gz - kf_[i].bias_radps(), kf_[i].bias_radps());  // restart at the rate
+  w.saturated = saturated;
   double omega = gz - kf_[i].bias_radps();
-  if (!sample.saturated) {
+  if (!saturated) {
     kf_[i].Update(gz, dt, still);
     const int periods = std::max(1, static_cast<int>(std::lround(dt * options_.gyro_rate_hz)));
     rls_[i].Update(gz, periods);
@@ -142,9 +154,16 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
   // Below three noise sigmas the magnitude is rectified noise, whose sign (taken from the wheels)
   // would be systematic on a straight with unequal radii: call it zero there.
   w.gyro_yaw_rate_radps = mag < 3.0 * options_.gyro_noise_std_radps() ? 0.0 : mag;
-  const double v = options_.rate_filter == RateFilterKind::kKalman && still
-                       ? 0.0
-                       : WheelOpts(sample.wheel).radius_m * static_cast<double>(WheelOpts(sample.wheel).axle_sign) * omega;
+  const WheelOptions& wo = WheelOpts(sample.wheel);
+  const double raw = options_.rate_filter == RateFilterKind::kKalman && still
+                         ? 0.0
+                         : wo.radius_m * static_cast<double>(wo.axle_sign) * omega;
+  // v = r s omega (configured radius), the left/right ratio and the GNSS radius scale applied.
+  const double v = radius_scale_ * (sample.wheel == Wheel::kLeft ? wheel_ratio_.CorrectLeft(raw)
+                                                                : wheel_ratio_.CorrectRight(raw));
+  // Per wheel: var = r^2 (sigma_g^2 + sigma_b^2), the filter's white noise and the bias's uncertainty.
+  const double sb = StaticBiasStd(i).z(), sg = options_.gyro_noise_std_radps();
+  w.speed_var_mps2 = wo.radius_m * wo.radius_m * (sg * sg + sb * sb);
   if (dt <= options_.max_sample_gap_s) {
     w.pending_ds_m += 0.5 * (w.speed_mps + v) * dt;  // trapezoid over the sample period (lost samples widen it)
     w.pending_dt_s += dt;
@@ -153,6 +172,7 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
     ++integration_gaps_;
   }
   w.speed_mps = v;
+  w.raw_speed_mps = raw;
   w.last_t_ns = sample.t_ns;
   if (running_ && wheels_[0].pending && wheels_[1].pending) StepDeadReckoning(sample.t_ns);
   UpdateVehicleSpeed(sample.t_ns);
@@ -189,6 +209,20 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
     mag /= n;
     const double yaw_rate = std::copysign(mag, wheel_yaw_rate);
     gyro_yaw_rate_ = yaw_rate;
+    // The ratio learns only where the yaw rate's sign is beyond doubt: on a straight (the magnitude
+    // at the noise floor) or in a turn clearly sharper than any radius mismatch could fake. Between
+    // the two the sign comes from wheels the ratio itself corrects, a loop that would teach the
+    // ratio its own rectified noise.
+    const double v_raw = 0.5 * (wheels_[0].raw_speed_mps + wheels_[1].raw_speed_mps);
+    const double fake = (std::abs(wheel_ratio_.ratio_error()) + 3.0 * wheel_ratio_.ratio_error_std()) * std::abs(v_raw);
+    const bool unambiguous = mag == 0.0 || options_.track_m * mag > 4.0 * fake;
+    if (n == 2.0 && unambiguous && !wheels_[0].saturated && !wheels_[1].saturated && !wheels_[0].still) {
+      const double raw_yaw = (wheels_[1].raw_speed_mps - wheels_[0].raw_speed_mps) / options_.track_m;
+      // The floor at 3 sigma leaves up to that much unseen: count it as the measurement's noise.
+      const double yaw_std = 2.0 * options_.gyro_noise_std_radps() / std::sqrt(n);
+      wheel_ratio_.Add(t_ns, wheels_[0].raw_speed_mps, wheels_[1].raw_speed_mps, std::copysign(mag, raw_yaw), yaw_std,
+                       options_.track_m);
+    }
     const double sigma = options_.gyro_noise_std_radps() / std::sqrt(n) * dt;
     Eigen::Matrix2d Q = Qds;
     Q(1, 1) = sigma * sigma;
@@ -205,69 +239,92 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
 }
 
 void OdometryEstimator::UpdateVehicleSpeed(TimeNs t_ns) {
+  if (wheels_[0].still && wheels_[1].still) {
+    fusion_.AddZeroVelocity(t_ns);
+    return;
+  }
+  if (!running_) return;
   const bool l = Fresh(wheels_[0], t_ns);
   const bool r = Fresh(wheels_[1], t_ns);
-  if (!l && !r) return;
-  const double v = (l && r) ? 0.5 * (wheels_[0].speed_mps + wheels_[1].speed_mps)
-                            : (l ? wheels_[0].speed_mps : wheels_[1].speed_mps);
-  if (vehicle_t_ns_) {
-    const double dt = ToSeconds(t_ns - *vehicle_t_ns_);
-    if (dt > 0.0) {
-      const double a_raw = (v - vehicle_speed_mps_) / dt;
-      const double alpha = dt / (options_.accel_time_constant_s + dt);  // first-order low-pass
-      accel_mps2_ += alpha * (a_raw - accel_mps2_);
-    } else if (dt < 0.0) {
-      return;
-    }
+  if (l && r) {
+    // (v_l + v_r) / 2: the yaw rate cancels.
+    const double z = 0.5 * (wheels_[0].speed_mps + wheels_[1].speed_mps);
+    const double var = 0.25 * (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2);
+    fusion_.AddWheels(t_ns, z, var, SpeedFusion::Wheels::kBoth);
+    return;
   }
-  vehicle_speed_mps_ = v;
-  vehicle_t_ns_ = t_ns;
+  if (!l && !r) return;
+  // One wheel: v = v_l + (b/2) w or v = v_r - (b/2) w. |w| from that wheel's x/y axes; its sign
+  // from the compass when there is one; without, the correction's size becomes noise.
+  const WheelState& w = l ? wheels_[0] : wheels_[1];
+  const double half_b = 0.5 * options_.track_m;
+  double z = w.speed_mps, var = w.speed_var_mps2;
+  const double sg = options_.gyro_noise_std_radps();
+  if (const auto compass_rate = CompassYawRate(t_ns); compass_rate && std::abs(*compass_rate) > 0.02) {
+    const double yaw_rate = std::copysign(w.gyro_yaw_rate_radps, *compass_rate);
+    z += (l ? 1.0 : -1.0) * half_b * yaw_rate;
+    var += half_b * half_b * 4.0 * sg * sg;
+  } else {
+    var += half_b * half_b * (w.gyro_yaw_rate_radps * w.gyro_yaw_rate_radps + 4.0 * sg * sg);
+  }
+  fusion_.AddWheels(t_ns, z, var, SpeedFusion::Wheels::kOne);
 }
 
-void OdometryEstimator::Add(const SpeedometerReading& reading) { speedometer_ = reading; }
+std::optional<double> OdometryEstimator::CompassYawRate(TimeNs t_ns) const {
+  if (!heading_ || !compass_yaw_rate_radps_ || ToSeconds(t_ns - heading_->t_ns) > 0.2) return std::nullopt;
+  return compass_yaw_rate_radps_;
+}
+
+void OdometryEstimator::Add(const SpeedometerReading& reading) {
+  speedometer_ = reading;
+  fusion_.AddSpeedometer(reading.t_ns, reading.speed_kph);
+}
 
 void OdometryEstimator::Add(const GnssFix& fix) {
   if (!first_fix_ && fix.fix_type >= 2) first_fix_ = fix;  // the local frame's origin
 }
 
-void OdometryEstimator::Add(const HeadingMeasurement& heading) { heading_ = heading; }
+void OdometryEstimator::Add(const HeadingMeasurement& heading) {
+  if (heading_) {
+    const double dt = ToSeconds(heading.t_ns - heading_->t_ns);
+    if (dt > 0.0 && dt < 0.5) {
+      const double rate = std::remainder(heading.yaw_rad - heading_->yaw_rad, 2.0 * M_PI) / dt;
+      const double alpha = dt / (0.5 + dt);  // 0.5 s low-pass: the compass is noisy, only the sign is used
+      compass_yaw_rate_radps_ = compass_yaw_rate_radps_ ? *compass_yaw_rate_radps_ + alpha * (rate - *compass_yaw_rate_radps_)
+                                                        : rate;
+    } else {
+      compass_yaw_rate_radps_.reset();
+    }
+  }
+  heading_ = heading;
+}
+
+void OdometryEstimator::SetRadiusScale(double scale, double scale_std) {
+  assert(scale > 0.0 && scale_std >= 0.0);
+  radius_scale_ = scale;
+  radius_scale_std_ = scale_std;
+  fusion_.SetRadiusScale(1.0, scale_std);  // the wheel speeds reaching the fusion carry the scale already
+}
 
 SpeedEstimate OdometryEstimator::Speed(TimeNs now_ns) const {
   SpeedEstimate out;
   out.t_ns = now_ns;
-  const bool l = Fresh(wheels_[0], now_ns);
-  const bool r = Fresh(wheels_[1], now_ns);
-  if (running_ && (l || r) && vehicle_t_ns_) {
-    out.t_ns = *vehicle_t_ns_;
-    out.speed_mps = vehicle_speed_mps_;
-    out.accel_mps2 = accel_mps2_;
-    // Per wheel: var = r^2 (sigma_g^2 + sigma_b^2); the mean of two halves it; plus the radius error.
-    double var = 0.0;
-    int n = 0;
-    for (int i = 0; i < 2; ++i) {
-      if (!(i == 0 ? l : r)) continue;
-      const double rad = WheelOpts(static_cast<Wheel>(i)).radius_m;
-      const double sb = StaticBiasStd(i).z();
-      const double sg = options_.gyro_noise_std_radps();
-      var += rad * rad * (sg * sg + sb * sb);
-      ++n;
-    }
-    var /= static_cast<double>(n * n);
-    const double radius_term = options_.radius_rel_std * out.speed_mps;
-    out.speed_std_mps = std::sqrt(var + radius_term * radius_term);
-    out.source = SpeedSource::kWheelImu;
-    out.valid = true;
-    return out;
+  if (!fusion_.initialized()) return out;
+  const SpeedFusion::Wheels wheels = fusion_.wheels_used(now_ns, options_.wheel_timeout_s);
+  const bool speedometer = fusion_.speedometer_fresh(now_ns);
+  switch (wheels) {
+    case SpeedFusion::Wheels::kBoth: out.source = speedometer ? SpeedSource::kFused : SpeedSource::kWheelImu; break;
+    case SpeedFusion::Wheels::kOne: out.source = speedometer ? SpeedSource::kOneWheelFused : SpeedSource::kOneWheel; break;
+    case SpeedFusion::Wheels::kNone:
+      out.source = speedometer ? SpeedSource::kSpeedometer : SpeedSource::kNone;
+      break;
   }
-  if (speedometer_ && ToSeconds(now_ns - speedometer_->t_ns) <= options_.speedometer_timeout_s) {
-    // A truncating speedometer reading q means the speed lies in [q, q + 1) km/h: use the middle,
-    // with the standard deviation of a uniform distribution over 1 km/h.
-    out.t_ns = speedometer_->t_ns;
-    out.speed_mps = (speedometer_->speed_kph + 0.5) * kKphToMps;
-    out.speed_std_mps = kKphToMps / std::sqrt(12.0);
-    out.source = SpeedSource::kSpeedometer;
-    out.valid = true;
-  }
+  if (out.source == SpeedSource::kNone) return out;
+  out.t_ns = fusion_.t_ns();
+  out.speed_mps = fusion_.speed_mps();
+  out.accel_mps2 = fusion_.accel_mps2();
+  out.speed_std_mps = fusion_.speed_std_mps();
+  out.valid = true;
   return out;
 }
 
@@ -308,7 +365,22 @@ WheelCalibration OdometryEstimator::Calibration(Wheel wheel) const {
   const double bias = started_[i] ? (options_.rate_filter == RateFilterKind::kRls ? rls_[i].bias_radps()
                                                                                    : kf_[i].bias_radps())
                                   : bias_mean_[i].bias_radps().z();
-  return WheelCalibration{bias, WheelOpts(wheel).radius_m, started_[i]};
+  const double ratio = wheel == Wheel::kLeft ? wheel_ratio_.CorrectLeft(1.0) : wheel_ratio_.CorrectRight(1.0);
+  return WheelCalibration{bias, WheelOpts(wheel).radius_m * radius_scale_ * ratio, started_[i], wheels_[i].saturated};
+}
+
+SpeedCalibration OdometryEstimator::SpeedCalibrationState() const {
+  SpeedCalibration c;
+  const SpeedometerCalibration& k = fusion_.calibration();
+  c.speedometer_scale = k.scale();
+  c.speedometer_scale_std = k.scale_std();
+  c.speedometer_delay_s = k.delay_s();
+  c.speedometer_edges = k.edges();
+  c.wheel_ratio_error = wheel_ratio_.ratio_error();
+  c.wheel_ratio_error_std = wheel_ratio_.ratio_error_std();
+  c.wheels_disagree = wheel_ratio_.disagree();
+  c.speedometer_disagree = fusion_.speedometer_disagree();
+  return c;
 }
 
 }  // namespace rimodo::estimator

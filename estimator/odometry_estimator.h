@@ -9,7 +9,11 @@
 //   3. vehicle speed and yaw rate from the two wheels; dead reckoning by eq. (16) with the heading
 //      from the wheel difference, the compass (the paper's choice) or the wheel gyros' x/y axes,
 //      all three kept so they can be compared, one published;
-//   4. when the gyros are stale, the speed falls back to the speedometer.
+//   4. the vehicle speed fuses the wheels with the car's 1 km/h speedometer (speed_fusion.h): the
+//      quantised reading as an interval, its step edges, its scale and delay calibrated online, the
+//      speedometer alone while the gyros saturate or are lost, the gyros alone below 1 km/h and in
+//      reverse; the left/right radius ratio is estimated from the wheel gyros' yaw rate
+//      (wheel_ratio_estimator.h) and corrects the wheel speeds.
 // Every output is stamped with the time of the newest measurement that made it.
 #pragma once
 
@@ -23,13 +27,23 @@
 #include "estimator/pseudo_measurement_bias_filter.h"
 #include "estimator/rate_kalman_filter.h"
 #include "estimator/rls_rate_filter.h"
+#include "estimator/speed_fusion.h"
 #include "estimator/static_bias_estimator.h"
 #include "estimator/wheel_odometry.h"
+#include "estimator/wheel_ratio_estimator.h"
 #include "estimator/zero_velocity_detector.h"
 
 namespace rimodo::estimator {
 
-enum class SpeedSource { kNone = 0, kWheelImu = 1, kSpeedometer = 2, kFused = 3 };
+// What the published speed is made of (RIMODO_SPEED.SOURCE).
+enum class SpeedSource {
+  kNone = 0,
+  kWheelImu = 1,       // both wheels, no speedometer
+  kSpeedometer = 2,    // speedometer only (gyros saturated or lost)
+  kFused = 3,          // both wheels and the speedometer
+  kOneWheelFused = 4,  // one wheel (with a yaw-rate correction) and the speedometer
+  kOneWheel = 5,       // one wheel only
+};
 enum class EstimatorState { kInit = 0, kCalibrating = 1, kRunning = 2, kDegraded = 3, kFault = 4 };
 enum class RateFilterKind { kKalman, kRls, kRaw };
 enum class HeadingSource { kWheels = 0, kCompass = 1, kWheelGyro = 2 };
@@ -62,8 +76,21 @@ struct PoseEstimate {
 
 struct WheelCalibration {
   double gyro_bias_z_radps = 0.0;
-  double radius_m = 0.0;
+  double radius_m = 0.0;  // configured, times the radius scale and the left/right ratio
   bool bias_ready = false;
+  bool saturated = false;
+};
+
+// The online calibration of the speed fusion and what disagrees.
+struct SpeedCalibration {
+  double speedometer_scale = 1.0;      // k: speedometer speed / wheel IMU speed
+  double speedometer_scale_std = 0.0;
+  double speedometer_delay_s = 0.0;
+  uint64_t speedometer_edges = 0;
+  double wheel_ratio_error = 0.0;      // e: right / left radius - 1, relative to the config
+  double wheel_ratio_error_std = 0.0;
+  bool wheels_disagree = false;        // a slipping wheel, or a wrong radius on one side
+  bool speedometer_disagree = false;   // the wheels and the speedometer beyond their uncertainty
 };
 
 class OdometryEstimator {
@@ -91,8 +118,11 @@ class OdometryEstimator {
     double wheel_timeout_s = 0.05;            // a wheel older than this is not used
     double speedometer_timeout_s = 0.2;
     double max_sample_gap_s = 0.2;            // longer gaps are not integrated (counted instead)
-    double accel_time_constant_s = 0.2;       // low-pass of the speed derivative
     double initial_yaw_std_rad = M_PI;        // without a compass at start
+    double gyro_full_scale_radps = 2000.0 * M_PI / 180.0;
+    double saturation_margin = 0.97;          // |omega| above this fraction of full scale counts as saturated
+    SpeedFusion::Options fusion;
+    WheelRatioEstimator::Options wheel_ratio;
     Status Check() const;
     double gyro_noise_std_radps() const;      // per sample: density * sqrt(rate / 2)
     RateKalmanFilter::Options RateFilterOptions() const;
@@ -112,6 +142,9 @@ class OdometryEstimator {
   PoseEstimate Pose(TimeNs now_ns, HeadingSource source) const;
   EstimatorState State(TimeNs now_ns) const;
   WheelCalibration Calibration(Wheel wheel) const;
+  SpeedCalibration SpeedCalibrationState() const;
+  // The GNSS hook: the wheels' true scale relative to the configured radii (and its std).
+  void SetRadiusScale(double scale, double scale_std);
   uint64_t integration_gaps() const { return integration_gaps_; }
   const std::optional<GnssFix>& first_fix() const { return first_fix_; }
   // The yaw rate seen by the wheel gyros' x/y axes (mean of the fresh wheels), if any.
@@ -125,6 +158,9 @@ class OdometryEstimator {
     double pending_dt_s = 0.0;
     bool pending = false;
     bool saturated = false;
+    bool still = false;
+    double raw_speed_mps = 0.0;        // configured radius, before the left/right correction
+    double speed_var_mps2 = 0.0;
     double gyro_yaw_rate_radps = 0.0;  // unsigned magnitude from x/y
   };
   const WheelOptions& WheelOpts(Wheel w) const { return w == Wheel::kLeft ? options_.left : options_.right; }
@@ -135,6 +171,7 @@ class OdometryEstimator {
   void UpdateVehicleSpeed(TimeNs t_ns);
   void StepDeadReckoning(TimeNs t_ns);
   ZeroVelocityDetector::Speedometer SpeedometerState(TimeNs t_ns) const;
+  std::optional<double> CompassYawRate(TimeNs t_ns) const;
 
   Options options_;
   std::array<StaticBiasEstimator, 2> bias_mean_;
@@ -150,11 +187,12 @@ class OdometryEstimator {
   TimeNs pose_t_ns_ = 0;
   std::optional<SpeedometerReading> speedometer_;
   std::optional<HeadingMeasurement> heading_;
+  std::optional<double> compass_yaw_rate_radps_;  // low-passed difference of the compass
+  SpeedFusion fusion_;
+  WheelRatioEstimator wheel_ratio_;
+  double radius_scale_ = 1.0, radius_scale_std_ = 0.0;
   std::optional<GnssFix> first_fix_;
   std::optional<double> gyro_yaw_rate_;
-  std::optional<TimeNs> vehicle_t_ns_;
-  double vehicle_speed_mps_ = 0.0;
-  double accel_mps2_ = 0.0;
   uint64_t integration_gaps_ = 0;
 };
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <random>
 
 namespace rimodo::estimator {
@@ -74,7 +75,9 @@ TEST(OdometryEstimator, FallsBackToTheSpeedometerWithoutGyros) {
   const SpeedEstimate s = est.Speed(1'050'000'000);
   ASSERT_TRUE(s.valid);
   EXPECT_EQ(s.source, SpeedSource::kSpeedometer);
-  EXPECT_NEAR(s.speed_mps, 7.5 / 3.6, 1e-12);
+  // 7 km/h on a truncating speedometer: [7, 8) km/h over the scale's prior.
+  const double k = OdometryEstimator::Options{}.fusion.calibration.scale_prior;
+  EXPECT_NEAR(s.speed_mps, 7.5 / 3.6 / k, 1e-9);
   EXPECT_FALSE(est.Speed(2'000'000'000).valid);  // stale speedometer, no gyro: nothing to say
 }
 
@@ -82,6 +85,121 @@ TEST(OdometryEstimatorOptions, NameTheFieldThatIsWrong) {
   OdometryEstimator::Options o;
   o.track_m = -1.0;
   EXPECT_NE(o.Check().message().find("vehicle.track_m"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace rimodo::estimator
+
+namespace rimodo::estimator {
+namespace {
+
+// A car (r = 0.28 m) that stands 3 s, then drives at 9 m/s; wheels at 200 Hz with accelerometers
+// (so the standstill is seen), a truncating speedometer 2 % high at 50 Hz. Hooks to cut inputs.
+struct CarDrive {
+  static constexpr double kRadius = 0.28;
+  std::function<double(double)> speed = [](double t) { return t < 3.0 ? 0.0 : std::min(9.0, 2.0 * (t - 3.0)); };
+  std::function<bool(double)> left_on = [](double) { return true; };
+  std::function<bool(double)> right_on = [](double) { return true; };
+  std::function<bool(double)> speedometer_on = [](double) { return true; };
+  std::function<bool(double)> saturated = [](double) { return false; };
+  OdometryEstimator::Options Options() const {
+    OdometryEstimator::Options o;
+    o.left.radius_m = o.right.radius_m = kRadius;
+    o.track_m = 1.3;
+    return o;
+  }
+  void Run(OdometryEstimator& est, double from_s, double until_s) {
+    std::mt19937 rng(7);
+    std::normal_distribution<double> n(0.0, 1e-3);
+    for (TimeNs t = static_cast<TimeNs>(from_s * 1e9); t <= static_cast<TimeNs>(until_s * 1e9); t += 5'000'000) {
+      const double ts = ToSeconds(t), v = speed(ts), omega = v / kRadius;
+      const double angle = omega * ts;
+      if (t % 20'000'000 == 0 && speedometer_on(ts)) {
+        const double shown = std::abs(v) * 3.6 * 1.02;
+        est.Add(SpeedometerReading{t, shown < 1.0 ? 0.0 : std::floor(shown)});
+      }
+      for (int w = 0; w < 2; ++w) {
+        if (!(w == 0 ? left_on(ts) : right_on(ts))) continue;
+        const TimeNs tw = t + w * 2'000'000;
+        const bool sat = saturated(ts);
+        const double gz = sat ? 34.9 : omega;
+        est.Add(WheelAccelSample{tw, static_cast<Wheel>(w),
+                                 Eigen::Vector3d(9.81 * std::sin(angle) + 0.02 * n(rng), 9.81 * std::cos(angle), 0.0)});
+        est.Add(WheelGyroSample{tw, static_cast<Wheel>(w),
+                                Eigen::Vector3d(n(rng), n(rng), (w == 0 ? 1.0 : -1.0) * gz + 0.01 + n(rng)), sat});
+      }
+    }
+  }
+};
+
+TEST(OdometryEstimatorFusion, PublishesZeroAtTheStartWhileTheBiasIsEstimated) {
+  CarDrive d;
+  OdometryEstimator est(d.Options());
+  d.Run(est, 0.0, 2.5);
+  const SpeedEstimate s = est.Speed(2'500'000'000);
+  ASSERT_TRUE(s.valid);
+  EXPECT_NEAR(s.speed_mps, 0.0, 0.01);  // not the speedometer's 0.14 m/s midpoint
+}
+
+TEST(OdometryEstimatorFusion, FusesBothWheelsWithTheSpeedometer) {
+  CarDrive d;
+  OdometryEstimator est(d.Options());
+  d.Run(est, 0.0, 20.0);
+  const SpeedEstimate s = est.Speed(20'000'000'000);
+  ASSERT_TRUE(s.valid);
+  EXPECT_EQ(s.source, SpeedSource::kFused);
+  EXPECT_NEAR(s.speed_mps, 9.0, 0.02);
+  EXPECT_GT(est.SpeedCalibrationState().speedometer_edges, 10u);
+  EXPECT_NEAR(est.SpeedCalibrationState().speedometer_scale, 1.02, 0.005);
+}
+
+TEST(OdometryEstimatorFusion, FollowsTheSpeedometerWhileTheGyrosSaturate) {
+  CarDrive d;
+  d.saturated = [](double t) { return t > 15.0 && t < 20.0; };
+  OdometryEstimator est(d.Options());
+  d.Run(est, 0.0, 18.0);
+  const SpeedEstimate s = est.Speed(18'000'000'000);
+  ASSERT_TRUE(s.valid);
+  EXPECT_EQ(s.source, SpeedSource::kSpeedometer);
+  EXPECT_NEAR(s.speed_mps, 9.0, 0.15);  // inside the 1 km/h step, scale calibrated before
+  EXPECT_TRUE(est.Calibration(Wheel::kLeft).saturated);
+  d.Run(est, 18.005, 25.0);
+  EXPECT_EQ(est.Speed(25'000'000'000).source, SpeedSource::kFused);
+  EXPECT_NEAR(est.Speed(25'000'000'000).speed_mps, 9.0, 0.02);
+}
+
+TEST(OdometryEstimatorFusion, GoesOnWithOneWheelAndSaysSo) {
+  CarDrive d;
+  d.right_on = [](double t) { return t < 15.0; };
+  OdometryEstimator est(d.Options());
+  d.Run(est, 0.0, 20.0);
+  const SpeedEstimate s = est.Speed(20'000'000'000);
+  ASSERT_TRUE(s.valid);
+  EXPECT_EQ(s.source, SpeedSource::kOneWheelFused);
+  EXPECT_NEAR(s.speed_mps, 9.0, 0.03);
+}
+
+TEST(OdometryEstimatorFusion, GoesOnWithTheWheelsWhenTheSpeedometerIsLost) {
+  CarDrive d;
+  d.speedometer_on = [](double t) { return t < 15.0; };
+  OdometryEstimator est(d.Options());
+  d.Run(est, 0.0, 20.0);
+  const SpeedEstimate s = est.Speed(20'000'000'000);
+  ASSERT_TRUE(s.valid);
+  EXPECT_EQ(s.source, SpeedSource::kWheelImu);
+  EXPECT_NEAR(s.speed_mps, 9.0, 0.02);
+}
+
+TEST(OdometryEstimatorFusion, FallsBackToTheSpeedometerWhenBothWheelsAreLost) {
+  CarDrive d;
+  d.left_on = d.right_on = [](double t) { return t < 15.0; };
+  OdometryEstimator est(d.Options());
+  d.Run(est, 0.0, 20.0);
+  const SpeedEstimate s = est.Speed(20'000'000'000);
+  ASSERT_TRUE(s.valid);
+  EXPECT_EQ(s.source, SpeedSource::kSpeedometer);
+  EXPECT_NEAR(s.speed_mps, 9.0, 0.15);
+  EXPECT_GT(s.speed_std_mps, 0.03);  // and says it is worse
 }
 
 }  // namespace

@@ -160,7 +160,25 @@ Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::strin
   r.Get("estimator", "wheel_timeout_s", &e.wheel_timeout_s);
   r.Get("estimator", "speedometer_timeout_s", &e.speedometer_timeout_s);
   r.Get("estimator", "max_sample_gap_s", &e.max_sample_gap_s);
-  r.Get("estimator", "accel_time_constant_s", &e.accel_time_constant_s);
+  e.fusion.speedometer_timeout_s = e.speedometer_timeout_s;
+  r.Get("sensor", "gyro_full_scale_radps", &e.gyro_full_scale_radps);
+  r.Get("sensor", "saturation_margin", &e.saturation_margin);
+  r.Get("speedometer", "rounding", &c.speedometer_rounding);
+  auto& cal = e.fusion.calibration;
+  r.Get("speedometer", "scale_prior", &cal.scale_prior);
+  r.Get("speedometer", "scale_prior_std", &cal.scale_prior_std);
+  r.Get("speedometer", "delay_prior_s", &cal.delay_prior_s);
+  r.Get("speedometer", "delay_prior_std_s", &cal.delay_prior_std_s);
+  r.Get("speedometer", "scale_walk_per_sqrt_s", &cal.scale_walk_per_sqrt_s);
+  r.Get("speedometer", "reading_period_s", &cal.reading_period_s);
+  r.Get("fusion", "jerk_std_mps3", &e.fusion.jerk_std_mps3);
+  r.Get("fusion", "zero_velocity_std_mps", &e.fusion.zero_velocity_std_mps);
+  r.Get("fusion", "reentry_time_constant_s", &e.fusion.reentry_time_constant_s);
+  r.Get("fusion", "disagree_margin_kph", &e.fusion.disagree_margin_kph);
+  r.Get("fusion", "disagree_time_s", &e.fusion.disagree_time_s);
+  r.Get("wheels", "ratio_prior_std", &e.wheel_ratio.prior_std);
+  r.Get("wheels", "disagree_sigma", &e.wheel_ratio.disagree_sigma);
+  r.Get("wheels", "disagree_time_s", &e.wheel_ratio.disagree_time_s);
   r.Get("output", "speed_rate_hz", &c.speed_rate_hz);
   r.Get("output", "pose_rate_hz", &c.pose_rate_hz);
   r.Get("output", "status_rate_hz", &c.status_rate_hz);
@@ -191,10 +209,13 @@ Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::strin
   const std::pair<const char*, BiasMethod> methods[] = {{"mean", BiasMethod::kMean}, {"paper", BiasMethod::kPaper}};
   const std::pair<const char*, HeadingSource> headings[] = {
       {"wheels", HeadingSource::kWheels}, {"compass", HeadingSource::kCompass}, {"wheel_gyro", HeadingSource::kWheelGyro}};
+  const std::pair<const char*, estimator::SpeedometerRounding> roundings[] = {
+      {"truncate", estimator::SpeedometerRounding::kTruncate}, {"round", estimator::SpeedometerRounding::kRound}};
   for (Status st : {pick("filter.kind", c.filter_kind, kinds, &e.rate_filter),
                     pick("filter.bias_adaptation", c.bias_adaptation, adapts, &e.bias_adaptation),
                     pick("bias.method", c.bias_method, methods, &e.bias_method),
-                    pick("heading.source", c.heading_source, headings, &e.heading)}) {
+                    pick("heading.source", c.heading_source, headings, &e.heading),
+                    pick("speedometer.rounding", c.speedometer_rounding, roundings, &e.fusion.rounding)}) {
     if (!st.ok()) return MakeError(st.message());
   }
   if (Status s = c.Check(); !s.ok()) return MakeError(source_name + ": " + s.message());

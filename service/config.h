@@ -40,6 +40,7 @@ struct ServiceConfig {
   std::string bias_adaptation = "standstill";    // [filter] bias_adaptation
   std::string bias_method = "mean";              // [bias] method
   std::string heading_source = "wheel_gyro";     // [heading] source
+  std::string speedometer_rounding = "truncate"; // [speedometer] rounding
 
   std::filesystem::path source;  // the file it was loaded from ("" = defaults)
 
