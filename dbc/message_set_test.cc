@@ -112,7 +112,7 @@ TEST(MessageSet, RoundTripsRimodoSpeed) {
   const Bytes payload =
       RoundTrip(m, {{"SPEED_MPS", -12.345}, {"VALID", 1}, {"SOURCE", 3}, {"SPEED_STD_MPS", 0.05}}, 9);
   ASSERT_EQ(payload.size(), 8u);
-  EXPECT_EQ(payload[1], 0x09 | 0x30 | 0x40);  // COUNTER 9, SOURCE 3 << 4, VALID << 6
+  EXPECT_EQ(payload[1], 0x09 | 0x30 | 0x80);  // COUNTER 9, SOURCE 3 << 4 (3 bits), VALID << 7
   EXPECT_EQ(payload[2], 0xC7);
   EXPECT_EQ(payload[3], 0xCF);
   EXPECT_EQ(payload[4], 0x03);

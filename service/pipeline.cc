@@ -286,6 +286,18 @@ void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
   const auto r = estimator_.Calibration(estimator::Wheel::kRight);
   Emit("RIMODO_STATUS", {{"PAGE", 1.0}, {"GYRO_BIAS_L_RADPS", l.gyro_bias_z_radps}, {"WHEEL_RADIUS_L_M", l.radius_m}}, t_ns, out);
   Emit("RIMODO_STATUS", {{"PAGE", 2.0}, {"GYRO_BIAS_R_RADPS", r.gyro_bias_z_radps}, {"WHEEL_RADIUS_R_M", r.radius_m}}, t_ns, out);
+  const estimator::SpeedCalibration c = estimator_.SpeedCalibrationState();
+  Emit("RIMODO_STATUS",
+       {{"PAGE", 3.0},
+        {"SPEEDO_SCALE", c.speedometer_scale},
+        {"SPEEDO_SCALE_STD", c.speedometer_scale_std},
+        {"WHEEL_RATIO_ERR", c.wheel_ratio_error},
+        {"SATURATED_L", l.saturated ? 1.0 : 0.0},
+        {"SATURATED_R", r.saturated ? 1.0 : 0.0},
+        {"WHEELS_DISAGREE", c.wheels_disagree ? 1.0 : 0.0},
+        {"SPEEDO_DISAGREE", c.speedometer_disagree ? 1.0 : 0.0},
+        {"SPEEDO_DELAY_MS", std::clamp(c.speedometer_delay_s * 1000.0, 0.0, 255.0)}},
+       t_ns, out);
 }
 
 }  // namespace rimodo::service

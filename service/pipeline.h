@@ -59,6 +59,8 @@ class Pipeline {
   const PipelineCounters& counters() const { return counters_; }
   Health InputHealth(Input input, can::TimeNs now_ns) const;
   const estimator::OdometryEstimator& estimator() const { return estimator_; }
+  // The GNSS radius hook and benchmarks reach the estimator through this.
+  estimator::OdometryEstimator& mutable_estimator() { return estimator_; }
 
  private:
   struct InputState {

@@ -33,7 +33,7 @@ echo "drive ${duration} s: RIMODO_SPEED ${speed_frames}, RIMODO_POSE ${pose_fram
 awk -v d="$duration" -v s="$speed_frames" -v p="$pose_frames" -v st="$status_frames" 'BEGIN {
   if (s < 0.9 * 100 * d) { print "FAIL: RIMODO_SPEED below 100 Hz"; exit 1 }
   if (p < 0.9 * 50 * d)  { print "FAIL: RIMODO_POSE below 50 Hz"; exit 1 }
-  if (st < 0.9 * 30 * d) { print "FAIL: RIMODO_STATUS below 3 pages at 10 Hz"; exit 1 }
+  if (st < 0.9 * 40 * d) { print "FAIL: RIMODO_STATUS below 4 pages at 10 Hz"; exit 1 }
 }'
 "$rimodo" eval --truth "$work/sim/truth.csv" --input "$work/sim/input.log" "$work/bus.log" | tee "$work/eval.txt"
 
