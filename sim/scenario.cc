@@ -91,6 +91,7 @@ Expected<Scenario> FindScenario(std::string_view name) {
     Scenario s = E2o();
     s.name = "e2o-urban";
     s.description = "Mahindra e2o in town: 0-50 km/h with stops and four turns (wheel gyro saturates above ~35 km/h)";
+    s.hold_ripple_mps = 0.3;
     s.profile = Scenario::Profile::kTimeline;
     s.path = {{150.0, 0.0}, {0.5 * M_PI * 12.0, 1.0 / 12.0}, {250.0, 0.0}, {0.5 * M_PI * 15.0, -1.0 / 15.0},
               {300.0, 0.0}, {0.5 * M_PI * 10.0, 1.0 / 10.0}, {200.0, 0.0}, {0.5 * M_PI * 10.0, 1.0 / 10.0},
@@ -127,7 +128,8 @@ Expected<Scenario> FindScenario(std::string_view name) {
   if (name == "long-cruise") {
     Scenario s = E2o();
     s.name = "long-cruise";
-    s.description = "e2o, 10 minutes at a steady 30 km/h on a wide loop (the bias must not absorb the rotation)";
+    s.description = "e2o, 10 minutes at about 30 km/h (+-1 km/h, as a driver holds it) on a wide loop (the bias must not absorb the rotation)";
+    s.hold_ripple_mps = 0.3;
     s.profile = Scenario::Profile::kTimeline;
     s.path = RoundedRectangle(1200.0, 300.0, 60.0);
     s.path.push_back({10000.0, 0.0});

@@ -35,6 +35,11 @@ struct Scenario {
   double cruise_speed_mps = 1.5;
   double accel_mps2 = 0.4;       // speeding up
   double decel_mps2 = 0.4;       // braking
+  // A driver (or a cruise control on a road with grades) does not hold a speed exactly: on a
+  // timeline leg with a non-zero target the speed wanders by up to +-hold_ripple_mps (two
+  // incommensurate sines, the slower of period hold_ripple_period_s).
+  double hold_ripple_mps = 0.0;
+  double hold_ripple_period_s = 20.0;
   double still_start_s = 4.0;    // standstill before moving (the bias window needs it)
   double still_end_s = 3.0;
   double wheel_radius_m = 0.165; // nominal; the true rolling radii differ per seed (RecordingOptions)

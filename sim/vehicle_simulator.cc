@@ -51,6 +51,10 @@ VehicleSimulator::VehicleSimulator(const Scenario& scenario, double step_s) : sc
         if (next.t_s < t_leg + leg.duration_s) break;
         t_leg += leg.duration_s;
       }
+      if (target != 0.0 && scenario_.hold_ripple_mps > 0.0) {
+        const double w = 2.0 * M_PI * next.t_s / scenario_.hold_ripple_period_s;
+        target += scenario_.hold_ripple_mps * (0.7 * std::sin(w) + 0.3 * std::sin(2.71 * w + 1.0));
+      }
       v = Approach(st.speed_mps, target, scenario_.accel_mps2, scenario_.decel_mps2, step_s_);
     }
     // Midpoint integration of the unicycle along the path's curvature (backwards in reverse).
