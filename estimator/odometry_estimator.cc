@@ -320,10 +320,11 @@ SpeedEstimate OdometryEstimator::Speed(TimeNs now_ns) const {
       break;
   }
   if (out.source == SpeedSource::kNone) return out;
-  out.t_ns = fusion_.t_ns();
-  out.speed_mps = fusion_.speed_mps();
-  out.accel_mps2 = fusion_.accel_mps2();
-  out.speed_std_mps = fusion_.speed_std_mps();
+  const SpeedFusion::Output o = fusion_.OutputAt(now_ns);
+  out.t_ns = o.t_ns;
+  out.speed_mps = o.speed_mps;
+  out.accel_mps2 = o.accel_mps2;
+  out.speed_std_mps = o.speed_std_mps;
   out.valid = true;
   return out;
 }

@@ -19,7 +19,8 @@ Status SpeedFusion::Options::Check() const {
                          {disagree_margin_kph, "fusion.disagree_margin_kph"}, {disagree_time_s, "fusion.disagree_time_s"},
                          {speedometer_timeout_s, "estimator.speedometer_timeout_s"},
                          {output_max_step_mps, "fusion.output_max_step_mps"}, {output_blend_time_s, "fusion.output_blend_time_s"},
-                         {max_scale_error, "fusion.max_scale_error"}}) {
+                         {max_scale_error, "fusion.max_scale_error"},
+                         {max_extrapolation_s, "fusion.max_extrapolation_s"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
   return Status::Ok();
@@ -58,19 +59,41 @@ void SpeedFusion::Initialize(TimeNs t_ns, double v, double var) {
   t_ns_ = t_ns;
 }
 
-void SpeedFusion::Predict(TimeNs t_ns) {
-  assert(t_ns_);
-  const double dt = ToSeconds(t_ns - *t_ns_);
-  if (dt <= 0.0) return;  // a measurement at (or just before) the state's time is applied there
+SpeedFusion::Prediction SpeedFusion::Predicted(double dt) const {
+  // x(t + dt) = F x(t), P(t + dt) = F P F' + Q (the model in the header).
   Eigen::Matrix2d F;
   F << 1.0, dt, 0.0, 1.0;
   const double qj = options_.jerk_std_mps3 * options_.jerk_std_mps3;
   Eigen::Matrix2d Q;
   Q << qj * dt * dt * dt / 3.0, qj * dt * dt / 2.0, qj * dt * dt / 2.0, qj * dt;
-  x_ = F * x_;
-  P_ = F * P_ * F.transpose() + Q;
+  return {F * x_, F * P_ * F.transpose() + Q, output_offset_mps_ * std::exp(-dt / options_.output_blend_time_s)};
+}
+
+void SpeedFusion::Predict(TimeNs t_ns) {
+  assert(t_ns_);
+  const double dt = ToSeconds(t_ns - *t_ns_);
+  if (dt <= 0.0) return;  // a measurement at (or just before) the state's time is applied there
+  const Prediction p = Predicted(dt);
+  x_ = p.x;
+  P_ = p.P;
+  output_offset_mps_ = p.output_offset_mps;
   t_ns_ = t_ns;
-  output_offset_mps_ *= std::exp(-dt / options_.output_blend_time_s);
+}
+
+SpeedFusion::Output SpeedFusion::OutputAt(TimeNs now_ns) const {
+  assert(t_ns_);
+  // Between measurements (the speedometer alone comes at 50 Hz) the output follows the model's
+  // prediction rather than holding, so it has no staircase at the input's rate.
+  const double dt = std::clamp(ToSeconds(now_ns - *t_ns_), 0.0, options_.max_extrapolation_s);
+  const Prediction p = Predicted(dt);
+  Output out;
+  out.t_ns = *t_ns_ + static_cast<TimeNs>(dt * 1e9);
+  out.speed_mps = radius_scale_ * (p.x[0] - p.output_offset_mps);
+  out.accel_mps2 = radius_scale_ * p.x[1];
+  const double scale = radius_scale_std_ * p.x[0];
+  out.speed_std_mps = std::sqrt(radius_scale_ * radius_scale_ * p.P(0, 0) + scale * scale);
+  out.accel_std_mps2 = radius_scale_ * std::sqrt(p.P(1, 1));
+  return out;
 }
 
 // Projection of a scalar posterior onto the state: with the prior moments mu = h x, s^2 = h P h^T

@@ -58,6 +58,7 @@ class SpeedFusion {
     double output_max_step_mps = 0.005;
     double output_blend_time_s = 0.3;
     double max_scale_error = 0.10;          // |k - 1| beyond this: the wheels' radius or the speedometer is wrong
+    double max_extrapolation_s = 0.1;       // OutputAt predicts at most this far past the last measurement
     Status Check() const;
   };
   enum class Wheels { kNone = 0, kOne = 1, kBoth = 2 };
@@ -74,6 +75,14 @@ class SpeedFusion {
   // the localisation fixes it). The fused speed and the calibration are in the configured scale.
   void SetRadiusScale(double scale, double scale_std);
 
+  // The published estimate at `now_ns`: the state predicted from its last measurement to now (at most
+  // max_extrapolation_s), with the output blend.
+  struct Output {
+    TimeNs t_ns = 0;
+    double speed_mps = 0.0, accel_mps2 = 0.0, speed_std_mps = 0.0, accel_std_mps2 = 0.0;
+  };
+  Output OutputAt(TimeNs now_ns) const;
+
   bool initialized() const { return t_ns_.has_value(); }
   TimeNs t_ns() const { return t_ns_.value_or(0); }
   double speed_mps() const { return radius_scale_ * (x_[0] - output_offset_mps_); }
@@ -89,6 +98,12 @@ class SpeedFusion {
   uint64_t edge_updates() const { return edge_updates_; }
 
  private:
+  struct Prediction {
+    Eigen::Vector2d x;
+    Eigen::Matrix2d P;
+    double output_offset_mps;
+  };
+  Prediction Predicted(double dt) const;
   void Predict(TimeNs t_ns);
   void Initialize(TimeNs t_ns, double v, double var);
   // The one covariance update: h x has the posterior moments `post` (given the prior ones).

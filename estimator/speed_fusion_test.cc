@@ -74,6 +74,24 @@ TEST(SpeedFusion, RidesOnTheSpeedometerDuringAWheelOutageAndSlidesBackWithoutASt
   EXPECT_LT(std::abs(f.speed_mps() - d.speed(80.0)), 0.02);
 }
 
+TEST(SpeedFusion, PredictsItsOutputBetweenSpeedometerReadingsInsteadOfHoldingIt) {
+  SpeedFusion f({});
+  Drive d;
+  d.speed = [](double t) { return 4.0 + 0.5 * t; };                 // a steady 0.5 m/s^2
+  d.wheels_on = [](double t) { return t < 10.0; };                   // then saturated: speedometer only
+  d.Run(f, 12.0);
+  // The last reading came at 12.00 s; the output 5, 10 and 15 ms later goes on rising at ~0.5 m/s^2.
+  const TimeNs t0 = f.t_ns();
+  double prev = f.OutputAt(t0).speed_mps;
+  for (int i = 1; i <= 3; ++i) {
+    const double now = f.OutputAt(t0 + i * 5 * kMs).speed_mps;
+    EXPECT_NEAR(now - prev, 0.5 * 0.005, 0.0015) << "at +" << 5 * i << " ms";
+    prev = now;
+  }
+  // and never further than max_extrapolation_s past the last measurement.
+  EXPECT_EQ(f.OutputAt(t0 + 5'000 * kMs).t_ns, t0 + 100 * kMs);
+}
+
 TEST(SpeedFusion, KeepsTheWheelsSignInReverseWhereTheSpeedometerShowsOnlyZero) {
   SpeedFusion f({});
   Drive d;

@@ -50,6 +50,36 @@ TEST(SpeedometerCalibration, FindsTheScaleAndTheDelayFromRisingAndFallingEdges) 
   EXPECT_NEAR(cal.delay_s(), d_true, 0.01);
 }
 
+// A rounding car steps at q + 0.5 km/h; configured as truncating, rimodo takes that edge for q + 1.
+// The fitted scale then depends on the speed (k + 0.5 km/h / v): comparing k from low and high speed
+// edges tells the two apart, as speedometer_model.h says.
+double ScaleFromEdges(SpeedometerRounding car, SpeedometerRounding configured, int kph_from, int kph_to) {
+  const double k_true = 1.03, d_true = 0.05;
+  SpeedometerCalibration cal({});
+  int n = 0;
+  for (int cycle = 0; cycle < 10; ++cycle) {
+    for (double a : {0.8, -0.8}) {
+      for (int q = kph_from; q < kph_to; ++q) {
+        const double true_edge_kph = StepEdgeKph(q, car);
+        const double v_edge = true_edge_kph / 3.6 / k_true + a * d_true;
+        cal.AddEdge(static_cast<TimeNs>(n++) * 100'000'000, StepEdgeKph(q, configured), v_edge, 0.003, a);
+      }
+    }
+  }
+  return cal.scale();
+}
+
+TEST(SpeedometerCalibration, AWrongRoundingChoiceShowsAsAScaleThatDependsOnSpeed) {
+  using R = SpeedometerRounding;
+  const double right_low = ScaleFromEdges(R::kRound, R::kRound, 5, 9);
+  const double right_high = ScaleFromEdges(R::kRound, R::kRound, 40, 50);
+  EXPECT_NEAR(right_low, right_high, 0.002);
+  const double wrong_low = ScaleFromEdges(R::kRound, R::kTruncate, 5, 9);
+  const double wrong_high = ScaleFromEdges(R::kRound, R::kTruncate, 40, 50);
+  EXPECT_GT(wrong_low - wrong_high, 0.04);  // ~ 1.03 * 0.5 / 7 - 1.03 * 0.5 / 45
+  EXPECT_GT(wrong_high, right_high);
+}
+
 TEST(SpeedometerCalibration, IgnoresEdgesAtCreepingSpeeds) {
   SpeedometerCalibration cal({});
   cal.AddEdge(0, 1.0, 0.2, 0.003, 0.1);
