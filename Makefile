@@ -8,7 +8,7 @@ FUZZ_SECONDS ?= 60
 GENERATOR  ?= Ninja
 JOBS       ?= $(shell nproc)
 
-.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy fuzz clean
+.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion fuzz clean
 
 all: build
 
@@ -60,6 +60,10 @@ bench: build
 bench-accuracy: build
 	@cmake --build $(BUILD) --target accuracy_bench
 	@$(BUILD)/bin/accuracy_bench $(BUILD)/bench-accuracy 3
+
+bench-fusion: build
+	@cmake --build $(BUILD) --target speed_fusion_bench
+	@$(BUILD)/bin/speed_fusion_bench $(BUILD)/bench-fusion 3
 
 clean:
 	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)

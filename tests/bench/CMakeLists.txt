@@ -10,3 +10,8 @@ endif()
 add_executable(accuracy_bench EXCLUDE_FROM_ALL accuracy_bench.cc)
 target_link_libraries(accuracy_bench PRIVATE rimodo_service)
 target_compile_definitions(accuracy_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Speed fusion against the simulator's truth (make bench-fusion): prints a table, asserts nothing.
+add_executable(speed_fusion_bench EXCLUDE_FROM_ALL speed_fusion_bench.cc)
+target_link_libraries(speed_fusion_bench PRIVATE rimodo_service)
+target_compile_definitions(speed_fusion_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

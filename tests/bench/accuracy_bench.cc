@@ -98,7 +98,7 @@ Metrics Run(const std::filesystem::path& dir, const std::vector<Truth>& truth, c
       dist += std::hypot(tr.x - last_x, tr.y - last_y);
       last_x = tr.x;
       last_y = tr.y;
-      if (s.valid && s.source == estimator::SpeedSource::kWheelImu) {
+      if (s.valid && (s.source == estimator::SpeedSource::kWheelImu || s.source == estimator::SpeedSource::kFused)) {
         err.push_back(s.speed_mps - tr.v);
         series->t.push_back(t);
         series->v_est.push_back(s.speed_mps);
