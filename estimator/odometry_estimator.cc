@@ -325,6 +325,7 @@ SpeedEstimate OdometryEstimator::Speed(TimeNs now_ns) const {
   out.speed_mps = o.speed_mps;
   out.accel_mps2 = o.accel_mps2;
   out.speed_std_mps = o.speed_std_mps;
+  out.accel_std_mps2 = o.accel_std_mps2;
   out.valid = true;
   return out;
 }

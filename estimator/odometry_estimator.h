@@ -54,6 +54,7 @@ struct SpeedEstimate {
   double speed_mps = 0.0;
   double accel_mps2 = 0.0;
   double speed_std_mps = 0.0;
+  double accel_std_mps2 = 0.0;
   SpeedSource source = SpeedSource::kNone;
   bool valid = false;
 };

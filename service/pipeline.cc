@@ -264,6 +264,7 @@ void Pipeline::EmitPose(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
 
 void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
   estimator::EstimatorState state = estimator_.State(t_ns);
+  const estimator::SpeedEstimate speed = estimator_.Speed(t_ns);
   std::array<Health, static_cast<size_t>(Input::kCount)> h{};  // the first five are published
   bool any_lost = false;
   for (size_t i = 0; i < h.size(); ++i) {
@@ -280,7 +281,8 @@ void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
         {"HEALTH_SPEEDOMETER", static_cast<double>(h[2])},
         {"HEALTH_GNSS", static_cast<double>(h[3])},
         {"HEALTH_HEADING", static_cast<double>(h[4])},
-        {"DROPPED_FRAMES", static_cast<double>(std::min<uint64_t>(counters_.dropped(), 65535))}},
+        {"DROPPED_FRAMES", static_cast<double>(std::min<uint64_t>(counters_.dropped(), 65535))},
+        {"ACCEL_STD_MPS2", speed.valid ? std::min(speed.accel_std_mps2, 2.55) : 2.55}},
        t_ns, out);
   const auto l = estimator_.Calibration(estimator::Wheel::kLeft);
   const auto r = estimator_.Calibration(estimator::Wheel::kRight);

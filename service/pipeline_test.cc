@@ -86,6 +86,34 @@ TEST_F(PipelineOnASimulatedDrive, PublishesEachOutputAtItsRateWithValidE2e) {
   EXPECT_GT(p.counters().frames_used, p.counters().frames_in / 2);
 }
 
+TEST_F(PipelineOnASimulatedDrive, PublishesTheFusedSpeedWithItsSourceAndTheCalibrationPages) {
+  Pipeline p(ServiceConfig{}, *rimodo_, *vehicle_);
+  const auto out = Replay(p);
+  can::MessageCodec check(*rimodo_);
+  std::map<double, int> sources;
+  double last_scale = NAN, last_accel_std = NAN;
+  int page3 = 0;
+  for (const auto& f : out) {
+    auto d = check.Decode(f.frame);
+    ASSERT_TRUE(d) << d.error();
+    if (d->message->name == "RIMODO_SPEED" && *d->result.Get("VALID") == 1.0) ++sources[*d->result.Get("SOURCE")];
+    if (d->message->name != "RIMODO_STATUS") continue;
+    if (*d->result.Get("PAGE") == 0.0) last_accel_std = *d->result.Get("ACCEL_STD_MPS2");
+    if (*d->result.Get("PAGE") == 3.0) {
+      ++page3;
+      last_scale = *d->result.Get("SPEEDO_SCALE");
+      EXPECT_EQ(*d->result.Get("WHEELS_DISAGREE"), 0.0);
+    }
+  }
+  // Both wheels and the speedometer: "fused" (3) carries the drive once the gyros are calibrated.
+  EXPECT_GT(sources[3.0], 50 * duration_s_) << "fused frames";
+  EXPECT_GT(page3, 0);
+  EXPECT_GT(last_scale, 0.95);
+  EXPECT_LT(last_scale, 1.10);
+  EXPECT_GT(last_accel_std, 0.0);
+  EXPECT_LT(last_accel_std, 2.55);
+}
+
 TEST_F(PipelineOnASimulatedDrive, GivesTheSameFramesOnEveryRun) {
   Pipeline a(ServiceConfig{}, *rimodo_, *vehicle_);
   Pipeline b(ServiceConfig{}, *rimodo_, *vehicle_);
