@@ -31,6 +31,7 @@ find_package(CLI11 REQUIRED)
 find_package(GTest REQUIRED)
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
 find_package(GeographicLib REQUIRED)
+find_package(Ceres REQUIRED)
 
 enable_testing()
 include(GoogleTest)

@@ -281,7 +281,12 @@ void OdometryEstimator::Add(const SpeedometerReading& reading) {
 }
 
 void OdometryEstimator::Add(const GnssFix& fix) {
-  if (!first_fix_ && fix.fix_type >= 2) first_fix_ = fix;  // the local frame's origin
+  if (!first_fix_ && fix.fix_type >= 2) {
+    if (auto f = LocalFrame::At(fix.lat_deg, fix.lon_deg)) {
+      first_fix_ = fix;  // the local frame's origin
+      frame_ = std::move(f).value();
+    }
+  }
 }
 
 void OdometryEstimator::Add(const HeadingMeasurement& heading) {

@@ -23,6 +23,7 @@
 
 #include "common/expected.h"
 #include "estimator/dead_reckoning.h"
+#include "estimator/local_frame.h"
 #include "estimator/measurements.h"
 #include "estimator/pseudo_measurement_bias_filter.h"
 #include "estimator/rate_kalman_filter.h"
@@ -148,6 +149,8 @@ class OdometryEstimator {
   void SetRadiusScale(double scale, double scale_std);
   uint64_t integration_gaps() const { return integration_gaps_; }
   const std::optional<GnssFix>& first_fix() const { return first_fix_; }
+  // The frame of Pose(): UTM about the first fix (local_frame.h), none before it.
+  const std::optional<LocalFrame>& frame() const { return frame_; }
   // The yaw rate seen by the wheel gyros' x/y axes (mean of the fresh wheels), if any.
   std::optional<double> wheel_gyro_yaw_rate_radps() const { return gyro_yaw_rate_; }
 
@@ -193,6 +196,7 @@ class OdometryEstimator {
   WheelRatioEstimator wheel_ratio_;
   double radius_scale_ = 1.0, radius_scale_std_ = 0.0;
   std::optional<GnssFix> first_fix_;
+  std::optional<LocalFrame> frame_;
   std::optional<double> gyro_yaw_rate_;
   uint64_t integration_gaps_ = 0;
 };

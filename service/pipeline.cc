@@ -59,6 +59,7 @@ Pipeline::Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc,
   speed_.period_ns = static_cast<int64_t>(std::llround(1e9 / config.speed_rate_hz));
   pose_.period_ns = static_cast<int64_t>(std::llround(1e9 / config.pose_rate_hz));
   status_.period_ns = static_cast<int64_t>(std::llround(1e9 / config.status_rate_hz));
+  origin_.period_ns = 1'000'000'000;  // RIMODO_ORIGIN at 1 Hz: it changes once, at the first fix
 }
 
 std::vector<std::pair<uint32_t, bool>> Pipeline::InputIds() const {
@@ -204,7 +205,7 @@ void Pipeline::AdvanceTo(can::TimeNs now_ns, std::vector<can::TimedFrame>* out) 
   for (;;) {
     can::TimeNs at = 0;
     Schedule* first = nullptr;
-    for (Schedule* s : {&speed_, &pose_, &status_}) {
+    for (Schedule* s : {&speed_, &pose_, &status_, &origin_}) {
       if (!s->next_ns) s->next_ns = (now_ns / s->period_ns + 1) * s->period_ns;  // first instant after the start
       if (*s->next_ns <= now_ns && (first == nullptr || *s->next_ns < *first->next_ns)) first = s;
     }
@@ -212,7 +213,8 @@ void Pipeline::AdvanceTo(can::TimeNs now_ns, std::vector<can::TimedFrame>* out) 
     if (!Due(*first, now_ns, &at)) continue;
     if (first == &speed_) EmitSpeed(at, out);
     else if (first == &pose_) EmitPose(at, out);
-    else EmitStatus(at, out);
+    else if (first == &status_) EmitStatus(at, out);
+    else EmitOrigin(at, out);
   }
 }
 
@@ -259,6 +261,18 @@ void Pipeline::EmitPose(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
        {{"X_STD_M", valid ? std::sqrt(std::max(0.0, p.covariance(0, 0))) : big},
         {"Y_STD_M", valid ? std::sqrt(std::max(0.0, p.covariance(1, 1))) : big},
         {"YAW_STD_RAD", valid ? std::sqrt(std::max(0.0, p.covariance(2, 2))) : big}},
+       t_ns, out);
+}
+
+void Pipeline::EmitOrigin(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
+  const auto& f = estimator_.frame();
+  if (!f) {
+    Emit("RIMODO_ORIGIN", {{"VALID", 0.0}}, t_ns, out);
+    return;
+  }
+  Emit("RIMODO_ORIGIN",
+       {{"VALID", 1.0}, {"ZONE", static_cast<double>(f->zone())}, {"NORTHP", f->northp() ? 1.0 : 0.0},
+        {"LAT_DEG", f->lat0_deg()}, {"LON_DEG", f->lon0_deg()}},
        t_ns, out);
 }
 

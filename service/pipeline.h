@@ -83,6 +83,7 @@ class Pipeline {
   void EmitSpeed(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitPose(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
+  void EmitOrigin(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void MarkGood(Input input, can::TimeNs t_ns);
   void MarkBad(Input input);
   bool Due(Schedule& s, can::TimeNs now_ns, can::TimeNs* at_ns);
@@ -98,7 +99,7 @@ class Pipeline {
   std::array<InputState, static_cast<size_t>(Input::kCount)> inputs_;
   std::optional<int> gnss_fix_type_;
   std::optional<double> gnss_h_acc_m_;
-  Schedule speed_, pose_, status_;
+  Schedule speed_, pose_, status_, origin_;
   PipelineCounters counters_;
 };
 

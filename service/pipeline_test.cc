@@ -79,6 +79,7 @@ TEST_F(PipelineOnASimulatedDrive, PublishesEachOutputAtItsRateWithValidE2e) {
   EXPECT_NEAR(count["RIMODO_POSE"], 50.0 * duration_s_, 2.0);
   EXPECT_NEAR(count["RIMODO_POSE_STD"], 50.0 * duration_s_, 2.0);
   EXPECT_NEAR(count["RIMODO_STATUS"], 4 * 10.0 * duration_s_, 5.0);  // four pages at 10 Hz
+  EXPECT_NEAR(count["RIMODO_ORIGIN"], 1.0 * duration_s_, 1.0);
   EXPECT_EQ(p.counters().bad_crc, 0u);
   EXPECT_EQ(p.counters().unknown_id, 0u);
   // Every frame is either used or a known message rimodo does not need (the accelerometers).
