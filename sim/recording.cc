@@ -241,21 +241,26 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
   std::ofstream csv(dir / "truth.csv", std::ios::trunc);
   if (!csv) return MakeError("cannot create " + (dir / "truth.csv").string());
   csv << "t_s,x_m,y_m,yaw_rad,speed_mps,left_mps,right_mps,yaw_rate_radps,bias_l_radps,bias_r_radps,radius_l_m,"
-         "radius_r_m\n";
+         "radius_r_m,lat_deg,lon_deg\n";
+  // The truth point on the Earth, through the same conversion the GNSS model uses, so that a frame
+  // other than the scenario's ENU (rimodo's UTM local frame) can be scored against the truth.
+  const GeographicLib::LocalCartesian enu(scenario.origin_lat_deg, scenario.origin_lon_deg, 0.0);
   size_t bias_i[2] = {0, 0};
-  char line[256];
+  char line[320];
   for (int64_t k = 0; k * 0.01 <= truth.duration_s() + 1e-9; ++k) {
     const double t = static_cast<double>(k) * 0.01;
     const TruthState& st = truth.At(t);
     for (int w = 0; w < 2; ++w) {
       while (bias_i[w] + 1 < bias_t[w].size() && bias_t[w][bias_i[w] + 1] <= t) ++bias_i[w];
     }
-    std::snprintf(line, sizeof(line), "%lld.%06lld,%.4f,%.4f,%.5f,%.4f,%.4f,%.4f,%.5f,%.6f,%.6f,%.5f,%.5f\n",
+    double lat, lon, h;
+    enu.Reverse(st.x_m, st.y_m, 0.0, lat, lon, h);
+    std::snprintf(line, sizeof(line), "%lld.%06lld,%.4f,%.4f,%.5f,%.4f,%.4f,%.4f,%.5f,%.6f,%.6f,%.5f,%.5f,%.9f,%.9f\n",
                   static_cast<long long>(stamp(t) / 1'000'000'000LL),
                   static_cast<long long>((stamp(t) % 1'000'000'000LL) / 1000), st.x_m, st.y_m, WrapPi(st.yaw_rad),
                   st.speed_mps, st.left_mps, st.right_mps, st.yaw_rate_radps,
                   bias_trace[0].empty() ? 0.0 : bias_trace[0][bias_i[0]],
-                  bias_trace[1].empty() ? 0.0 : bias_trace[1][bias_i[1]], true_radius[0], true_radius[1]);
+                  bias_trace[1].empty() ? 0.0 : bias_trace[1][bias_i[1]], true_radius[0], true_radius[1], lat, lon);
     csv << line;
   }
   csv.flush();

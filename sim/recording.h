@@ -1,7 +1,9 @@
 // Records a simulated drive as the sensors would put it on CAN: DIR/input.log (candump -L) and
 // DIR/truth.csv at 100 Hz, t_s on the log's clock: t_s,x_m,y_m,yaw_rad,speed_mps,left_mps,right_mps,
-// yaw_rate_radps,bias_l_radps,bias_r_radps,radius_l_m,radius_r_m (the wheel gyros' true z bias and
-// the wheels' true rolling radii, which rimodo never reads).
+// yaw_rate_radps,bias_l_radps,bias_r_radps,radius_l_m,radius_r_m,lat_deg,lon_deg (the wheel gyros'
+// true z bias and the wheels' true rolling radii, which rimodo never reads; the truth point in WGS84).
+// x_m, y_m, yaw_rad are ENU about the scenario's origin (GeographicLib::LocalCartesian at height 0);
+// lat_deg, lon_deg are that point through LocalCartesian::Reverse, as the GNSS model makes its fixes.
 #pragma once
 
 #include <cstdint>

@@ -4,6 +4,9 @@
 
 #include <unistd.h>
 
+#include <GeographicLib/LocalCartesian.hpp>
+
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -80,6 +83,51 @@ TEST(Recording, TheSameSeedGivesTheSameBytesAndAnotherSeedOthers) {
   EXPECT_EQ(truth_a.rfind("t_s,x_m,y_m,yaw_rad,speed_mps,left_mps,right_mps,yaw_rate_radps,bias_l_radps,", 0), 0u);
   EXPECT_GT(summary->gyro_samples_lost, 0u);
   std::filesystem::remove_all(base);
+}
+
+TEST(Recording, TruthRowsEndWithTheirLatitudeAndLongitudeWhichConvertBackToXAndY) {
+  auto rimodo = dbc::Database::LoadFile(RIMODO_SOURCE_DIR "/dbc/rimodo.dbc");
+  auto vehicle = dbc::Database::LoadFile(RIMODO_SOURCE_DIR "/dbc/vehicles/e2o_dbw.dbc");
+  ASSERT_TRUE(rimodo && vehicle);
+  const auto dir = std::filesystem::temp_directory_path() / ("rimodo_truth_latlon_test_" + std::to_string(getpid()));
+  const Scenario sc = FindScenario("husky-short").value();
+  ASSERT_TRUE(WriteRecording(sc, RecordingOptions{}, *rimodo, *vehicle, dir));
+  std::ifstream in(dir / "truth.csv");
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  // The existing columns keep their order; the two new ones come last.
+  EXPECT_EQ(line, "t_s,x_m,y_m,yaw_rad,speed_mps,left_mps,right_mps,yaw_rate_radps,bias_l_radps,bias_r_radps,"
+                  "radius_l_m,radius_r_m,lat_deg,lon_deg");
+  const GeographicLib::LocalCartesian enu(sc.origin_lat_deg, sc.origin_lon_deg, 0.0);
+  int rows = 0;
+  double max_back_m = 0.0, max_reach_m = 0.0;
+  while (std::getline(in, line)) {
+    double c[14];
+    int used = 0;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf%n", &c[0], &c[1], &c[2],
+                          &c[3], &c[4], &c[5], &c[6], &c[7], &c[8], &c[9], &c[10], &c[11], &c[12], &c[13], &used),
+              14)
+        << line;
+    EXPECT_EQ(static_cast<size_t>(used), line.size()) << "nothing after lon_deg: " << line;
+    const double lat = c[12], lon = c[13];
+    if (rows == 0) {
+      // The drive starts at the scenario's origin.
+      EXPECT_NEAR(c[1], 0.0, 1e-9);
+      EXPECT_NEAR(c[2], 0.0, 1e-9);
+      EXPECT_NEAR(lat, sc.origin_lat_deg, 1e-7);
+      EXPECT_NEAR(lon, sc.origin_lon_deg, 1e-7);
+    }
+    double x, y, z;
+    enu.Forward(lat, lon, 0.0, x, y, z);
+    // 9 decimals of a degree are 0.1 mm; x and y are written to 0.1 mm.
+    max_back_m = std::max(max_back_m, std::hypot(x - c[1], y - c[2]));
+    max_reach_m = std::max(max_reach_m, std::hypot(c[1], c[2]));
+    ++rows;
+  }
+  EXPECT_GT(rows, 100);
+  EXPECT_GT(max_reach_m, 10.0) << "the drive moves, so the check covers more than the origin";
+  EXPECT_LT(max_back_m, 2e-4);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
