@@ -45,8 +45,14 @@ TEST(MessageSet, LoadsWithoutWarnings) {
     EXPECT_FALSE(db->messages().empty()) << path;
   }
   const Database rimodo = LoadStrict(kRimodoDbc);
-  EXPECT_EQ(rimodo.messages().size(), 12u);
+  EXPECT_EQ(rimodo.messages().size(), 13u);
   EXPECT_THAT(rimodo.nodes(), ElementsAre("WHEEL_GATEWAY", "NAV_UNIT", "RIMODO"));
+  // The pose's origin: 1e-7 deg latitude and longitude need a 12-byte CAN FD frame.
+  const Message* origin = rimodo.FindMessage("RIMODO_ORIGIN");
+  ASSERT_NE(origin, nullptr);
+  EXPECT_TRUE(origin->is_fd);
+  EXPECT_EQ(origin->length, 12u);
+  EXPECT_EQ(*origin->cycle_time_ms, 1000.0);
 }
 
 TEST(MessageSet, EveryMessageCarriesAnE2eLayoutWithItsCanIdAsDataId) {
@@ -76,7 +82,7 @@ TEST(MessageSet, MergesTheVehicleFileIntoRimodos) {
   Database db = LoadStrict(kRimodoDbc);
   const Status merged = db.Merge(LoadStrict(kVehicleDbc));
   ASSERT_TRUE(merged.ok()) << merged.message();
-  EXPECT_EQ(db.messages().size(), 13u);
+  EXPECT_EQ(db.messages().size(), 14u);
   ASSERT_NE(db.FindMessage(512, false), nullptr);
   EXPECT_EQ(db.FindMessage(512, false)->name, "VEHICLE_SPEED");
   EXPECT_NE(db.FindMessage("WHEEL_GYRO_L"), nullptr);

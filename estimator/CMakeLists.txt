@@ -11,6 +11,9 @@ add_library(rimodo_estimator
   speed_fusion.cc
   wheel_ratio_estimator.cc
   local_frame.cc
+  odometry_preintegrator.cc
+  pose_graph.cc
+  localizer.cc
   odometry_estimator.cc)
 target_link_libraries(rimodo_estimator PUBLIC rimodo_common Eigen3::Eigen Ceres::ceres ${GeographicLib_LIBRARIES})
 target_include_directories(rimodo_estimator SYSTEM PUBLIC ${GeographicLib_INCLUDE_DIRS})
@@ -18,5 +21,6 @@ rimodo_add_unit_test(estimator_test
   SOURCES static_bias_estimator_test.cc pseudo_measurement_bias_filter_test.cc rate_kalman_filter_test.cc
           rls_rate_filter_test.cc zero_velocity_detector_test.cc wheel_odometry_test.cc dead_reckoning_test.cc
           odometry_estimator_test.cc interval_update_test.cc speedometer_model_test.cc speed_fusion_test.cc
-          wheel_ratio_estimator_test.cc local_frame_test.cc
+          wheel_ratio_estimator_test.cc local_frame_test.cc localizer_test.cc odometry_preintegrator_test.cc
+          pose_graph_test.cc
   LIBS rimodo_estimator)

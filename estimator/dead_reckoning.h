@@ -13,16 +13,38 @@
 
 namespace rimodo::estimator {
 
-// Eq. (16) with the heading change given: the increment ds along the mid-step heading. The heading
-// change comes from the wheels (below), the compass, or the wheel gyros' x/y axes.
+// The planar pose composition a (+) d: the pose d (in a's frame) seen from a's parent frame.
+//   x' = x + cos(theta) dx - sin(theta) dy,  y' = y + sin(theta) dx + cos(theta) dy,  theta' = theta + dtheta.
+// The one kinematic relation: dead reckoning below, and the factor graph's odometry factor
+// (pose_graph_factors.h, through Ceres's autodiff), both go through it.
 template <typename T>
-void PropagateUnicycle(const T* pose, const T& ds_m, const T& dtheta_rad, T* pose_out) {
+void ComposePose(const T* a, const T* d, T* out) {
   using std::cos;
   using std::sin;
-  const T mid = pose[2] + dtheta_rad / T(2.0);
-  pose_out[0] = pose[0] + ds_m * cos(mid);        // eq. (16), state update
-  pose_out[1] = pose[1] + ds_m * sin(mid);
-  pose_out[2] = pose[2] + dtheta_rad;
+  const T c = cos(a[2]), s = sin(a[2]);
+  out[0] = a[0] + c * d[0] - s * d[1];
+  out[1] = a[1] + s * d[0] + c * d[1];
+  out[2] = a[2] + d[2];
+}
+
+// One step of eq. (16) as a pose increment in the step's start frame: ds along the mid-step heading.
+template <typename T>
+void UnicycleIncrement(const T& ds_m, const T& dtheta_rad, T* d) {
+  using std::cos;
+  using std::sin;
+  d[0] = ds_m * cos(dtheta_rad / T(2.0));
+  d[1] = ds_m * sin(dtheta_rad / T(2.0));
+  d[2] = dtheta_rad;
+}
+
+// Eq. (16) with the heading change given: the increment ds along the mid-step heading,
+//   x' = x + ds cos(theta + dtheta / 2),  y' = y + ds sin(theta + dtheta / 2),  theta' = theta + dtheta.
+// The heading change comes from the wheels (below), the compass, or the wheel gyros' x/y axes.
+template <typename T>
+void PropagateUnicycle(const T* pose, const T& ds_m, const T& dtheta_rad, T* pose_out) {
+  T d[3];
+  UnicycleIncrement(ds_m, dtheta_rad, d);  // eq. (16), state update
+  ComposePose(pose, d, pose_out);
 }
 
 // pose = [x_m, y_m, yaw_rad] in the local ENU frame; ds_l_m / ds_r_m are the wheels' travelled

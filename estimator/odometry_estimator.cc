@@ -24,6 +24,7 @@ Status OdometryEstimator::Options::Check() const {
   if (Status s = right.Check("wheels.right"); !s.ok()) return s;
   if (Status s = rls.Check(); !s.ok()) return s;
   if (Status s = zero_velocity.Check(); !s.ok()) return s;
+  if (Status s = localization.Check(); !s.ok()) return s;
   auto positive = [](double v, const char* name) -> Status {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
     return Status::Ok();
@@ -49,6 +50,14 @@ Status OdometryEstimator::Options::Check() const {
   return Status::Ok();
 }
 
+namespace {
+Localizer::Options LocalizerOptions(const OdometryEstimator::Options& o) {
+  Localizer::Options l = o.localization;
+  l.compass_declination_rad = o.compass_declination_rad;  // one declination for the estimator
+  return l;
+}
+}  // namespace
+
 OdometryEstimator::OdometryEstimator(const Options& options)
     : options_(options),
       bias_mean_{StaticBiasEstimator(options.bias), StaticBiasEstimator(options.bias)},
@@ -62,7 +71,8 @@ OdometryEstimator::OdometryEstimator(const Options& options)
                       DeadReckoning({options.track_m, options.distance_noise_ratio})},
       fusion_(options.fusion),
       wheel_ratio_(options.wheel_ratio),
-      radius_scale_std_(options.radius_rel_std) {
+      radius_scale_std_(options.radius_rel_std),
+      localizer_(LocalizerOptions(options)) {
   assert(options_.Check().ok());
   fusion_.SetRadiusScale(radius_scale_, radius_scale_std_);
 }
@@ -159,11 +169,18 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
                          ? 0.0
                          : wo.radius_m * static_cast<double>(wo.axle_sign) * omega;
   // v = r s omega (configured radius), the left/right ratio and the GNSS radius scale applied.
-  const double v = radius_scale_ * (sample.wheel == Wheel::kLeft ? wheel_ratio_.CorrectLeft(raw)
-                                                                : wheel_ratio_.CorrectRight(raw));
+  double v = radius_scale_ * (sample.wheel == Wheel::kLeft ? wheel_ratio_.CorrectLeft(raw)
+                                                          : wheel_ratio_.CorrectRight(raw));
   // Per wheel: var = r^2 (sigma_g^2 + sigma_b^2), the filter's white noise and the bias's uncertainty.
   const double sb = StaticBiasStd(i).z(), sg = options_.gyro_noise_std_radps();
   w.speed_var_mps2 = wo.radius_m * wo.radius_m * (sg * sg + sb * sb);
+  if (saturated && fusion_.initialized()) {
+    // A saturated gyro reads full scale, not the wheel's rate: the distance comes from the fused
+    // speed (the calibrated speedometer) while it lasts, with its uncertainty.
+    const SpeedFusion::Output fused = fusion_.OutputAt(sample.t_ns);
+    v = fused.speed_mps;
+    w.speed_var_mps2 = fused.speed_std_mps * fused.speed_std_mps;
+  }
   if (dt <= options_.max_sample_gap_s) {
     w.pending_ds_m += 0.5 * (w.speed_mps + v) * dt;  // trapezoid over the sample period (lost samples widen it)
     w.pending_dt_s += dt;
@@ -207,7 +224,14 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
   const double wheel_yaw_rate = (wheels_[1].speed_mps - wheels_[0].speed_mps) / options_.track_m;
   if (n > 0.0) {
     mag /= n;
-    const double yaw_rate = std::copysign(mag, wheel_yaw_rate);
+    // A saturated wheel's speed is the speedometer's, the same on both sides: then the sign comes
+    // from the compass's yaw rate when it turns clearly, and is otherwise counted as noise.
+    double sign_from = wheel_yaw_rate, ambiguous_var = 0.0;
+    if (wheels_[0].saturated || wheels_[1].saturated) {
+      if (const auto cr = CompassYawRate(t_ns); cr && std::abs(*cr) > 0.02) sign_from = *cr;
+      else ambiguous_var = mag * mag;
+    }
+    const double yaw_rate = std::copysign(mag, sign_from);
     gyro_yaw_rate_ = yaw_rate;
     // The ratio learns only where the yaw rate's sign is beyond doubt: on a straight (the magnitude
     // at the noise floor) or in a turn clearly sharper than any radius mismatch could fake. Between
@@ -225,10 +249,26 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
     }
     const double sigma = options_.gyro_noise_std_radps() / std::sqrt(n) * dt;
     Eigen::Matrix2d Q = Qds;
-    Q(1, 1) = sigma * sigma;
+    Q(1, 1) = sigma * sigma + ambiguous_var * dt * dt;
     dead_reckoning_[2].StepUnicycle(ds, yaw_rate * dt, Q);
+    if (options_.localization_enabled && options_.heading == HeadingSource::kWheelGyro) {
+      // The graph takes distances at the configured radius: its scale variable is the radius scale.
+      const double k_s = 1.0 / radius_scale_;
+      const double v_var = 0.25 * (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2);
+      localizer_.AddStep(t_ns, ds * k_s, yaw_rate * dt,
+                         Eigen::Vector2d((Q(0, 0) + v_var * dt * dt) * k_s * k_s, Q(1, 1)).asDiagonal());
+    }
   } else {
     dead_reckoning_[2].Step(dl, dr);
+  }
+  if (options_.localization_enabled && (n == 0.0 || options_.heading != HeadingSource::kWheelGyro)) {
+    // Heading change from the wheel difference: [ds, dtheta] = A [ds_l, ds_r].
+    const double k_s = 1.0 / radius_scale_, b = options_.track_m;
+    const double sl = k * dl * k_s, sr = k * dr * k_s;
+    Eigen::Matrix2d A;
+    A << 0.5, 0.5, -1.0 / b, 1.0 / b;
+    const Eigen::Matrix2d Qw = A * Eigen::Vector2d(sl * sl, sr * sr).asDiagonal() * A.transpose();
+    localizer_.AddStep(t_ns, ds * k_s, (dr - dl) / b, Qw);
   }
   pose_t_ns_ = t_ns;
   for (auto& ws : wheels_) {
@@ -281,15 +321,19 @@ void OdometryEstimator::Add(const SpeedometerReading& reading) {
 }
 
 void OdometryEstimator::Add(const GnssFix& fix) {
-  if (!first_fix_ && fix.fix_type >= 2) {
-    if (auto f = LocalFrame::At(fix.lat_deg, fix.lon_deg)) {
-      first_fix_ = fix;  // the local frame's origin
-      frame_ = std::move(f).value();
-    }
+  if (!first_fix_ && fix.fix_type >= 2) first_fix_ = fix;
+  if (!options_.localization_enabled) return;
+  localizer_.AddGnss(fix);
+  // The GNSS hook of the speed fusion: the graph's wheel scale, once it is certain enough.
+  const Localizer::Calibration c = localizer_.calibration();
+  if (options_.radius_scale_from_gnss && c.valid && c.scale_std > 0.0 &&
+      c.scale_std <= options_.radius_scale_from_gnss_max_std) {
+    SetRadiusScale(c.scale, c.scale_std);
   }
 }
 
 void OdometryEstimator::Add(const HeadingMeasurement& heading) {
+  if (options_.localization_enabled) localizer_.AddHeading(heading);
   if (heading_) {
     const double dt = ToSeconds(heading.t_ns - heading_->t_ns);
     if (dt > 0.0 && dt < 0.5) {
@@ -347,7 +391,16 @@ WheelsEstimate OdometryEstimator::Wheels(TimeNs now_ns) const {
   return out;
 }
 
-PoseEstimate OdometryEstimator::Pose(TimeNs now_ns) const { return Pose(now_ns, options_.heading); }
+PoseEstimate OdometryEstimator::Pose(TimeNs now_ns) const {
+  PoseEstimate out = Pose(now_ns, options_.heading);
+  if (!options_.localization_enabled) return out;
+  const LocalizedPose l = localizer_.Pose(now_ns);
+  if (!l.valid) return out;  // before the first fix: the dead reckoning from the start point
+  out.t_ns = l.t_ns;
+  out.pose = l.pose;
+  out.covariance = l.covariance;
+  return out;
+}
 
 PoseEstimate OdometryEstimator::Pose(TimeNs now_ns, HeadingSource source) const {
   const DeadReckoning& dr = dead_reckoning_[static_cast<int>(source)];

@@ -24,6 +24,7 @@
 #include "common/expected.h"
 #include "estimator/dead_reckoning.h"
 #include "estimator/local_frame.h"
+#include "estimator/localizer.h"
 #include "estimator/measurements.h"
 #include "estimator/pseudo_measurement_bias_filter.h"
 #include "estimator/rate_kalman_filter.h"
@@ -125,6 +126,12 @@ class OdometryEstimator {
     double saturation_margin = 0.97;          // |omega| above this fraction of full scale counts as saturated
     SpeedFusion::Options fusion;
     WheelRatioEstimator::Options wheel_ratio;
+    // GNSS + compass localisation (localizer.h): off, Pose() is the dead reckoning.
+    bool localization_enabled = true;
+    Localizer::Options localization;
+    // Once the graph's wheel scale is this certain, it becomes the speed's radius scale.
+    double radius_scale_from_gnss_max_std = 0.005;
+    bool radius_scale_from_gnss = true;
     Status Check() const;
     double gyro_noise_std_radps() const;      // per sample: density * sqrt(rate / 2)
     RateKalmanFilter::Options RateFilterOptions() const;
@@ -149,8 +156,11 @@ class OdometryEstimator {
   void SetRadiusScale(double scale, double scale_std);
   uint64_t integration_gaps() const { return integration_gaps_; }
   const std::optional<GnssFix>& first_fix() const { return first_fix_; }
-  // The frame of Pose(): UTM about the first fix (local_frame.h), none before it.
-  const std::optional<LocalFrame>& frame() const { return frame_; }
+  // The frame of Pose(): UTM about the first fix (local_frame.h), none before it (or without the
+  // localisation: Pose() is then the dead reckoning from the start point).
+  const std::optional<LocalFrame>& frame() const { return localizer_.frame(); }
+  const Localizer& localizer() const { return localizer_; }
+  Localizer& mutable_localizer() { return localizer_; }  // the service's solver thread
   // The yaw rate seen by the wheel gyros' x/y axes (mean of the fresh wheels), if any.
   std::optional<double> wheel_gyro_yaw_rate_radps() const { return gyro_yaw_rate_; }
 
@@ -196,7 +206,7 @@ class OdometryEstimator {
   WheelRatioEstimator wheel_ratio_;
   double radius_scale_ = 1.0, radius_scale_std_ = 0.0;
   std::optional<GnssFix> first_fix_;
-  std::optional<LocalFrame> frame_;
+  Localizer localizer_;
   std::optional<double> gyro_yaw_rate_;
   uint64_t integration_gaps_ = 0;
 };

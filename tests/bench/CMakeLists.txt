@@ -15,3 +15,8 @@ target_compile_definitions(accuracy_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_S
 add_executable(speed_fusion_bench EXCLUDE_FROM_ALL speed_fusion_bench.cc)
 target_link_libraries(speed_fusion_bench PRIVATE rimodo_service)
 target_compile_definitions(speed_fusion_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Localisation against the simulator's truth (make bench-localization): prints tables, asserts nothing.
+add_executable(localization_bench EXCLUDE_FROM_ALL localization_bench.cc)
+target_link_libraries(localization_bench PRIVATE rimodo_service)
+target_compile_definitions(localization_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

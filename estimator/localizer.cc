@@ -1,0 +1,286 @@
+#include "estimator/localizer.h"
+
+#include <cassert>
+#include <cmath>
+#include <string>
+
+#include "estimator/dead_reckoning.h"
+
+namespace rimodo::estimator {
+
+Status Localizer::Options::Check() const {
+  if (Status s = graph.Check(); !s.ok()) return s;
+  if (Status s = odometry.Check(); !s.ok()) return s;
+  for (auto [v, name] : {std::pair{gnss_white_std_m, "localization.gnss_white_std_m"},
+                         {gate_chi2, "localization.gate_chi2"},
+                         {gate_max_prediction_s, "localization.gate_max_prediction_s"},
+                         {min_node_spacing_s, "localization.min_node_spacing_s"},
+                         {compass_std_floor_rad, "localization.compass_std_floor_rad"},
+                         {heading_max_age_s, "localization.heading_max_age_s"},
+                         {initial_yaw_std_rad, "localization.initial_yaw_std_rad"},
+                         {covariance_period_s, "localization.covariance_period_s"}}) {
+    if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
+  }
+  if (gate_reacquire_fixes < 1) return MakeError("localization.gate_reacquire_fixes: must be >= 1");
+  if (!std::isfinite(compass_declination_rad)) return MakeError("localization.compass_declination_deg: must be finite");
+  return Status::Ok();
+}
+
+Localizer::Localizer(const Options& options)
+    : options_(options), preintegrator_(options.odometry), graph_(options.graph) {
+  assert(options_.Check().ok());
+}
+
+namespace {
+// a (+) d with first-order covariance: J_a Sa J_a^T + J_d Sd J_d^T (d's translation scaled by s).
+void ComposeWithCovariance(Eigen::Vector3d* a, Eigen::Matrix3d* Sa, const Eigen::Vector3d& d_unscaled,
+                           const Eigen::Matrix3d& Sd, double s) {
+  const Eigen::Vector3d d(s * d_unscaled[0], s * d_unscaled[1], d_unscaled[2]);
+  const double c = std::cos((*a)[2]), sn = std::sin((*a)[2]);
+  Eigen::Matrix3d Ja = Eigen::Matrix3d::Identity();
+  Ja(0, 2) = -sn * d[0] - c * d[1];
+  Ja(1, 2) = c * d[0] - sn * d[1];
+  Eigen::Matrix3d Jd;
+  Jd << c * s, -sn * s, 0.0, sn * s, c * s, 0.0, 0.0, 0.0, 1.0;
+  Eigen::Vector3d out;
+  ComposePose(a->data(), d.data(), out.data());
+  *Sa = Ja * (*Sa) * Ja.transpose() + Jd * Sd * Jd.transpose();
+  *a = out;
+}
+}  // namespace
+
+LocalizedPose Localizer::Compose(const Solution& s, const OdometryIncrement* open) const {
+  LocalizedPose out;
+  out.pose = s.pose;
+  out.covariance = s.covariance;
+  out.t_ns = s.t_ns;
+  const double scale = s.calibration.scale;
+  for (auto it = increments_.upper_bound(s.id); it != increments_.end(); ++it) {
+    ComposeWithCovariance(&out.pose, &out.covariance, it->second.delta, it->second.covariance, scale);
+    out.t_ns = it->second.t1_ns;
+  }
+  if (open != nullptr && open->t1_ns >= out.t_ns) {
+    ComposeWithCovariance(&out.pose, &out.covariance, open->delta, open->covariance, scale);
+    out.t_ns = open->t1_ns;
+  }
+  out.valid = true;
+  return out;
+}
+
+std::optional<std::pair<double, double>> Localizer::HeadingFactorAt(TimeNs t_ns, double lat_deg, double lon_deg) const {
+  if (!options_.use_compass || !heading_ || !frame_) return std::nullopt;
+  if (std::abs(ToSeconds(t_ns - heading_->t_ns)) > options_.heading_max_age_s) return std::nullopt;
+  auto gamma = frame_->ConvergenceRad(lat_deg, lon_deg);
+  if (!gamma) return std::nullopt;
+  // The compass gives the heading from (magnetic, + declination =) true north as an ENU yaw;
+  // the frame's yaw is from grid east: yaw_grid = yaw_enu + gamma.
+  const double yaw_grid = WrapAngle(heading_->yaw_rad + options_.compass_declination_rad + *gamma);
+  return std::pair{yaw_grid, std::max(heading_->yaw_std_rad, options_.compass_std_floor_rad)};
+}
+
+void Localizer::AddHeading(const HeadingMeasurement& heading) {
+  if (!std::isfinite(heading.yaw_rad) || !std::isfinite(heading.yaw_std_rad)) return;
+  heading_ = heading;
+}
+
+void Localizer::AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen::Matrix2d& Q) {
+  if (!preintegrator_.started()) return;  // before the first node nothing is anchored
+  preintegrator_.Add(t_ns, ds_m, dtheta_rad, Q);
+  if (pending_fix_ && preintegrator_.t_ns() >= pending_fix_->first.t_ns) {
+    auto [fix, p] = *pending_fix_;
+    pending_fix_.reset();
+    ProcessFix(fix, p);
+  }
+}
+
+void Localizer::AddGnss(const GnssFix& fix) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++counters_.fixes;
+  }
+  auto bad = [&] {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++counters_.fixes_bad;
+  };
+  if (fix.fix_type < 2 || !std::isfinite(fix.lat_deg) || !std::isfinite(fix.lon_deg)) return bad();
+  if (!frame_) {
+    auto f = LocalFrame::At(fix.lat_deg, fix.lon_deg);
+    if (!f) return bad();
+    frame_ = std::move(f).value();
+  }
+  auto p = frame_->ToLocal(fix.lat_deg, fix.lon_deg);
+  if (!p) return bad();  // beyond the zone's extended range
+  if (pending_fix_) {
+    // The odometry never reached the pending fix's time (wheels lost): take it where it is.
+    auto [old, q] = *pending_fix_;
+    pending_fix_.reset();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++counters_.fixes_late;
+    }
+    ProcessFix(old, q);  // the cut clamps to the odometry's end
+  }
+  if (!preintegrator_.started() || fix.t_ns <= preintegrator_.t_ns()) {
+    ProcessFix(fix, *p);
+  } else {
+    pending_fix_ = std::pair{fix, *p};
+  }
+}
+
+void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
+  // The fix's white noise; its slow error is the graph's beta (the receiver's h_acc is the total:
+  // it sets the first node's prior, where beta and the position cannot be told apart).
+  const double white = options_.gnss_white_std_m;
+  const Eigen::Matrix2d R = Eigen::Vector2d(white * white, white * white).asDiagonal();
+  const double sigma = std::max(fix.h_acc_m, white);
+  Command cmd;
+  cmd.heading = HeadingFactorAt(fix.t_ns, fix.lat_deg, fix.lon_deg);
+  if (!last_node_t_ns_) {
+    // The first node: the fix with its accuracy, the compass's yaw if there is one.
+    cmd.kind = Command::kFirstNode;
+    cmd.id = next_id_++;
+    cmd.t_ns = fix.t_ns;
+    const double yaw = cmd.heading ? cmd.heading->first : 0.0;
+    const double yaw_std = cmd.heading ? std::hypot(cmd.heading->second, options_.graph.compass_bias_prior_std_rad)
+                                       : options_.initial_yaw_std_rad;
+    cmd.first_pose = Eigen::Vector3d(p_local.x(), p_local.y(), yaw);
+    cmd.first_covariance = Eigen::Vector3d(sigma * sigma, sigma * sigma, yaw_std * yaw_std).asDiagonal();
+    cmd.heading.reset();  // already in the prior
+    preintegrator_.Start(fix.t_ns);
+    last_node_t_ns_ = fix.t_ns;
+    std::lock_guard<std::mutex> lock(mutex_);
+    Solution s;
+    s.id = cmd.id;
+    s.t_ns = cmd.t_ns;
+    s.pose = cmd.first_pose;
+    s.covariance = cmd.first_covariance;
+    s.calibration.scale = options_.graph.scale_prior;
+    s.calibration.scale_std = options_.graph.scale_prior_std;
+    solution_ = s;
+    queue_.push_back(std::move(cmd));
+    ++counters_.fixes_used;
+    ++counters_.nodes;
+  } else {
+    if (ToSeconds(fix.t_ns - *last_node_t_ns_) < options_.min_node_spacing_s) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++counters_.fixes_decimated;
+      return;
+    }
+    if (fix.t_ns < preintegrator_.t_ns() - 5'000'000) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++counters_.fixes_late;  // stamped before the odometry's last step: placed inside it
+    }
+    cmd.kind = Command::kNode;
+    cmd.id = next_id_++;
+    cmd.odometry = preintegrator_.Cut(fix.t_ns);
+    cmd.t_ns = cmd.odometry.t1_ns;
+    last_node_t_ns_ = cmd.t_ns;
+    std::lock_guard<std::mutex> lock(mutex_);
+    increments_[cmd.id] = cmd.odometry;
+    // Prune what the solution has passed.
+    if (solution_) increments_.erase(increments_.begin(), increments_.upper_bound(solution_->id));
+    // The gate: the fix against the prediction at the node.
+    // Predicted fix: pose + beta (beta decays over the interval, its change is the process noise).
+    const LocalizedPose pred = Compose(*solution_, nullptr);
+    const double dt = ToSeconds(cmd.t_ns - solution_->t_ns);
+    const double phi = std::exp(-std::max(dt, 0.0) / options_.graph.gnss_bias_time_s);
+    const double q = options_.graph.gnss_bias_std_m * options_.graph.gnss_bias_std_m * (1.0 - phi * phi);
+    const Eigen::Vector2d nu = p_local - pred.pose.head<2>() - phi * solution_->gnss_bias;
+    const Eigen::Matrix2d S = pred.covariance.topLeftCorner<2, 2>() + R + q * Eigen::Matrix2d::Identity();
+    const double d2 = nu.dot(S.ldlt().solve(nu));
+    // Only a fresh solution predicts well enough to gate (batch mode never solves on the way: there
+    // the robust loss alone deals with outliers).
+    const bool can_gate = options_.graph.window_s > 0.0 && dt <= options_.gate_max_prediction_s;
+    if (can_gate && d2 > options_.gate_chi2 && consecutive_gated_ < options_.gate_reacquire_fixes) {
+      ++consecutive_gated_;
+      ++counters_.fixes_gated;
+    } else {
+      if (can_gate && d2 > options_.gate_chi2) ++counters_.fixes_reacquired;
+      consecutive_gated_ = 0;
+      cmd.gnss = std::pair{p_local, R};
+      ++counters_.fixes_used;
+    }
+    if (cmd.heading) ++counters_.headings_used;
+    queue_.push_back(std::move(cmd));
+    ++counters_.nodes;
+  }
+  if (options_.solve_inline) RunSolver();
+}
+
+bool Localizer::work_pending() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return !queue_.empty();
+}
+
+bool Localizer::RunSolver() {
+  std::vector<Command> work;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    work.swap(queue_);
+  }
+  if (work.empty()) return false;
+  for (const Command& c : work) {
+    if (c.kind == Command::kFirstNode) {
+      graph_.AddFirstNode(c.t_ns, c.id, c.first_pose, c.first_covariance);
+    } else {
+      if (graph_.empty()) continue;  // cannot happen: the first node is queued first
+      graph_.AddNode(c.id, c.odometry);
+    }
+    if (c.gnss) graph_.AddGnss(c.gnss->first, c.gnss->second);
+    if (c.heading) graph_.AddHeading(c.heading->first, c.heading->second);
+  }
+  const PoseGraph::Summary summary = graph_.Solve();
+  const PoseGraph::Node& newest = graph_.newest();
+  bool covariance_ok = true;
+  if (!last_covariance_t_ns_ || ToSeconds(newest.t_ns - *last_covariance_t_ns_) >= options_.covariance_period_s) {
+    if (auto m = graph_.NewestMarginals()) {
+      last_marginals_ = *m;
+      last_covariance_t_ns_ = newest.t_ns;
+    } else {
+      covariance_ok = false;
+    }
+  }
+  Solution s;
+  s.id = newest.id;
+  s.t_ns = newest.t_ns;
+  s.pose = Eigen::Vector3d(newest.pose[0], newest.pose[1], newest.pose[2]);
+  s.gnss_bias = Eigen::Vector2d(newest.gnss_bias[0], newest.gnss_bias[1]);
+  s.covariance = last_marginals_.pose_covariance;
+  s.calibration.scale = graph_.scale();
+  s.calibration.scale_std = last_marginals_.scale_std;
+  s.calibration.compass_bias_rad = graph_.compass_bias_rad();
+  s.calibration.compass_bias_std_rad = last_marginals_.compass_bias_std;
+  s.calibration.valid = last_covariance_t_ns_.has_value();
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++counters_.solves;
+  if (!summary.usable) ++counters_.solver_failures;
+  if (!covariance_ok) ++counters_.covariance_failures;
+  if (summary.usable) solution_ = s;
+  return true;
+}
+
+LocalizedPose Localizer::Pose(TimeNs now_ns) const {
+  std::optional<Solution> s;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    s = solution_;
+  }
+  if (!s) return LocalizedPose{now_ns};
+  const OdometryIncrement open = preintegrator_.Current();
+  std::lock_guard<std::mutex> lock(mutex_);  // increments_ is pruned under the lock
+  LocalizedPose p = Compose(*s, &open);
+  p.pose[2] = WrapAngle(p.pose[2]);
+  return p;
+}
+
+Localizer::Calibration Localizer::calibration() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return solution_ ? solution_->calibration : Calibration{};
+}
+
+LocalizerCounters Localizer::counters() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return counters_;
+}
+
+}  // namespace rimodo::estimator

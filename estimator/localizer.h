@@ -1,0 +1,143 @@
+// GNSS + compass + dead reckoning localisation: the front end of the factor graph (pose_graph.h).
+//
+// Front end (the measurement thread: AddStep / AddGnss / AddHeading / Pose):
+//   - the local frame is anchored at the first fix with fix_type >= 2 (local_frame.h);
+//   - a node per GNSS epoch (at most one per min_node_spacing_s); the odometry between nodes is
+//     preintegrated and split at the fix's time stamp (odometry_preintegrator.h, the paper's
+//     interpolation); a fix stamped ahead of the odometry waits for the step that spans it;
+//   - a chi-square gate on each fix against the prediction (the newest solution composed with the
+//     dead reckoning since, with both covariances): d^2 = nu^T (P_pred + R)^-1 nu > gate_chi2 (2 dof)
+//     rejects it (counted); after gate_reacquire_fixes consecutive rejections the fix is taken again
+//     (the prediction, not the GNSS, is then the one that is wrong);
+//   - the compass reading nearest the node (within heading_max_age_s) becomes a heading factor:
+//     z_grid = yaw_compass + declination + gamma (local_frame.h);
+//   - Pose(now): the newest solved pose composed with the dead reckoning since it (its nodes'
+//     increments and the open one), the translation scaled by the solved wheel scale s, the
+//     covariance propagated to first order through ComposePose's Jacobians.
+// Solver side (RunSolver): applies the front end's queued nodes and factors to the PoseGraph,
+// solves, computes the newest pose's marginal covariance (every covariance_period_s), and publishes
+// the solution. With solve_inline the front end calls it itself after each node (replay:
+// deterministic); otherwise the service calls it from its own thread. The two sides share only the
+// queue and the published solution, each under a short lock.
+#pragma once
+
+#include <Eigen/Core>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <vector>
+
+#include "common/expected.h"
+#include "estimator/local_frame.h"
+#include "estimator/measurements.h"
+#include "estimator/odometry_preintegrator.h"
+#include "estimator/pose_graph.h"
+
+namespace rimodo::estimator {
+
+struct LocalizedPose {
+  TimeNs t_ns = 0;
+  Eigen::Vector3d pose = Eigen::Vector3d::Zero();  // x_m east, y_m north (grid), yaw from grid east
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  bool valid = false;
+};
+
+struct LocalizerCounters {
+  uint64_t fixes = 0, fixes_used = 0, fixes_gated = 0, fixes_reacquired = 0, fixes_late = 0, fixes_decimated = 0;
+  uint64_t fixes_bad = 0;  // outside the frame's zone, or invalid
+  uint64_t headings_used = 0;
+  uint64_t nodes = 0, solves = 0, solver_failures = 0, covariance_failures = 0;
+};
+
+class Localizer {
+ public:
+  struct Options {
+    PoseGraph::Options graph;
+    OdometryPreintegrator::Options odometry;
+    double gnss_white_std_m = 0.5;          // the fix-to-fix noise; the slow part is the graph's beta
+    double gate_chi2 = 13.8;                // 2 dof, 99.9 %
+    int gate_reacquire_fixes = 50;          // 10 s at 5 Hz: longer than a multipath episode
+    double gate_max_prediction_s = 120.0;   // gate only on a solution at most this old (outages included)
+    double min_node_spacing_s = 0.1;
+    bool use_compass = true;
+    double compass_declination_rad = 0.0;
+    double compass_std_floor_rad = 0.5 * M_PI / 180.0;
+    double heading_max_age_s = 0.1;
+    double initial_yaw_std_rad = M_PI;      // without a compass at the first fix
+    double covariance_period_s = 1.0;
+    bool solve_inline = true;
+    Status Check() const;
+  };
+
+  explicit Localizer(const Options& options);
+
+  // Front end. A dead-reckoning step over (previous, t_ns] at the configured radius.
+  void AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen::Matrix2d& Q);
+  void AddGnss(const GnssFix& fix);
+  void AddHeading(const HeadingMeasurement& heading);
+  LocalizedPose Pose(TimeNs now_ns) const;
+  const std::optional<LocalFrame>& frame() const { return frame_; }
+  LocalizerCounters counters() const;
+
+  // Solver side: applies what the front end queued, solves, publishes. Returns false if nothing to do.
+  bool RunSolver();
+  bool work_pending() const;
+
+  // The newest solution's slow variables.
+  struct Calibration {
+    double scale = 1.0, scale_std = 0.0;
+    double compass_bias_rad = 0.0, compass_bias_std_rad = 0.0;
+    bool valid = false;
+  };
+  Calibration calibration() const;
+  // Solver-side view for benchmarks and batch output (call from the solver side only).
+  const PoseGraph& graph() const { return graph_; }
+
+ private:
+  struct Command {
+    enum Kind { kFirstNode, kNode } kind = kNode;
+    uint64_t id = 0;
+    TimeNs t_ns = 0;
+    OdometryIncrement odometry;
+    Eigen::Vector3d first_pose = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d first_covariance = Eigen::Matrix3d::Zero();
+    std::optional<std::pair<Eigen::Vector2d, Eigen::Matrix2d>> gnss;
+    std::optional<std::pair<double, double>> heading;  // yaw_grid, std
+  };
+  struct Solution {
+    uint64_t id = 0;
+    TimeNs t_ns = 0;
+    Eigen::Vector3d pose = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    Eigen::Vector2d gnss_bias = Eigen::Vector2d::Zero();
+    Calibration calibration;
+  };
+  void ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local);
+  std::optional<std::pair<double, double>> HeadingFactorAt(TimeNs t_ns, double lat_deg, double lon_deg) const;
+  // The solution composed with the increments since it up to node `upto` (inclusive), then `open`.
+  LocalizedPose Compose(const Solution& s, const OdometryIncrement* open) const;
+
+  Options options_;
+  // Front end.
+  std::optional<LocalFrame> frame_;
+  OdometryPreintegrator preintegrator_;
+  std::optional<std::pair<GnssFix, Eigen::Vector2d>> pending_fix_;
+  std::optional<TimeNs> last_node_t_ns_;
+  uint64_t next_id_ = 0;
+  std::map<uint64_t, OdometryIncrement> increments_;  // node id -> increment from the previous node
+  std::optional<HeadingMeasurement> heading_;
+  int consecutive_gated_ = 0;
+  // Shared.
+  mutable std::mutex mutex_;
+  std::vector<Command> queue_;
+  std::optional<Solution> solution_;
+  LocalizerCounters counters_;
+  // Solver side.
+  PoseGraph graph_;
+  std::optional<TimeNs> last_covariance_t_ns_;
+  Eigen::Matrix3d last_covariance_ = Eigen::Matrix3d::Identity();
+  PoseGraph::Marginals last_marginals_;
+};
+
+}  // namespace rimodo::estimator

@@ -1,0 +1,191 @@
+#include "estimator/localizer.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <random>
+#include <thread>
+
+#include "estimator/dead_reckoning.h"
+
+namespace rimodo::estimator {
+namespace {
+
+constexpr TimeNs kMs = 1'000'000;
+constexpr double kLat0 = 48.0, kLon0 = 11.0;
+
+// A seeded synthetic drive for the localizer: a car at v on a path of straights and turns, its
+// odometry at 100 Hz (distances scaled by 1 / true_scale, as a wrong configured radius does,
+// heading changes with white noise), GNSS fixes at 5 Hz with white noise, a biased compass at 5 Hz.
+struct Drive {
+  double v = 5.0, true_scale = 1.02, gnss_std = 2.0, compass_bias = 0.03, compass_std = 0.02;
+  double gyro_std = 0.001;     // per step (rad)
+  std::function<double(double)> yaw_rate = [](double t) { return std::fmod(t, 40.0) < 10.0 ? 0.15 : 0.0; };
+  std::function<Eigen::Vector2d(double, const Eigen::Vector2d&)> gnss_error = [](double, const Eigen::Vector2d& w) { return w; };
+  std::function<bool(double)> gnss_on = [](double) { return true; };
+  Eigen::Vector3d truth = Eigen::Vector3d(0.0, 0.0, 0.3);
+  std::vector<std::pair<TimeNs, Eigen::Vector3d>> truth_at;  // at every fix
+  LocalFrame frame = *LocalFrame::At(kLat0, kLon0);
+
+  void Run(Localizer& l, double until_s, const std::function<void(TimeNs, const Eigen::Vector3d&)>& each = nullptr) {
+    std::mt19937 rng(5);
+    std::normal_distribution<double> n(0.0, 1.0);
+    for (TimeNs t = 0; t <= static_cast<TimeNs>(until_s * 1e9); t += 10 * kMs) {
+      const double ts = ToSeconds(t);
+      if (t > 0) {
+        const double ds = v * 0.01, dth = yaw_rate(ts) * 0.01;
+        PropagateUnicycle(truth.data(), ds, dth, truth.data());
+        Eigen::Matrix2d Q = Eigen::Vector2d(1e-8, gyro_std * gyro_std).asDiagonal();
+        l.AddStep(t, ds / true_scale, dth + gyro_std * n(rng), Q);
+      }
+      if (t % (200 * kMs) == 0) {
+        if (gnss_on(ts)) {
+          const Eigen::Vector2d white(gnss_std * n(rng), gnss_std * n(rng));
+          const Eigen::Vector2d p = truth.head<2>() + gnss_error(ts, white);
+          const Eigen::Vector2d ll = *frame.ToGeodetic(p);
+          l.AddGnss(GnssFix{t + 2 * kMs, ll[0], ll[1], gnss_std, 3});
+          truth_at.push_back({t, truth});
+        }
+        // A compass heading, ENU from true north: grid yaw - gamma (~0 here near 9 E? no: zone 32, 11 E).
+        const double gamma = *frame.ConvergenceRad(kLat0, kLon0);
+        l.AddHeading(HeadingMeasurement{t + 1 * kMs, truth[2] - gamma + compass_bias + compass_std * n(rng), compass_std});
+      }
+      if (each) each(t, truth);
+    }
+  }
+};
+
+Localizer::Options WhiteGnss(double std_m) {
+  Localizer::Options o;
+  o.gnss_white_std_m = std_m;  // the synthetic receiver's noise is all white
+  return o;
+}
+
+TEST(Localizer, FindsTheWheelScaleTheCompassBiasAndThePoseFromGnssAndOdometry) {
+  Drive d;
+  Localizer l(WhiteGnss(d.gnss_std));
+  double sq = 0;
+  int n = 0;
+  d.Run(l, 300.0, [&](TimeNs t, const Eigen::Vector3d& truth) {
+    if (ToSeconds(t) < 60.0 || t % (100 * kMs) != 0) return;
+    const LocalizedPose p = l.Pose(t);
+    ASSERT_TRUE(p.valid);
+    sq += (p.pose.head<2>() - truth.head<2>()).squaredNorm();
+    ++n;
+  });
+  const auto c = l.calibration();
+  EXPECT_NEAR(c.scale, d.true_scale, 3 * c.scale_std + 1e-3);
+  EXPECT_LT(c.scale_std, 0.01);
+  EXPECT_NEAR(c.compass_bias_rad, d.compass_bias, 0.01);  // the factor is theta + b = z
+  EXPECT_LT(std::sqrt(sq / n), 0.8);                         // white 2 m GNSS averaged by the odometry
+  EXPECT_EQ(l.counters().fixes_gated, 0u);
+}
+
+TEST(Localizer, LetsA30MetreMultipathJumpMoveTheEstimateByLessThanAMetre) {
+  Drive clean_drive, jump_drive;
+  jump_drive.gnss_error = [](double t, const Eigen::Vector2d& w) {
+    return t >= 100.0 && t < 105.0 ? Eigen::Vector2d(w + Eigen::Vector2d(30.0, 0.0)) : w;
+  };
+  Localizer clean(WhiteGnss(2.0)), jump(WhiteGnss(2.0));
+  std::vector<Eigen::Vector2d> a, b;
+  clean_drive.Run(clean, 140.0, [&](TimeNs t, const Eigen::Vector3d&) {
+    if (t % (100 * kMs) == 0) a.push_back(clean.Pose(t).pose.head<2>());
+  });
+  jump_drive.Run(jump, 140.0, [&](TimeNs t, const Eigen::Vector3d&) {
+    if (t % (100 * kMs) == 0) b.push_back(jump.Pose(t).pose.head<2>());
+  });
+  ASSERT_EQ(a.size(), b.size());
+  double moved = 0;
+  for (size_t i = 0; i < a.size(); ++i) moved = std::max(moved, (a[i] - b[i]).norm());
+  EXPECT_LT(moved, 1.0);
+  EXPECT_GE(jump.counters().fixes_gated, clean.counters().fixes_gated + 20);  // most of the 25 jumped fixes
+}
+
+TEST(Localizer, DuringAMinuteWithoutGnssDriftsNoFasterThanItsDeadReckoning) {
+  Drive d;
+  d.gyro_std = 1e-4;  // a good heading: over 60 s its random walk costs ~1 m
+  d.gnss_on = [](double t) { return t < 100.0 || t >= 160.0; };
+  Localizer l(WhiteGnss(2.0));
+  double err_at_start = 0, worst = 0;
+  d.Run(l, 170.0, [&](TimeNs t, const Eigen::Vector3d& truth) {
+    if (t % (100 * kMs) != 0) return;
+    const double e = (l.Pose(t).pose.head<2>() - truth.head<2>()).norm();
+    if (t == 100'000 * kMs) err_at_start = e;
+    if (t > 100'000 * kMs && t < 160'000 * kMs) worst = std::max(worst, e);
+  });
+  // 60 s at 5 m/s: 300 m on dead reckoning with the scale and heading the graph found.
+  EXPECT_LT(worst - err_at_start, 0.01 * 300.0);
+}
+
+TEST(Localizer, KeepsItsWindowBoundedHoweverLongTheDrive) {
+  Drive d;
+  Localizer l(WhiteGnss(2.0));
+  size_t at_60 = 0;
+  d.Run(l, 200.0, [&](TimeNs t, const Eigen::Vector3d&) {
+    if (t == 60'000 * kMs) at_60 = l.graph().residual_blocks();
+  });
+  // 20 s at 5 Hz: ~100 nodes, whatever the length.
+  EXPECT_LE(l.graph().size(), 102u);
+  EXPECT_GE(l.graph().size(), 95u);
+  EXPECT_LE(l.graph().residual_blocks(), at_60 + 5);
+  EXPECT_GT(l.graph().marginalised_total(), 800u);
+}
+
+TEST(Localizer, AgreesWithTheBatchSolutionAtTheNewestPose) {
+  Drive d1, d2;
+  Localizer fixed(WhiteGnss(2.0));
+  Localizer::Options bo = WhiteGnss(2.0);
+  bo.graph.window_s = 0.0;
+  bo.solve_inline = false;
+  Localizer batch(bo);
+  d1.Run(fixed, 120.0);
+  d2.Run(batch, 120.0);
+  batch.RunSolver();
+  const Eigen::Vector3d a = fixed.graph().newest().pose[0] * Eigen::Vector3d::UnitX() +
+                            fixed.graph().newest().pose[1] * Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d b = batch.graph().newest().pose[0] * Eigen::Vector3d::UnitX() +
+                            batch.graph().newest().pose[1] * Eigen::Vector3d::UnitY();
+  EXPECT_LT((a - b).norm(), 0.3);  // the marginal priors carry what left the window
+  EXPECT_EQ(batch.graph().size(), batch.counters().nodes);
+}
+
+TEST(Localizer, SolvesOnAnotherThreadWhileTheFrontEndGoesOn) {
+  Localizer::Options o = WhiteGnss(2.0);
+  o.solve_inline = false;
+  Localizer l(o);
+  Drive d;
+  std::atomic<bool> stop{false};
+  std::thread solver([&] {
+    while (!stop) {
+      if (!l.RunSolver()) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  });
+  d.Run(l, 60.0, [&](TimeNs t, const Eigen::Vector3d&) { (void)l.Pose(t); });
+  stop = true;
+  solver.join();
+  while (l.RunSolver()) {
+  }
+  const auto p = l.Pose(60'000 * kMs);
+  EXPECT_TRUE(p.valid);
+  EXPECT_LT((p.pose.head<2>() - d.truth.head<2>()).norm(), 2.0);
+  EXPECT_GE(l.counters().solves, 1u);
+  EXPECT_EQ(l.graph().newest().id + 1, l.counters().nodes);  // every queued node reached the graph
+}
+
+TEST(Localizer, StartsItsFrameAtTheFirstFixAndIgnoresFixesWithoutAPosition) {
+  Localizer l({});
+  l.AddGnss(GnssFix{0, 48.0, 11.0, 3.0, 0});  // no fix
+  EXPECT_FALSE(l.frame());
+  l.AddGnss(GnssFix{1, NAN, 11.0, 3.0, 3});
+  EXPECT_FALSE(l.frame());
+  l.AddGnss(GnssFix{2, 48.0, 11.0, 3.0, 3});
+  ASSERT_TRUE(l.frame());
+  EXPECT_EQ(l.frame()->ZoneName(), "32n");
+  EXPECT_EQ(l.counters().fixes_bad, 2u);
+  EXPECT_NEAR(l.Pose(2).pose.head<2>().norm(), 0.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace rimodo::estimator

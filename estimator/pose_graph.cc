@@ -1,0 +1,257 @@
+#include "estimator/pose_graph.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "estimator/pose_graph_factors.h"
+
+namespace rimodo::estimator {
+
+Status PoseGraph::Options::Check() const {
+  for (auto [v, name] : {std::pair{gnss_loss_scale, "localization.gnss_loss_scale"},
+                         {heading_loss_scale, "localization.heading_loss_scale"},
+                         {scale_prior, "localization.scale_prior"},
+                         {scale_prior_std, "localization.scale_prior_std"},
+                         {compass_bias_prior_std_rad, "localization.compass_bias_prior_std_rad"},
+                         {gnss_bias_std_m, "localization.gnss_bias_std_m"},
+                         {gnss_bias_time_s, "localization.gnss_bias_time_s"},
+                         {function_tolerance, "localization.function_tolerance"}}) {
+    if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
+  }
+  for (auto [v, name] : {std::pair{scale_walk_per_sqrt_s, "localization.scale_walk_per_sqrt_s"},
+                         {compass_bias_walk_per_sqrt_s, "localization.compass_bias_walk_per_sqrt_s"}}) {
+    if (!(v >= 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be >= 0, got " + std::to_string(v));
+  }
+  if (!std::isfinite(window_s)) return MakeError("localization.window_s: must be finite (<= 0 for batch)");
+  if (batch_max_iterations < 1) return MakeError("localization.batch_max_iterations: must be >= 1");
+  if (max_iterations < 1) return MakeError("localization.max_iterations: must be >= 1, got " + std::to_string(max_iterations));
+  return Status::Ok();
+}
+
+namespace {
+ceres::Problem::Options ProblemOptions() {
+  ceres::Problem::Options o;
+  o.enable_fast_removal = true;  // marginalisation removes the oldest node every update
+  o.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // two shared losses, owned here
+  return o;
+}
+}  // namespace
+
+PoseGraph::PoseGraph(const Options& options)
+    : options_(options), problem_(std::make_unique<ceres::Problem>(ProblemOptions())) {
+  assert(options_.Check().ok());
+  scale_ = options_.scale_prior;
+  gnss_loss_.reset(Loss(options_.gnss_loss, options_.gnss_loss_scale));
+  heading_loss_.reset(Loss(options_.heading_loss, options_.heading_loss_scale));
+}
+
+ceres::LossFunction* PoseGraph::Loss(RobustLoss kind, double scale) {
+  switch (kind) {
+    case RobustLoss::kNone: return nullptr;
+    case RobustLoss::kHuber: return new ceres::HuberLoss(scale);
+    case RobustLoss::kCauchy: return new ceres::CauchyLoss(scale);
+  }
+  return nullptr;
+}
+
+void PoseGraph::AddFirstNode(TimeNs t_ns, uint64_t id, const Eigen::Vector3d& pose, const Eigen::Matrix3d& covariance) {
+  assert(nodes_.empty());
+  auto n = std::make_unique<Node>();
+  n->t_ns = t_ns;
+  n->id = id;
+  for (int i = 0; i < 3; ++i) n->pose[i] = pose[i];
+  problem_->AddParameterBlock(n->pose, 3);
+  problem_->AddParameterBlock(n->gnss_bias, 2);
+  problem_->AddParameterBlock(&scale_, 1);
+  problem_->AddParameterBlock(&compass_bias_, 1);
+  // The prior on [p_0, beta_0, s, b]: a LinearPrior like the marginal priors that replace it.
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(7, 7);
+  H.topLeftCorner<3, 3>() = covariance.inverse();
+  H(3, 3) = H(4, 4) = 1.0 / (options_.gnss_bias_std_m * options_.gnss_bias_std_m);
+  H(5, 5) = 1.0 / (options_.scale_prior_std * options_.scale_prior_std);
+  H(6, 6) = 1.0 / (options_.compass_bias_prior_std_rad * options_.compass_bias_prior_std_rad);
+  Eigen::VectorXd x0(7);
+  x0 << pose[0], pose[1], pose[2], 0.0, 0.0, options_.scale_prior, 0.0;
+  problem_->AddResidualBlock(
+      new LinearPrior({3, 2, 1, 1}, x0, {false, false, true, false, false, false, false}, H, Eigen::VectorXd::Zero(7)),
+      nullptr, n->pose, n->gnss_bias, &scale_, &compass_bias_);
+  nodes_.push_back(std::move(n));
+}
+
+void PoseGraph::AddNode(uint64_t id, const OdometryIncrement& odometry) {
+  assert(!nodes_.empty());
+  const Node& prev = *nodes_.back();
+  auto n = std::make_unique<Node>();
+  n->t_ns = odometry.t1_ns;
+  n->id = id;
+  const double d[3] = {scale_ * odometry.delta[0], scale_ * odometry.delta[1], odometry.delta[2]};
+  ComposePose(prev.pose, d, n->pose);
+  const double dt = ToSeconds(odometry.t1_ns - prev.t_ns);
+  const double phi = std::exp(-std::max(dt, 0.0) / options_.gnss_bias_time_s);
+  n->gnss_bias[0] = phi * prev.gnss_bias[0];
+  n->gnss_bias[1] = phi * prev.gnss_bias[1];
+  problem_->AddParameterBlock(n->pose, 3);
+  problem_->AddParameterBlock(n->gnss_bias, 2);
+  problem_->AddResidualBlock(OdometryFactor::Create(odometry.delta, odometry.covariance), nullptr,
+                             const_cast<double*>(prev.pose), n->pose, &scale_);
+  problem_->AddResidualBlock(GnssBiasFactor::Create(std::max(dt, 0.0), options_.gnss_bias_std_m, options_.gnss_bias_time_s),
+                             nullptr, const_cast<double*>(prev.gnss_bias), n->gnss_bias);
+  nodes_.push_back(std::move(n));
+}
+
+void PoseGraph::AddGnss(const Eigen::Vector2d& p_local_m, const Eigen::Matrix2d& covariance) {
+  assert(!nodes_.empty());
+  problem_->AddResidualBlock(GnssFactor::Create(p_local_m, covariance), gnss_loss_.get(), nodes_.back()->pose,
+                             nodes_.back()->gnss_bias);
+}
+
+void PoseGraph::AddHeading(double yaw_grid_rad, double std_rad) {
+  assert(!nodes_.empty() && std_rad > 0.0);
+  problem_->AddResidualBlock(HeadingFactor::Create(yaw_grid_rad, std_rad), heading_loss_.get(), nodes_.back()->pose,
+                             &compass_bias_);
+}
+
+void PoseGraph::MarginaliseOldest() {
+  assert(nodes_.size() >= 2);
+  Node& m = *nodes_.front();
+  // The factors on the oldest node (its pose and its GNSS bias), each once.
+  std::vector<ceres::ResidualBlockId> blocks, more;
+  problem_->GetResidualBlocksForParameterBlock(m.pose, &blocks);
+  problem_->GetResidualBlocksForParameterBlock(m.gnss_bias, &more);
+  for (auto rb : more) {
+    if (std::find(blocks.begin(), blocks.end(), rb) == blocks.end()) blocks.push_back(rb);
+  }
+  // The variables involved, the oldest node's first (5 dims, eliminated): their offsets in H.
+  std::vector<double*> vars{m.pose, m.gnss_bias};
+  std::map<double*, int> offset{{m.pose, 0}, {m.gnss_bias, 3}};
+  int dim = 5;
+  for (auto rb : blocks) {
+    std::vector<double*> ps;
+    problem_->GetParameterBlocksForResidualBlock(rb, &ps);
+    for (double* p : ps) {
+      if (offset.count(p)) continue;
+      offset[p] = dim;
+      dim += problem_->ParameterBlockSize(p);
+      vars.push_back(p);
+    }
+  }
+  // Linearise at the current estimate, robust weights included: H = sum J^T J, g = sum J^T r.
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(dim);
+  for (auto rb : blocks) {
+    std::vector<double*> ps;
+    problem_->GetParameterBlocksForResidualBlock(rb, &ps);
+    const int nr = problem_->GetCostFunctionForResidualBlock(rb)->num_residuals();
+    Eigen::VectorXd r(nr);
+    std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(ps.size());
+    std::vector<double*> jp(ps.size());
+    for (size_t k = 0; k < ps.size(); ++k) {
+      J[k].resize(nr, problem_->ParameterBlockSize(ps[k]));
+      jp[k] = J[k].data();
+    }
+    double cost = 0.0;
+    problem_->EvaluateResidualBlock(rb, /*apply_loss_function=*/true, &cost, r.data(), jp.data());
+    for (size_t a = 0; a < ps.size(); ++a) {
+      const int oa = offset[ps[a]], na = static_cast<int>(J[a].cols());
+      g.segment(oa, na) += J[a].transpose() * r;
+      for (size_t b = 0; b < ps.size(); ++b) {
+        const int ob = offset[ps[b]], nb = static_cast<int>(J[b].cols());
+        H.block(oa, ob, na, nb) += J[a].transpose() * J[b];
+      }
+    }
+  }
+  // Schur complement: eliminate the oldest node (the first 5 rows).
+  constexpr int kM = 5;
+  const int nr = dim - kM;
+  const Eigen::Matrix<double, kM, kM> Hmm = H.topLeftCorner<kM, kM>() + 1e-9 * Eigen::Matrix<double, kM, kM>::Identity();
+  const Eigen::MatrixXd Hrm = H.bottomLeftCorner(nr, kM);
+  const Eigen::Matrix<double, kM, kM> Hmm_inv = Hmm.inverse();
+  Eigen::MatrixXd Hs = H.bottomRightCorner(nr, nr) - Hrm * Hmm_inv * Hrm.transpose();
+  Eigen::VectorXd gs = g.tail(nr) - Hrm * Hmm_inv * g.head<kM>();
+  // The slow variables' random walk over the interval: Sigma* += Q dt (mean unchanged).
+  const double dt = ToSeconds(nodes_[1]->t_ns - m.t_ns);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(nr);
+  if (offset.count(&scale_)) q[offset[&scale_] - kM] = options_.scale_walk_per_sqrt_s * options_.scale_walk_per_sqrt_s * dt;
+  if (offset.count(&compass_bias_)) {
+    q[offset[&compass_bias_] - kM] = options_.compass_bias_walk_per_sqrt_s * options_.compass_bias_walk_per_sqrt_s * dt;
+  }
+  if (q.squaredNorm() > 0.0) {
+    Eigen::LDLT<Eigen::MatrixXd> ldlt(Hs);
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+      const Eigen::VectorXd mu = -ldlt.solve(gs);  // the prior's mean offset
+      Eigen::MatrixXd sigma = ldlt.solve(Eigen::MatrixXd::Identity(nr, nr));
+      sigma.diagonal() += q;
+      Hs = sigma.inverse();
+      gs = -Hs * mu;
+    }
+  }
+  std::vector<int> sizes;
+  std::vector<bool> is_angle;
+  Eigen::VectorXd x0(nr);
+  std::vector<double*> rest(vars.begin() + 2, vars.end());
+  for (double* p : rest) {
+    const int n = problem_->ParameterBlockSize(p), o = offset[p] - kM;
+    sizes.push_back(n);
+    for (int i = 0; i < n; ++i) {
+      x0[o + i] = p[i];
+      is_angle.push_back(n == 3 && i == 2);  // a pose's theta
+    }
+  }
+  problem_->RemoveParameterBlock(m.pose);  // and every residual on it, the old prior included
+  problem_->RemoveParameterBlock(m.gnss_bias);
+  problem_->AddResidualBlock(new LinearPrior(sizes, x0, is_angle, Hs, gs), nullptr, rest);
+  nodes_.pop_front();
+  ++marginalised_total_;
+}
+
+PoseGraph::Summary PoseGraph::Solve() {
+  Summary out;
+  if (nodes_.empty()) return out;
+  if (options_.window_s > 0.0) {
+    const TimeNs horizon = nodes_.back()->t_ns - static_cast<TimeNs>(options_.window_s * 1e9);
+    while (nodes_.size() >= 2 && nodes_.front()->t_ns < horizon) {
+      MarginaliseOldest();
+      ++out.marginalised;
+    }
+  }
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  so.max_num_iterations = options_.window_s > 0.0 ? options_.max_iterations : options_.batch_max_iterations;
+  so.function_tolerance = options_.function_tolerance;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, problem_.get(), &summary);
+  out.iterations = static_cast<int>(summary.iterations.size());
+  out.usable = summary.IsSolutionUsable();
+  out.final_cost = summary.final_cost;
+  return out;
+}
+
+Expected<PoseGraph::Marginals> PoseGraph::NewestMarginals() {
+  if (nodes_.empty()) return MakeError("pose graph: empty");
+  ceres::Covariance::Options co;
+  co.num_threads = 1;
+  co.apply_loss_function = true;
+  ceres::Covariance cov(co);
+  double* p = nodes_.back()->pose;
+  std::vector<std::pair<const double*, const double*>> blocks{{p, p}, {&scale_, &scale_}, {&compass_bias_, &compass_bias_}};
+  if (!cov.Compute(blocks, problem_.get())) return MakeError("pose graph: covariance is rank deficient");
+  Marginals m;
+  double c[9];
+  cov.GetCovarianceBlock(p, p, c);
+  m.pose_covariance = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(c);
+  double v;
+  cov.GetCovarianceBlock(&scale_, &scale_, &v);
+  m.scale_std = std::sqrt(std::max(0.0, v));
+  cov.GetCovarianceBlock(&compass_bias_, &compass_bias_, &v);
+  m.compass_bias_std = std::sqrt(std::max(0.0, v));
+  return m;
+}
+
+}  // namespace rimodo::estimator

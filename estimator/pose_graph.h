@@ -1,0 +1,111 @@
+// Section IV of the paper: a factor graph of planar poses at the GNSS time stamps, odometry
+// between-factors and GNSS position factors, solved by Ceres (Levenberg-Marquardt on a sparse
+// Cholesky factorisation). Beyond the paper: compass heading factors with a compass-bias variable,
+// a wheel-scale variable, robust losses, and a fixed-lag mode. The residuals are in
+// pose_graph_factors.h.
+//
+// Two modes, one class:
+//   batch (window_s <= 0): every node stays; Solve() once at the end gives the smoothed drive.
+//   fixed lag (window_s > 0, default 20 s): before each Solve(), nodes older than the newest minus
+//     window_s are marginalised: the factors that touch the oldest node are linearised at the
+//     current estimate (robust weights applied) into H dx = -g over [oldest, its neighbours], the
+//     oldest is eliminated by the Schur complement
+//         H* = H_rr - H_rm H_mm^-1 H_mr,   g* = g_r - H_rm H_mm^-1 g_m,
+//     and the result becomes a linear prior (LinearPrior) on the neighbours: the next pose, s and b.
+//     The slow variables' random walk is added to that prior's covariance over the marginalised
+//     interval (Sigma* += diag(q_s, q_b) dt), so s and b can drift. Memory and time per update are
+//     bounded by the window, however long the drive.
+// Not thread-safe: one thread owns a PoseGraph (Localizer runs it on the solver side).
+#pragma once
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Core>
+#include <deque>
+#include <memory>
+#include <optional>
+
+#include "common/expected.h"
+#include "estimator/measurements.h"
+#include "estimator/odometry_preintegrator.h"
+
+namespace rimodo::estimator {
+
+enum class RobustLoss { kNone, kHuber, kCauchy };
+
+class PoseGraph {
+ public:
+  struct Options {
+    double window_s = 20.0;                // <= 0: batch
+    RobustLoss gnss_loss = RobustLoss::kCauchy;
+    double gnss_loss_scale = 2.0;          // in sigmas: beyond it a fix's pull flattens
+    RobustLoss heading_loss = RobustLoss::kHuber;
+    double heading_loss_scale = 2.0;
+    double scale_prior = 1.0;
+    double scale_prior_std = 0.03;         // rolling radius vs configured: a few %
+    double scale_walk_per_sqrt_s = 1e-5;   // tyre pressure, temperature, wear
+    double compass_bias_prior_std_rad = 0.1;
+    double compass_bias_walk_per_sqrt_s = 1e-4;
+    double gnss_bias_std_m = 3.0;          // the receiver's slow error (sigma of the Gauss-Markov part)
+    double gnss_bias_time_s = 60.0;        // its correlation time
+    int max_iterations = 10;               // per fixed-lag update (warm-started)
+    int batch_max_iterations = 200;        // the batch solve starts from dead reckoning
+    double function_tolerance = 1e-6;
+    Status Check() const;
+  };
+  struct Node {
+    TimeNs t_ns = 0;
+    double pose[3] = {0.0, 0.0, 0.0};
+    double gnss_bias[2] = {0.0, 0.0};
+    uint64_t id = 0;
+  };
+  struct Summary {
+    int iterations = 0;
+    bool usable = false;
+    size_t marginalised = 0;
+    double final_cost = 0.0;
+  };
+
+  explicit PoseGraph(const Options& options);
+  PoseGraph(const PoseGraph&) = delete;
+  PoseGraph& operator=(const PoseGraph&) = delete;
+
+  // The first node, with a prior on it (and on s and b).
+  void AddFirstNode(TimeNs t_ns, uint64_t id, const Eigen::Vector3d& pose, const Eigen::Matrix3d& covariance);
+  // A node at the increment's end, initialised by composing the newest node with it.
+  void AddNode(uint64_t id, const OdometryIncrement& odometry);
+  // Factors on the newest node.
+  void AddGnss(const Eigen::Vector2d& p_local_m, const Eigen::Matrix2d& covariance);
+  void AddHeading(double yaw_grid_rad, double std_rad);
+
+  // Marginalises what left the window, then solves.
+  Summary Solve();
+  // Marginal covariance of the newest pose, and the std of s and b (Ceres's Covariance).
+  struct Marginals {
+    Eigen::Matrix3d pose_covariance = Eigen::Matrix3d::Zero();
+    double scale_std = 0.0, compass_bias_std = 0.0;
+  };
+  Expected<Marginals> NewestMarginals();
+
+  bool empty() const { return nodes_.empty(); }
+  size_t size() const { return nodes_.size(); }
+  const Node& newest() const { return *nodes_.back(); }
+  const Node& node(size_t i) const { return *nodes_[i]; }
+  double scale() const { return scale_; }
+  double compass_bias_rad() const { return compass_bias_; }
+  size_t residual_blocks() const { return static_cast<size_t>(problem_->NumResidualBlocks()); }
+  uint64_t marginalised_total() const { return marginalised_total_; }
+
+ private:
+  void MarginaliseOldest();
+  ceres::LossFunction* Loss(RobustLoss kind, double scale);
+
+  Options options_;
+  std::unique_ptr<ceres::Problem> problem_;
+  std::deque<std::unique_ptr<Node>> nodes_;
+  double scale_ = 1.0, compass_bias_ = 0.0;
+  std::unique_ptr<ceres::LossFunction> gnss_loss_, heading_loss_;
+  uint64_t marginalised_total_ = 0;
+};
+
+}  // namespace rimodo::estimator

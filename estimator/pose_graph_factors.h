@@ -1,0 +1,189 @@
+// The factor graph's residuals (Ceres cost functors), each whitened by its measurement's
+// information so that the solver's cost is 1/2 sum |r|^2.
+//
+// Variables: planar poses p_i = [x_m, y_m, theta_rad] in the local frame (local_frame.h, yaw from
+// grid east, kept unwrapped), the wheel scale s (true over configured rolling radius, the hook of
+// the speed fusion) and the compass bias b_rad; s and b are one variable each per window, slowly
+// varying through the random walk the fixed-lag smoother adds when it marginalises.
+//
+//   odometry (between) factor, dead reckoning from p_i to p_j: delta = [dx, dy, dtheta] in p_i's
+//     frame at configured radius, so the true path is [s dx, s dy, dtheta] (a radius error scales
+//     distances, not the wheel gyros' heading change):
+//       r = L_odo ( (p_i (+) [s dx, s dy, dtheta]) (-) p_j ),  expressed in p_i's frame
+//     with (+) ComposePose (dead_reckoning.h), the same kinematics the dead reckoning integrates.
+//   GNSS position factor: r = L_gnss (p_i[x, y] + beta_i - z), under a robust loss (Cauchy or
+//     Huber), L_gnss from the receiver's white noise; beta_i is the GNSS error's slow part (a
+//     per-node 2-D variable, Gauss-Markov between nodes: GnssBiasFactor). Real receivers' errors are
+//     correlated over tens of seconds: taken as white, 5 Hz fixes would be believed 20 times too
+//     much, bend the path to the error's wander and fit a wrong wheel scale.
+//   compass heading factor: r = wrap(p_i[theta] + b - z_grid) / sigma, z_grid = compass (true
+//     north, declination applied) turned to the grid (local_frame.h).
+//   prior: the first pose, s and b, and later the marginal prior of everything marginalised:
+//       r = J (x - x0) + e,  J^T J = H, J^T e = g  (a linear factor, analytic Jacobian).
+#pragma once
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <vector>
+
+#include "estimator/dead_reckoning.h"
+
+namespace rimodo::estimator {
+
+// Wraps an angle to (-pi, pi] for doubles and Jets alike.
+template <typename T>
+T WrapAngleT(const T& a) {
+  using std::atan2;
+  using std::cos;
+  using std::sin;
+  return atan2(sin(a), cos(a));
+}
+
+// Square root information: L with L^T L = inverse(covariance).
+template <int N>
+Eigen::Matrix<double, N, N> SqrtInformation(const Eigen::Matrix<double, N, N>& covariance) {
+  const Eigen::Matrix<double, N, N> info = covariance.inverse();
+  return Eigen::LLT<Eigen::Matrix<double, N, N>>(info).matrixU();
+}
+
+struct OdometryFactor {
+  OdometryFactor(const Eigen::Vector3d& delta, const Eigen::Matrix3d& covariance)
+      : delta_(delta), sqrt_info_(SqrtInformation<3>(covariance)) {}
+
+  template <typename T>
+  bool operator()(const T* p_i, const T* p_j, const T* scale, T* residual) const {
+    using std::cos;
+    using std::sin;
+    const T d[3] = {scale[0] * T(delta_[0]), scale[0] * T(delta_[1]), T(delta_[2])};
+    T pred[3];
+    ComposePose(p_i, d, pred);  // the dead reckoning's kinematics
+    // The error pred (-) p_j in p_i's frame (the frame the increment's covariance is in).
+    const T c = cos(p_i[2]), s = sin(p_i[2]);
+    const T ex = pred[0] - p_j[0], ey = pred[1] - p_j[1];
+    const T e[3] = {c * ex + s * ey, -s * ex + c * ey, WrapAngleT(pred[2] - p_j[2])};
+    for (int r = 0; r < 3; ++r) {
+      residual[r] = T(sqrt_info_(r, 0)) * e[0] + T(sqrt_info_(r, 1)) * e[1] + T(sqrt_info_(r, 2)) * e[2];
+    }
+    return true;
+  }
+  static ceres::CostFunction* Create(const Eigen::Vector3d& delta, const Eigen::Matrix3d& covariance) {
+    return new ceres::AutoDiffCostFunction<OdometryFactor, 3, 3, 3, 1>(new OdometryFactor(delta, covariance));
+  }
+
+  Eigen::Vector3d delta_;
+  Eigen::Matrix3d sqrt_info_;
+};
+
+struct GnssFactor {
+  GnssFactor(const Eigen::Vector2d& z_m, const Eigen::Matrix2d& covariance)
+      : z_(z_m), sqrt_info_(SqrtInformation<2>(covariance)) {}
+  template <typename T>
+  bool operator()(const T* p, const T* bias, T* residual) const {
+    const T ex = p[0] + bias[0] - T(z_[0]), ey = p[1] + bias[1] - T(z_[1]);
+    residual[0] = T(sqrt_info_(0, 0)) * ex + T(sqrt_info_(0, 1)) * ey;
+    residual[1] = T(sqrt_info_(1, 0)) * ex + T(sqrt_info_(1, 1)) * ey;
+    return true;
+  }
+  static ceres::CostFunction* Create(const Eigen::Vector2d& z_m, const Eigen::Matrix2d& covariance) {
+    return new ceres::AutoDiffCostFunction<GnssFactor, 2, 3, 2>(new GnssFactor(z_m, covariance));
+  }
+  Eigen::Vector2d z_;
+  Eigen::Matrix2d sqrt_info_;
+};
+
+// The GNSS error's slow part as a first-order Gauss-Markov process, exactly discretised:
+//   beta_j = phi beta_i + w,  phi = exp(-dt / tau),  w ~ N(0, sigma^2 (1 - phi^2) I).
+struct GnssBiasFactor {
+  GnssBiasFactor(double dt_s, double sigma_m, double tau_s)
+      : phi_(std::exp(-dt_s / tau_s)), inv_std_(1.0 / std::max(sigma_m * std::sqrt(1.0 - phi_ * phi_), 1e-4)) {}
+  template <typename T>
+  bool operator()(const T* bi, const T* bj, T* residual) const {
+    residual[0] = T(inv_std_) * (bj[0] - T(phi_) * bi[0]);
+    residual[1] = T(inv_std_) * (bj[1] - T(phi_) * bi[1]);
+    return true;
+  }
+  static ceres::CostFunction* Create(double dt_s, double sigma_m, double tau_s) {
+    return new ceres::AutoDiffCostFunction<GnssBiasFactor, 2, 2, 2>(new GnssBiasFactor(dt_s, sigma_m, tau_s));
+  }
+  double phi_, inv_std_;
+};
+
+struct HeadingFactor {
+  HeadingFactor(double yaw_grid_rad, double std_rad) : z_(yaw_grid_rad), inv_std_(1.0 / std_rad) {}
+  template <typename T>
+  bool operator()(const T* p, const T* bias, T* residual) const {
+    residual[0] = T(inv_std_) * WrapAngleT(p[2] + bias[0] - T(z_));
+    return true;
+  }
+  static ceres::CostFunction* Create(double yaw_grid_rad, double std_rad) {
+    return new ceres::AutoDiffCostFunction<HeadingFactor, 1, 3, 1>(new HeadingFactor(yaw_grid_rad, std_rad));
+  }
+  double z_, inv_std_;
+};
+
+// A Gaussian on a set of parameter blocks, linear in their deviation from the linearisation point
+// x0: r = J (x - x0) + e. Angles (flagged) are differenced wrapped. Analytic Jacobian: J.
+class LinearPrior : public ceres::CostFunction {
+ public:
+  // From the information form: cost 1/2 dx^T H dx + g^T dx (+ const).
+  LinearPrior(std::vector<int> block_sizes, Eigen::VectorXd x0, std::vector<bool> is_angle, const Eigen::MatrixXd& H,
+              const Eigen::VectorXd& g)
+      : x0_(std::move(x0)), is_angle_(std::move(is_angle)) {
+    int n = 0;
+    for (int b : block_sizes) {
+      mutable_parameter_block_sizes()->push_back(b);
+      n += b;
+    }
+    assert(n == x0_.size() && H.rows() == n && g.size() == n);
+    // H = V S V^T; J = S^1/2 V^T; e = S^-1/2 V^T g: then J^T J = H and J^T e = g.
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H + H.transpose()));
+    const Eigen::VectorXd s = es.eigenvalues().cwiseMax(0.0);
+    const double tol = std::max(1e-12, 1e-12 * s.maxCoeff());
+    J_ = Eigen::MatrixXd::Zero(n, n);
+    e_ = Eigen::VectorXd::Zero(n);
+    for (int i = 0; i < n; ++i) {
+      if (s[i] <= tol) continue;
+      J_.row(i) = std::sqrt(s[i]) * es.eigenvectors().col(i).transpose();
+      e_[i] = es.eigenvectors().col(i).dot(g) / std::sqrt(s[i]);
+    }
+    set_num_residuals(n);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const int n = static_cast<int>(x0_.size());
+    Eigen::VectorXd dx(n);
+    int k = 0;
+    for (size_t b = 0; b < parameter_block_sizes().size(); ++b) {
+      for (int i = 0; i < parameter_block_sizes()[b]; ++i, ++k) {
+        const double d = parameters[b][i] - x0_[k];
+        dx[k] = is_angle_[k] ? WrapAngle(d) : d;
+      }
+    }
+    Eigen::Map<Eigen::VectorXd>(residuals, n) = J_ * dx + e_;
+    if (jacobians != nullptr) {
+      int col = 0;
+      for (size_t b = 0; b < parameter_block_sizes().size(); ++b) {
+        const int m = parameter_block_sizes()[b];
+        if (jacobians[b] != nullptr) {
+          Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(jacobians[b], n, m) =
+              J_.middleCols(col, m);
+        }
+        col += m;
+      }
+    }
+    return true;
+  }
+  const Eigen::MatrixXd& J() const { return J_; }
+  const Eigen::VectorXd& e() const { return e_; }
+
+ private:
+  Eigen::VectorXd x0_;
+  std::vector<bool> is_angle_;
+  Eigen::MatrixXd J_;
+  Eigen::VectorXd e_;
+};
+
+}  // namespace rimodo::estimator

@@ -1,0 +1,291 @@
+// Localisation benchmark (make bench-localization): dead reckoning alone, GNSS alone, the batch
+// factor graph and the fixed-lag smoother on husky-loop and e2o-urban over several seeds, against
+// the simulator's truth (GNSS sigma 2-5 m correlated, multipath jumps, outages, biased compass).
+// Then two experiments on husky-loop: a 30 m multipath jump injected for 5 s (how far it moves the
+// estimate), and a 60 s GNSS outage (error growth as % of the distance driven in it, against dead
+// reckoning over the same stretch). Prints markdown tables; asserts nothing.
+//
+// Frames: rimodo's pose is in the UTM frame of its first fix (RIMODO_ORIGIN); the truth (ENU about
+// the scenario's origin) is taken there through WGS84, yaw + meridian convergence. Dead reckoning
+// alone has no origin: it is compared in the start frame, as the truth starts at (0, 0).
+#include <GeographicLib/LocalCartesian.hpp>
+
+#include <algorithm>
+#include <cstdlib>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "can/candump_log.h"
+#include "can/message_codec.h"
+#include "dbc/database.h"
+#include "estimator/dead_reckoning.h"
+#include "service/builtin_dbc.h"
+#include "service/config.h"
+#include "service/pipeline.h"
+#include "sim/recording.h"
+#include "sim/scenario.h"
+
+using namespace rimodo;
+
+namespace {
+
+struct Truth {
+  double t, x, y, yaw, v;
+};
+
+std::vector<Truth> ReadTruth(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::string line;
+  std::getline(in, line);
+  std::vector<Truth> rows;
+  while (std::getline(in, line)) {
+    Truth r{};
+    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf", &r.t, &r.x, &r.y, &r.yaw, &r.v) == 5) rows.push_back(r);
+  }
+  return rows;
+}
+
+const Truth& TruthAt(const std::vector<Truth>& truth, double t_abs) {
+  auto it = std::lower_bound(truth.begin(), truth.end(), t_abs, [](const Truth& a, double t) { return a.t < t; });
+  if (it == truth.end()) return truth.back();
+  return *it;
+}
+
+struct Stats {
+  double sq = 0, max = 0, yaw_sq = 0;
+  size_t n = 0;
+  void Add(double e, double eyaw) {
+    sq += e * e;
+    yaw_sq += eyaw * eyaw;
+    max = std::max(max, e);
+    ++n;
+  }
+  double Rmse() const { return n ? std::sqrt(sq / n) : NAN; }
+  double YawRmseDeg() const { return n ? std::sqrt(yaw_sq / n) * 180.0 / M_PI : NAN; }
+};
+
+// The truth in rimodo's frame.
+struct TruthFrame {
+  GeographicLib::LocalCartesian enu;
+  const estimator::LocalFrame* frame = nullptr;  // null: the start frame
+  Eigen::Vector3d At(const Truth& t) const {
+    if (frame == nullptr) return {t.x, t.y, t.yaw};
+    double lat, lon, h;
+    enu.Reverse(t.x, t.y, 0.0, lat, lon, h);
+    const Eigen::Vector2d p = *frame->ToLocal(lat, lon);
+    return {p.x(), p.y(), t.yaw + *frame->ConvergenceRad(lat, lon)};
+  }
+};
+
+using FrameFilter = std::function<bool(can::TimedFrame*)>;  // false: drop the frame
+
+struct RunOutput {
+  std::vector<std::pair<double, Eigen::Vector3d>> poses;  // (t_abs, pose) at 50 Hz
+  std::vector<std::pair<double, Eigen::Vector2d>> fixes;  // GNSS fixes in rimodo's frame
+  std::vector<std::pair<double, Eigen::Vector3d>> batch;  // batch: the smoothed nodes
+  std::optional<estimator::LocalFrame> frame;
+  estimator::Localizer::Calibration calibration;
+  estimator::LocalizerCounters counters;
+};
+
+RunOutput Run(const std::filesystem::path& log, const sim::Scenario& sc, const dbc::Database& rdb,
+              const dbc::Database& vdb, const std::function<void(service::ServiceConfig*)>& configure,
+              const FrameFilter& filter, bool batch) {
+  service::ServiceConfig c;
+  c.estimator.track_m = sc.track_m;
+  c.estimator.left.radius_m = c.estimator.right.radius_m = sc.wheel_radius_m;
+  if (batch) {
+    c.estimator.localization.graph.window_s = 0.0;
+    c.estimator.localization.solve_inline = false;
+    c.estimator.radius_scale_from_gnss = false;
+  }
+  configure(&c);
+  service::Pipeline p(c, rdb, vdb);
+  can::MessageCodec codec(rdb);
+  const dbc::Message* fix_msg = rdb.FindMessage("GNSS_FIX");
+  auto reader = can::CandumpReader::Open(log);
+  RunOutput out;
+  int64_t next_ns = 0;
+  while (auto f = reader->Next()) {
+    if (next_ns == 0) next_ns = f->t_ns;
+    while (f->t_ns >= next_ns) {
+      const auto pose = p.estimator().Pose(next_ns);
+      if (pose.valid) out.poses.push_back({next_ns * 1e-9, pose.pose});
+      next_ns += 20'000'000;
+    }
+    can::TimedFrame frame = *f;
+    if (filter && !filter(&frame)) continue;
+    if (frame.frame.id == fix_msg->id && p.estimator().frame()) {
+      if (auto d = codec.Decode(frame.frame)) {
+        auto q = p.estimator().frame()->ToLocal(*d->result.Get("LAT_DEG"), *d->result.Get("LON_DEG"));
+        if (q) out.fixes.push_back({frame.t_ns * 1e-9, *q});
+      }
+    }
+    p.OnFrame(frame);
+  }
+  auto& loc = p.mutable_estimator().mutable_localizer();
+  if (batch) {
+    loc.RunSolver();
+    for (size_t i = 0; i < loc.graph().size(); ++i) {
+      const auto& n = loc.graph().node(i);
+      out.batch.push_back({n.t_ns * 1e-9, Eigen::Vector3d(n.pose[0], n.pose[1], n.pose[2])});
+    }
+  }
+  out.frame = p.estimator().frame();
+  out.calibration = loc.calibration();
+  out.counters = loc.counters();
+  return out;
+}
+
+Stats Score(const std::vector<std::pair<double, Eigen::Vector3d>>& poses, const std::vector<Truth>& truth,
+            const TruthFrame& tf, double from_abs = 0, double to_abs = 1e300) {
+  Stats s;
+  for (const auto& [t, p] : poses) {
+    if (t < from_abs || t > to_abs) continue;
+    const Eigen::Vector3d g = tf.At(TruthAt(truth, t));
+    s.Add((p.head<2>() - g.head<2>()).norm(), estimator::WrapAngle(p[2] - g[2]));
+  }
+  return s;
+}
+
+double DistanceBetween(const std::vector<Truth>& truth, double a, double b) {
+  double d = 0;
+  for (size_t i = 1; i < truth.size(); ++i) {
+    if (truth[i].t > a && truth[i].t <= b) d += std::hypot(truth[i].x - truth[i - 1].x, truth[i].y - truth[i - 1].y);
+  }
+  return d;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::filesystem::path dir = argc > 1 ? argv[1] : "bench-localization";
+  const int seeds = argc > 2 ? std::atoi(argv[2]) : 3;
+  auto rdb = dbc::Database::LoadString(service::BuiltinRimodoDbc(), "rimodo.dbc");
+  auto vdb = dbc::Database::LoadString(service::BuiltinVehicleDbc(), "e2o_dbw.dbc");
+  if (!rdb || !vdb) {
+    std::fprintf(stderr, "cannot load the DBCs\n");
+    return 1;
+  }
+  const auto none = [](service::ServiceConfig*) {};
+  std::printf("# Localisation on simulated drives (%d seeds; errors pooled over seeds)\n\n", seeds);
+  std::printf("| scenario | method | position RMSE m | max error m | heading RMSE deg |\n|---|---|---|---|---|\n");
+  std::vector<std::string> calib_rows;
+  for (const char* name : {"husky-loop", "e2o-urban"}) {
+    auto sc = sim::FindScenario(name);
+    Stats dr, gnss, fixed, paper, batch;
+    for (int seed = 1; seed <= seeds; ++seed) {
+      const auto sub = dir / (std::string(name) + "-" + std::to_string(seed));
+      sim::RecordingOptions ro;
+      ro.seed = static_cast<uint64_t>(seed);
+      auto rec = sim::WriteRecording(*sc, ro, *rdb, *vdb, sub);
+      if (!rec) {
+        std::fprintf(stderr, "%s\n", rec.error().c_str());
+        return 1;
+      }
+      const auto truth = ReadTruth(sub / "truth.csv");
+      const auto log = sub / "input.log";
+      const RunOutput f = Run(log, *sc, *rdb, *vdb, none, nullptr, false);
+      if (!f.frame) continue;
+      TruthFrame tf{GeographicLib::LocalCartesian(sc->origin_lat_deg, sc->origin_lon_deg, 0.0), &*f.frame};
+      TruthFrame start{GeographicLib::LocalCartesian(sc->origin_lat_deg, sc->origin_lon_deg, 0.0), nullptr};
+      auto add = [](Stats* into, const Stats& s) {
+        into->sq += s.sq;
+        into->yaw_sq += s.yaw_sq;
+        into->n += s.n;
+        into->max = std::max(into->max, s.max);
+      };
+      add(&fixed, Score(f.poses, truth, tf));
+      for (const auto& [t, q] : f.fixes) {
+        const Eigen::Vector3d g = tf.At(TruthAt(truth, t));
+        gnss.sq += (q - g.head<2>()).squaredNorm();
+        gnss.max = std::max(gnss.max, (q - g.head<2>()).norm());
+        ++gnss.n;
+      }
+      const RunOutput d = Run(log, *sc, *rdb, *vdb, [](service::ServiceConfig* c) { c->estimator.localization_enabled = false; },
+                              nullptr, false);
+      add(&dr, Score(d.poses, truth, start));
+      const RunOutput pp = Run(
+          log, *sc, *rdb, *vdb,
+          [](service::ServiceConfig* c) { c->estimator.localization.odometry.noise = estimator::OdometryNoise::kPaperTenPercent; },
+          nullptr, false);
+      add(&paper, Score(pp.poses, truth, tf));
+      const RunOutput b = Run(log, *sc, *rdb, *vdb, none, nullptr, true);
+      add(&batch, Score(b.batch, truth, tf));
+      const double s_true = 0.5 * (rec->true_radius_left_m / rec->gyro_scale_left + rec->true_radius_right_m / rec->gyro_scale_right) /
+                            sc->wheel_radius_m;
+      char row[512];
+      std::snprintf(row, sizeof row, "| %s | %d | %.4f | %.4f +- %.4f | %+.2f | %+.2f +- %.2f | %llu / %llu / %llu |", name, seed, s_true,
+                    f.calibration.scale, f.calibration.scale_std, -rec->compass_bias_deg, f.calibration.compass_bias_rad * 180 / M_PI,
+                    f.calibration.compass_bias_std_rad * 180 / M_PI, static_cast<unsigned long long>(f.counters.fixes_used),
+                    static_cast<unsigned long long>(f.counters.fixes_gated), static_cast<unsigned long long>(f.counters.fixes_reacquired));
+      calib_rows.push_back(row);
+    }
+    auto print = [&](const char* method, const Stats& s, bool yaw = true) {
+      if (yaw) std::printf("| %s | %s | %.2f | %.2f | %.2f |\n", name, method, s.Rmse(), s.max, s.YawRmseDeg());
+      else std::printf("| %s | %s | %.2f | %.2f | - |\n", name, method, s.Rmse(), s.max);
+    };
+    print("dead reckoning alone (start frame)", dr);
+    print("GNSS alone", gnss, false);
+    print("batch (all nodes, LM)", batch);
+    print("fixed-lag 20 s", fixed);
+    print("fixed-lag, paper's 10 % odometry noise", paper);
+  }
+  std::printf("\n| scenario | seed | true wheel scale | graph's scale | compass bias deg, as a yaw offset (true) | graph's | fixes used / gated / re-acquired |\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
+  for (const auto& r : calib_rows) std::printf("%s\n", r.c_str());
+
+  // Experiments on husky-loop, seed 1: a 30 m jump for 5 s at t0 + 60 s, and a 60 s outage from t0 + 90 s.
+  auto sc = sim::FindScenario("husky-loop");
+  const auto sub = dir / "husky-loop-1";
+  const auto truth = ReadTruth(sub / "truth.csv");
+  const double t0 = truth.front().t;
+  const dbc::Message* fix_msg = rdb->FindMessage("GNSS_FIX");
+  auto reencode = [&](double jump_from, double jump_to, double jump_m, double drop_from, double drop_to) {
+    auto codec = std::make_shared<can::MessageCodec>(*rdb);
+    auto rx = std::make_shared<can::MessageCodec>(*rdb);
+    return FrameFilter([=](can::TimedFrame* f) {
+      if (f->frame.id != fix_msg->id) return true;
+      const double t = f->t_ns * 1e-9 - t0;
+      if (t >= drop_from && t < drop_to) return false;
+      auto d = rx->Decode(f->frame);
+      if (!d) return true;
+      double lat = *d->result.Get("LAT_DEG"), lon = *d->result.Get("LON_DEG");
+      if (t >= jump_from && t < jump_to) lat += jump_m / 111'320.0;  // 30 m north
+      auto e = codec->Encode("GNSS_FIX", {{"LAT_DEG", lat}, {"LON_DEG", lon}});
+      if (e) f->frame = *e;
+      return true;
+    });
+  };
+  const RunOutput clean = Run(sub / "input.log", *sc, *rdb, *vdb, none, reencode(0, 0, 0, 0, 0), false);
+  const RunOutput jump = Run(sub / "input.log", *sc, *rdb, *vdb, none, reencode(60, 65, 30.0, 0, 0), false);
+  double moved = 0;
+  for (size_t i = 0; i < std::min(clean.poses.size(), jump.poses.size()); ++i) {
+    moved = std::max(moved, (clean.poses[i].second.head<2>() - jump.poses[i].second.head<2>()).norm());
+  }
+  std::printf("\n30 m multipath jump for 5 s (husky-loop seed 1, t = 60-65 s): the estimate moved at most %.3f m "
+              "(fixes gated: %llu clean, %llu with the jump)\n",
+              moved, static_cast<unsigned long long>(clean.counters.fixes_gated),
+              static_cast<unsigned long long>(jump.counters.fixes_gated));
+  const RunOutput outage = Run(sub / "input.log", *sc, *rdb, *vdb, none, reencode(0, 0, 0, 90, 150), false);
+  const RunOutput dr = Run(sub / "input.log", *sc, *rdb, *vdb, [](service::ServiceConfig* c) { c->estimator.localization_enabled = false; },
+                           nullptr, false);
+  TruthFrame tf{GeographicLib::LocalCartesian(sc->origin_lat_deg, sc->origin_lon_deg, 0.0), &*outage.frame};
+  TruthFrame start{GeographicLib::LocalCartesian(sc->origin_lat_deg, sc->origin_lon_deg, 0.0), nullptr};
+  const Stats at_start = Score(outage.poses, truth, tf, t0 + 89.9, t0 + 90.0);
+  const Stats during = Score(outage.poses, truth, tf, t0 + 90, t0 + 150);
+  const double dist = DistanceBetween(truth, t0 + 90, t0 + 150);
+  // Dead reckoning's own growth over the same 60 s: its error change from 90 s to the worst in it.
+  const Stats dr_start = Score(dr.poses, truth, start, t0 + 89.9, t0 + 90.0);
+  const Stats dr_during = Score(dr.poses, truth, start, t0 + 90, t0 + 150);
+  std::printf("60 s GNSS outage (husky-loop seed 1, t = 90-150 s, %.1f m driven): error %.2f m at its start, at most "
+              "%.2f m in it: growth %.2f m = %.2f %% of the distance (dead reckoning alone over the same stretch: %.2f m -> %.2f m)\n",
+              dist, at_start.max, during.max, during.max - at_start.max, 100.0 * (during.max - at_start.max) / dist,
+              dr_start.max, dr_during.max);
+  return 0;
+}
