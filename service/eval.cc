@@ -13,54 +13,11 @@
 #include "service/commands.h"
 #include "service/config.h"
 #include "service/databases.h"
+#include "service/truth.h"
 
 namespace rimodo::service {
 
 namespace {
-
-struct TruthRow {
-  double t_s, x_m, y_m, yaw_rad, speed_mps;
-  double bias_l = NAN, bias_r = NAN;  // from the simulator's extra columns, when present
-};
-
-Expected<std::vector<TruthRow>> ReadTruth(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) return MakeError("cannot read " + path.string());
-  std::string line;
-  std::getline(in, line);
-  if (line.rfind("t_s,x_m,y_m,yaw_rad,speed_mps", 0) != 0) return MakeError(path.string() + ":1: not a truth.csv header");
-  std::vector<TruthRow> rows;
-  int n = 1;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty()) continue;
-    TruthRow r{};
-    double l, rr, yr, bl, br;
-    const int got = std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &r.t_s, &r.x_m, &r.y_m,
-                                &r.yaw_rad, &r.speed_mps, &l, &rr, &yr, &bl, &br);
-    if (got < 5) return MakeError(path.string() + ":" + std::to_string(n) + ": expected at least 5 numbers");
-    if (got == 10) {
-      r.bias_l = bl;
-      r.bias_r = br;
-    }
-    rows.push_back(r);
-  }
-  if (rows.size() < 2) return MakeError(path.string() + ": fewer than two rows");
-  return rows;
-}
-
-// Truth linearly interpolated at t (clamped to the ends).
-TruthRow At(const std::vector<TruthRow>& rows, double t_s) {
-  auto it = std::lower_bound(rows.begin(), rows.end(), t_s, [](const TruthRow& r, double t) { return r.t_s < t; });
-  if (it == rows.begin()) return rows.front();
-  if (it == rows.end()) return rows.back();
-  const TruthRow& b = *it;
-  const TruthRow& a = *(it - 1);
-  const double u = (t_s - a.t_s) / (b.t_s - a.t_s);
-  return TruthRow{t_s, a.x_m + u * (b.x_m - a.x_m), a.y_m + u * (b.y_m - a.y_m),
-                  a.yaw_rad + u * estimator::WrapAngle(b.yaw_rad - a.yaw_rad), a.speed_mps + u * (b.speed_mps - a.speed_mps),
-                  a.bias_l, a.bias_r};
-}
 
 // Offset (recorded clock - input clock) from the input log's first frame, found again in the
 // recorded log by its id and payload.
@@ -95,11 +52,38 @@ int RunEval(const EvalOptions& options) {
     spdlog::error("{}", dbs.error());
     return 2;
   }
-  auto truth = ReadTruth(options.truth_csv);
-  if (!truth) {
-    spdlog::error("{}", truth.error());
+  auto truth_file = ReadTruth(options.truth_csv);
+  if (!truth_file) {
+    spdlog::error("{}", truth_file.error());
     return 2;
   }
+  // With a valid RIMODO_ORIGIN the pose is in rimodo's local frame (UTM about the origin), not in
+  // the truth's ENU about the start: score it there.
+  auto origin = ReadOutputOrigin(options.output_log, (*dbs)->rimodo);
+  if (!origin) {
+    spdlog::error("{}", origin.error());
+    return 2;
+  }
+  std::string frame_text = "start point (no valid RIMODO_ORIGIN): the truth's x, y, yaw as written";
+  std::string frame_json = "start";
+  if (*origin) {
+    const estimator::LocalFrame& frame = (*origin)->frame;
+    if (Status s = ExpressInLocalFrame(frame, &*truth_file); !s.ok()) {
+      spdlog::error("eval: {}", s.message());
+      return 2;
+    }
+    char text[160];
+    std::snprintf(text, sizeof(text), "UTM %s about %.7f, %.7f (RIMODO_ORIGIN); the truth from its lat/lon",
+                  frame.ZoneName().c_str(), frame.lat0_deg(), frame.lon0_deg());
+    frame_text = text;
+    std::snprintf(text, sizeof(text), "utm %s %.7f %.7f", frame.ZoneName().c_str(), frame.lat0_deg(), frame.lon0_deg());
+    frame_json = text;
+    if ((*origin)->other_values > 0) {
+      spdlog::warn("eval: {} names {} other origins after the first; scoring in the first", options.output_log.string(),
+                   (*origin)->other_values);
+    }
+  }
+  const std::vector<TruthRow>* truth = &truth_file->rows;
   auto reader = can::CandumpReader::Open(options.output_log);
   if (!reader) {
     spdlog::error("{}", reader.error());
@@ -137,7 +121,7 @@ int RunEval(const EvalOptions& options) {
       continue;
     }
     const double t = estimator::ToSeconds(f->t_ns - offset_ns);
-    const TruthRow tr = At(*truth, t);
+    const TruthRow tr = TruthAt(*truth, t);
     if (is_status) {
       // Bias error against the simulator's true bias (pages 1 and 2), when the truth has it.
       const double page = d->result.Get("PAGE").value_or(-1.0);
@@ -165,8 +149,11 @@ int RunEval(const EvalOptions& options) {
       ++pose_frames;
       if (d->result.Get("VALID").value_or(0.0) == 0.0) continue;
       ++pose_valid;
-      const TruthRow p{t, d->result.Get("X_M").value_or(0.0), d->result.Get("Y_M").value_or(0.0),
-                       d->result.Get("YAW_RAD").value_or(0.0), 0.0};
+      TruthRow p;
+      p.t_s = t;
+      p.x_m = d->result.Get("X_M").value_or(0.0);
+      p.y_m = d->result.Get("Y_M").value_or(0.0);
+      p.yaw_rad = d->result.Get("YAW_RAD").value_or(0.0);
       pose_se += std::pow(p.x_m - tr.x_m, 2) + std::pow(p.y_m - tr.y_m, 2);
       max_pos_err = std::max(max_pos_err, std::hypot(p.x_m - tr.x_m, p.y_m - tr.y_m));
       yaw_se += std::pow(estimator::WrapAngle(p.yaw_rad - tr.yaw_rad), 2);
@@ -185,7 +172,7 @@ int RunEval(const EvalOptions& options) {
                   options.output_log.string(), speed_frames, pose_frames);
     return 1;
   }
-  const TruthRow end = At(*truth, last_t);
+  const TruthRow end = TruthAt(*truth, last_t);
   const double final_err = std::hypot(last_pose->x_m - end.x_m, last_pose->y_m - end.y_m);
   std::vector<double> sorted = speed_abs_err;
   std::sort(sorted.begin(), sorted.end());
@@ -194,7 +181,7 @@ int RunEval(const EvalOptions& options) {
   double best = 1e18, lag_s = 0.0;
   for (int k = 0; k <= 50; ++k) {
     double se = 0.0;
-    for (size_t i = 0; i < speed_t.size(); ++i) se += std::pow(speed_est[i] - At(*truth, speed_t[i] - 0.01 * k).speed_mps, 2);
+    for (size_t i = 0; i < speed_t.size(); ++i) se += std::pow(speed_est[i] - TruthAt(*truth, speed_t[i] - 0.01 * k).speed_mps, 2);
     if (se < best) {
       best = se;
       lag_s = 0.01 * k;
@@ -204,16 +191,17 @@ int RunEval(const EvalOptions& options) {
     std::printf("{\"speed_rmse_mps\": %.6f, \"speed_p95_mps\": %.6f, \"speed_lag_s\": %.3f, \"yaw_rmse_rad\": %.6f, "
                 "\"position_rmse_m\": %.4f, \"dr_final_error_pct\": %.4f, \"dr_max_error_pct\": %.4f, "
                 "\"distance_m\": %.3f, \"bias_error_radps\": %s, \"speed_frames\": %llu, \"speed_valid\": %llu, "
-                "\"pose_valid\": %llu}\n",
+                "\"pose_valid\": %llu, \"frame\": \"%s\"}\n",
                 std::sqrt(speed_se / static_cast<double>(speed_valid)), p95, lag_s,
                 std::sqrt(yaw_se / static_cast<double>(pose_valid)), std::sqrt(pose_se / static_cast<double>(pose_valid)),
                 dist_truth > 0 ? 100.0 * final_err / dist_truth : 0.0, dist_truth > 0 ? 100.0 * max_pos_err / dist_truth : 0.0,
                 dist_truth, bias_n ? std::to_string(bias_err_sum / static_cast<double>(bias_n)).c_str() : "null",
                 static_cast<unsigned long long>(speed_frames), static_cast<unsigned long long>(speed_valid),
-                static_cast<unsigned long long>(pose_valid));
+                static_cast<unsigned long long>(pose_valid), frame_json.c_str());
     return 0;
   }
   std::printf("rimodo eval: %s against %s\n", options.output_log.string().c_str(), options.truth_csv.string().c_str());
+  std::printf("  frame                %s\n", frame_text.c_str());
   std::printf("  distance driven      %8.1f m (truth), %.1f m (rimodo pose)\n", dist_truth, dist_rimodo);
   std::printf("  speed RMSE           %8.4f m/s over %llu valid RIMODO_SPEED frames (%llu in all)\n",
               std::sqrt(speed_se / static_cast<double>(speed_valid)), static_cast<unsigned long long>(speed_valid),

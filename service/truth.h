@@ -1,0 +1,56 @@
+// truth.csv as `rimodo sim` writes it (sim/recording.h), read for `rimodo eval` and `rimodo plot`,
+// and the frame a recorded output log's pose is in (RIMODO_ORIGIN).
+//
+// The truth's x_m, y_m, yaw_rad are ENU about the scenario's origin, which is also where the drive
+// starts, i.e. the frame of a pose published without a valid RIMODO_ORIGIN. With a valid one the
+// pose is in estimator::LocalFrame about the origin's (LAT_DEG, LON_DEG); ExpressInLocalFrame puts
+// the truth there from its lat_deg, lon_deg columns.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <vector>
+
+#include "common/expected.h"
+#include "dbc/database.h"
+#include "estimator/local_frame.h"
+
+namespace rimodo::service {
+
+struct TruthRow {
+  double t_s = 0.0, x_m = 0.0, y_m = 0.0, yaw_rad = 0.0, speed_mps = 0.0;
+  double bias_l = NAN, bias_r = NAN;    // bias_l_radps, bias_r_radps, when the file has them
+  double lat_deg = NAN, lon_deg = NAN;  // when the file has them
+  int line = 0;                         // in the file, for error messages
+};
+
+struct Truth {
+  std::filesystem::path path;
+  std::vector<TruthRow> rows;  // t_s strictly increasing, at least two
+  bool has_geodetic = false;   // the lat_deg, lon_deg columns
+};
+
+// Reads truth.csv: a header starting t_s,x_m,y_m,yaw_rad,speed_mps, then one row of finite numbers
+// per line, as many as the header has columns. Errors name file:line.
+Expected<Truth> ReadTruth(const std::filesystem::path& path);
+
+// The truth linearly interpolated at t_s (clamped to the ends); bias and lat/lon from the row before.
+TruthRow TruthAt(const std::vector<TruthRow>& rows, double t_s);
+
+// Re-expresses x, y and yaw in `frame`: x, y = frame.ToLocal(lat, lon), yaw += the meridian
+// convergence there (wrapped to (-pi, pi]). Fails, naming the file, if the truth has no lat/lon.
+Status ExpressInLocalFrame(const estimator::LocalFrame& frame, Truth* truth);
+
+// The first valid RIMODO_ORIGIN of a candump -L log, decoded with `rimodo_dbc`.
+struct OutputOrigin {
+  estimator::LocalFrame frame;
+  int64_t first_t_ns = 0;     // when it was first valid
+  uint64_t other_values = 0;  // later valid frames naming another origin (not expected: rimodo anchors once)
+};
+// nullopt if the log has none with VALID=1. Fails if the log cannot be read or the origin is not a
+// valid position.
+Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc);
+
+}  // namespace rimodo::service
