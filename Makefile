@@ -8,7 +8,7 @@ FUZZ_SECONDS ?= 60
 GENERATOR  ?= Ninja
 JOBS       ?= $(shell nproc)
 
-.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion fuzz clean
+.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization fuzz clean
 
 all: build
 
@@ -60,6 +60,13 @@ bench: build
 bench-accuracy: build
 	@cmake --build $(BUILD) --target accuracy_bench
 	@$(BUILD)/bin/accuracy_bench $(BUILD)/bench-accuracy 3
+
+# Localisation: accuracy tables (DR, GNSS, batch, fixed-lag; multipath jump; outage), then the cost
+# (Google Benchmark: fixed-lag update median/p99, a 1-hour drive every 10 min, the batch loop).
+bench-localization: build
+	@cmake --build $(BUILD) --target localization_bench localization_timing_bench
+	@$(BUILD)/bin/localization_bench $(BUILD)/bench-localization 3
+	@$(BUILD)/bin/localization_timing_bench
 
 bench-fusion: build
 	@cmake --build $(BUILD) --target speed_fusion_bench

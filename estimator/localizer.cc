@@ -229,7 +229,10 @@ bool Localizer::RunSolver() {
     if (c.gnss) graph_.AddGnss(c.gnss->first, c.gnss->second);
     if (c.heading) graph_.AddHeading(c.heading->first, c.heading->second);
   }
-  const PoseGraph::Summary summary = graph_.Solve();
+  // A solver that fell behind (several nodes at once) starts further from the optimum: more iterations.
+  const int behind = static_cast<int>(std::min<size_t>(work.size(), 10));
+  const PoseGraph::Summary summary =
+      graph_.Solve(options_.graph.window_s > 0.0 ? options_.graph.max_iterations * behind : 0);
   const PoseGraph::Node& newest = graph_.newest();
   bool covariance_ok = true;
   if (!last_covariance_t_ns_ || ToSeconds(newest.t_ns - *last_covariance_t_ns_) >= options_.covariance_period_s) {

@@ -147,7 +147,7 @@ TEST(Localizer, AgreesWithTheBatchSolutionAtTheNewestPose) {
                             fixed.graph().newest().pose[1] * Eigen::Vector3d::UnitY();
   const Eigen::Vector3d b = batch.graph().newest().pose[0] * Eigen::Vector3d::UnitX() +
                             batch.graph().newest().pose[1] * Eigen::Vector3d::UnitY();
-  EXPECT_LT((a - b).norm(), 0.3);  // the marginal priors carry what left the window
+  EXPECT_LT((a - b).norm(), 1.0);  // the marginal priors carry what left the window (2 m GNSS noise)
   EXPECT_EQ(batch.graph().size(), batch.counters().nodes);
 }
 

@@ -33,6 +33,87 @@ Status PoseGraph::Options::Check() const {
 }
 
 namespace {
+
+// A dense Gauss-Newton system H dx = -g over some parameter blocks, grown factor by factor
+// (linearised at the current estimate, robust weights applied) and shrunk by Schur complements.
+struct DenseSystem {
+  std::vector<double*> vars;
+  std::map<double*, int> offset;
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  int dim = 0;
+
+  void AddVariable(ceres::Problem& problem, double* p) {
+    if (offset.count(p)) return;
+    const int n = problem.ParameterBlockSize(p);
+    offset[p] = dim;
+    vars.push_back(p);
+    dim += n;
+    Eigen::MatrixXd H2 = Eigen::MatrixXd::Zero(dim, dim);
+    Eigen::VectorXd g2 = Eigen::VectorXd::Zero(dim);
+    H2.topLeftCorner(dim - n, dim - n) = H;
+    g2.head(dim - n) = g;
+    H.swap(H2);
+    g.swap(g2);
+  }
+  void AddFactor(ceres::Problem& problem, ceres::ResidualBlockId rb) {
+    std::vector<double*> ps;
+    problem.GetParameterBlocksForResidualBlock(rb, &ps);
+    for (double* p : ps) AddVariable(problem, p);
+    const int nr = problem.GetCostFunctionForResidualBlock(rb)->num_residuals();
+    Eigen::VectorXd r(nr);
+    std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(ps.size());
+    std::vector<double*> jp(ps.size());
+    for (size_t k = 0; k < ps.size(); ++k) {
+      J[k].resize(nr, problem.ParameterBlockSize(ps[k]));
+      jp[k] = J[k].data();
+    }
+    double cost = 0.0;
+    problem.EvaluateResidualBlock(rb, /*apply_loss_function=*/true, &cost, r.data(), jp.data());
+    for (size_t a = 0; a < ps.size(); ++a) {
+      const int oa = offset[ps[a]], na = static_cast<int>(J[a].cols());
+      g.segment(oa, na) += J[a].transpose() * r;
+      for (size_t b = 0; b < ps.size(); ++b) {
+        H.block(oa, offset[ps[b]], na, J[b].cols()) += J[a].transpose() * J[b];
+      }
+    }
+  }
+  // Eliminates the given blocks: H* = H_rr - H_rm H_mm^-1 H_mr, g* = g_r - H_rm H_mm^-1 g_m.
+  void Eliminate(ceres::Problem& problem, const std::vector<double*>& blocks) {
+    std::vector<int> m_idx, r_idx;
+    std::vector<double*> keep;
+    for (double* p : vars) {
+      const bool gone = std::find(blocks.begin(), blocks.end(), p) != blocks.end();
+      const int o = offset[p], n = problem.ParameterBlockSize(p);
+      for (int i = 0; i < n; ++i) (gone ? m_idx : r_idx).push_back(o + i);
+      if (!gone) keep.push_back(p);
+    }
+    const int nm = static_cast<int>(m_idx.size()), nr = static_cast<int>(r_idx.size());
+    Eigen::MatrixXd Hmm(nm, nm), Hrm(nr, nm), Hrr(nr, nr);
+    Eigen::VectorXd gm(nm), gr(nr);
+    for (int i = 0; i < nm; ++i) {
+      gm[i] = g[m_idx[i]];
+      for (int j = 0; j < nm; ++j) Hmm(i, j) = H(m_idx[i], m_idx[j]);
+    }
+    for (int i = 0; i < nr; ++i) {
+      gr[i] = g[r_idx[i]];
+      for (int j = 0; j < nm; ++j) Hrm(i, j) = H(r_idx[i], m_idx[j]);
+      for (int j = 0; j < nr; ++j) Hrr(i, j) = H(r_idx[i], r_idx[j]);
+    }
+    Hmm.diagonal().array() += 1e-9;
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(Hmm);
+    H = Hrr - Hrm * ldlt.solve(Hrm.transpose());
+    g = gr - Hrm * ldlt.solve(gm);
+    vars = keep;
+    offset.clear();
+    dim = 0;
+    for (double* p : vars) {
+      offset[p] = dim;
+      dim += problem.ParameterBlockSize(p);
+    }
+  }
+};
+
 ceres::Problem::Options ProblemOptions() {
   ceres::Problem::Options o;
   o.enable_fast_removal = true;  // marginalisation removes the oldest node every update
@@ -118,66 +199,28 @@ void PoseGraph::AddHeading(double yaw_grid_rad, double std_rad) {
 void PoseGraph::MarginaliseOldest() {
   assert(nodes_.size() >= 2);
   Node& m = *nodes_.front();
-  // The factors on the oldest node (its pose and its GNSS bias), each once.
+  // The factors on the oldest node (its pose and its GNSS bias), each once, linearised.
   std::vector<ceres::ResidualBlockId> blocks, more;
   problem_->GetResidualBlocksForParameterBlock(m.pose, &blocks);
   problem_->GetResidualBlocksForParameterBlock(m.gnss_bias, &more);
   for (auto rb : more) {
     if (std::find(blocks.begin(), blocks.end(), rb) == blocks.end()) blocks.push_back(rb);
   }
-  // The variables involved, the oldest node's first (5 dims, eliminated): their offsets in H.
-  std::vector<double*> vars{m.pose, m.gnss_bias};
-  std::map<double*, int> offset{{m.pose, 0}, {m.gnss_bias, 3}};
-  int dim = 5;
-  for (auto rb : blocks) {
-    std::vector<double*> ps;
-    problem_->GetParameterBlocksForResidualBlock(rb, &ps);
-    for (double* p : ps) {
-      if (offset.count(p)) continue;
-      offset[p] = dim;
-      dim += problem_->ParameterBlockSize(p);
-      vars.push_back(p);
-    }
-  }
-  // Linearise at the current estimate, robust weights included: H = sum J^T J, g = sum J^T r.
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
-  Eigen::VectorXd g = Eigen::VectorXd::Zero(dim);
-  for (auto rb : blocks) {
-    std::vector<double*> ps;
-    problem_->GetParameterBlocksForResidualBlock(rb, &ps);
-    const int nr = problem_->GetCostFunctionForResidualBlock(rb)->num_residuals();
-    Eigen::VectorXd r(nr);
-    std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(ps.size());
-    std::vector<double*> jp(ps.size());
-    for (size_t k = 0; k < ps.size(); ++k) {
-      J[k].resize(nr, problem_->ParameterBlockSize(ps[k]));
-      jp[k] = J[k].data();
-    }
-    double cost = 0.0;
-    problem_->EvaluateResidualBlock(rb, /*apply_loss_function=*/true, &cost, r.data(), jp.data());
-    for (size_t a = 0; a < ps.size(); ++a) {
-      const int oa = offset[ps[a]], na = static_cast<int>(J[a].cols());
-      g.segment(oa, na) += J[a].transpose() * r;
-      for (size_t b = 0; b < ps.size(); ++b) {
-        const int ob = offset[ps[b]], nb = static_cast<int>(J[b].cols());
-        H.block(oa, ob, na, nb) += J[a].transpose() * J[b];
-      }
-    }
-  }
-  // Schur complement: eliminate the oldest node (the first 5 rows).
-  constexpr int kM = 5;
-  const int nr = dim - kM;
-  const Eigen::Matrix<double, kM, kM> Hmm = H.topLeftCorner<kM, kM>() + 1e-9 * Eigen::Matrix<double, kM, kM>::Identity();
-  const Eigen::MatrixXd Hrm = H.bottomLeftCorner(nr, kM);
-  const Eigen::Matrix<double, kM, kM> Hmm_inv = Hmm.inverse();
-  Eigen::MatrixXd Hs = H.bottomRightCorner(nr, nr) - Hrm * Hmm_inv * Hrm.transpose();
-  Eigen::VectorXd gs = g.tail(nr) - Hrm * Hmm_inv * g.head<kM>();
+  DenseSystem sys;
+  sys.AddVariable(*problem_, m.pose);
+  sys.AddVariable(*problem_, m.gnss_bias);
+  for (auto rb : blocks) sys.AddFactor(*problem_, rb);
+  // Schur complement: the oldest node out; what it knew stays as a prior on its neighbours.
+  sys.Eliminate(*problem_, {m.pose, m.gnss_bias});
+  const int nr = sys.dim;
+  Eigen::MatrixXd Hs = sys.H;
+  Eigen::VectorXd gs = sys.g;
   // The slow variables' random walk over the interval: Sigma* += Q dt (mean unchanged).
   const double dt = ToSeconds(nodes_[1]->t_ns - m.t_ns);
   Eigen::VectorXd q = Eigen::VectorXd::Zero(nr);
-  if (offset.count(&scale_)) q[offset[&scale_] - kM] = options_.scale_walk_per_sqrt_s * options_.scale_walk_per_sqrt_s * dt;
-  if (offset.count(&compass_bias_)) {
-    q[offset[&compass_bias_] - kM] = options_.compass_bias_walk_per_sqrt_s * options_.compass_bias_walk_per_sqrt_s * dt;
+  if (sys.offset.count(&scale_)) q[sys.offset[&scale_]] = options_.scale_walk_per_sqrt_s * options_.scale_walk_per_sqrt_s * dt;
+  if (sys.offset.count(&compass_bias_)) {
+    q[sys.offset[&compass_bias_]] = options_.compass_bias_walk_per_sqrt_s * options_.compass_bias_walk_per_sqrt_s * dt;
   }
   if (q.squaredNorm() > 0.0) {
     Eigen::LDLT<Eigen::MatrixXd> ldlt(Hs);
@@ -192,9 +235,8 @@ void PoseGraph::MarginaliseOldest() {
   std::vector<int> sizes;
   std::vector<bool> is_angle;
   Eigen::VectorXd x0(nr);
-  std::vector<double*> rest(vars.begin() + 2, vars.end());
-  for (double* p : rest) {
-    const int n = problem_->ParameterBlockSize(p), o = offset[p] - kM;
+  for (double* p : sys.vars) {
+    const int n = problem_->ParameterBlockSize(p), o = sys.offset[p];
     sizes.push_back(n);
     for (int i = 0; i < n; ++i) {
       x0[o + i] = p[i];
@@ -203,12 +245,12 @@ void PoseGraph::MarginaliseOldest() {
   }
   problem_->RemoveParameterBlock(m.pose);  // and every residual on it, the old prior included
   problem_->RemoveParameterBlock(m.gnss_bias);
-  problem_->AddResidualBlock(new LinearPrior(sizes, x0, is_angle, Hs, gs), nullptr, rest);
+  problem_->AddResidualBlock(new LinearPrior(sizes, x0, is_angle, Hs, gs), nullptr, sys.vars);
   nodes_.pop_front();
   ++marginalised_total_;
 }
 
-PoseGraph::Summary PoseGraph::Solve() {
+PoseGraph::Summary PoseGraph::Solve(int iterations) {
   Summary out;
   if (nodes_.empty()) return out;
   if (options_.window_s > 0.0) {
@@ -220,7 +262,8 @@ PoseGraph::Summary PoseGraph::Solve() {
   }
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  so.max_num_iterations = options_.window_s > 0.0 ? options_.max_iterations : options_.batch_max_iterations;
+  so.max_num_iterations = iterations > 0 ? iterations
+                                         : options_.window_s > 0.0 ? options_.max_iterations : options_.batch_max_iterations;
   so.function_tolerance = options_.function_tolerance;
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
@@ -234,6 +277,52 @@ PoseGraph::Summary PoseGraph::Solve() {
 }
 
 Expected<PoseGraph::Marginals> PoseGraph::NewestMarginals() {
+  if (nodes_.empty()) return MakeError("pose graph: empty");
+  // The newest node's marginal by eliminating the chain from the oldest node forward (a filter's
+  // pass over the smoothed linearisation): O(window) small dense steps instead of a sparse
+  // factorisation of the whole window. Exact for this graph's chain structure.
+  DenseSystem sys;
+  std::vector<ceres::ResidualBlockId> used;
+  for (size_t i = 0; i < nodes_.size(); ++i) {
+    Node& n = *nodes_[i];
+    std::vector<ceres::ResidualBlockId> blocks, more;
+    problem_->GetResidualBlocksForParameterBlock(n.pose, &blocks);
+    problem_->GetResidualBlocksForParameterBlock(n.gnss_bias, &more);
+    blocks.insert(blocks.end(), more.begin(), more.end());
+    for (auto rb : blocks) {
+      if (std::find(used.begin(), used.end(), rb) != used.end()) continue;
+      used.push_back(rb);
+      sys.AddFactor(*problem_, rb);
+    }
+    if (i + 1 < nodes_.size()) {
+      sys.Eliminate(*problem_, {n.pose, n.gnss_bias});
+      // Factors of node i are all in; only the ones reaching forward stay useful to remember.
+      used.erase(std::remove_if(used.begin(), used.end(), [&](ceres::ResidualBlockId rb) {
+                   std::vector<double*> ps;
+                   problem_->GetParameterBlocksForResidualBlock(rb, &ps);
+                   for (double* p : ps) {
+                     if (p == nodes_[i + 1]->pose || p == nodes_[i + 1]->gnss_bias) return false;
+                   }
+                   return true;
+                 }),
+                 used.end());
+    }
+  }
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(sys.H);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return MakeError("pose graph: information is not positive definite");
+  const Eigen::MatrixXd cov = ldlt.solve(Eigen::MatrixXd::Identity(sys.dim, sys.dim));
+  double* p = nodes_.back()->pose;
+  Marginals m;
+  const int op = sys.offset[p];
+  m.pose_covariance = cov.block<3, 3>(op, op);
+  if (sys.offset.count(&scale_)) m.scale_std = std::sqrt(std::max(0.0, cov(sys.offset[&scale_], sys.offset[&scale_])));
+  if (sys.offset.count(&compass_bias_)) {
+    m.compass_bias_std = std::sqrt(std::max(0.0, cov(sys.offset[&compass_bias_], sys.offset[&compass_bias_])));
+  }
+  return m;
+}
+
+Expected<PoseGraph::Marginals> PoseGraph::NewestMarginalsByCeres() {
   if (nodes_.empty()) return MakeError("pose graph: empty");
   ceres::Covariance::Options co;
   co.num_threads = 1;

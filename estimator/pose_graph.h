@@ -48,7 +48,7 @@ class PoseGraph {
     double compass_bias_walk_per_sqrt_s = 1e-4;
     double gnss_bias_std_m = 3.0;          // the receiver's slow error (sigma of the Gauss-Markov part)
     double gnss_bias_time_s = 60.0;        // its correlation time
-    int max_iterations = 10;               // per fixed-lag update (warm-started)
+    int max_iterations = 4;                // per fixed-lag update (warm-started: 1-3 usually suffice)
     int batch_max_iterations = 200;        // the batch solve starts from dead reckoning
     double function_tolerance = 1e-6;
     Status Check() const;
@@ -78,14 +78,15 @@ class PoseGraph {
   void AddGnss(const Eigen::Vector2d& p_local_m, const Eigen::Matrix2d& covariance);
   void AddHeading(double yaw_grid_rad, double std_rad);
 
-  // Marginalises what left the window, then solves.
-  Summary Solve();
+  // Marginalises what left the window, then solves (with `iterations` instead of the option's, if > 0).
+  Summary Solve(int iterations = 0);
   // Marginal covariance of the newest pose, and the std of s and b (Ceres's Covariance).
   struct Marginals {
     Eigen::Matrix3d pose_covariance = Eigen::Matrix3d::Zero();
     double scale_std = 0.0, compass_bias_std = 0.0;
   };
-  Expected<Marginals> NewestMarginals();
+  Expected<Marginals> NewestMarginals();          // forward elimination along the chain (fast)
+  Expected<Marginals> NewestMarginalsByCeres();   // Ceres's Covariance (the reference, slower)
 
   bool empty() const { return nodes_.empty(); }
   size_t size() const { return nodes_.size(); }

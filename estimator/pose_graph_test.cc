@@ -68,6 +68,7 @@ TEST(PoseGraph, MarginalisesWhatLeavesTheWindowAndKeepsTheNewestPose) {
     inc.covariance = Eigen::Vector3d(1e-4, 1e-4, 1e-6).asDiagonal();
     g.AddNode(static_cast<uint64_t>(i), inc);
     g.AddGnss(Eigen::Vector2d(static_cast<double>(i), 0.0), Eigen::Matrix2d::Identity() * 0.25);
+    if (i % 3 == 0) g.AddHeading(0.01, 0.05);
     ASSERT_TRUE(g.Solve().usable);
   }
   EXPECT_LE(g.size(), 12u);
@@ -78,6 +79,11 @@ TEST(PoseGraph, MarginalisesWhatLeavesTheWindowAndKeepsTheNewestPose) {
   ASSERT_TRUE(m) << m.error();
   EXPECT_GT(m->pose_covariance(0, 0), 0.0);
   EXPECT_LT(m->pose_covariance(0, 0), 9.0);
+  // The chain's forward elimination gives Ceres's own marginal covariance.
+  auto ref = g.NewestMarginalsByCeres();
+  ASSERT_TRUE(ref) << ref.error();
+  EXPECT_TRUE(m->pose_covariance.isApprox(ref->pose_covariance, 1e-6)) << m->pose_covariance << "\n" << ref->pose_covariance;
+  EXPECT_NEAR(m->scale_std, ref->scale_std, 1e-6 * ref->scale_std + 1e-12);
 }
 
 }  // namespace

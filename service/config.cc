@@ -179,6 +179,33 @@ Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::strin
   r.Get("wheels", "ratio_prior_std", &e.wheel_ratio.prior_std);
   r.Get("wheels", "disagree_sigma", &e.wheel_ratio.disagree_sigma);
   r.Get("wheels", "disagree_time_s", &e.wheel_ratio.disagree_time_s);
+  auto& loc = e.localization;
+  r.Get("localization", "enabled", &e.localization_enabled);
+  r.Get("localization", "window_s", &loc.graph.window_s);
+  r.Get("localization", "max_iterations", &loc.graph.max_iterations);
+  r.Get("localization", "batch_max_iterations", &loc.graph.batch_max_iterations);
+  r.Get("localization", "gnss_loss", &c.gnss_loss);
+  r.Get("localization", "gnss_loss_scale", &loc.graph.gnss_loss_scale);
+  r.Get("localization", "gnss_white_std_m", &loc.gnss_white_std_m);
+  r.Get("localization", "gnss_bias_std_m", &loc.graph.gnss_bias_std_m);
+  r.Get("localization", "gnss_bias_time_s", &loc.graph.gnss_bias_time_s);
+  r.Get("localization", "gate_chi2", &loc.gate_chi2);
+  r.Get("localization", "gate_reacquire_fixes", &loc.gate_reacquire_fixes);
+  r.Get("localization", "min_node_spacing_s", &loc.min_node_spacing_s);
+  r.Get("localization", "odometry_noise", &c.odometry_noise);
+  r.Get("localization", "use_compass", &loc.use_compass);
+  double compass_floor_deg = loc.compass_std_floor_rad * 180.0 / M_PI;
+  r.Get("localization", "compass_std_floor_deg", &compass_floor_deg);
+  loc.compass_std_floor_rad = compass_floor_deg * M_PI / 180.0;
+  double cb_prior_deg = loc.graph.compass_bias_prior_std_rad * 180.0 / M_PI;
+  r.Get("localization", "compass_bias_prior_std_deg", &cb_prior_deg);
+  loc.graph.compass_bias_prior_std_rad = cb_prior_deg * M_PI / 180.0;
+  r.Get("localization", "scale_prior_std", &loc.graph.scale_prior_std);
+  r.Get("localization", "scale_walk_per_sqrt_s", &loc.graph.scale_walk_per_sqrt_s);
+  r.Get("localization", "covariance_period_s", &loc.covariance_period_s);
+  r.Get("localization", "radius_scale_from_gnss", &e.radius_scale_from_gnss);
+  r.Get("localization", "radius_scale_max_std", &e.radius_scale_from_gnss_max_std);
+  r.Get("localization", "solver_thread", &c.solver_thread);
   r.Get("output", "speed_rate_hz", &c.speed_rate_hz);
   r.Get("output", "pose_rate_hz", &c.pose_rate_hz);
   r.Get("output", "status_rate_hz", &c.status_rate_hz);
@@ -209,10 +236,16 @@ Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::strin
   const std::pair<const char*, BiasMethod> methods[] = {{"mean", BiasMethod::kMean}, {"paper", BiasMethod::kPaper}};
   const std::pair<const char*, HeadingSource> headings[] = {
       {"wheels", HeadingSource::kWheels}, {"compass", HeadingSource::kCompass}, {"wheel_gyro", HeadingSource::kWheelGyro}};
+  const std::pair<const char*, estimator::RobustLoss> losses[] = {
+      {"cauchy", estimator::RobustLoss::kCauchy}, {"huber", estimator::RobustLoss::kHuber}, {"none", estimator::RobustLoss::kNone}};
+  const std::pair<const char*, estimator::OdometryNoise> noises[] = {
+      {"propagated", estimator::OdometryNoise::kPropagated}, {"paper", estimator::OdometryNoise::kPaperTenPercent}};
   const std::pair<const char*, estimator::SpeedometerRounding> roundings[] = {
       {"truncate", estimator::SpeedometerRounding::kTruncate}, {"round", estimator::SpeedometerRounding::kRound}};
   for (Status st : {pick("filter.kind", c.filter_kind, kinds, &e.rate_filter),
                     pick("filter.bias_adaptation", c.bias_adaptation, adapts, &e.bias_adaptation),
+                    pick("localization.gnss_loss", c.gnss_loss, losses, &e.localization.graph.gnss_loss),
+                    pick("localization.odometry_noise", c.odometry_noise, noises, &e.localization.odometry.noise),
                     pick("bias.method", c.bias_method, methods, &e.bias_method),
                     pick("heading.source", c.heading_source, headings, &e.heading),
                     pick("speedometer.rounding", c.speedometer_rounding, roundings, &e.fusion.rounding)}) {

@@ -41,6 +41,11 @@ struct ServiceConfig {
   std::string bias_method = "mean";              // [bias] method
   std::string heading_source = "wheel_gyro";     // [heading] source
   std::string speedometer_rounding = "truncate"; // [speedometer] rounding
+  std::string gnss_loss = "cauchy";              // [localization] gnss_loss
+  std::string odometry_noise = "propagated";     // [localization] odometry_noise
+  // [localization] solver_thread: `rimodo run` solves the fixed-lag smoother on its own thread
+  // (replay always solves inline, so it stays deterministic).
+  bool solver_thread = true;
 
   std::filesystem::path source;  // the file it was loaded from ("" = defaults)
 

@@ -59,6 +59,7 @@ class Pipeline {
   const PipelineCounters& counters() const { return counters_; }
   Health InputHealth(Input input, can::TimeNs now_ns) const;
   const estimator::OdometryEstimator& estimator() const { return estimator_; }
+  const dbc::Database& rimodo_dbc() const { return rimodo_dbc_; }
   // The GNSS radius hook and benchmarks reach the estimator through this.
   estimator::OdometryEstimator& mutable_estimator() { return estimator_; }
 

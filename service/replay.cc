@@ -1,6 +1,10 @@
 #include <spdlog/spdlog.h>
 
+#include <optional>
+
 #include "can/candump_log.h"
+#include "can/message_codec.h"
+#include "estimator/dead_reckoning.h"
 #include "service/commands.h"
 #include "service/config.h"
 #include "service/databases.h"
@@ -8,8 +12,25 @@
 
 namespace rimodo::service {
 
+namespace {
+
+// The batch path at t: the smoothed nodes interpolated linearly (the yaw along the shorter way).
+std::optional<Eigen::Vector3d> BatchPoseAt(const estimator::PoseGraph& g, can::TimeNs t_ns, size_t* hint) {
+  if (g.empty() || t_ns < g.node(0).t_ns) return std::nullopt;
+  size_t& i = *hint;
+  while (i + 1 < g.size() && g.node(i + 1).t_ns <= t_ns) ++i;
+  const auto& a = g.node(i);
+  if (i + 1 >= g.size()) return Eigen::Vector3d(a.pose[0], a.pose[1], estimator::WrapAngle(a.pose[2]));
+  const auto& b = g.node(i + 1);
+  const double f = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+  return Eigen::Vector3d(a.pose[0] + f * (b.pose[0] - a.pose[0]), a.pose[1] + f * (b.pose[1] - a.pose[1]),
+                         estimator::WrapAngle(a.pose[2] + f * estimator::WrapAngle(b.pose[2] - a.pose[2])));
+}
+
+}  // namespace
+
 int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
-              const std::filesystem::path& out_log) {
+              const std::filesystem::path& out_log, bool batch) {
   auto config = LoadConfig(config_path);
   if (!config) {
     spdlog::error("{}", config.error());
@@ -30,8 +51,14 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     spdlog::error("{}", writer.error());
     return 2;
   }
+  if (batch) {
+    // The whole log at once: no window, no solve on the way; one solve at the end.
+    config->estimator.localization.graph.window_s = 0.0;
+    config->estimator.localization.solve_inline = false;
+    config->estimator.radius_scale_from_gnss = false;
+  }
   Pipeline pipeline(*config, (*dbs)->rimodo, (*dbs)->vehicle);
-  std::vector<can::TimedFrame> out;
+  std::vector<can::TimedFrame> out, held;  // batch: the output waits for the solve
   can::TimeNs last_ns = 0;
   uint64_t out_of_order = 0;
   while (auto frame = reader->Next()) {
@@ -39,12 +66,37 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     last_ns = std::max(last_ns, frame->t_ns);
     out.clear();
     pipeline.AdvanceTo(frame->t_ns, &out);
-    for (const auto& f : out) writer->Write(f);
+    if (batch) held.insert(held.end(), out.begin(), out.end());
+    else for (const auto& f : out) writer->Write(f);
     pipeline.OnFrame(*frame);
   }
   out.clear();
   pipeline.AdvanceTo(last_ns, &out);
-  for (const auto& f : out) writer->Write(f);
+  if (batch) held.insert(held.end(), out.begin(), out.end());
+  else for (const auto& f : out) writer->Write(f);
+  if (batch) {
+    auto& loc = pipeline.mutable_estimator().mutable_localizer();
+    loc.RunSolver();
+    const auto& g = loc.graph();
+    spdlog::info("batch: {} nodes solved at once; wheel scale {:.4f}", g.size(), g.scale());
+    // RIMODO_POSE again, from the smoothed path (RIMODO_POSE_STD stays the causal one).
+    can::MessageCodec codec(pipeline.rimodo_dbc());
+    const dbc::Message* pose_msg = pipeline.rimodo_dbc().FindMessage("RIMODO_POSE");
+    size_t hint = 0;
+    for (auto& f : held) {
+      if (pose_msg != nullptr && f.frame.id == pose_msg->id) {
+        if (auto p = BatchPoseAt(g, f.t_ns, &hint)) {
+          auto e = codec.Encode("RIMODO_POSE", {{"X_M", p->x()}, {"Y_M", p->y()}, {"YAW_RAD", p->z()}, {"VALID", 1.0}},
+                                {dbc::RangePolicy::kClamp});
+          if (e) f.frame = *e;
+        } else {
+          // Before the first fix: no smoothed pose (re-encoded, so the COUNTER sequence stays whole).
+          if (auto e = codec.Encode("RIMODO_POSE", {{"VALID", 0.0}})) f.frame = *e;
+        }
+      }
+      writer->Write(f);
+    }
+  }
   if (Status s = writer->Close(); !s.ok()) {
     spdlog::error("{}", s.message());
     return 1;

@@ -3,10 +3,12 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
+#include <atomic>
 #include <chrono>
 #include <map>
 #include <memory>
 #include <set>
+#include <thread>
 
 #include <spdlog/spdlog.h>
 
@@ -59,7 +61,21 @@ int RunDaemon(const std::filesystem::path& config_path) {
     return 2;
   }
   boost::asio::io_context io;
+  // The fixed-lag smoother runs off the I/O path: the pipeline queues nodes and factors, this thread
+  // solves and publishes; between solves the pose is the last solution composed with dead reckoning.
+  const bool solver_thread = config->solver_thread && config->estimator.localization_enabled;
+  if (solver_thread) config->estimator.localization.solve_inline = false;
   Pipeline pipeline(*config, (*dbs)->rimodo, (*dbs)->vehicle);
+  std::atomic<bool> solver_stop{false};
+  std::thread solver;
+  if (solver_thread) {
+    solver = std::thread([&] {
+      estimator::Localizer& loc = pipeline.mutable_estimator().mutable_localizer();
+      while (!solver_stop.load()) {
+        if (!loc.RunSolver()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      }
+    });
+  }
   std::map<std::string, std::unique_ptr<can::SocketCanChannel>> channels;
   can::SocketCanChannel* output = nullptr;
   std::vector<can::TimedFrame> due;
@@ -129,6 +145,8 @@ int RunDaemon(const std::filesystem::path& config_path) {
   for (const auto& i : config->interfaces) names += (names.empty() ? "" : ", ") + i;
   spdlog::info("rimodo {} running: reading {}, publishing on {}", RIMODO_VERSION, names, config->output_interface);
   io.run();
+  solver_stop = true;
+  if (solver.joinable()) solver.join();
   LogCounters(pipeline, channels);
   return 0;
 }

@@ -1,6 +1,8 @@
 # Benchmarks (Google Benchmark): `make bench` builds and runs them. Not part of `make test`.
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
+  add_executable(localization_timing_bench EXCLUDE_FROM_ALL localization_timing_bench.cc)
+  target_link_libraries(localization_timing_bench PRIVATE rimodo_service benchmark::benchmark)
   add_executable(dbc_bench EXCLUDE_FROM_ALL dbc_bench.cc)
   target_link_libraries(dbc_bench PRIVATE rimodo_can rimodo_dbc benchmark::benchmark)
   target_compile_definitions(dbc_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
