@@ -4,6 +4,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
+
+#include "common/expected.h"
 
 namespace rimodo::service {
 
@@ -12,7 +15,7 @@ int RunDaemon(const std::filesystem::path& config_path);
 
 // rimodo replay --config FILE IN.log -o OUT.log: the daemon's pipeline on a log's timestamps.
 int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
-              const std::filesystem::path& out_log);
+              const std::filesystem::path& out_log, bool batch = false);
 
 // rimodo sim --scenario NAME -o DIR [--seed N]: a simulated drive as input.log + truth.csv.
 int RunSim(const std::string& scenario, const std::filesystem::path& out_dir, uint64_t seed, const std::string& iface);
@@ -29,5 +32,19 @@ struct EvalOptions {
 };
 // rimodo eval --truth truth.csv OUT.log: accuracy of what rimodo published against the truth.
 int RunEval(const EvalOptions& options);
+
+struct PlotOptions {
+  std::filesystem::path truth_csv;  // optional: truth.csv from rimodo sim
+  std::filesystem::path gnss_log;   // optional: a candump -L log with GNSS_FIX (the input log)
+  std::vector<std::string> tracks;  // "LABEL=OUT.log": rimodo's output, each its own line
+  std::filesystem::path output_svg;
+  std::string title;                // empty: made from the inputs
+};
+// rimodo plot [--truth truth.csv] [--gnss input.log] [--track LABEL=OUT.log]... -o plot.svg: one
+// SVG with the path (x-y, equal scales) and the speed against time, in rimodo's local frame if a
+// track has a valid RIMODO_ORIGIN (tracks without one stay in the start frame, so marked).
+int RunPlot(const PlotOptions& options);
+// What RunPlot does, with the error returned instead of printed.
+Status WritePlot(const PlotOptions& options);
 
 }  // namespace rimodo::service

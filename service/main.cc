@@ -27,6 +27,9 @@ int main(int argc, char** argv) {
   replay->add_option("--config,-c", config, "Config file (TOML)")->required()->check(CLI::ExistingFile);
   replay->add_option("input", in_log, "Input candump -L log")->required()->check(CLI::ExistingFile);
   replay->add_option("-o,--output", out_log, "Output candump -L log of what rimodo would have published")->required();
+  bool replay_batch = false;
+  replay->add_flag("--batch", replay_batch,
+                   "Localise with the whole log at once (batch factor graph); RIMODO_POSE is then the smoothed path");
 
   std::string scenario = "husky-loop", out_dir, iface = "can0";
   uint64_t seed = 1;
@@ -46,6 +49,15 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   eval->add_flag("--json", eval_options.json, "Print one JSON object of metrics");
   eval->add_option("log", eval_log, "candump -L log with rimodo's output")->required()->check(CLI::ExistingFile);
+
+  rimodo::service::PlotOptions plot_options;
+  std::string plot_truth, plot_gnss, plot_out;
+  auto* plot = app.add_subcommand("plot", "Plot truth, GNSS fixes and rimodo's pose and speed in one frame, as an SVG");
+  plot->add_option("--truth,-t", plot_truth, "truth.csv from rimodo sim")->check(CLI::ExistingFile);
+  plot->add_option("--gnss,-g", plot_gnss, "candump -L log with GNSS_FIX (the input log)")->check(CLI::ExistingFile);
+  plot->add_option("--track", plot_options.tracks, "LABEL=OUT.log: rimodo's output (repeatable)")->allow_extra_args(false);
+  plot->add_option("-o,--output", plot_out, "SVG file to write")->required();
+  plot->add_option("--title", plot_options.title, "Title (default: made from the inputs)");
 
   rimodo::service::DecodeCommandOptions decode_options;
   auto* decode = app.add_subcommand("decode", "Decode a candump -L log (or stdin) with DBC files, like cantools decode");
@@ -78,7 +90,7 @@ int main(int argc, char** argv) {
   if (*encode) return rimodo::service::RunEncode(encode_options, std::cout, std::cerr);
 
   if (*run) return rimodo::service::RunDaemon(config);
-  if (*replay) return rimodo::service::RunReplay(config, in_log, out_log);
+  if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch);
   if (*sim) return rimodo::service::RunSim(scenario, out_dir, seed, iface);
   if (*eval) {
     eval_options.truth_csv = truth;
@@ -86,6 +98,12 @@ int main(int argc, char** argv) {
     eval_options.output_log = eval_log;
     eval_options.input_log = eval_input;
     return rimodo::service::RunEval(eval_options);
+  }
+  if (*plot) {
+    plot_options.truth_csv = plot_truth;
+    plot_options.gnss_log = plot_gnss;
+    plot_options.output_svg = plot_out;
+    return rimodo::service::RunPlot(plot_options);
   }
   return 2;
 }
