@@ -5,11 +5,12 @@
 // of the speedometer scale and of the left/right radius ratio after 1 and 5 minutes. Prints a
 // markdown table; asserts nothing.
 //
-// The absolute wheel scale (rolling radius / gyro scale factor) is what GNSS fixes, through
-// OdometryEstimator::SetRadiusScale; until the localisation issue lands, the benchmark plays that
-// hook with the truth's mean scale (both wheels' config radius stays nominal, so the left/right
-// ratio is still the fusion's to find). Without it, all rows are off by the radius error (up to
-// 2 %, 0.17 m/s at 30 km/h): the "no radius scale" row shows that.
+// The absolute wheel scale (rolling radius / gyro scale factor) is what GNSS fixes: the factor
+// graph's wheel scale reaches OdometryEstimator::SetRadiusScale once it is certain (the product's
+// row). Two more rows bound it: the hook played with the truth's mean scale ("known"; both wheels'
+// config radius stays nominal, so the left/right ratio is still the fusion's to find; the
+// calibration table comes from this run), and no scale at all ("nominal radius", off by the
+// radius error: up to 2 %, 0.17 m/s at 30 km/h).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -65,33 +66,40 @@ struct Errors {
 };
 
 enum Regime { kBelow = 0, kSaturated = 1, kCrossing = 2 };
-enum Method { kSpeedometer = 0, kWheels = 1, kFusion = 2, kFusionNoScale = 3 };
-const char* kMethodNames[] = {"speedometer alone", "wheel IMUs alone", "fusion", "fusion, no radius scale"};
+enum Method { kSpeedometer = 0, kWheels = 1, kFusion = 2, kFusionKnown = 3, kFusionNominal = 4 };
+constexpr int kMethods = 5;
+const char* kMethodNames[] = {"speedometer alone", "wheel IMUs alone", "fusion (radius scale from GNSS)",
+                              "fusion, radius scale known", "fusion, nominal radius"};
+// Where the wheels' absolute scale comes from: the localisation's GNSS (the product), the truth
+// (the hook played by the bench: the best the fusion can do), or nowhere (the configured radius).
+enum class RadiusMode { kGnss, kKnown, kNominal };
 
 struct Result {
-  Errors err[4][3];
-  double coverage[4] = {0, 0, 0, 0};  // fraction of samples where the method has a speed
-  double max_step[4] = {0, 0, 0, 0};
-  double max_step_crossing[4] = {0, 0, 0, 0};
-  double lag_s[4] = {0, 0, 0, 0};
+  Errors err[kMethods][3];
+  double coverage[kMethods] = {};  // fraction of samples where the method has a speed
+  double max_step[kMethods] = {};
+  double max_step_crossing[kMethods] = {};
+  double lag_s[kMethods] = {};
   double scale_err_1min = NAN, scale_err_5min = NAN, ratio_err_1min = NAN, ratio_err_5min = NAN;
   bool reverse_sign_ok = true;
 };
 
 struct Sample {
   double t, v_true;
-  double v[4];
-  bool has[4];
+  double v[kMethods];
+  bool has[kMethods];
   bool saturated;
 };
 
 std::vector<Sample> Run(const std::filesystem::path& dir, const std::vector<Truth>& truth, const sim::Scenario& sc,
                         const sim::RecordingSummary& rec, const dbc::Database& rdb, const dbc::Database& vdb,
-                        bool radius_scale, Result* res) {
+                        RadiusMode mode, Result* res) {
+  const bool radius_scale = mode == RadiusMode::kKnown;
   service::ServiceConfig c;
   c.estimator.track_m = sc.track_m;
   c.estimator.left.radius_m = c.estimator.right.radius_m = sc.wheel_radius_m;
   c.estimator.wheel_accel_std_radps2 = 6.0;
+  c.estimator.radius_scale_from_gnss = mode == RadiusMode::kGnss;
   service::Pipeline p(c, rdb, vdb);
   // Per wheel, true speed = configured speed * c_w, c_w = true radius / (gyro scale * configured radius).
   const double cl = rec.true_radius_left_m / (rec.gyro_scale_left * sc.wheel_radius_m);
@@ -228,10 +236,12 @@ int main(int argc, char** argv) {
       }
       const auto truth = ReadTruth(dir / "truth.csv");
       Result r;
-      const auto s = Run(dir, truth, *sc, *rec, *rdb, *vdb, true, &r);
-      const auto s_noscale = Run(dir, truth, *sc, *rec, *rdb, *vdb, false, &r);
+      const auto s = Run(dir, truth, *sc, *rec, *rdb, *vdb, RadiusMode::kGnss, &r);
+      const auto s_known = Run(dir, truth, *sc, *rec, *rdb, *vdb, RadiusMode::kKnown, &r);
+      const auto s_nominal = Run(dir, truth, *sc, *rec, *rdb, *vdb, RadiusMode::kNominal, &r);
       for (int m : {kSpeedometer, kWheels, kFusion}) Score(s, m, m, &pooled);
-      Score(s_noscale, kFusionNoScale, kFusion, &pooled);
+      Score(s_known, kFusionKnown, kFusion, &pooled);
+      Score(s_nominal, kFusionNominal, kFusion, &pooled);
       Result single;
       Score(s, kFusion, kFusion, &single);
       calib += "| " + scenario + " | " + std::to_string(seed) + " | " + Fmt(100 * r.scale_err_1min, "%+.3f %%") + " | " +
@@ -239,7 +249,7 @@ int main(int argc, char** argv) {
                Fmt(100 * r.ratio_err_5min, "%+.3f %%") + " | " + (single.reverse_sign_ok ? "ok" : "WRONG") + " |\n";
       std::filesystem::remove_all(dir);
     }
-    for (int m = 0; m < 4; ++m) {
+    for (int m = 0; m < kMethods; ++m) {
       const Result& a = pooled;
       emit("| " + scenario + " | " + kMethodNames[m] + " | " + Fmt(100 * a.coverage[m] / seeds, "%.1f %%") + " | " +
            Fmt(a.err[m][kBelow].Rmse()) + " | " + Fmt(a.err[m][kBelow].P95()) + " | " + Fmt(a.err[m][kSaturated].Rmse()) +
