@@ -21,6 +21,7 @@ Status Localizer::Options::Check() const {
                          {covariance_period_s, "localization.covariance_period_s"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
+  if (!(max_node_gap_s > min_node_spacing_s)) return MakeError("localization.max_node_gap_s: must be > min_node_spacing_s");
   if (gate_reacquire_fixes < 1) return MakeError("localization.gate_reacquire_fixes: must be >= 1");
   if (!std::isfinite(compass_declination_rad)) return MakeError("localization.compass_declination_deg: must be finite");
   return Status::Ok();
@@ -90,7 +91,34 @@ void Localizer::AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen
     auto [fix, p] = *pending_fix_;
     pending_fix_.reset();
     ProcessFix(fix, p);
+  } else if (!pending_fix_ && last_node_t_ns_ &&
+             ToSeconds(preintegrator_.t_ns() - *last_node_t_ns_) >= options_.max_node_gap_s) {
+    AddOdometryNode();
   }
+}
+
+void Localizer::AddOdometryNode() {
+  // Without fixes (an outage) the chain still gets a node every max_node_gap_s: the window keeps
+  // its meaning in time, the compass keeps its say, and the smoothed path has its corners.
+  Command cmd;
+  cmd.kind = Command::kNode;
+  cmd.id = next_id_++;
+  cmd.odometry = preintegrator_.Cut(preintegrator_.t_ns());
+  cmd.t_ns = cmd.odometry.t1_ns;
+  last_node_t_ns_ = cmd.t_ns;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    increments_[cmd.id] = cmd.odometry;
+    if (frame_ && solution_) {
+      const Eigen::Vector2d p = Compose(*solution_, nullptr).pose.head<2>();
+      if (auto ll = frame_->ToGeodetic(p)) cmd.heading = HeadingFactorAt(cmd.t_ns, (*ll)[0], (*ll)[1]);
+    }
+    if (cmd.heading) ++counters_.headings_used;
+    queue_.push_back(std::move(cmd));
+    ++counters_.nodes;
+    ++counters_.odometry_nodes;
+  }
+  if (options_.solve_inline) RunSolver();
 }
 
 void Localizer::AddGnss(const GnssFix& fix) {

@@ -47,6 +47,7 @@ struct LocalizerCounters {
   uint64_t fixes = 0, fixes_used = 0, fixes_gated = 0, fixes_reacquired = 0, fixes_late = 0, fixes_decimated = 0;
   uint64_t fixes_bad = 0;  // outside the frame's zone, or invalid
   uint64_t headings_used = 0;
+  uint64_t odometry_nodes = 0;  // nodes without a fix (outages)
   uint64_t nodes = 0, solves = 0, solver_failures = 0, covariance_failures = 0;
 };
 
@@ -60,6 +61,7 @@ class Localizer {
     int gate_reacquire_fixes = 50;          // 10 s at 5 Hz: longer than a multipath episode
     double gate_max_prediction_s = 120.0;   // gate only on a solution at most this old (outages included)
     double min_node_spacing_s = 0.1;
+    double max_node_gap_s = 1.0;            // without fixes, an odometry-only node this often
     bool use_compass = true;
     double compass_declination_rad = 0.0;
     double compass_std_floor_rad = 0.5 * M_PI / 180.0;
@@ -114,6 +116,7 @@ class Localizer {
     Calibration calibration;
   };
   void ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local);
+  void AddOdometryNode();
   std::optional<std::pair<double, double>> HeadingFactorAt(TimeNs t_ns, double lat_deg, double lon_deg) const;
   // The solution composed with the increments since it up to node `upto` (inclusive), then `open`.
   LocalizedPose Compose(const Solution& s, const OdometryIncrement* open) const;
