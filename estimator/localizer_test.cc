@@ -117,6 +117,9 @@ TEST(Localizer, DuringAMinuteWithoutGnssDriftsNoFasterThanItsDeadReckoning) {
   });
   // 60 s at 5 m/s: 300 m on dead reckoning with the scale and heading the graph found.
   EXPECT_LT(worst - err_at_start, 0.01 * 300.0);
+  // The chain went on through the outage, a node a second.
+  EXPECT_GE(l.counters().odometry_nodes, 55u);
+  EXPECT_LE(l.counters().odometry_nodes, 61u);
 }
 
 TEST(Localizer, KeepsItsWindowBoundedHoweverLongTheDrive) {
