@@ -18,7 +18,8 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 # through their imported targets, so -Wpedantic applies to our code only.
 add_compile_options(-Wall -Wextra -Wpedantic -Werror)
 if(RIMODO_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # -O1 as ASan recommends: at -O0 the Eigen/Ceres-heavy localisation tests run 10x slower.
+  add_compile_options(-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

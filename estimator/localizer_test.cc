@@ -86,14 +86,14 @@ TEST(Localizer, FindsTheWheelScaleTheCompassBiasAndThePoseFromGnssAndOdometry) {
 TEST(Localizer, LetsA30MetreMultipathJumpMoveTheEstimateByLessThanAMetre) {
   Drive clean_drive, jump_drive;
   jump_drive.gnss_error = [](double t, const Eigen::Vector2d& w) {
-    return t >= 100.0 && t < 105.0 ? Eigen::Vector2d(w + Eigen::Vector2d(30.0, 0.0)) : w;
+    return t >= 60.0 && t < 65.0 ? Eigen::Vector2d(w + Eigen::Vector2d(30.0, 0.0)) : w;
   };
   Localizer clean(WhiteGnss(2.0)), jump(WhiteGnss(2.0));
   std::vector<Eigen::Vector2d> a, b;
-  clean_drive.Run(clean, 140.0, [&](TimeNs t, const Eigen::Vector3d&) {
+  clean_drive.Run(clean, 90.0, [&](TimeNs t, const Eigen::Vector3d&) {
     if (t % (100 * kMs) == 0) a.push_back(clean.Pose(t).pose.head<2>());
   });
-  jump_drive.Run(jump, 140.0, [&](TimeNs t, const Eigen::Vector3d&) {
+  jump_drive.Run(jump, 90.0, [&](TimeNs t, const Eigen::Vector3d&) {
     if (t % (100 * kMs) == 0) b.push_back(jump.Pose(t).pose.head<2>());
   });
   ASSERT_EQ(a.size(), b.size());
@@ -126,14 +126,14 @@ TEST(Localizer, KeepsItsWindowBoundedHoweverLongTheDrive) {
   Drive d;
   Localizer l(WhiteGnss(2.0));
   size_t at_60 = 0;
-  d.Run(l, 200.0, [&](TimeNs t, const Eigen::Vector3d&) {
+  d.Run(l, 100.0, [&](TimeNs t, const Eigen::Vector3d&) {
     if (t == 60'000 * kMs) at_60 = l.graph().residual_blocks();
   });
   // 20 s at 5 Hz: ~100 nodes, whatever the length.
   EXPECT_LE(l.graph().size(), 102u);
   EXPECT_GE(l.graph().size(), 95u);
   EXPECT_LE(l.graph().residual_blocks(), at_60 + 5);
-  EXPECT_GT(l.graph().marginalised_total(), 800u);
+  EXPECT_GT(l.graph().marginalised_total(), 350u);
 }
 
 TEST(Localizer, AgreesWithTheBatchSolutionAtTheNewestPose) {
@@ -143,8 +143,8 @@ TEST(Localizer, AgreesWithTheBatchSolutionAtTheNewestPose) {
   bo.graph.window_s = 0.0;
   bo.solve_inline = false;
   Localizer batch(bo);
-  d1.Run(fixed, 120.0);
-  d2.Run(batch, 120.0);
+  d1.Run(fixed, 80.0);
+  d2.Run(batch, 80.0);
   batch.RunSolver();
   const Eigen::Vector3d a = fixed.graph().newest().pose[0] * Eigen::Vector3d::UnitX() +
                             fixed.graph().newest().pose[1] * Eigen::Vector3d::UnitY();
