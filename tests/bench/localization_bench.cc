@@ -5,11 +5,9 @@
 // estimate), and a 60 s GNSS outage (error growth as % of the distance driven in it, against dead
 // reckoning over the same stretch). Prints markdown tables; asserts nothing.
 //
-// Frames: rimodo's pose is in the UTM frame of its first fix (RIMODO_ORIGIN); the truth (ENU about
-// the scenario's origin) is taken there through WGS84, yaw + meridian convergence. Dead reckoning
+// Frames: rimodo's pose is in the UTM frame of its first fix (RIMODO_ORIGIN); the truth is taken
+// there from its lat/lon columns, yaw + meridian convergence (service/truth.h, as rimodo eval does). Dead reckoning
 // alone has no origin: it is compared in the start frame, as the truth starts at (0, 0).
-#include <GeographicLib/LocalCartesian.hpp>
-
 #include <algorithm>
 #include <cstdlib>
 #include <cmath>
@@ -27,34 +25,13 @@
 #include "service/builtin_dbc.h"
 #include "service/config.h"
 #include "service/pipeline.h"
+#include "service/truth.h"
 #include "sim/recording.h"
 #include "sim/scenario.h"
 
 using namespace rimodo;
 
 namespace {
-
-struct Truth {
-  double t, x, y, yaw, v;
-};
-
-std::vector<Truth> ReadTruth(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::string line;
-  std::getline(in, line);
-  std::vector<Truth> rows;
-  while (std::getline(in, line)) {
-    Truth r{};
-    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf", &r.t, &r.x, &r.y, &r.yaw, &r.v) == 5) rows.push_back(r);
-  }
-  return rows;
-}
-
-const Truth& TruthAt(const std::vector<Truth>& truth, double t_abs) {
-  auto it = std::lower_bound(truth.begin(), truth.end(), t_abs, [](const Truth& a, double t) { return a.t < t; });
-  if (it == truth.end()) return truth.back();
-  return *it;
-}
 
 struct Stats {
   double sq = 0, max = 0, yaw_sq = 0;
@@ -69,18 +46,14 @@ struct Stats {
   double YawRmseDeg() const { return n ? std::sqrt(yaw_sq / n) * 180.0 / M_PI : NAN; }
 };
 
-// The truth in rimodo's frame.
-struct TruthFrame {
-  GeographicLib::LocalCartesian enu;
-  const estimator::LocalFrame* frame = nullptr;  // null: the start frame
-  Eigen::Vector3d At(const Truth& t) const {
-    if (frame == nullptr) return {t.x, t.y, t.yaw};
-    double lat, lon, h;
-    enu.Reverse(t.x, t.y, 0.0, lat, lon, h);
-    const Eigen::Vector2d p = *frame->ToLocal(lat, lon);
-    return {p.x(), p.y(), t.yaw + *frame->ConvergenceRad(lat, lon)};
+// The truth in rimodo's frame (nullptr: the start frame, the truth's own).
+std::vector<service::TruthRow> InFrame(const service::Truth& truth, const estimator::LocalFrame* frame) {
+  service::Truth t = truth;
+  if (frame != nullptr) {
+    if (Status s = service::ExpressInLocalFrame(*frame, &t); !s.ok()) std::fprintf(stderr, "%s\n", s.message().c_str());
   }
-};
+  return t.rows;
+}
 
 using FrameFilter = std::function<bool(can::TimedFrame*)>;  // false: drop the frame
 
@@ -142,21 +115,22 @@ RunOutput Run(const std::filesystem::path& log, const sim::Scenario& sc, const d
   return out;
 }
 
-Stats Score(const std::vector<std::pair<double, Eigen::Vector3d>>& poses, const std::vector<Truth>& truth,
-            const TruthFrame& tf, double from_abs = 0, double to_abs = 1e300) {
+Stats Score(const std::vector<std::pair<double, Eigen::Vector3d>>& poses, const std::vector<service::TruthRow>& truth,
+            double from_abs = 0, double to_abs = 1e300) {
   Stats s;
   for (const auto& [t, p] : poses) {
     if (t < from_abs || t > to_abs) continue;
-    const Eigen::Vector3d g = tf.At(TruthAt(truth, t));
+    const service::TruthRow r = service::TruthAt(truth, t);
+    const Eigen::Vector3d g(r.x_m, r.y_m, r.yaw_rad);
     s.Add((p.head<2>() - g.head<2>()).norm(), estimator::WrapAngle(p[2] - g[2]));
   }
   return s;
 }
 
-double DistanceBetween(const std::vector<Truth>& truth, double a, double b) {
+double DistanceBetween(const std::vector<service::TruthRow>& truth, double a, double b) {
   double d = 0;
   for (size_t i = 1; i < truth.size(); ++i) {
-    if (truth[i].t > a && truth[i].t <= b) d += std::hypot(truth[i].x - truth[i - 1].x, truth[i].y - truth[i - 1].y);
+    if (truth[i].t_s > a && truth[i].t_s <= b) d += std::hypot(truth[i].x_m - truth[i - 1].x_m, truth[i].y_m - truth[i - 1].y_m);
   }
   return d;
 }
@@ -188,35 +162,40 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "%s\n", rec.error().c_str());
         return 1;
       }
-      const auto truth = ReadTruth(sub / "truth.csv");
+      auto read = service::ReadTruth(sub / "truth.csv");
+      if (!read) {
+        std::fprintf(stderr, "%s\n", read.error().c_str());
+        return 1;
+      }
       const auto log = sub / "input.log";
       const RunOutput f = Run(log, *sc, *rdb, *vdb, none, nullptr, false);
       if (!f.frame) continue;
-      TruthFrame tf{GeographicLib::LocalCartesian(sc->origin_lat_deg, sc->origin_lon_deg, 0.0), &*f.frame};
-      TruthFrame start{GeographicLib::LocalCartesian(sc->origin_lat_deg, sc->origin_lon_deg, 0.0), nullptr};
+      const auto truth = InFrame(*read, &*f.frame);   // rimodo's UTM frame
+      const auto start = InFrame(*read, nullptr);     // the start frame, for dead reckoning alone
       auto add = [](Stats* into, const Stats& s) {
         into->sq += s.sq;
         into->yaw_sq += s.yaw_sq;
         into->n += s.n;
         into->max = std::max(into->max, s.max);
       };
-      add(&fixed, Score(f.poses, truth, tf));
+      add(&fixed, Score(f.poses, truth));
       for (const auto& [t, q] : f.fixes) {
-        const Eigen::Vector3d g = tf.At(TruthAt(truth, t));
+        const service::TruthRow r = service::TruthAt(truth, t);
+        const Eigen::Vector3d g(r.x_m, r.y_m, r.yaw_rad);
         gnss.sq += (q - g.head<2>()).squaredNorm();
         gnss.max = std::max(gnss.max, (q - g.head<2>()).norm());
         ++gnss.n;
       }
       const RunOutput d = Run(log, *sc, *rdb, *vdb, [](service::ServiceConfig* c) { c->estimator.localization_enabled = false; },
                               nullptr, false);
-      add(&dr, Score(d.poses, truth, start));
+      add(&dr, Score(d.poses, start));
       const RunOutput pp = Run(
           log, *sc, *rdb, *vdb,
           [](service::ServiceConfig* c) { c->estimator.localization.odometry.noise = estimator::OdometryNoise::kPaperTenPercent; },
           nullptr, false);
-      add(&paper, Score(pp.poses, truth, tf));
+      add(&paper, Score(pp.poses, truth));
       const RunOutput b = Run(log, *sc, *rdb, *vdb, none, nullptr, true);
-      add(&batch, Score(b.batch, truth, tf));
+      add(&batch, Score(b.batch, truth));
       const double s_true = 0.5 * (rec->true_radius_left_m / rec->gyro_scale_left + rec->true_radius_right_m / rec->gyro_scale_right) /
                             sc->wheel_radius_m;
       char row[512];
@@ -243,8 +222,12 @@ int main(int argc, char** argv) {
   // Experiments on husky-loop, seed 1: a 30 m jump for 5 s at t0 + 60 s, and a 60 s outage from t0 + 90 s.
   auto sc = sim::FindScenario("husky-loop");
   const auto sub = dir / "husky-loop-1";
-  const auto truth = ReadTruth(sub / "truth.csv");
-  const double t0 = truth.front().t;
+  auto read = service::ReadTruth(sub / "truth.csv");
+  if (!read) {
+    std::fprintf(stderr, "%s\n", read.error().c_str());
+    return 1;
+  }
+  const double t0 = read->rows.front().t_s;
   const dbc::Message* fix_msg = rdb->FindMessage("GNSS_FIX");
   auto reencode = [&](double jump_from, double jump_to, double jump_m, double drop_from, double drop_to) {
     auto codec = std::make_shared<can::MessageCodec>(*rdb);
@@ -275,14 +258,14 @@ int main(int argc, char** argv) {
   const RunOutput outage = Run(sub / "input.log", *sc, *rdb, *vdb, none, reencode(0, 0, 0, 90, 150), false);
   const RunOutput dr = Run(sub / "input.log", *sc, *rdb, *vdb, [](service::ServiceConfig* c) { c->estimator.localization_enabled = false; },
                            nullptr, false);
-  TruthFrame tf{GeographicLib::LocalCartesian(sc->origin_lat_deg, sc->origin_lon_deg, 0.0), &*outage.frame};
-  TruthFrame start{GeographicLib::LocalCartesian(sc->origin_lat_deg, sc->origin_lon_deg, 0.0), nullptr};
-  const Stats at_start = Score(outage.poses, truth, tf, t0 + 89.9, t0 + 90.0);
-  const Stats during = Score(outage.poses, truth, tf, t0 + 90, t0 + 150);
+  const auto truth = InFrame(*read, &*outage.frame);
+  const auto start = InFrame(*read, nullptr);
+  const Stats at_start = Score(outage.poses, truth, t0 + 89.9, t0 + 90.0);
+  const Stats during = Score(outage.poses, truth, t0 + 90, t0 + 150);
   const double dist = DistanceBetween(truth, t0 + 90, t0 + 150);
   // Dead reckoning's own growth over the same 60 s: its error change from 90 s to the worst in it.
-  const Stats dr_start = Score(dr.poses, truth, start, t0 + 89.9, t0 + 90.0);
-  const Stats dr_during = Score(dr.poses, truth, start, t0 + 90, t0 + 150);
+  const Stats dr_start = Score(dr.poses, start, t0 + 89.9, t0 + 90.0);
+  const Stats dr_during = Score(dr.poses, start, t0 + 90, t0 + 150);
   std::printf("60 s GNSS outage (husky-loop seed 1, t = 90-150 s, %.1f m driven): error %.2f m at its start, at most "
               "%.2f m in it: growth %.2f m = %.2f %% of the distance (dead reckoning alone over the same stretch: %.2f m -> %.2f m)\n",
               dist, at_start.max, during.max, during.max - at_start.max, 100.0 * (during.max - at_start.max) / dist,
