@@ -25,28 +25,13 @@
 #include "dbc/database.h"
 #include "service/config.h"
 #include "service/pipeline.h"
+#include "service/truth.h"
 #include "sim/recording.h"
 #include "sim/scenario.h"
 
 using namespace rimodo;
 
 namespace {
-
-struct Truth {
-  double t, v;
-};
-
-std::vector<Truth> ReadTruth(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::string line;
-  std::getline(in, line);
-  std::vector<Truth> rows;
-  while (std::getline(in, line)) {
-    double t, x, y, yaw, v;
-    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf", &t, &x, &y, &yaw, &v) == 5) rows.push_back({t, v});
-  }
-  return rows;
-}
 
 struct Errors {
   std::vector<double> e;
@@ -91,7 +76,7 @@ struct Sample {
   bool saturated;
 };
 
-std::vector<Sample> Run(const std::filesystem::path& dir, const std::vector<Truth>& truth, const sim::Scenario& sc,
+std::vector<Sample> Run(const std::filesystem::path& dir, const std::vector<service::TruthRow>& truth, const sim::Scenario& sc,
                         const sim::RecordingSummary& rec, const dbc::Database& rdb, const dbc::Database& vdb,
                         RadiusMode mode, Result* res) {
   const bool radius_scale = mode == RadiusMode::kKnown;
@@ -117,11 +102,11 @@ std::vector<Sample> Run(const std::filesystem::path& dir, const std::vector<Trut
     while (f->t_ns >= next_ns && ti < truth.size()) {
       const double t = static_cast<double>(next_ns - t0_ns) * 1e-9;  // since the log's start
       const double t_abs = static_cast<double>(next_ns) * 1e-9;     // truth.csv is on the log's clock
-      while (ti + 1 < truth.size() && truth[ti + 1].t <= t_abs) ++ti;
+      while (ti + 1 < truth.size() && truth[ti + 1].t_s <= t_abs) ++ti;
       const auto& est = p.estimator();
       Sample s{};
       s.t = t;
-      s.v_true = truth[ti].v;
+      s.v_true = truth[ti].speed_mps;
       // The speedometer alone, as a car's controller would read it: the interval's middle.
       s.has[kSpeedometer] = std::isfinite(speedometer_kph);
       s.v[kSpeedometer] = speedometer_kph < 0.5 ? 0.0 : (speedometer_kph + 0.5) / 3.6;
@@ -234,7 +219,12 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "%s\n", rec.error().c_str());
         return 1;
       }
-      const auto truth = ReadTruth(dir / "truth.csv");
+      auto read = service::ReadTruth(dir / "truth.csv");
+      if (!read) {
+        std::fprintf(stderr, "%s\n", read.error().c_str());
+        return 1;
+      }
+      const auto& truth = read->rows;
       Result r;
       const auto s = Run(dir, truth, *sc, *rec, *rdb, *vdb, RadiusMode::kGnss, &r);
       const auto s_known = Run(dir, truth, *sc, *rec, *rdb, *vdb, RadiusMode::kKnown, &r);
