@@ -42,7 +42,6 @@ OdometryIncrement OdometryPreintegrator::Finish(const DeadReckoning& dr, TimeNs 
   inc.t0_ns = t0;
   inc.t1_ns = t1;
   inc.delta = dr.pose();
-  inc.delta[2] = dr.pose()[2];
   inc.distance_m = dr.distance_m();
   const double fx = options_.min_std_m, fth = options_.min_std_rad;
   if (options_.noise == OdometryNoise::kPropagated) {
