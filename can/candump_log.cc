@@ -82,9 +82,7 @@ Expected<Frame> ParseFrameText(std::string_view text) {
     if (rest.size() < 2 || HexValue(rest[1]) < 0) return MakeError("CAN FD frame needs a hex flags digit after '##'");
     const int flags = HexValue(rest[1]);
     f.fd = true;
-    f.brs = flags & 1;
-    f.esi = flags & 2;
-    f.fdf = flags & 4;
+    f.fd_flags = static_cast<uint8_t>(flags);
     if (!ParseHexData(rest.substr(2), 64, &f, &why)) return MakeError(why);
     if (!IsValidFdLength(f.len)) return MakeError(std::to_string(f.len) + " bytes is not a CAN FD length");
     return f;
@@ -192,7 +190,7 @@ std::string FormatCandumpLine(const TimedFrame& f, int decimals) {
   char hex[4];
   if (fr.fd) {
     s += '#';
-    s += "0123456789ABCDEF"[(fr.brs ? 1 : 0) | (fr.esi ? 2 : 0) | (fr.fdf ? 4 : 0)];
+    s += "0123456789ABCDEF"[fr.fd_flags & 0xF];
   } else if (fr.remote) {
     s += 'R';
     if (fr.len > 0) s += "0123456789ABCDEF"[fr.len & 0xF];

@@ -46,8 +46,8 @@ TEST(CandumpLog, ParsesCanFdFlagsAndLength) {
   auto r = ParseCandumpLine("(1.000000) can0 124##3001122334455667788990011");
   ASSERT_TRUE(r) << r.error();
   EXPECT_TRUE(r->frame.fd);
-  EXPECT_TRUE(r->frame.brs);
-  EXPECT_TRUE(r->frame.esi);
+  EXPECT_TRUE(r->frame.brs());
+  EXPECT_TRUE(r->frame.esi());
   EXPECT_EQ(r->frame.len, 12);
 }
 

@@ -12,7 +12,7 @@ bool IsValidFdLength(uint32_t len) {
 }  // namespace
 
 bool Frame::operator==(const Frame& other) const {
-  return id == other.id && extended == other.extended && fd == other.fd && brs == other.brs && esi == other.esi && fdf == other.fdf &&
+  return id == other.id && extended == other.extended && fd == other.fd && fd_flags == other.fd_flags &&
          remote == other.remote && error == other.error && len == other.len && raw_dlc == other.raw_dlc &&
          std::equal(data.begin(), data.begin() + len, other.data.begin());
 }
@@ -35,7 +35,7 @@ std::string Describe(const Frame& frame) {
   std::string s = buf;
   s += frame.fd ? "##" : "#";
   if (frame.fd) {
-    s += "0123456789ABCDEF"[(frame.brs ? 1 : 0) | (frame.esi ? 2 : 0) | (frame.fdf ? 4 : 0)];
+    s += "0123456789ABCDEF"[frame.fd_flags & 0xF];
   }
   if (frame.remote) {
     s += 'R';

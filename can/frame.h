@@ -12,15 +12,22 @@ struct Frame {
   uint32_t id = 0;          // 11 or 29 bits, no flag bits
   bool extended = false;    // 29-bit identifier
   bool fd = false;          // CAN FD frame
-  bool brs = false;         // FD bit rate switch
-  bool esi = false;         // FD error state indicator
-  bool fdf = false;         // FD frame format flag as the kernel reports it (Linux >= 5.14 sets it)
+  // CAN FD flags as the kernel's canfd_frame.flags and candump's "##{flags}" digit (0..F):
+  // kFdBrs bit rate switch, kFdEsi error state indicator, kFdFdf FD frame (Linux >= 5.14 sets it);
+  // the fourth bit has no kernel meaning but is kept, so that a log round-trips exactly.
+  uint8_t fd_flags = 0;
   bool remote = false;      // classic remote transmission request
   bool error = false;       // error frame (id holds the CAN_ERR_* class bits)
   uint8_t len = 0;          // payload bytes: 0..8 classic, 0..64 FD (valid FD lengths only)
   uint8_t raw_dlc = 0;      // classic only: DLC 9..15 as sent ("_{dlc}" in candump), 0 if len is the DLC
   std::array<uint8_t, 64> data{};
 
+  static constexpr uint8_t kFdBrs = 0x01;
+  static constexpr uint8_t kFdEsi = 0x02;
+  static constexpr uint8_t kFdFdf = 0x04;
+
+  bool brs() const { return fd_flags & kFdBrs; }
+  bool esi() const { return fd_flags & kFdEsi; }
   std::span<const uint8_t> payload() const { return {data.data(), len}; }
   bool operator==(const Frame& other) const;
 };

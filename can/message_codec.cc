@@ -22,7 +22,7 @@ Expected<Frame> MessageCodec::Encode(std::string_view message_name, const std::m
   if (!MakeFrame(m->id, m->is_extended, fd, *payload, &f)) {
     return MakeError("message " + m->name + ": id or length " + std::to_string(payload->size()) + " cannot be sent");
   }
-  f.brs = fd;
+  f.fd_flags = fd ? Frame::kFdBrs : 0;
   return f;
 }
 

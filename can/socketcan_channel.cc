@@ -145,9 +145,7 @@ void SocketCanChannel::DrainReceive() {
     f.id = raw.can_id & (f.extended || f.error ? CAN_EFF_MASK : CAN_SFF_MASK);
     f.fd = n == CANFD_MTU;
     if (f.fd) {
-      f.brs = raw.flags & CANFD_BRS;
-      f.esi = raw.flags & CANFD_ESI;
-      f.fdf = raw.flags & 0x04;  // CANFD_FDF, newer than some headers
+      f.fd_flags = raw.flags & 0x0F;  // BRS, ESI, FDF (Linux >= 5.14)
     }
     f.len = std::min<uint8_t>(raw.len, f.fd ? 64 : 8);
     if (!f.fd) {
@@ -187,7 +185,7 @@ void SocketCanChannel::TrySend() {
     std::copy(f.data.begin(), f.data.begin() + f.len, raw.data);
     size_t size = CAN_MTU;
     if (f.fd) {
-      raw.flags = (f.brs ? CANFD_BRS : 0) | (f.esi ? CANFD_ESI : 0) | (f.fdf ? 0x04 : 0);
+      raw.flags = f.fd_flags;
       size = CANFD_MTU;
     } else if (f.raw_dlc > 8 && f.len == 8) {
       reinterpret_cast<struct can_frame*>(&raw)->len8_dlc = f.raw_dlc;

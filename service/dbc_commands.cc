@@ -285,7 +285,7 @@ int RunEncode(const EncodeCommandOptions& options, std::ostream& out, std::ostre
     err << "rimodo encode: message " << m->name << ": id or length " << payload->size() << " cannot be sent\n";
     return 1;
   }
-  f.brs = fd;
+  f.fd_flags = fd ? can::Frame::kFdBrs : 0;
   out << can::Describe(f) << "\n";
   return 0;
 }

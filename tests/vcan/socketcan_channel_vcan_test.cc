@@ -75,7 +75,7 @@ TEST(SocketCanChannelOnVcan, AFrameItSendsIsSeenByCandump) {
   ASSERT_TRUE(MakeFrame(0x123, false, false, data, &classic));
   uint8_t fd_data[12] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11};
   ASSERT_TRUE(MakeFrame(0x301, false, true, fd_data, &fd_frame));
-  fd_frame.brs = true;
+  fd_frame.fd_flags = Frame::kFdBrs;
   (*ch)->Send(classic);
   (*ch)->Send(fd_frame);
   RunUntil(io, [&] { return (*ch)->counters().tx_frames == 2; }, 2000ms);
@@ -106,7 +106,7 @@ TEST(SocketCanChannelOnVcan, AFrameFromCansendArrivesWithAKernelTimestamp) {
   ASSERT_EQ(got.size(), 2u);
   EXPECT_EQ(FormatCandumpLine(got[0]).substr(20), "vcan0 1F334455#1122334455667788");
   const Frame& fd = got[1].frame;
-  EXPECT_TRUE(fd.fd && fd.brs && fd.esi);
+  EXPECT_TRUE(fd.fd && fd.brs() && fd.esi());
   EXPECT_EQ(fd.id, 0x124u);
   ASSERT_EQ(fd.len, 12);
   EXPECT_EQ(fd.data[0], 0xAA);
