@@ -2,6 +2,7 @@
 
 #include <linux/can.h>
 #include <linux/can/raw.h>
+#include <linux/net_tstamp.h>
 #include <net/if.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
@@ -11,25 +12,31 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <ctime>
 
 namespace rimodo::can {
 
 namespace {
-std::string Errno(const char* what, const std::string& iface) {
-  return std::string(what) + " on " + iface + ": " + std::strerror(errno);
-}
-}  // namespace
 
-Status ChannelOptions::Check() const {
-  if (iface.empty() || iface.size() >= IFNAMSIZ) return MakeError("can.iface: must be 1.." + std::to_string(IFNAMSIZ - 1) + " characters");
-  if (send_queue_capacity == 0) return MakeError("send_queue_capacity: must be at least 1");
-  if (receive_buffer_bytes < 4096) return MakeError("receive_buffer_bytes: must be at least 4096");
-  return Status::Ok();
+std::string Errno(const char* what, const std::string& iface, int err = errno) {
+  return std::string(what) + " on " + iface + ": " + std::strerror(err);
 }
 
-Expected<std::unique_ptr<SocketCanChannel>> SocketCanChannel::Open(boost::asio::io_context& io,
-                                                                   const ChannelOptions& options, Handler on_frame) {
-  if (Status s = options.Check(); !s.ok()) return MakeError(s.message());
+// SCM_TIMESTAMPING's payload: [0] software, [1] unused, [2] raw hardware (linux/errqueue.h).
+struct ScmTimestamping {
+  struct timespec ts[3];
+};
+
+TimeNs ToNs(const struct timespec& ts) { return static_cast<TimeNs>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec; }
+
+TimeNs RealtimeNowNs() {
+  struct timespec ts{};
+  ::clock_gettime(CLOCK_REALTIME, &ts);
+  return ToNs(ts);
+}
+
+// Everything about the socket but the Asio side: created, configured, bound. Returns the fd.
+Expected<int> OpenSocket(const ChannelOptions& options, int* ifindex) {
   const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
   if (fd < 0) {
     if (errno == EAFNOSUPPORT) {
@@ -38,7 +45,7 @@ Expected<std::unique_ptr<SocketCanChannel>> SocketCanChannel::Open(boost::asio::
     }
     return MakeError(Errno("socket(AF_CAN)", options.iface));
   }
-  auto fail = [&](const char* what) -> Expected<std::unique_ptr<SocketCanChannel>> {
+  auto fail = [&](const char* what) -> Expected<int> {
     std::string msg = Errno(what, options.iface);
     ::close(fd);
     return MakeError(msg);
@@ -46,9 +53,16 @@ Expected<std::unique_ptr<SocketCanChannel>> SocketCanChannel::Open(boost::asio::
   struct ifreq ifr{};
   std::strncpy(ifr.ifr_name, options.iface.c_str(), IFNAMSIZ - 1);
   if (::ioctl(fd, SIOCGIFINDEX, &ifr) < 0) return fail("no such CAN interface (SIOCGIFINDEX)");
+  *ifindex = ifr.ifr_ifindex;
   const int one = 1;
+  const int zero = 0;
   if (options.enable_fd && ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &one, sizeof(one)) < 0) {
     return fail("setsockopt(CAN_RAW_FD_FRAMES)");
+  }
+  // Our own frames are not received back (the default, said explicitly); other sockets on this
+  // host (candump) still see them, because local loopback stays on.
+  if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &zero, sizeof(zero)) < 0) {
+    return fail("setsockopt(CAN_RAW_RECV_OWN_MSGS)");
   }
   if (!options.accept_ids.empty()) {
     std::vector<can_filter> filters;
@@ -66,7 +80,15 @@ Expected<std::unique_ptr<SocketCanChannel>> SocketCanChannel::Open(boost::asio::
   if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof(err_mask)) < 0) {
     return fail("setsockopt(CAN_RAW_ERR_FILTER)");
   }
-  if (::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof(one)) < 0) return fail("setsockopt(SO_TIMESTAMPNS)");
+  // Kernel receive stamps in the control data of each recvmsg: SO_TIMESTAMPING (software, and the
+  // controller's raw hardware stamp where the driver gives one); SO_TIMESTAMPNS if the kernel
+  // refuses it.
+  const int ts_flags = SOF_TIMESTAMPING_RX_SOFTWARE | SOF_TIMESTAMPING_SOFTWARE |
+                       (options.hardware_timestamps ? SOF_TIMESTAMPING_RX_HARDWARE | SOF_TIMESTAMPING_RAW_HARDWARE : 0);
+  if (::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPING, &ts_flags, sizeof(ts_flags)) < 0 &&
+      ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof(one)) < 0) {
+    return fail("setsockopt(SO_TIMESTAMPING and SO_TIMESTAMPNS)");
+  }
   if (::setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof(one)) < 0) return fail("setsockopt(SO_RXQ_OVFL)");
   const int rcvbuf = options.receive_buffer_bytes;
   if (::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf)) < 0) return fail("setsockopt(SO_RCVBUF)");
@@ -74,40 +96,96 @@ Expected<std::unique_ptr<SocketCanChannel>> SocketCanChannel::Open(boost::asio::
   addr.can_family = AF_CAN;
   addr.can_ifindex = ifr.ifr_ifindex;
   if (::bind(fd, reinterpret_cast<struct sockaddr*>(&addr), sizeof(addr)) < 0) return fail("bind");
-  return std::unique_ptr<SocketCanChannel>(new SocketCanChannel(io, options, std::move(on_frame), fd));
+  return fd;
 }
 
-SocketCanChannel::SocketCanChannel(boost::asio::io_context& io, ChannelOptions options, Handler on_frame, int fd)
-    : options_(std::move(options)), on_frame_(std::move(on_frame)), socket_(io, fd), retry_timer_(io) {}
+}  // namespace
+
+const char* ToString(LinkState state) {
+  switch (state) {
+    case LinkState::kUp: return "up";
+    case LinkState::kDown: return "down";
+    case LinkState::kGone: return "gone";
+  }
+  return "?";
+}
+
+Status ChannelOptions::Check() const {
+  if (iface.empty() || iface.size() >= IFNAMSIZ) return MakeError("can.iface: must be 1.." + std::to_string(IFNAMSIZ - 1) + " characters");
+  if (send_queue_capacity == 0) return MakeError("send_queue_capacity: must be at least 1");
+  if (receive_buffer_bytes < 4096) return MakeError("receive_buffer_bytes: must be at least 4096");
+  if (link_check_ms < 1) return MakeError("link_check_ms: must be at least 1");
+  if (reopen_backoff_min_ms < 1) return MakeError("reopen_backoff_min_ms: must be at least 1");
+  if (reopen_backoff_max_ms < reopen_backoff_min_ms) return MakeError("reopen_backoff_max_ms: must be >= reopen_backoff_min_ms");
+  return Status::Ok();
+}
+
+Expected<std::unique_ptr<SocketCanChannel>> SocketCanChannel::Open(boost::asio::io_context& io,
+                                                                   const ChannelOptions& options, Handler on_frame,
+                                                                   LinkHandler on_link) {
+  if (Status s = options.Check(); !s.ok()) return MakeError(s.message());
+  int ifindex = 0;
+  auto fd = OpenSocket(options, &ifindex);
+  if (!fd) return MakeError(fd.error());
+  return std::unique_ptr<SocketCanChannel>(
+      new SocketCanChannel(io, options, std::move(on_frame), std::move(on_link), *fd, ifindex));
+}
+
+SocketCanChannel::SocketCanChannel(boost::asio::io_context& io, ChannelOptions options, Handler on_frame,
+                                   LinkHandler on_link, int fd, int ifindex)
+    : options_(std::move(options)),
+      on_frame_(std::move(on_frame)),
+      on_link_(std::move(on_link)),
+      socket_(io, fd),
+      retry_timer_(io),
+      link_timer_(io),
+      queue_(options_.send_queue_capacity),
+      ifindex_(ifindex) {
+  CheckLink();  // an interface that exists but is down starts as down
+  ArmLinkCheck(options_.link_check_ms);
+}
 
 SocketCanChannel::~SocketCanChannel() { Close(); }
 
 void SocketCanChannel::Close() {
   if (closed_) return;
   closed_ = true;
-  boost::system::error_code ignored;
   retry_timer_.cancel();
-  socket_.cancel(ignored);
-  socket_.close(ignored);
+  link_timer_.cancel();
+  CloseSocket();
 }
 
-void SocketCanChannel::Start() { ArmReceive(); }
+void SocketCanChannel::CloseSocket() {
+  ++generation_;
+  boost::system::error_code ignored;
+  socket_.cancel(ignored);
+  socket_.close(ignored);
+  send_waiting_ = false;
+}
+
+void SocketCanChannel::Start() {
+  receiving_ = true;
+  ArmReceive();
+}
 
 void SocketCanChannel::ArmReceive() {
-  if (closed_) return;
-  socket_.async_wait(boost::asio::posix::stream_descriptor::wait_read, [this](const boost::system::error_code& ec) {
-    if (ec || closed_) return;  // operation_aborted on Close()
-    DrainReceive();
-    ArmReceive();
-  });
+  if (closed_ || !receiving_ || !socket_.is_open()) return;
+  const uint64_t gen = generation_;
+  socket_.async_wait(boost::asio::posix::stream_descriptor::wait_read,
+                     [this, gen](const boost::system::error_code& ec) {
+                       if (ec || closed_ || gen != generation_) return;  // aborted: closed or reopened
+                       DrainReceive();
+                       if (gen == generation_) ArmReceive();
+                     });
 }
 
 void SocketCanChannel::DrainReceive() {
-  // Read everything queued; each read carries its kernel timestamp and the overflow counter.
+  // Read everything queued (bounded, so other handlers get their turn); each read carries its
+  // kernel timestamp and the overflow counter.
   for (int budget = 0; budget < 1024; ++budget) {
     struct canfd_frame raw{};
     struct iovec iov{&raw, sizeof(raw)};
-    alignas(struct cmsghdr) char control[CMSG_SPACE(sizeof(struct timespec)) + CMSG_SPACE(sizeof(uint32_t)) + 64];
+    alignas(struct cmsghdr) char control[CMSG_SPACE(sizeof(ScmTimestamping)) + CMSG_SPACE(sizeof(uint32_t)) + 64];
     struct msghdr msg{};
     msg.msg_iov = &iov;
     msg.msg_iovlen = 1;
@@ -115,9 +193,16 @@ void SocketCanChannel::DrainReceive() {
     msg.msg_controllen = sizeof(control);
     const ssize_t n = ::recvmsg(socket_.native_handle(), &msg, MSG_DONTWAIT);
     if (n < 0) {
-      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return;
-      ++counters_.rx_errors;  // e.g. ENETDOWN while the link is down; the loop re-arms
-      return;
+      const int err = errno;
+      if (err == EAGAIN || err == EWOULDBLOCK || err == EINTR) return;
+      if (err == ENETDOWN) {
+        SetLink(LinkState::kDown, "recvmsg: network is down");
+      } else if (err == ENODEV) {
+        SetLink(LinkState::kGone, "recvmsg: the interface was deleted");
+      } else {
+        ++counters_.rx_errors;
+      }
+      return;  // the socket's pending error is consumed; the loop re-arms
     }
     if (n != CAN_MTU && n != CANFD_MTU) {
       ++counters_.rx_bad_frames;
@@ -125,12 +210,25 @@ void SocketCanChannel::DrainReceive() {
     }
     TimedFrame tf;
     tf.iface = options_.iface;
+    bool stamped = false;
     for (struct cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
       if (c->cmsg_level != SOL_SOCKET) continue;
-      if (c->cmsg_type == SCM_TIMESTAMPNS) {
+      if (c->cmsg_type == SCM_TIMESTAMPING) {
+        ScmTimestamping ts;
+        std::memcpy(&ts, CMSG_DATA(c), sizeof(ts));
+        if (options_.hardware_timestamps && (ts.ts[2].tv_sec != 0 || ts.ts[2].tv_nsec != 0)) {
+          tf.t_ns = ToNs(ts.ts[2]);
+          ++counters_.rx_hw_timestamps;
+          stamped = true;
+        } else if (ts.ts[0].tv_sec != 0 || ts.ts[0].tv_nsec != 0) {
+          tf.t_ns = ToNs(ts.ts[0]);
+          stamped = true;
+        }
+      } else if (c->cmsg_type == SCM_TIMESTAMPNS) {
         struct timespec ts;
         std::memcpy(&ts, CMSG_DATA(c), sizeof(ts));
-        tf.t_ns = static_cast<TimeNs>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
+        tf.t_ns = ToNs(ts);
+        stamped = true;
       } else if (c->cmsg_type == SO_RXQ_OVFL) {
         uint32_t dropped;
         std::memcpy(&dropped, CMSG_DATA(c), sizeof(dropped));
@@ -138,15 +236,17 @@ void SocketCanChannel::DrainReceive() {
         last_overflow_count_ = dropped;
       }
     }
+    if (!stamped) {
+      tf.t_ns = RealtimeNowNs();
+      ++counters_.rx_no_timestamp;
+    }
     Frame& f = tf.frame;
     f.error = raw.can_id & CAN_ERR_FLAG;
     f.extended = !f.error && (raw.can_id & CAN_EFF_FLAG);
     f.remote = raw.can_id & CAN_RTR_FLAG;
     f.id = raw.can_id & (f.extended || f.error ? CAN_EFF_MASK : CAN_SFF_MASK);
     f.fd = n == CANFD_MTU;
-    if (f.fd) {
-      f.fd_flags = raw.flags & 0x0F;  // BRS, ESI, FDF (Linux >= 5.14)
-    }
+    if (f.fd) f.fd_flags = raw.flags & 0x0F;  // BRS, ESI, FDF (Linux >= 5.14)
     f.len = std::min<uint8_t>(raw.len, f.fd ? 64 : 8);
     if (!f.fd) {
       const auto* classic = reinterpret_cast<const struct can_frame*>(&raw);
@@ -154,33 +254,38 @@ void SocketCanChannel::DrainReceive() {
     }
     std::copy(raw.data, raw.data + f.len, f.data.begin());
     ++counters_.rx_frames;
+    if (f.error) ++counters_.rx_error_frames;
+    const uint64_t gen = generation_;
     if (on_frame_) on_frame_(tf);
+    if (gen != generation_ || closed_) return;  // the handler closed the channel
   }
 }
 
 void SocketCanChannel::Send(const Frame& frame) {
   if (closed_) return;
-  if (queue_.size() >= options_.send_queue_capacity) {
-    // A newer frame of an id supersedes the oldest pending one of the same id.
-    auto same = std::find_if(queue_.begin(), queue_.end(), [&](const Frame& q) {
-      return q.id == frame.id && q.extended == frame.extended;
-    });
-    if (same == queue_.end()) {
-      ++counters_.tx_dropped_queue_full;
-      return;
-    }
-    queue_.erase(same);
-    ++counters_.tx_replaced;
+  if (link_ != LinkState::kUp) {
+    // A frame held through an outage would be stale when the link is back: drop it, counted.
+    ++counters_.tx_dropped_link;
+    return;
   }
-  queue_.push_back(frame);
+  switch (queue_.Push(frame)) {
+    case SendQueue::PushResult::kQueued: break;
+    case SendQueue::PushResult::kReplaced: ++counters_.tx_replaced; break;
+    case SendQueue::PushResult::kDropped: ++counters_.tx_dropped_queue_full; return;
+  }
   if (!send_waiting_) TrySend();
 }
 
+void SocketCanChannel::FlushQueue() {
+  counters_.tx_dropped_link += queue_.size();
+  queue_.clear();
+}
+
 void SocketCanChannel::TrySend() {
-  while (!queue_.empty() && !closed_) {
+  while (!queue_.empty() && !closed_ && link_ == LinkState::kUp) {
     const Frame& f = queue_.front();
     struct canfd_frame raw{};
-    raw.can_id = f.id | (f.extended ? CAN_EFF_FLAG : 0u) | (f.remote ? CAN_RTR_FLAG : 0u);
+    raw.can_id = f.id | (f.extended ? CAN_EFF_FLAG : 0u) | (f.remote ? CAN_RTR_FLAG : 0u) | (f.error ? CAN_ERR_FLAG : 0u);
     raw.len = f.len;
     std::copy(f.data.begin(), f.data.begin() + f.len, raw.data);
     size_t size = CAN_MTU;
@@ -196,20 +301,31 @@ void SocketCanChannel::TrySend() {
       queue_.pop_front();
       continue;
     }
-    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS)) {
+    const int err = n < 0 ? errno : EIO;
+    if (err == EAGAIN || err == EWOULDBLOCK || err == ENOBUFS) {
       // ENOBUFS (device queue full) is not signalled through writability on every driver: poll by timer.
       ++counters_.tx_retries;
-      WaitAndRetrySend(errno == ENOBUFS);
+      WaitAndRetrySend(err == ENOBUFS);
       return;
     }
-    ++counters_.tx_errors;  // interface down, FD frame on a classic interface, ...: this frame is lost
+    if (err == ENETDOWN) {
+      SetLink(LinkState::kDown, "write: network is down");
+      return;
+    }
+    if (err == ENODEV || err == ENXIO) {
+      SetLink(LinkState::kGone, "write: the interface was deleted");
+      return;
+    }
+    ++counters_.tx_errors;  // FD frame on a classic interface, ...: this frame is lost
     queue_.pop_front();
   }
 }
 
 void SocketCanChannel::WaitAndRetrySend(bool use_timer) {
   send_waiting_ = true;
-  auto resume = [this](const boost::system::error_code& ec) {
+  const uint64_t gen = generation_;
+  auto resume = [this, gen](const boost::system::error_code& ec) {
+    if (gen != generation_) return;
     send_waiting_ = false;
     if (ec || closed_) return;
     TrySend();
@@ -220,6 +336,76 @@ void SocketCanChannel::WaitAndRetrySend(bool use_timer) {
   } else {
     socket_.async_wait(boost::asio::posix::stream_descriptor::wait_write, resume);
   }
+}
+
+void SocketCanChannel::SetLink(LinkState state, const std::string& why) {
+  if (state == link_) return;
+  const LinkState before = link_;
+  link_ = state;
+  if (before == LinkState::kUp) {
+    ++counters_.link_down;
+    FlushQueue();
+  }
+  if (state == LinkState::kGone) {
+    // The socket is unbound now (the kernel dropped its binding): close it; CheckLink reopens.
+    CloseSocket();
+    backoff_ms_ = options_.reopen_backoff_min_ms;
+    ArmLinkCheck(backoff_ms_);
+  }
+  if (on_link_) on_link_(options_.iface, state, why);
+  if (state == LinkState::kUp && !queue_.empty() && !send_waiting_) TrySend();
+}
+
+void SocketCanChannel::ArmLinkCheck(int delay_ms) {
+  if (closed_) return;
+  link_timer_.expires_after(std::chrono::milliseconds(delay_ms));
+  link_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (ec || closed_) return;
+    CheckLink();
+    ArmLinkCheck(link_ == LinkState::kGone ? backoff_ms_ : options_.link_check_ms);
+  });
+}
+
+void SocketCanChannel::CheckLink() {
+  if (closed_) return;
+  if (link_ == LinkState::kGone) {
+    ++counters_.reopen_attempts;
+    int ifindex = 0;
+    auto fd = OpenSocket(options_, &ifindex);
+    if (!fd) {
+      backoff_ms_ = std::min(2 * backoff_ms_, options_.reopen_backoff_max_ms);
+      return;
+    }
+    if (socket_.is_open()) CloseSocket();
+    boost::system::error_code ec;
+    socket_.assign(*fd, ec);
+    if (ec) {
+      ::close(*fd);
+      backoff_ms_ = std::min(2 * backoff_ms_, options_.reopen_backoff_max_ms);
+      return;
+    }
+    ++counters_.reopens;
+    ifindex_ = ifindex;
+    last_overflow_count_ = 0;  // a new socket counts from zero
+    ArmReceive();  // link_ stays kGone until the flags below place it
+  }
+  // Same name, same index, and up? An interface deleted and created again between two checks has
+  // a new index, and our socket is bound to the old one.
+  struct ifreq ifr{};
+  std::strncpy(ifr.ifr_name, options_.iface.c_str(), IFNAMSIZ - 1);
+  if (::ioctl(socket_.native_handle(), SIOCGIFINDEX, &ifr) < 0 || ifr.ifr_ifindex != ifindex_) {
+    SetLink(LinkState::kGone, "the interface was deleted");
+    return;
+  }
+  if (::ioctl(socket_.native_handle(), SIOCGIFFLAGS, &ifr) < 0) {
+    SetLink(LinkState::kGone, Errno("SIOCGIFFLAGS", options_.iface));
+    return;
+  }
+  const bool admin_up = ifr.ifr_flags & IFF_UP;
+  const bool running = ifr.ifr_flags & IFF_RUNNING;  // a CAN controller in bus-off has no carrier
+  const std::string again = link_ == LinkState::kGone ? "reopened; " : "";
+  if (admin_up && running) SetLink(LinkState::kUp, again + "the interface is up");
+  else SetLink(LinkState::kDown, again + (admin_up ? "the interface has no carrier (bus-off?)" : "the interface is down"));
 }
 
 }  // namespace rimodo::can

@@ -140,6 +140,110 @@ TEST(SocketCanChannelOnVcan, TheKernelFilterLetsOnlyTheAskedIdsThrough) {
   EXPECT_TRUE(got[1].frame.extended);
 }
 
+// Runs a shell command; false if it failed (e.g. no CAP_NET_ADMIN on a native host).
+bool Sh(const std::string& command) { return std::system(command.c_str()) == 0; }
+
+TEST(SocketCanChannelOnVcan, TheLinkGoingDownAndUpIsReportedAndTrafficResumes) {
+  boost::asio::io_context io;
+  std::vector<TimedFrame> got;
+  std::vector<LinkState> changes;
+  ChannelOptions options = On("vcan1");
+  options.link_check_ms = 20;
+  auto ch = SocketCanChannel::Open(io, options, [&](const TimedFrame& f) { got.push_back(f); },
+                                   [&](const std::string&, LinkState s, const std::string&) { changes.push_back(s); });
+  ASSERT_TRUE(ch) << ch.error();
+  (*ch)->Start();
+  ASSERT_TRUE(Sh("cansend vcan1 101#01"));
+  RunUntil(io, [&] { return got.size() >= 1; }, 1000ms);
+  ASSERT_EQ(got.size(), 1u);
+  if (!Sh("ip link set vcan1 down")) GTEST_SKIP() << "cannot set vcan1 down here (needs CAP_NET_ADMIN)";
+  RunUntil(io, [&] { return (*ch)->link() == LinkState::kDown; }, 1000ms);
+  EXPECT_EQ((*ch)->link(), LinkState::kDown);
+  Frame f;
+  const uint8_t one[] = {1};
+  ASSERT_TRUE(MakeFrame(0x102, false, false, one, &f));
+  (*ch)->Send(f);  // dropped and counted: stale by the time the link is back
+  EXPECT_EQ((*ch)->counters().tx_dropped_link, 1u);
+  ASSERT_TRUE(Sh("ip link set vcan1 up"));
+  RunUntil(io, [&] { return (*ch)->link() == LinkState::kUp; }, 1000ms);
+  ASSERT_EQ((*ch)->link(), LinkState::kUp);
+  ASSERT_TRUE(Sh("cansend vcan1 101#02"));
+  RunUntil(io, [&] { return got.size() >= 2; }, 1000ms);
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[1].frame.data[0], 2);
+  (*ch)->Send(f);
+  RunUntil(io, [&] { return (*ch)->counters().tx_frames >= 1; }, 1000ms);
+  EXPECT_EQ((*ch)->counters().tx_frames, 1u);
+  EXPECT_EQ((*ch)->counters().link_down, 1u);
+  EXPECT_EQ(changes, (std::vector<LinkState>{LinkState::kDown, LinkState::kUp}));
+}
+
+TEST(SocketCanChannelOnVcan, AnInterfaceDeletedAndCreatedAgainIsReopenedWithBackOff) {
+  Sh("ip link del dev vcan7 2>/dev/null");
+  if (!Sh("ip link add dev vcan7 type vcan && ip link set vcan7 up")) {
+    GTEST_SKIP() << "cannot create vcan7 here (needs CAP_NET_ADMIN)";
+  }
+  boost::asio::io_context io;
+  std::vector<TimedFrame> got;
+  ChannelOptions options = On("vcan7");
+  options.link_check_ms = 20;
+  options.reopen_backoff_min_ms = 10;
+  options.reopen_backoff_max_ms = 80;
+  auto ch = SocketCanChannel::Open(io, options, [&](const TimedFrame& f) { got.push_back(f); });
+  ASSERT_TRUE(ch) << ch.error();
+  (*ch)->Start();
+  ASSERT_TRUE(Sh("ip link del dev vcan7"));
+  RunUntil(io, [&] { return (*ch)->link() == LinkState::kGone; }, 1000ms);
+  ASSERT_EQ((*ch)->link(), LinkState::kGone);
+  RunUntil(io, [&] { return (*ch)->counters().reopen_attempts >= 3; }, 2000ms);  // tries, and fails, meanwhile
+  EXPECT_GE((*ch)->counters().reopen_attempts, 3u);
+  EXPECT_EQ((*ch)->counters().reopens, 0u);
+  ASSERT_TRUE(Sh("ip link add dev vcan7 type vcan && ip link set vcan7 up"));
+  RunUntil(io, [&] { return (*ch)->link() == LinkState::kUp; }, 2000ms);
+  ASSERT_EQ((*ch)->link(), LinkState::kUp);
+  EXPECT_EQ((*ch)->counters().reopens, 1u);
+  ASSERT_TRUE(Sh("cansend vcan7 7AB#CAFE"));
+  RunUntil(io, [&] { return !got.empty(); }, 1000ms);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].frame.id, 0x7ABu);
+  Sh("ip link del dev vcan7");
+}
+
+TEST(SocketCanChannelOnVcan, ErrorFramesArriveAsErrorFrames) {
+  boost::asio::io_context io;
+  std::vector<TimedFrame> got;
+  ChannelOptions options = On("vcan1");
+  options.accept_ids = {{0x110, false}};  // the data filter does not hide error frames
+  auto ch = SocketCanChannel::Open(io, options, [&](const TimedFrame& f) { got.push_back(f); });
+  ASSERT_TRUE(ch) << ch.error();
+  (*ch)->Start();
+  // What a controller's driver sends on bus-off (CAN_ERR_FLAG | CAN_ERR_BUSOFF), injected by cansend.
+  ASSERT_TRUE(Sh("cansend vcan1 20000040#0000000000000000"));
+  RunUntil(io, [&] { return !got.empty(); }, 1000ms);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_TRUE(got[0].frame.error);
+  EXPECT_EQ(got[0].frame.id, 0x40u);
+  EXPECT_EQ((*ch)->counters().rx_error_frames, 1u);
+}
+
+TEST(SocketCanChannelOnVcan, OwnFramesAreNotReceivedBackButOthersSeeThem) {
+  boost::asio::io_context io;
+  std::vector<TimedFrame> mine, theirs;
+  auto a = SocketCanChannel::Open(io, On("vcan0"), [&](const TimedFrame& f) { mine.push_back(f); });
+  auto b = SocketCanChannel::Open(io, On("vcan0"), [&](const TimedFrame& f) { theirs.push_back(f); });
+  ASSERT_TRUE(a && b);
+  (*a)->Start();
+  (*b)->Start();
+  Frame f;
+  const uint8_t two[] = {2};
+  ASSERT_TRUE(MakeFrame(0x222, false, false, two, &f));
+  (*a)->Send(f);
+  RunUntil(io, [&] { return !theirs.empty(); }, 1000ms);
+  io.run_for(50ms);
+  EXPECT_EQ(theirs.size(), 1u);
+  EXPECT_TRUE(mine.empty());
+}
+
 TEST(SocketCanChannelOnVcan, OpeningAMissingInterfaceSaysSo) {
   boost::asio::io_context io;
   auto ch = SocketCanChannel::Open(io, On("vcan9"), nullptr);
