@@ -96,6 +96,10 @@ Status ServiceConfig::Check() const {
   if (output_interface.empty() || output_interface.size() > 15) return MakeError("can.output_interface: not an interface name");
   if (send_queue_capacity < 1 || send_queue_capacity > 100000) return MakeError("can.send_queue_capacity: must be 1..100000");
   if (receive_buffer_bytes < 4096) return MakeError("can.receive_buffer_bytes: must be at least 4096");
+  if (link_check_ms < 10 || link_check_ms > 10000) return MakeError("can.link_check_ms: must be 10..10000");
+  if (reopen_backoff_max_ms < 100 || reopen_backoff_max_ms > 600000) {
+    return MakeError("can.reopen_backoff_max_ms: must be 100..600000");
+  }
   if (speedometer_message.empty()) return MakeError("vehicle.speedometer_message: must not be empty");
   if (speedometer_signal.empty()) return MakeError("vehicle.speedometer_signal: must not be empty");
   for (auto [v, name] : {std::pair{speed_rate_hz, "output.speed_rate_hz"}, {pose_rate_hz, "output.pose_rate_hz"},
@@ -128,6 +132,9 @@ Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::strin
   r.Get("can", "output_interface", &c.output_interface);
   r.Get("can", "send_queue_capacity", &c.send_queue_capacity);
   r.Get("can", "receive_buffer_bytes", &c.receive_buffer_bytes);
+  r.Get("can", "hardware_timestamps", &c.hardware_timestamps);
+  r.Get("can", "link_check_ms", &c.link_check_ms);
+  r.Get("can", "reopen_backoff_max_ms", &c.reopen_backoff_max_ms);
   r.Get("dbc", "rimodo", &c.rimodo_dbc);
   r.Get("dbc", "vehicle", &c.vehicle_dbc);
   r.Get("vehicle", "speedometer_message", &c.speedometer_message);

@@ -17,6 +17,9 @@ struct ServiceConfig {
   std::string output_interface = "can0";
   size_t send_queue_capacity = 256;
   int receive_buffer_bytes = 1 << 20;
+  bool hardware_timestamps = false;  // the controller's receive stamp where the driver gives one
+  int link_check_ms = 200;           // how often each interface's state is polled
+  int reopen_backoff_max_ms = 5000;  // a deleted interface is retried every 100 ms doubling to this
   // [dbc]: empty = the copy built into the binary
   std::string rimodo_dbc;
   std::string vehicle_dbc;

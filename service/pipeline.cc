@@ -68,10 +68,12 @@ std::vector<std::pair<uint32_t, bool>> Pipeline::InputIds() const {
   return ids;
 }
 
-void Pipeline::MarkGood(Input input, can::TimeNs t_ns) {
+void Pipeline::MarkGood(Input input, can::TimeNs t_ns, bool counter_jumped) {
   InputState& st = inputs_[static_cast<size_t>(input)];
   st.last_ns = t_ns;
-  st.bad = std::max(0, st.bad - 1);
+  // opendbc's rule: a counter jump counts against the input, an intact frame for it; a frame after
+  // a jump is used (it is good) but does not also pay its own jump back.
+  if (!counter_jumped) st.bad = std::max(0, st.bad - 1);
 }
 
 void Pipeline::MarkBad(Input input) {
@@ -91,6 +93,7 @@ void Pipeline::OnFrame(const can::TimedFrame& tf) {
   ++counters_.frames_in;
   if (tf.frame.error) {
     ++counters_.error_frames;
+    bus_[tf.iface].OnFrame(tf.frame);
     return;
   }
   if (std::find(config_.interfaces.begin(), config_.interfaces.end(), tf.iface) == config_.interfaces.end()) {
@@ -185,7 +188,13 @@ void Pipeline::OnFrame(const can::TimedFrame& tf) {
     return;
   }
   ++counters_.frames_used;
-  MarkGood(route.input, t);
+  MarkGood(route.input, t, decoded->e2e == can::E2eResult::kCounterJump);
+}
+
+can::BusState Pipeline::WorstBusState() const {
+  can::BusState worst = can::BusState::kErrorActive;
+  for (const auto& [iface, t] : bus_) worst = std::max(worst, t.state());
+  return worst;
 }
 
 bool Pipeline::Due(Schedule& s, can::TimeNs now_ns, can::TimeNs* at_ns) {
@@ -286,6 +295,8 @@ void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
     // An input that was there and is now stale or invalid degrades the service.
     any_lost |= h[i] == Health::kInvalid || (h[i] == Health::kStale);
   }
+  // So does an interface that is down or a controller in bus-off.
+  any_lost |= io_.link_down || WorstBusState() == can::BusState::kBusOff;
   if (state == estimator::EstimatorState::kRunning && any_lost) state = estimator::EstimatorState::kDegraded;
   Emit("RIMODO_STATUS",
        {{"PAGE", 0.0},
@@ -313,6 +324,15 @@ void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
         {"WHEELS_DISAGREE", c.wheels_disagree ? 1.0 : 0.0},
         {"SPEEDO_DISAGREE", c.speedometer_disagree ? 1.0 : 0.0},
         {"SPEEDO_DELAY_MS", std::clamp(c.speedometer_delay_s * 1000.0, 0.0, 255.0)}},
+       t_ns, out);
+  auto sat = [](uint64_t v, uint64_t max) { return static_cast<double>(std::min(v, max)); };
+  Emit("RIMODO_STATUS",
+       {{"PAGE", 4.0},
+        {"BUS_STATE", static_cast<double>(WorstBusState())},
+        {"LINK_DOWN", io_.link_down ? 1.0 : 0.0},
+        {"LINK_OUTAGES", sat(io_.link_outages, 255)},
+        {"KERNEL_DROPPED", sat(io_.kernel_dropped, 65535)},
+        {"TX_DROPPED", sat(io_.tx_dropped, 65535)}},
        t_ns, out);
 }
 

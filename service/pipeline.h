@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "can/bus_state.h"
 #include "can/frame.h"
 #include "can/message_codec.h"
 #include "dbc/database.h"
@@ -42,6 +43,14 @@ struct PipelineCounters {
   uint64_t dropped() const { return bad_crc + too_short + missing_signals + unknown_id; }
 };
 
+// What the I/O side knows about the interfaces (the daemon sets it; a replay has none of it).
+struct IoStatus {
+  bool link_down = false;        // some interface is down or gone now
+  uint64_t link_outages = 0;     // times an interface went down or away
+  uint64_t kernel_dropped = 0;   // SO_RXQ_OVFL: frames the kernel dropped for a full receive buffer
+  uint64_t tx_dropped = 0;       // frames not sent: queue full, link down, write errors
+};
+
 class Pipeline {
  public:
   // The databases must outlive the pipeline.
@@ -56,7 +65,13 @@ class Pipeline {
   // Appends the output frames due at instants <= now_ns, each stamped with its instant.
   void AdvanceTo(can::TimeNs now_ns, std::vector<can::TimedFrame>* out);
 
+  // The daemon's view of its sockets, published on RIMODO_STATUS page 4.
+  void SetIoStatus(const IoStatus& status) { io_ = status; }
+
   const PipelineCounters& counters() const { return counters_; }
+  // Each interface's bus state, from the error frames received on it.
+  const std::map<std::string, can::BusStateTracker>& bus() const { return bus_; }
+  can::BusState WorstBusState() const;
   Health InputHealth(Input input, can::TimeNs now_ns) const;
   const estimator::OdometryEstimator& estimator() const { return estimator_; }
   const dbc::Database& rimodo_dbc() const { return rimodo_dbc_; }
@@ -85,7 +100,7 @@ class Pipeline {
   void EmitPose(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitOrigin(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
-  void MarkGood(Input input, can::TimeNs t_ns);
+  void MarkGood(Input input, can::TimeNs t_ns, bool counter_jumped);
   void MarkBad(Input input);
   bool Due(Schedule& s, can::TimeNs now_ns, can::TimeNs* at_ns);
 
@@ -102,6 +117,8 @@ class Pipeline {
   std::optional<double> gnss_h_acc_m_;
   Schedule speed_, pose_, status_, origin_;
   PipelineCounters counters_;
+  std::map<std::string, can::BusStateTracker> bus_;
+  IoStatus io_;
 };
 
 }  // namespace rimodo::service

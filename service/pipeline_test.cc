@@ -78,7 +78,7 @@ TEST_F(PipelineOnASimulatedDrive, PublishesEachOutputAtItsRateWithValidE2e) {
   EXPECT_NEAR(count["RIMODO_WHEELS"], 100.0 * duration_s_, 3.0);
   EXPECT_NEAR(count["RIMODO_POSE"], 50.0 * duration_s_, 2.0);
   EXPECT_NEAR(count["RIMODO_POSE_STD"], 50.0 * duration_s_, 2.0);
-  EXPECT_NEAR(count["RIMODO_STATUS"], 4 * 10.0 * duration_s_, 5.0);  // four pages at 10 Hz
+  EXPECT_NEAR(count["RIMODO_STATUS"], 5 * 10.0 * duration_s_, 5.0);  // five pages at 10 Hz
   EXPECT_NEAR(count["RIMODO_ORIGIN"], 1.0 * duration_s_, 1.0);
   EXPECT_EQ(p.counters().bad_crc, 0u);
   EXPECT_EQ(p.counters().unknown_id, 0u);
@@ -186,6 +186,57 @@ TEST_F(PipelineWithHandMadeFrames, CountsFramesOfUnknownIdsAndOtherInterfaces) {
   EXPECT_EQ(p.counters().unknown_id, 1u);
   EXPECT_EQ(p.counters().other_interface, 1u);
   EXPECT_EQ(p.counters().frames_used, 0u);
+}
+
+TEST_F(PipelineWithHandMadeFrames, MarksAnInputInvalidAfterFiveCounterJumpsButUsesTheFrames) {
+  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  can::TimeNs t = 1'000'000'000;
+  p.OnFrame(Gyro(t, false));
+  for (int i = 0; i < 5; ++i) {
+    Gyro(t, false);  // encoded and never received: the next COUNTER jumps by two
+    p.OnFrame(Gyro(t += 10'000'000, false));
+  }
+  EXPECT_EQ(p.counters().counter_jumps, 5u);
+  EXPECT_EQ(p.counters().frames_used, 6u);
+  EXPECT_EQ(p.InputHealth(Input::kGyroLeft, t), Health::kInvalid);
+  // Good frames bring it back, one step per frame.
+  for (int i = 0; i < 5; ++i) p.OnFrame(Gyro(t += 10'000'000, false));
+  EXPECT_EQ(p.InputHealth(Input::kGyroLeft, t), Health::kOk);
+}
+
+TEST_F(PipelineWithHandMadeFrames, PublishesTheBusStateAndTheIoCountersOnStatusPageFour) {
+  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  can::TimedFrame bus_off{1'000'000'000, "can0", {}};
+  bus_off.frame.error = true;
+  bus_off.frame.id = 0x40;  // CAN_ERR_BUSOFF
+  bus_off.frame.len = 8;
+  p.OnFrame(bus_off);
+  EXPECT_EQ(p.counters().error_frames, 1u);
+  ASSERT_EQ(p.bus().count("can0"), 1u);
+  EXPECT_EQ(p.WorstBusState(), can::BusState::kBusOff);
+  IoStatus io;
+  io.link_down = true;
+  io.link_outages = 300;  // saturates at 255
+  io.kernel_dropped = 12;
+  io.tx_dropped = 7;
+  p.SetIoStatus(io);
+  std::vector<can::TimedFrame> out;
+  p.AdvanceTo(1'000'000'000, &out);
+  p.AdvanceTo(1'200'000'000, &out);
+  can::MessageCodec rx(rimodo_);
+  bool seen = false;
+  for (const auto& f : out) {
+    auto d = rx.Decode(f.frame);
+    if (!d || d->message->name != "RIMODO_STATUS") continue;
+    if (*d->result.Get("PAGE") != 4.0) continue;
+    seen = true;
+    EXPECT_EQ(*d->result.Get("BUS_STATE"), 3.0);
+    EXPECT_EQ(*d->result.Get("LINK_DOWN"), 1.0);
+    EXPECT_EQ(*d->result.Get("LINK_OUTAGES"), 255.0);
+    EXPECT_EQ(*d->result.Get("KERNEL_DROPPED"), 12.0);
+    EXPECT_EQ(*d->result.Get("TX_DROPPED"), 7.0);
+  }
+  EXPECT_TRUE(seen);
 }
 
 }  // namespace

@@ -32,7 +32,21 @@ can::TimeNs RealtimeNowNs() {
 // instant and still queued in the socket are taken into account.
 constexpr can::TimeNs kTimerSlackNs = 3'000'000;
 
-void LogCounters(const Pipeline& p, const std::map<std::string, std::unique_ptr<can::SocketCanChannel>>& channels) {
+using Channels = std::map<std::string, std::unique_ptr<can::SocketCanChannel>>;
+
+IoStatus SumIoStatus(const Channels& channels) {
+  IoStatus io;
+  for (const auto& [name, ch] : channels) {
+    const auto& k = ch->counters();
+    io.link_down |= ch->link() != can::LinkState::kUp;
+    io.link_outages += k.link_down;
+    io.kernel_dropped += k.rx_kernel_dropped;
+    io.tx_dropped += k.tx_dropped();
+  }
+  return io;
+}
+
+void LogCounters(const Pipeline& p, const Channels& channels) {
   const auto& c = p.counters();
   spdlog::info("frames in {} used {} out {}; dropped: bad CRC {}, too short {}, unknown id {}, missing signals {}; "
                "counter jumps {}, error frames {}",
@@ -40,9 +54,18 @@ void LogCounters(const Pipeline& p, const std::map<std::string, std::unique_ptr<
                c.counter_jumps, c.error_frames);
   for (const auto& [name, ch] : channels) {
     const auto& k = ch->counters();
-    spdlog::info("{}: rx {} (kernel dropped {}, errors {}), tx {} (replaced {}, dropped {}, errors {}, retries {})",
-                 name, k.rx_frames, k.rx_kernel_dropped, k.rx_errors, k.tx_frames, k.tx_replaced,
-                 k.tx_dropped_queue_full, k.tx_errors, k.tx_retries);
+    spdlog::info("{} ({}): rx {} (kernel dropped {}, error frames {}, errors {}), tx {} (replaced {}, dropped: "
+                 "queue full {}, link down {}, errors {}; retries {}); outages {}, reopened {}",
+                 name, can::ToString(ch->link()), k.rx_frames, k.rx_kernel_dropped, k.rx_error_frames, k.rx_errors,
+                 k.tx_frames, k.tx_replaced, k.tx_dropped_queue_full, k.tx_dropped_link, k.tx_errors, k.tx_retries,
+                 k.link_down, k.reopens);
+  }
+  for (const auto& [name, bus] : p.bus()) {
+    const auto& e = bus.counters();
+    spdlog::info("{} bus: {}; error frames {}: bus-off {}, passive {}, warning {}, restarted {}, lost arbitration {}, "
+                 "controller overflow {}, protocol {}, no ack {}",
+                 name, can::ToString(bus.state()), e.error_frames, e.bus_off, e.error_passive, e.error_warning,
+                 e.restarted, e.lost_arbitration, e.controller_overflow, e.protocol_violation, e.no_ack);
   }
 }
 
@@ -76,12 +99,13 @@ int RunDaemon(const std::filesystem::path& config_path) {
       }
     });
   }
-  std::map<std::string, std::unique_ptr<can::SocketCanChannel>> channels;
+  Channels channels;
   can::SocketCanChannel* output = nullptr;
   std::vector<can::TimedFrame> due;
 
   auto publish = [&](can::TimeNs now_ns) {
     due.clear();
+    pipeline.SetIoStatus(SumIoStatus(channels));
     pipeline.AdvanceTo(now_ns, &due);
     for (const auto& f : due) output->Send(f.frame);
   };
@@ -94,10 +118,21 @@ int RunDaemon(const std::filesystem::path& config_path) {
     options.send_queue_capacity = config->send_queue_capacity;
     options.receive_buffer_bytes = config->receive_buffer_bytes;
     options.accept_ids = pipeline.InputIds();
-    auto channel = can::SocketCanChannel::Open(io, options, [&](const can::TimedFrame& f) {
-      publish(f.t_ns);
-      pipeline.OnFrame(f);
-    });
+    options.hardware_timestamps = config->hardware_timestamps;
+    options.link_check_ms = config->link_check_ms;
+    options.reopen_backoff_max_ms = config->reopen_backoff_max_ms;
+    auto on_link = [](const std::string& name, can::LinkState state, const std::string& why) {
+      if (state == can::LinkState::kUp) spdlog::info("{}: link up ({}); receiving and sending again", name, why);
+      else if (state == can::LinkState::kDown) spdlog::warn("{}: link down ({}); outputs on it are dropped", name, why);
+      else spdlog::warn("{}: interface gone ({}); reopening with back-off", name, why);
+    };
+    auto channel = can::SocketCanChannel::Open(
+        io, options,
+        [&](const can::TimedFrame& f) {
+          publish(f.t_ns);
+          pipeline.OnFrame(f);
+        },
+        on_link);
     if (!channel) {
       spdlog::error("{}", channel.error());
       return 1;
