@@ -20,6 +20,11 @@ if(TARGET rimodo)
     COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/daemon_e2e_test.sh $<TARGET_FILE:rimodo>
             ${CMAKE_CURRENT_BINARY_DIR}/daemon_e2e)
   list(APPEND vcan_tests vcan_daemon_end_to_end)
+  add_test(NAME vcan_daemon_under_load_and_faults
+    COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/daemon_io_test.sh $<TARGET_FILE:rimodo>
+            ${CMAKE_CURRENT_BINARY_DIR}/daemon_io)
+  set_tests_properties(vcan_daemon_under_load_and_faults PROPERTIES SKIP_RETURN_CODE 77)
+  list(APPEND vcan_tests vcan_daemon_under_load_and_faults)
 endif()
 set_tests_properties(${vcan_tests} PROPERTIES LABELS vcan RESOURCE_LOCK vcan TIMEOUT 600)
 add_subdirectory(bench)
