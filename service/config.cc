@@ -96,6 +96,9 @@ Status ServiceConfig::Check() const {
   if (output_interface.empty() || output_interface.size() > 15) return MakeError("can.output_interface: not an interface name");
   if (send_queue_capacity < 1 || send_queue_capacity > 100000) return MakeError("can.send_queue_capacity: must be 1..100000");
   if (receive_buffer_bytes < 4096) return MakeError("can.receive_buffer_bytes: must be at least 4096");
+  if (!(max_output_delay_ms >= 1.0 && max_output_delay_ms <= 1000.0)) {
+    return MakeError("output.max_output_delay_ms: must be 1..1000");
+  }
   if (link_check_ms < 10 || link_check_ms > 10000) return MakeError("can.link_check_ms: must be 10..10000");
   if (reopen_backoff_max_ms < 100 || reopen_backoff_max_ms > 600000) {
     return MakeError("can.reopen_backoff_max_ms: must be 100..600000");
@@ -216,6 +219,7 @@ Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::strin
   r.Get("output", "speed_rate_hz", &c.speed_rate_hz);
   r.Get("output", "pose_rate_hz", &c.pose_rate_hz);
   r.Get("output", "status_rate_hz", &c.status_rate_hz);
+  r.Get("output", "max_output_delay_ms", &c.max_output_delay_ms);
   r.Get("health", "timeout_periods", &c.timeout_periods);
   r.Get("health", "max_bad_frames", &c.max_bad_frames);
   r.Get("log", "level", &c.log_level);

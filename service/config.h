@@ -30,6 +30,9 @@ struct ServiceConfig {
   double speed_rate_hz = 100.0;
   double pose_rate_hz = 50.0;
   double status_rate_hz = 10.0;
+  // An output due goes out with the next input frame; if none comes within this delay (inputs
+  // paused or stopped), the daemon's timer sends it.
+  double max_output_delay_ms = 25.0;
   // [health]
   double timeout_periods = 10.0;   // an input is stale after this many of its cycle times
   int max_bad_frames = 5;          // an input is invalid after this many bad CRCs / counters (net)

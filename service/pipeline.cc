@@ -89,6 +89,11 @@ Health Pipeline::InputHealth(Input input, can::TimeNs now_ns) const {
   return Health::kOk;
 }
 
+void Pipeline::Process(const can::TimedFrame& frame, std::vector<can::TimedFrame>* out) {
+  OnFrame(frame);
+  AdvanceTo(frame.t_ns, out);
+}
+
 void Pipeline::OnFrame(const can::TimedFrame& tf) {
   ++counters_.frames_in;
   if (tf.frame.error) {
@@ -220,10 +225,10 @@ void Pipeline::AdvanceTo(can::TimeNs now_ns, std::vector<can::TimedFrame>* out) 
     }
     if (first == nullptr) return;
     if (!Due(*first, now_ns, &at)) continue;
-    if (first == &speed_) EmitSpeed(at, out);
-    else if (first == &pose_) EmitPose(at, out);
-    else if (first == &status_) EmitStatus(at, out);
-    else EmitOrigin(at, out);
+    if (first == &speed_) EmitSpeed(now_ns, out);
+    else if (first == &pose_) EmitPose(now_ns, out);
+    else if (first == &status_) EmitStatus(now_ns, out);
+    else EmitOrigin(now_ns, out);
   }
 }
 

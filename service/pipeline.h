@@ -59,10 +59,18 @@ class Pipeline {
   // The (id, extended) pairs the inputs need, for the kernel filters.
   std::vector<std::pair<uint32_t, bool>> InputIds() const;
 
+  // Feeds one received frame, then appends the outputs that came due by its time (OnFrame, then
+  // AdvanceTo(frame.t_ns)): an output goes out with the input that made it due, and includes it.
+  // `rimodo run` and `rimodo replay` both call this, so a replay takes the daemon's steps.
+  void Process(const can::TimedFrame& frame, std::vector<can::TimedFrame>* out);
+
   // Feeds one received frame.
   void OnFrame(const can::TimedFrame& frame);
 
-  // Appends the output frames due at instants <= now_ns, each stamped with its instant.
+  // Appends the output frames due at instants <= now_ns. Each carries the estimate at now_ns and
+  // is stamped now_ns (RIMODO_SPEED is "stamped at the measurement time of the newest input"): the
+  // schedule decides how often, the newest input what. The daemon's timer calls it for the
+  // outputs no input frame came to carry.
   void AdvanceTo(can::TimeNs now_ns, std::vector<can::TimedFrame>* out);
 
   // The daemon's view of its sockets, published on RIMODO_STATUS page 4.

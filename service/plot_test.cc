@@ -60,8 +60,7 @@ class PlotOfASimulatedDrive : public ::testing::Test {
     std::vector<can::TimedFrame> out;
     can::TimeNs last = 0;
     while (auto f = reader->Next()) {
-      p.AdvanceTo(f->t_ns, &out);
-      p.OnFrame(*f);
+      p.Process(*f, &out);
       last = f->t_ns;
     }
     p.AdvanceTo(last, &out);

@@ -65,10 +65,9 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     if (frame->t_ns < last_ns) ++out_of_order;  // fed as it comes; the schedule does not go back
     last_ns = std::max(last_ns, frame->t_ns);
     out.clear();
-    pipeline.AdvanceTo(frame->t_ns, &out);
+    pipeline.Process(*frame, &out);
     if (batch) held.insert(held.end(), out.begin(), out.end());
     else for (const auto& f : out) writer->Write(f);
-    pipeline.OnFrame(*frame);
   }
   out.clear();
   pipeline.AdvanceTo(last_ns, &out);

@@ -28,9 +28,6 @@ can::TimeNs RealtimeNowNs() {
       .count();
 }
 
-// Outputs due on the timer are produced this much late, so that frames stamped just before the
-// instant and still queued in the socket are taken into account.
-constexpr can::TimeNs kTimerSlackNs = 3'000'000;
 
 using Channels = std::map<std::string, std::unique_ptr<can::SocketCanChannel>>;
 
@@ -129,8 +126,11 @@ int RunDaemon(const std::filesystem::path& config_path) {
     auto channel = can::SocketCanChannel::Open(
         io, options,
         [&](const can::TimedFrame& f) {
-          publish(f.t_ns);
-          pipeline.OnFrame(f);
+          // The outputs that came due go out with the frame that made them due, and include it.
+          due.clear();
+          pipeline.SetIoStatus(SumIoStatus(channels));
+          pipeline.Process(f, &due);
+          for (const auto& d : due) output->Send(d.frame);
         },
         on_link);
     if (!channel) {
@@ -144,12 +144,14 @@ int RunDaemon(const std::filesystem::path& config_path) {
     if (std::find(config->interfaces.begin(), config->interfaces.end(), name) != config->interfaces.end()) ch->Start();
   }
 
+  const can::TimeNs max_output_delay_ns = static_cast<can::TimeNs>(config->max_output_delay_ms * 1e6);
   boost::asio::steady_timer tick(io);
   std::function<void()> arm_tick = [&]() {
     tick.expires_after(std::chrono::milliseconds(5));
     tick.async_wait([&](const boost::system::error_code& ec) {
       if (ec) return;
-      publish(RealtimeNowNs() - kTimerSlackNs);
+      // Outputs no input frame came to carry (the inputs paused or stopped) go out this late.
+      publish(RealtimeNowNs() - max_output_delay_ns);
       arm_tick();
     });
   };
