@@ -64,12 +64,14 @@ Expected<Frame> ParseFrameText(std::string_view text) {
   }
   Frame f;
   if (id_text.size() == 8) {
+    // As candump prints it: CAN_ERR_FLAG and the 29 class bits for an error frame, else the
+    // 29-bit id (the EFF and RTR flag bits are never printed).
     constexpr uint32_t kErrFlag = 0x20000000u;
-    if (id & kErrFlag) {
+    if ((id & ~0x1FFFFFFFu) == kErrFlag) {
       f.error = true;
       id &= 0x1FFFFFFFu;
     } else if (id > 0x1FFFFFFFu) {
-      return MakeError("extended id '" + std::string(id_text) + "' exceeds 29 bits");
+      return MakeError("extended id '" + std::string(id_text) + "' exceeds 29 bits (above them only CAN_ERR_FLAG 20000000)");
     }
     f.extended = !f.error;
   } else if (id > 0x7FFu) {
@@ -93,12 +95,12 @@ Expected<Frame> ParseFrameText(std::string_view text) {
       const int len = HexValue(rest[1]);
       if (len < 0 || len > 8) return MakeError("remote frame length must be 0..8");
       f.len = static_cast<uint8_t>(len);
-      if (rest.size() >= 4 && rest[2] == '_' && len == 8) {
+      if (rest.size() == 4 && rest[2] == '_' && len == 8) {
         const int dlc = HexValue(rest[3]);
         if (dlc < 9) return MakeError("raw DLC after '_' must be 9..F");
         f.raw_dlc = static_cast<uint8_t>(dlc);
       } else if (rest.size() > 2) {
-        return MakeError("unexpected text after remote frame length");
+        return MakeError("unexpected text '" + std::string(rest.substr(2)) + "' after the remote frame length");
       }
     }
     return f;
@@ -147,7 +149,8 @@ Expected<TimedFrame> ParseCandumpLine(std::string_view line) {
   out.t_ns = sec * 1'000'000'000LL + frac;
   std::string_view rest = line.substr(close + 1);
   if (rest.empty() || rest[0] != ' ') return MakeError("no space after the timestamp");
-  rest.remove_prefix(1);
+  // candump pads the name on the left to the longest interface it records ("%*s"): "(t)  can0 ...".
+  while (!rest.empty() && rest[0] == ' ') rest.remove_prefix(1);
   const size_t space = rest.find(' ');
   if (space == std::string_view::npos || space == 0) return MakeError("no interface name before the frame");
   out.iface = std::string(rest.substr(0, space));
@@ -211,24 +214,36 @@ std::string FormatCandumpLine(const TimedFrame& f, int decimals) {
   return s;
 }
 
-Expected<CandumpReader> CandumpReader::Open(const std::filesystem::path& path) {
+Expected<CandumpReader> CandumpReader::Open(const std::filesystem::path& path, CandumpReaderOptions options) {
   CandumpReader r;
   r.path_ = path;
+  r.options_ = options;
   r.in_ = std::make_unique<std::ifstream>(path);
   if (!*r.in_) return MakeError("cannot open candump log '" + path.string() + "'");
   return r;
 }
 
 std::optional<TimedFrame> CandumpReader::Next() {
+  if (!status_.ok()) return std::nullopt;
   std::string line;
   while (std::getline(*in_, line)) {
     ++line_number_;
-    if (line.empty() || line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    // As canplayer: only a line that starts with '(' is a frame; DROPCOUNT lines, comments and
+    // blank lines are not.
+    if (line.empty() || line[0] != '(') {
+      ++skipped_lines_;
+      continue;
+    }
     auto parsed = ParseCandumpLine(line);
     if (parsed) return std::move(parsed).value();
     ++bad_lines_;
     last_error_ = path_.string() + ":" + std::to_string(line_number_) + ": " + parsed.error();
+    if (!options_.skip_bad_lines) {
+      status_ = MakeError(last_error_);
+      return std::nullopt;
+    }
   }
+  if (in_->bad()) status_ = MakeError(path_.string() + ":" + std::to_string(line_number_ + 1) + ": read error");
   return std::nullopt;
 }
 

@@ -2,14 +2,18 @@
 //   (1670001953.613500) can0 123#DEADBEEF
 //   (1670001953.613500) can0 12345678#00     extended: 8 hex digits
 //   (1670001953.613500) can0 123#R           remote (optionally R{len}, R8_{dlc})
-//   (1670001953.613500) can0 123##1DEADBEEF  CAN FD, one hex digit of flags (1 = BRS, 2 = ESI)
+//   (1670001953.613500) can0 123##1DEADBEEF  CAN FD, one hex digit of flags 0..F (1 BRS, 2 ESI, 4 FDF)
 //   (1670001953.613500) can0 123#1122334455667788_C   classic frame with raw DLC 9..15
+//   (1670001953.613500) can0 20000004#0000080000000000  error frame: CAN_ERR_FLAG | class bits
+//   (1670001953.613500)  can0 123#00          candump pads names to the longest one it records
+//   (1670001953.613500) can0 123#00 R         newer candump -x: direction (R/T), read and ignored
 // Timestamps with 6 or 9 decimals are read; 6 are written (as candump does) unless asked for 9.
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -28,25 +32,43 @@ Expected<Frame> ParseFrameText(std::string_view text);
 // Formats one line, without a newline.
 std::string FormatCandumpLine(const TimedFrame& frame, int decimals = 6);
 
+struct CandumpReaderOptions {
+  // false: Next() stops at the first malformed frame line and status() holds its error.
+  // true: malformed frame lines are skipped and counted in bad_lines() (the last one's error is
+  // kept in last_error()); status() stays ok unless reading the file fails.
+  bool skip_bad_lines = false;
+};
+
+// Reads a candump -L log as canplayer does: a line that does not start with '(' is not a frame
+// (candump's "DROPCOUNT: ..." lines, comments, blank lines); it is skipped and counted. A line
+// that starts with '(' must be a well-formed frame line.
 class CandumpReader {
  public:
-  static Expected<CandumpReader> Open(const std::filesystem::path& path);
+  static Expected<CandumpReader> Open(const std::filesystem::path& path, CandumpReaderOptions options = {});
 
-  // Next frame; nullopt at end of file. Malformed lines are skipped and counted; the last one's
-  // "file:line: why" is kept in last_error().
+  // Next frame; nullopt at the end of the file, or at a malformed line (then failed() is true
+  // and status() says "file:line: why") unless the reader skips them.
   std::optional<TimedFrame> Next();
 
+  // Ok, or why reading stopped before the end of the file: "file:line: why".
+  const Status& status() const { return status_; }
+  bool failed() const { return !status_.ok(); }
+
   uint64_t lines_read() const { return line_number_; }
-  uint64_t bad_lines() const { return bad_lines_; }
+  uint64_t skipped_lines() const { return skipped_lines_; }  // lines that are not frames
+  uint64_t bad_lines() const { return bad_lines_; }          // malformed frame lines
   const std::string& last_error() const { return last_error_; }
 
  private:
   CandumpReader() = default;
   std::filesystem::path path_;
+  CandumpReaderOptions options_;
   std::unique_ptr<std::ifstream> in_;
   uint64_t line_number_ = 0;
+  uint64_t skipped_lines_ = 0;
   uint64_t bad_lines_ = 0;
   std::string last_error_;
+  Status status_;
 };
 
 class CandumpWriter {

@@ -1,12 +1,35 @@
 #include "can/candump_log.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
+#include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace rimodo::can {
 namespace {
+
+// A temporary log file with the given lines, removed when it goes out of scope.
+class TempLog {
+ public:
+  TempLog(const std::string& name, const std::vector<std::string>& lines)
+      : path_(std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()) + ".log")) {
+    std::ofstream out(path_, std::ios::binary);
+    for (const std::string& l : lines) out << l << '\n';
+  }
+  ~TempLog() { std::filesystem::remove(path_); }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// The number of decimals of a line's timestamp ("(1.000000) ..." has 6).
+int Decimals(const std::string& line) { return static_cast<int>(line.find(')') - line.find('.') - 1); }
 
 TEST(CandumpLog, ParsesAClassicFrameLine) {
   auto r = ParseCandumpLine("(1670001953.613500) can0 123#DEADBEEF");
@@ -89,29 +112,6 @@ TEST(CandumpLog, FormatsWhatItParsesByteForByte) {
   }
 }
 
-TEST(CandumpLog, ReaderSkipsAndCountsBadLinesNamingFileAndLine) {
-  const auto path = std::filesystem::temp_directory_path() / "rimodo_candump_reader_test.log";
-  {
-    std::ofstream out(path);
-    out << "(1.000000) can0 123#01\n"
-        << "garbage\n"
-        << "\n"
-        << "(2.000000) can0 124#02\n";
-  }
-  auto reader = CandumpReader::Open(path);
-  ASSERT_TRUE(reader) << reader.error();
-  auto a = reader->Next();
-  auto b = reader->Next();
-  auto c = reader->Next();
-  ASSERT_TRUE(a && b);
-  EXPECT_FALSE(c);
-  EXPECT_EQ(a->frame.id, 0x123u);
-  EXPECT_EQ(b->frame.id, 0x124u);
-  EXPECT_EQ(reader->bad_lines(), 1u);
-  EXPECT_NE(reader->last_error().find("rimodo_candump_reader_test.log:2:"), std::string::npos) << reader->last_error();
-  std::filesystem::remove(path);
-}
-
 TEST(CandumpLog, WriterOutputIsReadBackIdentically) {
   const auto path = std::filesystem::temp_directory_path() / "rimodo_candump_writer_test.log";
   auto writer = CandumpWriter::Create(path);
@@ -133,6 +133,299 @@ TEST(CandumpLog, WriterOutputIsReadBackIdentically) {
   EXPECT_EQ(back->iface, tf.iface);
   EXPECT_EQ(back->frame, tf.frame);
   std::filesystem::remove(path);
+}
+
+TEST(CandumpLog, ReformatsEveryNotationByteForByte) {
+  for (const std::string line : {
+           "(1670001953.613500) can0 123#DEADBEEF",              // standard id, 3 digits
+           "(1670001953.613500) can0 000#",                      // no data
+           "(1670001953.613500) can0 12345678#0011223344556677",  // extended id, 8 digits
+           "(1670001953.613500) can0 00000001#",                 // extended although it fits 11 bits
+           "(1670001953.613500123) can0 123#01",                 // 9 decimals
+           "(0000000000.000000000) can0 123#01",
+           "(1670001953.613500) can0 123#R",                     // remote
+           "(1670001953.613500) can0 123#R3",                    // remote with a length
+           "(1670001953.613500) can0 1ABCDEF0#R8",
+           "(1670001953.613500) can0 123#R8_9",                  // remote with a raw DLC
+           "(1670001953.613500) can0 123#R8_F",
+           "(1670001953.613500) can0 123#1122334455667788_9",    // classic with a raw DLC
+           "(1670001953.613500) can0 123#1122334455667788_F",
+           "(1670001953.613500) can0 123##0",                    // CAN FD, no data
+           "(1670001953.613500) can0 123##1DEADBEEF",
+           "(1670001953.613500) can0 12345678##F00112233445566778899AABBCCDDEEFF",
+           "(1670001953.613500) can0 20000004#0000080000000000",  // error frame
+           "(1670001953.613500) can0 3FFFFFFF#",
+           "(1670001953.613500) a_long_iface_name 7FF#FF",
+       }) {
+    auto r = ParseCandumpLine(line);
+    ASSERT_TRUE(r) << line << ": " << r.error();
+    EXPECT_EQ(FormatCandumpLine(*r, Decimals(line)), line);
+  }
+}
+
+TEST(CandumpLog, KeepsEveryFdFlagsNibbleExactly) {
+  for (int flags = 0; flags < 16; ++flags) {
+    const std::string line = std::string("(0000000001.000000) can0 123##") + "0123456789ABCDEF"[flags] + "0102";
+    auto r = ParseCandumpLine(line);
+    ASSERT_TRUE(r) << line << ": " << r.error();
+    EXPECT_TRUE(r->frame.fd);
+    EXPECT_EQ(r->frame.fd_flags, flags);
+    EXPECT_EQ(r->frame.brs(), (flags & 1) != 0);
+    EXPECT_EQ(r->frame.esi(), (flags & 2) != 0);
+    EXPECT_EQ(FormatCandumpLine(*r), line);
+  }
+}
+
+TEST(CandumpLog, TellsErrorFramesByTheErrorFlagInAnEightDigitId) {
+  auto r = ParseCandumpLine("(1.000000) can0 20000004#0000080000000000");
+  ASSERT_TRUE(r) << r.error();
+  EXPECT_TRUE(r->frame.error);
+  EXPECT_FALSE(r->frame.extended);
+  EXPECT_EQ(r->frame.id, 0x4u);  // the error class, CAN_ERR_CRTL
+  EXPECT_EQ(r->frame.len, 8);
+  EXPECT_EQ(r->frame.data[2], 0x08);
+}
+
+TEST(CandumpLog, ReadsTheRawDlcOfARemoteFrame) {
+  auto r = ParseCandumpLine("(1.000000) can0 123#R8_C");
+  ASSERT_TRUE(r) << r.error();
+  EXPECT_TRUE(r->frame.remote);
+  EXPECT_EQ(r->frame.len, 8);
+  EXPECT_EQ(r->frame.raw_dlc, 12);
+}
+
+// candump -L can0 vcan10 prints "%*s" with the longest name's width: "(t)   can0 ..." and "(t) vcan10 ...".
+TEST(CandumpLog, ParsesInterfaceNamesPaddedToTheLongestAsCandumpPrintsThem) {
+  for (const char* line : {"(1670001953.613500)  can0 123#01", "(1670001953.613500)      can0 123#01",
+                           "(1670001953.613500)  can0 123#01 R"}) {
+    auto r = ParseCandumpLine(line);
+    ASSERT_TRUE(r) << line << ": " << r.error();
+    EXPECT_EQ(r->iface, "can0") << line;
+    EXPECT_EQ(FormatCandumpLine(*r), "(1670001953.613500) can0 123#01");
+  }
+  TempLog log("rimodo_candump_padded", {"(1670001953.613500)   can0 123#01", "(1670001953.613600) vcan10 124#02"});
+  auto reader = CandumpReader::Open(log.path());
+  ASSERT_TRUE(reader) << reader.error();
+  auto a = reader->Next();
+  auto b = reader->Next();
+  ASSERT_TRUE(a && b) << reader->status().message();
+  EXPECT_EQ(a->iface, "can0");
+  EXPECT_EQ(b->iface, "vcan10");
+  EXPECT_FALSE(reader->Next());
+  EXPECT_FALSE(reader->failed());
+}
+
+// Newer candump -x appends the direction; it is accepted and dropped.
+TEST(CandumpLog, AcceptsAndIgnoresTheDirectionSuffix) {
+  for (const char* suffix : {" R", " T"}) {
+    auto with = ParseCandumpLine(std::string("(1.000000) can0 123##1AABB") + suffix);
+    ASSERT_TRUE(with) << with.error();
+    auto without = ParseCandumpLine("(1.000000) can0 123##1AABB");
+    EXPECT_EQ(with->frame, without->frame);
+    EXPECT_EQ(with->iface, "can0");
+    EXPECT_EQ(FormatCandumpLine(*with), "(0000000001.000000) can0 123##1AABB");
+  }
+}
+
+TEST(CandumpLog, MalformedLinesSayWhatIsWrong) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"(1.000000) can0 123#0G", "'0G' is not a hex byte"},
+      {"(1.000000) can0 X23#00", "is not hex"},
+      {"(1.000000) can0 1234#00", "3 (standard) or 8 (extended)"},
+      {"(1.000000) can0 12#00", "3 (standard) or 8 (extended)"},
+      {"(1.0000000000) can0 123#00", "6 or 9 decimals"},
+      {"(1.00000) can0 123#00", "6 or 9 decimals"},
+      {"(1.000000) can0 123##100112233445566778899AABBCC", "13 bytes is not a CAN FD length"},
+      {"(1.000000) can0 123##", "hex flags digit"},
+      {"(1.000000) can0 123##G00", "hex flags digit"},
+      {"(1.000000) can0 40000000#00", "exceeds 29 bits"},
+      {"(1.000000) can0 60000004#00", "exceeds 29 bits"},
+      {"(1.000000) can0 800#00", "11 bits"},
+      {"(1.000000) 123#00", "no interface name"},
+      {"(1.000000)  123#00", "no interface name"},
+      {"(1.000000)", "no space after the timestamp"},
+      {"(1.000000)can0 123#00", "no space after the timestamp"},
+      {"(1.000000 can0 123#00", "no ')'"},
+      {"(1x000000) can0 123#00", "seconds.fraction"},
+      {"(1.00000x) can0 123#00", "not a number"},
+      {"(1.000000) can0 12300", "no '#'"},
+      {"(1.000000) can0 123#0", "odd number"},
+      {"(1.000000) can0 123#001122334455667788", "more than 8"},
+      {"(1.000000) can0 123#R9", "remote frame length"},
+      {"(1.000000) can0 123#R8_5", "9..F"},
+      {"(1.000000) can0 123#R8_CX", "unexpected text '_CX'"},
+      {"(1.000000) can0 123#R5_C", "unexpected text '_C'"},
+      {"(1.000000) can0 123#11223344556677_C", "needs 8 data bytes"},
+      {"(1.000000) can0 123#1122334455667788_8", "9..F"},
+      {"(1.000000) can0 123#1122334455667788_CC", "9..F"},
+      {"(1.000000) can0 123#00 X", "unexpected text 'X'"},
+  };
+  for (const auto& [line, why] : cases) {
+    auto r = ParseCandumpLine(line);
+    ASSERT_FALSE(r) << line << " parsed";
+    EXPECT_NE(r.error().find(why), std::string::npos) << line << ": " << r.error();
+    // In a log, after a good line: the error names the file and line 2.
+    TempLog log("rimodo_candump_malformed", {"(1.000000) can0 123#01", line, "(3.000000) can0 123#03"});
+    auto reader = CandumpReader::Open(log.path());
+    ASSERT_TRUE(reader) << reader.error();
+    EXPECT_TRUE(reader->Next());
+    EXPECT_FALSE(reader->Next()) << line;
+    ASSERT_TRUE(reader->failed()) << line;
+    EXPECT_EQ(reader->status().message(), log.path().string() + ":2: " + r.error());
+  }
+}
+
+TEST(CandumpLog, ReaderSkipsAndCountsLinesThatAreNotFrames) {
+  TempLog log("rimodo_candump_skipped", {
+                                            "(1.000000) can0 123#01",
+                                            "DROPCOUNT: dropped 3 CAN frames on 'can0' socket (total drops 3)",
+                                            "",
+                                            "# a comment",
+                                            " (2.000000) can0 123#02",  // canplayer ignores it too
+                                            "\r",
+                                            "(3.000000) can0 124#03",
+                                        });
+  auto reader = CandumpReader::Open(log.path());
+  ASSERT_TRUE(reader) << reader.error();
+  auto a = reader->Next();
+  auto b = reader->Next();
+  ASSERT_TRUE(a && b) << reader->status().message();
+  EXPECT_EQ(a->frame.data[0], 0x01);
+  EXPECT_EQ(b->frame.data[0], 0x03);
+  EXPECT_FALSE(reader->Next());
+  EXPECT_FALSE(reader->failed()) << reader->status().message();
+  EXPECT_EQ(reader->skipped_lines(), 5u);
+  EXPECT_EQ(reader->bad_lines(), 0u);
+  EXPECT_EQ(reader->lines_read(), 7u);
+}
+
+TEST(CandumpLog, ReaderStopsAtTheFirstMalformedLineAndSaysFileAndLine) {
+  TempLog log("rimodo_candump_stop", {"(1.000000) can0 123#01", "DROPCOUNT: dropped 1 CAN frame on 'can0' socket",
+                                      "(garbage) can0 12#", "(4.000000) can0 124#04", "(oops"});
+  auto reader = CandumpReader::Open(log.path());
+  ASSERT_TRUE(reader) << reader.error();
+  EXPECT_TRUE(reader->Next());
+  EXPECT_FALSE(reader->Next());
+  ASSERT_TRUE(reader->failed());
+  EXPECT_NE(reader->status().message().find(log.path().string() + ":3: "), std::string::npos)
+      << reader->status().message();
+  EXPECT_FALSE(reader->Next()) << "a failed reader stays stopped";
+  EXPECT_EQ(reader->lines_read(), 3u);
+  EXPECT_EQ(reader->bad_lines(), 1u);
+  EXPECT_EQ(reader->skipped_lines(), 1u);
+}
+
+TEST(CandumpLog, ReaderCanSkipAndCountMalformedLinesInstead) {
+  TempLog log("rimodo_candump_skip_bad", {"(1.000000) can0 123#01", "garbage", "(garbage) can0 12#",
+                                          "(2.000000) can0 124#02", "(3.000000) can0 1234#03"});
+  auto reader = CandumpReader::Open(log.path(), {.skip_bad_lines = true});
+  ASSERT_TRUE(reader) << reader.error();
+  auto a = reader->Next();
+  auto b = reader->Next();
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(a->frame.id, 0x123u);
+  EXPECT_EQ(b->frame.id, 0x124u);
+  EXPECT_FALSE(reader->Next());
+  EXPECT_FALSE(reader->failed());
+  EXPECT_EQ(reader->bad_lines(), 2u);
+  EXPECT_EQ(reader->skipped_lines(), 1u);
+  EXPECT_NE(reader->last_error().find(log.path().string() + ":5:"), std::string::npos) << reader->last_error();
+}
+
+// tests/vcan/candump_notations.log is played through can-utils by tests/vcan/candump_compat_test.sh
+// as "a log rimodo's writer wrote": it must be exactly that.
+TEST(CandumpLog, TheNotationsLogPlayedThroughCanUtilsIsWhatTheWriterWrites) {
+  const std::filesystem::path path = std::filesystem::path(RIMODO_SOURCE_DIR) / "tests/vcan/candump_notations.log";
+  std::ifstream in(path);
+  ASSERT_TRUE(in) << path;
+  std::string line;
+  int lines = 0, fd_flags_seen = 0;
+  bool remote = false, raw_dlc = false, error = false, extended = false;
+  while (std::getline(in, line)) {
+    ++lines;
+    auto r = ParseCandumpLine(line);
+    ASSERT_TRUE(r) << path.string() << ":" << lines << ": " << r.error();
+    EXPECT_EQ(FormatCandumpLine(*r), line) << path.string() << ":" << lines;
+    if (r->frame.fd) fd_flags_seen |= 1 << r->frame.fd_flags;
+    remote |= r->frame.remote;
+    raw_dlc |= r->frame.raw_dlc != 0;
+    error |= r->frame.error;
+    extended |= r->frame.extended;
+  }
+  EXPECT_EQ(fd_flags_seen, 0xFFFF) << "every FD flags nibble";
+  EXPECT_TRUE(remote && raw_dlc && error && extended);
+}
+
+// A random frame of any kind candump prints, valid as the kernel would deliver it.
+TimedFrame RandomFrame(std::mt19937_64& rng, int decimals) {
+  static constexpr uint8_t kFdLengths[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64};
+  static const char* const kIfaces[] = {"can0", "vcan1", "can_fd10", "x"};
+  auto below = [&rng](uint64_t n) { return rng() % n; };
+  TimedFrame tf;
+  tf.t_ns = static_cast<int64_t>(below(9'000'000'001ULL)) * 1'000'000'000LL + static_cast<int64_t>(below(1'000'000'000));
+  if (decimals == 6) tf.t_ns -= tf.t_ns % 1000;
+  tf.iface = kIfaces[below(4)];
+  Frame& f = tf.frame;
+  f.extended = below(2) == 1;
+  f.id = static_cast<uint32_t>(below(f.extended ? 0x20000000u : 0x800u));
+  switch (below(5)) {
+    case 0:  // classic
+      f.len = static_cast<uint8_t>(below(9));
+      break;
+    case 1:  // classic with a raw DLC
+      f.len = 8;
+      f.raw_dlc = static_cast<uint8_t>(9 + below(7));
+      break;
+    case 2:  // remote, maybe with a length, maybe with a raw DLC
+      f.remote = true;
+      f.len = static_cast<uint8_t>(below(9));
+      if (f.len == 8 && below(2) == 1) f.raw_dlc = static_cast<uint8_t>(9 + below(7));
+      return tf;
+    case 3:  // CAN FD, any flags
+      f.fd = true;
+      f.fd_flags = static_cast<uint8_t>(below(16));
+      f.len = kFdLengths[below(16)];
+      break;
+    default:  // error frame: the class bits in the id
+      f.error = true;
+      f.extended = false;
+      f.id = static_cast<uint32_t>(below(0x20000000u));
+      f.len = static_cast<uint8_t>(below(9));
+      break;
+  }
+  for (uint8_t i = 0; i < f.len; ++i) f.data[i] = static_cast<uint8_t>(below(256));
+  return tf;
+}
+
+TEST(CandumpLog, RandomFramesOfEveryKindRoundTripThroughTheTextExactly) {
+  std::mt19937_64 rng(20201115);
+  for (int i = 0; i < 20000; ++i) {
+    const int decimals = i % 2 == 0 ? 6 : 9;
+    const TimedFrame tf = RandomFrame(rng, decimals);
+    const std::string line = FormatCandumpLine(tf, decimals);
+    auto back = ParseCandumpLine(line);
+    ASSERT_TRUE(back) << line << ": " << back.error();
+    ASSERT_EQ(back->frame, tf.frame) << line;
+    ASSERT_EQ(back->t_ns, tf.t_ns) << line;
+    ASSERT_EQ(back->iface, tf.iface) << line;
+    ASSERT_EQ(FormatCandumpLine(*back, decimals), line);
+  }
+}
+
+TEST(CandumpLog, WriterWritesNineDecimalsWhenAsked) {
+  TempLog log("rimodo_candump_nine", {});
+  auto writer = CandumpWriter::Create(log.path(), 9);
+  ASSERT_TRUE(writer) << writer.error();
+  TimedFrame tf;
+  tf.t_ns = 1'000'000'123LL;
+  tf.iface = "can0";
+  tf.frame.id = 0x1;
+  writer->Write(tf);
+  ASSERT_TRUE(writer->Close().ok());
+  std::ifstream in(log.path());
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  EXPECT_EQ(line, "(0000000001.000000123) can0 001#");
 }
 
 }  // namespace
