@@ -14,8 +14,10 @@ namespace rimodo::service {
 int RunDaemon(const std::filesystem::path& config_path);
 
 // rimodo replay --config FILE IN.log -o OUT.log: the daemon's pipeline on a log's timestamps.
+// A malformed frame line in IN.log is an error (exit 1, "file:line: why") unless skip_bad_lines
+// (--skip-bad-lines), which skips and counts such lines.
 int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
-              const std::filesystem::path& out_log, bool batch = false);
+              const std::filesystem::path& out_log, bool batch = false, bool skip_bad_lines = false);
 
 // rimodo sim --scenario NAME -o DIR [--seed N]: a simulated drive as input.log + truth.csv.
 int RunSim(const std::string& scenario, const std::filesystem::path& out_dir, uint64_t seed, const std::string& iface);
@@ -44,7 +46,8 @@ struct PlotOptions {
 // SVG with the path (x-y, equal scales) and the speed against time, in rimodo's local frame if a
 // track has a valid RIMODO_ORIGIN (tracks without one stay in the start frame, so marked).
 int RunPlot(const PlotOptions& options);
-// What RunPlot does, with the error returned instead of printed.
-Status WritePlot(const PlotOptions& options);
+// What RunPlot does, with the error returned instead of printed. A log with a malformed frame line
+// fails with "file:line: why" and sets *malformed_log (RunPlot then exits 1, else 2).
+Status WritePlot(const PlotOptions& options, bool* malformed_log = nullptr);
 
 }  // namespace rimodo::service

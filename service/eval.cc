@@ -20,16 +20,25 @@ namespace rimodo::service {
 namespace {
 
 // Offset (recorded clock - input clock) from the input log's first frame, found again in the
-// recorded log by its id and payload.
-Expected<int64_t> ClockOffset(const std::filesystem::path& input_log, const std::filesystem::path& recorded_log) {
+// recorded log by its id and payload. A malformed line on the way sets *malformed_log.
+Expected<int64_t> ClockOffset(const std::filesystem::path& input_log, const std::filesystem::path& recorded_log,
+                              bool* malformed_log) {
   auto in = can::CandumpReader::Open(input_log);
   if (!in) return MakeError(in.error());
   auto first = in->Next();
+  if (in->failed()) {
+    *malformed_log = true;
+    return MakeError(in->status().message());
+  }
   if (!first) return MakeError(input_log.string() + ": no frame");
   auto rec = can::CandumpReader::Open(recorded_log);
   if (!rec) return MakeError(rec.error());
   while (auto f = rec->Next()) {
     if (f->frame == first->frame) return f->t_ns - first->t_ns;
+  }
+  if (rec->failed()) {
+    *malformed_log = true;
+    return MakeError(rec->status().message());
   }
   return MakeError("the first frame of " + input_log.string() + " (" + can::Describe(first->frame) +
                    ") is not in " + recorded_log.string());
@@ -59,10 +68,12 @@ int RunEval(const EvalOptions& options) {
   }
   // With a valid RIMODO_ORIGIN the pose is in rimodo's local frame (UTM about the origin), not in
   // the truth's ENU about the start: score it there.
-  auto origin = ReadOutputOrigin(options.output_log, (*dbs)->rimodo);
+  // A malformed log line fails the evaluation with exit code 1 (other input errors: 2).
+  bool malformed_log = false;
+  auto origin = ReadOutputOrigin(options.output_log, (*dbs)->rimodo, &malformed_log);
   if (!origin) {
     spdlog::error("{}", origin.error());
-    return 2;
+    return malformed_log ? 1 : 2;
   }
   std::string frame_text = "start point (no valid RIMODO_ORIGIN): the truth's x, y, yaw as written";
   std::string frame_json = "start";
@@ -91,10 +102,10 @@ int RunEval(const EvalOptions& options) {
   }
   int64_t offset_ns = 0;
   if (!options.input_log.empty()) {
-    auto offset = ClockOffset(options.input_log, options.output_log);
+    auto offset = ClockOffset(options.input_log, options.output_log, &malformed_log);
     if (!offset) {
       spdlog::error("{}", offset.error());
-      return 2;
+      return malformed_log ? 1 : 2;
     }
     offset_ns = *offset;
   }
@@ -162,6 +173,10 @@ int RunEval(const EvalOptions& options) {
       last_pose = p;
       last_t = t;
     }
+  }
+  if (reader->failed()) {
+    spdlog::error("{}", reader->status().message());
+    return 1;
   }
   double dist_truth = 0.0;
   for (size_t i = 1; i < truth->size(); ++i) {

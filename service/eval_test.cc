@@ -130,6 +130,18 @@ TEST_F(EvalOfAHandMadeLog, ScoresAPoseInTheOriginsFrameAgainstTheTruthPutInThatF
   EXPECT_THAT(out, HasSubstr("\"frame\": \"utm 45n 22.3156000 87.3109000\""));
 }
 
+TEST_F(EvalOfAHandMadeLog, FailsWithExitCodeOneOnAMalformedLogLine) {
+  const estimator::LocalFrame frame = OriginFrame();
+  const std::filesystem::path good = WriteOutput("out.log", &frame, true);
+  std::ifstream in(good);
+  std::ofstream bad(dir_ / "bad.log");
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) bad << (n == 5 ? "(1700000000.000000) can0 1234#00" : line) << '\n';
+  bad.close();
+  EXPECT_EQ(Eval(dir_ / "truth.csv", dir_ / "bad.log", true).first, 1);
+  EXPECT_EQ(Eval(dir_ / "truth.csv", good, true).first, 0);
+}
+
 TEST_F(EvalOfAHandMadeLog, PrintsTheFrameItScoredIn) {
   const estimator::LocalFrame frame = OriginFrame();
   const auto [rc, out] = Eval(dir_ / "truth.csv", WriteOutput("out.log", &frame, true), false);

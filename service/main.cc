@@ -30,6 +30,9 @@ int main(int argc, char** argv) {
   bool replay_batch = false;
   replay->add_flag("--batch", replay_batch,
                    "Localise with the whole log at once (batch factor graph); RIMODO_POSE is then the smoothed path");
+  bool replay_skip_bad_lines = false;
+  replay->add_flag("--skip-bad-lines", replay_skip_bad_lines,
+                   "Skip (and count) malformed frame lines instead of failing at the first one");
 
   std::string scenario = "husky-loop", out_dir, iface = "can0";
   uint64_t seed = 1;
@@ -90,7 +93,7 @@ int main(int argc, char** argv) {
   if (*encode) return rimodo::service::RunEncode(encode_options, std::cout, std::cerr);
 
   if (*run) return rimodo::service::RunDaemon(config);
-  if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch);
+  if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines);
   if (*sim) return rimodo::service::RunSim(scenario, out_dir, seed, iface);
   if (*eval) {
     eval_options.truth_csv = truth;

@@ -49,6 +49,7 @@ class PipelineOnASimulatedDrive : public ::testing::Test {
       p.OnFrame(*f);
       last = f->t_ns;
     }
+    EXPECT_FALSE(reader->failed()) << reader->status().message();
     p.AdvanceTo(last, &out);
     return out;
   }

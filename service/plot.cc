@@ -92,7 +92,7 @@ void Decimate(std::vector<Line>* lines, size_t max) {
   }
 }
 
-Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db) {
+Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool* malformed_log) {
   const size_t eq = spec.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) {
     return MakeError("--track '" + spec + "': expected LABEL=OUT.log");
@@ -100,7 +100,7 @@ Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db) {
   Track track;
   track.label = spec.substr(0, eq);
   track.log = spec.substr(eq + 1);
-  auto origin = ReadOutputOrigin(track.log, db);
+  auto origin = ReadOutputOrigin(track.log, db, malformed_log);
   if (!origin) return MakeError(origin.error());
   track.origin = *origin;
   if (track.origin && track.origin->other_values > 0) {
@@ -130,9 +130,9 @@ Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db) {
       track.pose.push_back({d->result.Get("X_M").value_or(0.0), d->result.Get("Y_M").value_or(0.0)});
     }
   }
-  if (reader->bad_lines() > 0) {
-    spdlog::warn("plot: {}: {} malformed lines skipped (last: {})", track.log.string(), reader->bad_lines(),
-                 reader->last_error());
+  if (reader->failed()) {
+    *malformed_log = true;
+    return MakeError(reader->status().message());
   }
   if (speed_frames == 0 && pose_frames == 0) {
     return MakeError(track.log.string() + ": no RIMODO_SPEED or RIMODO_POSE frame: not a log of rimodo's output");
@@ -148,7 +148,7 @@ struct Fix {
   double t_s, lat_deg, lon_deg;
 };
 
-Expected<std::vector<Fix>> ReadGnss(const std::filesystem::path& log, const dbc::Database& db) {
+Expected<std::vector<Fix>> ReadGnss(const std::filesystem::path& log, const dbc::Database& db, bool* malformed_log) {
   const dbc::Message* fix_msg = db.FindMessage("GNSS_FIX");
   auto reader = can::CandumpReader::Open(log);
   if (!reader) return MakeError(reader.error());
@@ -161,9 +161,9 @@ Expected<std::vector<Fix>> ReadGnss(const std::filesystem::path& log, const dbc:
     const auto lat = d->result.Get("LAT_DEG"), lon = d->result.Get("LON_DEG");
     if (lat && lon) fixes.push_back({static_cast<double>(f->t_ns) * 1e-9, *lat, *lon});
   }
-  if (reader->bad_lines() > 0) {
-    spdlog::warn("plot: {}: {} malformed lines skipped (last: {})", log.string(), reader->bad_lines(),
-                 reader->last_error());
+  if (reader->failed()) {
+    *malformed_log = true;
+    return MakeError(reader->status().message());
   }
   if (fixes.empty()) return MakeError(log.string() + ": no GNSS_FIX frame");
   return fixes;
@@ -351,7 +351,9 @@ std::string RenderSvg(const std::string& title, const std::string& frame_text, c
 
 }  // namespace
 
-Status WritePlot(const PlotOptions& options) {
+Status WritePlot(const PlotOptions& options, bool* malformed_log) {
+  bool malformed_ignored = false;
+  if (malformed_log == nullptr) malformed_log = &malformed_ignored;
   if (options.output_svg.empty()) return MakeError("plot: no output file (-o plot.svg)");
   if (options.truth_csv.empty() && options.gnss_log.empty() && options.tracks.empty()) {
     return MakeError("plot: nothing to plot: give --truth, --gnss or --track");
@@ -369,13 +371,13 @@ Status WritePlot(const PlotOptions& options) {
   }
   std::vector<Track> tracks;
   for (const std::string& spec : options.tracks) {
-    auto t = ReadTrack(spec, db);
+    auto t = ReadTrack(spec, db, malformed_log);
     if (!t) return MakeError(t.error());
     tracks.push_back(std::move(t).value());
   }
   std::vector<Fix> fixes;
   if (!options.gnss_log.empty()) {
-    auto f = ReadGnss(options.gnss_log, db);
+    auto f = ReadGnss(options.gnss_log, db, malformed_log);
     if (!f) return MakeError(f.error());
     fixes = std::move(f).value();
   }
@@ -519,9 +521,10 @@ Status WritePlot(const PlotOptions& options) {
 }
 
 int RunPlot(const PlotOptions& options) {
-  if (Status s = WritePlot(options); !s.ok()) {
+  bool malformed_log = false;
+  if (Status s = WritePlot(options, &malformed_log); !s.ok()) {
     spdlog::error("{}", s.message());
-    return 2;
+    return malformed_log ? 1 : 2;  // a malformed log line: 1, as replay and eval
   }
   std::printf("rimodo plot: wrote %s\n", options.output_svg.string().c_str());
   return 0;

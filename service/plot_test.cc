@@ -64,6 +64,7 @@ class PlotOfASimulatedDrive : public ::testing::Test {
       p.OnFrame(*f);
       last = f->t_ns;
     }
+    ASSERT_FALSE(reader->failed()) << reader->status().message();
     p.AdvanceTo(last, &out);
     auto with = can::CandumpWriter::Create(*dir_ / "out.log");
     auto without = can::CandumpWriter::Create(*dir_ / "no_origin.log");
@@ -190,6 +191,29 @@ TEST_F(PlotOfASimulatedDrive, RefusesABadTruthRowNamingFileAndLine) {
   const Status s = WritePlot(o);
   ASSERT_FALSE(s.ok());
   EXPECT_THAT(s.message(), HasSubstr("bad_truth.csv:4:"));
+}
+
+TEST_F(PlotOfASimulatedDrive, RefusesALogWithAMalformedLineNamingFileAndLine) {
+  for (const char* name : {"out.log", "input.log"}) {
+    std::string log = Slurp(*dir_ / name);
+    const size_t second = log.find('\n', log.find('\n') + 1);  // end of line 2
+    log.insert(second + 1, "(1700000000.5) can0 123#00\n");
+    const std::string bad_name = std::string("bad_") + name;
+    std::ofstream(*dir_ / bad_name) << log;
+    PlotOptions o = Options({});
+    if (std::string(name) == "out.log") o.tracks = {"replay=" + (*dir_ / bad_name).string()};
+    else o.gnss_log = *dir_ / bad_name;
+    bool malformed = false;
+    const Status s = WritePlot(o, &malformed);
+    ASSERT_FALSE(s.ok()) << name;
+    EXPECT_THAT(s.message(), HasSubstr(bad_name + ":3: timestamp"));
+    EXPECT_TRUE(malformed) << name;
+    EXPECT_EQ(RunPlot(o), 1) << name;
+  }
+  bool malformed = false;
+  EXPECT_FALSE(WritePlot(Options({"x=" + (*dir_ / "missing.log").string()}), &malformed).ok());
+  EXPECT_FALSE(malformed);
+  EXPECT_EQ(RunPlot(Options({"x=" + (*dir_ / "missing.log").string()})), 2);
 }
 
 TEST_F(PlotOfASimulatedDrive, RefusesATrackWithoutALabelOrThatIsNotRimodosOutput) {

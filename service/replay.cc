@@ -30,7 +30,7 @@ std::optional<Eigen::Vector3d> BatchPoseAt(const estimator::PoseGraph& g, can::T
 }  // namespace
 
 int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
-              const std::filesystem::path& out_log, bool batch) {
+              const std::filesystem::path& out_log, bool batch, bool skip_bad_lines) {
   auto config = LoadConfig(config_path);
   if (!config) {
     spdlog::error("{}", config.error());
@@ -41,7 +41,7 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     spdlog::error("{}", dbs.error());
     return 2;
   }
-  auto reader = can::CandumpReader::Open(in_log);
+  auto reader = can::CandumpReader::Open(in_log, {.skip_bad_lines = skip_bad_lines});
   if (!reader) {
     spdlog::error("{}", reader.error());
     return 2;
@@ -69,6 +69,11 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     if (batch) held.insert(held.end(), out.begin(), out.end());
     else for (const auto& f : out) writer->Write(f);
     pipeline.OnFrame(*frame);
+  }
+  if (reader->failed()) {
+    (void)writer->Close();
+    spdlog::error("{}{}", reader->status().message(), skip_bad_lines ? "" : " (--skip-bad-lines skips malformed lines)");
+    return 1;
   }
   out.clear();
   pipeline.AdvanceTo(last_ns, &out);
@@ -104,6 +109,9 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   const auto& c = pipeline.counters();
   if (reader->bad_lines() > 0) {
     spdlog::warn("{} malformed log lines skipped (last: {})", reader->bad_lines(), reader->last_error());
+  }
+  if (reader->skipped_lines() > 0) {
+    spdlog::info("{}: {} lines that are not frames skipped", in_log.string(), reader->skipped_lines());
   }
   spdlog::info("replay: {} frames in, {} used, {} out; dropped: {} bad CRC, {} too short, {} unknown id, "
                "{} missing signals; {} counter jumps, {} from other interfaces, {} out of order",

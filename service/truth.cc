@@ -144,7 +144,8 @@ Status ExpressInLocalFrame(const estimator::LocalFrame& frame, Truth* truth) {
   return Status::Ok();
 }
 
-Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc) {
+Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
+                                                       bool* malformed_log) {
   const dbc::Message* origin_msg = rimodo_dbc.FindMessage("RIMODO_ORIGIN");
   if (origin_msg == nullptr) return MakeError("the rimodo DBC has no message RIMODO_ORIGIN");
   auto reader = can::CandumpReader::Open(log);
@@ -168,6 +169,10 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
     lat0 = *lat;
     lon0 = *lon;
     out = OutputOrigin{std::move(frame).value(), f->t_ns, 0};
+  }
+  if (reader->failed()) {
+    if (malformed_log != nullptr) *malformed_log = true;
+    return MakeError(reader->status().message());
   }
   return out;
 }

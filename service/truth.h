@@ -49,8 +49,9 @@ struct OutputOrigin {
   int64_t first_t_ns = 0;     // when it was first valid
   uint64_t other_values = 0;  // later valid frames naming another origin (not expected: rimodo anchors once)
 };
-// nullopt if the log has none with VALID=1. Fails if the log cannot be read or the origin is not a
-// valid position.
-Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc);
+// nullopt if the log has none with VALID=1. Fails if the log cannot be read, has a malformed frame
+// line ("file:line: why"; then *malformed_log is set, if given) or the origin is not a valid position.
+Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
+                                                       bool* malformed_log = nullptr);
 
 }  // namespace rimodo::service

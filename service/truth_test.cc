@@ -177,5 +177,21 @@ TEST_F(OutputOrigin, IsNoneWhenTheLogHasNoValidOne) {
   EXPECT_FALSE(ReadOutputOrigin(dir_ / "missing.log", *db));
 }
 
+TEST_F(OutputOrigin, FailsOnAMalformedLineNamingFileAndLineAndSaysSo) {
+  auto db = dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc");
+  ASSERT_TRUE(db);
+  std::ofstream(dir_ / "bad.log") << "DROPCOUNT: dropped 1 CAN frame on 'can0' socket (total drops 1)\n"
+                                  << "(1700000000.000000) can0 123#01\n"
+                                  << "(1700000000.000100) can0 123#0\n";
+  bool malformed = false;
+  auto o = ReadOutputOrigin(dir_ / "bad.log", *db, &malformed);
+  ASSERT_FALSE(o);
+  EXPECT_NE(o.error().find("bad.log:3: odd number of hex digits"), std::string::npos) << o.error();
+  EXPECT_TRUE(malformed);
+  malformed = false;
+  EXPECT_FALSE(ReadOutputOrigin(dir_ / "missing.log", *db, &malformed));
+  EXPECT_FALSE(malformed) << "a missing file is not a malformed one";
+}
+
 }  // namespace
 }  // namespace rimodo::service
