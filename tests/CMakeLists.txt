@@ -19,7 +19,10 @@ if(TARGET rimodo)
   add_test(NAME vcan_daemon_end_to_end
     COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/daemon_e2e_test.sh $<TARGET_FILE:rimodo>
             ${CMAKE_CURRENT_BINARY_DIR}/daemon_e2e)
-  list(APPEND vcan_tests vcan_daemon_end_to_end)
+  add_test(NAME vcan_candump_compat_with_can_utils
+    COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/candump_compat_test.sh $<TARGET_FILE:rimodo>
+            ${CMAKE_CURRENT_BINARY_DIR}/candump_compat)
+  list(APPEND vcan_tests vcan_daemon_end_to_end vcan_candump_compat_with_can_utils)
 endif()
 set_tests_properties(${vcan_tests} PROPERTIES LABELS vcan RESOURCE_LOCK vcan TIMEOUT 600)
 add_subdirectory(bench)

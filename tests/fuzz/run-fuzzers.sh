@@ -41,6 +41,8 @@ seed_line '(1670001953.613500123) can1 123##1DEADBEEF00112233445566778899AABBCCD
 seed_line '(1670001953.613500) can0 123#1122334455667788_C'
 seed_line '(0000000001.000000) can0 00000124##3000102030405060708090A0B0C0D0E0F101112131415161718191A1B1C1D1E1F202122232425262728292A2B2C2D2E2F303132333435363738393A3B3C3D3E3F'
 seed_line '(1.000000) can0 20000080#00000000000000'
+seed_line '(1670001953.613500)   can0 123#01 R'
+seed_line 'DROPCOUNT: dropped 1 CAN frame on '"'"'can0'"'"' socket (total drops 1)'
 if [ -f "$shared/logs/kona-ev/2019-pcan-ccan-power-off-on-ready-off.log" ]; then
   head -n 20 "$shared/logs/kona-ev/2019-pcan-ccan-power-off-on-ready-off.log" | while IFS= read -r l; do seed_line "$l"; done
 fi
