@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -118,6 +119,10 @@ Metrics Run(const std::filesystem::path& dir, const std::vector<Truth>& truth, c
       next_ns += 10'000'000;
     }
     p.OnFrame(*f);
+  }
+  if (reader->failed()) {  // the simulated log is malformed: the figures would be of part of it
+    std::fprintf(stderr, "%s\n", reader->status().message().c_str());
+    std::exit(1);
   }
   Metrics m;
   m.distance = dist;
@@ -287,6 +292,10 @@ int main(int argc, char** argv) {
       if (f->frame.id != 0x110) continue;
       auto d = codec.Decode(f->frame);
       g.emplace_back(*d->result.Get("GYRO_X"), *d->result.Get("GYRO_Y"), *d->result.Get("GYRO_Z"));
+    }
+    if (reader->failed()) {  // the simulated log is malformed: the figures would be of part of it
+      std::fprintf(stderr, "%s\n", reader->status().message().c_str());
+      std::exit(1);
     }
     estimator::PseudoMeasurementBiasFilter paper({1.2217e-4 * std::sqrt(100.0), 0.1745});
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();

@@ -101,6 +101,10 @@ RunOutput Run(const std::filesystem::path& log, const sim::Scenario& sc, const d
     }
     p.OnFrame(frame);
   }
+  if (reader->failed()) {  // the simulated log is malformed: the figures would be of part of it
+    std::fprintf(stderr, "%s\n", reader->status().message().c_str());
+    std::exit(1);
+  }
   auto& loc = p.mutable_estimator().mutable_localizer();
   if (batch) {
     loc.RunSolver();

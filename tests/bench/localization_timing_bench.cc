@@ -156,6 +156,10 @@ void BM_BatchLoop(benchmark::State& state) {
     service::Pipeline p(c, *rdb, *vdb);
     auto reader = can::CandumpReader::Open(dir / "input.log");
     while (auto f = reader->Next()) p.OnFrame(*f);
+    if (reader->failed()) {  // the simulated log is malformed: the figures would be of part of it
+      std::fprintf(stderr, "%s\n", reader->status().message().c_str());
+      std::exit(1);
+    }
     state.ResumeTiming();
     p.mutable_estimator().mutable_localizer().RunSolver();  // the whole loop at once
     nodes = p.estimator().localizer().graph().size();

@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -133,6 +134,10 @@ std::vector<Sample> Run(const std::filesystem::path& dir, const std::vector<serv
       if (auto d = vcodec.Decode(f->frame); d && d->result.Get("SPEED_KPH")) speedometer_kph = *d->result.Get("SPEED_KPH");
     }
     p.OnFrame(*f);
+  }
+  if (reader->failed()) {  // the simulated log is malformed: the figures would be of part of it
+    std::fprintf(stderr, "%s\n", reader->status().message().c_str());
+    std::exit(1);
   }
   return out;
 }
