@@ -48,6 +48,7 @@ class PipelineOnASimulatedDrive : public ::testing::Test {
       p.Process(*f, &out);
       last = f->t_ns;
     }
+    EXPECT_FALSE(reader->failed()) << reader->status().message();
     p.AdvanceTo(last, &out);
     return out;
   }

@@ -25,6 +25,10 @@ if(TARGET rimodo)
             ${CMAKE_CURRENT_BINARY_DIR}/daemon_io)
   set_tests_properties(vcan_daemon_under_load_and_faults PROPERTIES SKIP_RETURN_CODE 77)
   list(APPEND vcan_tests vcan_daemon_under_load_and_faults)
+  add_test(NAME vcan_candump_compat_with_can_utils
+    COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/candump_compat_test.sh $<TARGET_FILE:rimodo>
+            ${CMAKE_CURRENT_BINARY_DIR}/candump_compat)
+  list(APPEND vcan_tests vcan_candump_compat_with_can_utils)
 endif()
 set_tests_properties(${vcan_tests} PROPERTIES LABELS vcan RESOURCE_LOCK vcan TIMEOUT 600)
 add_subdirectory(bench)
