@@ -8,7 +8,7 @@ FUZZ_SECONDS ?= 60
 GENERATOR  ?= Ninja
 JOBS       ?= $(shell nproc)
 
-.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization fuzz clean
+.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io fuzz clean
 
 all: build
 
@@ -71,6 +71,11 @@ bench-localization: build
 bench-fusion: build
 	@cmake --build $(BUILD) --target speed_fusion_bench
 	@$(BUILD)/bin/speed_fusion_bench $(BUILD)/bench-fusion 3
+
+# CAN I/O: replay throughput of a one-hour drive at 1 kHz gyros (frames/s, peak memory), then on
+# vcan (user-mode Linux here) the latency from input frame to RIMODO_SPEED and rimodo run's CPU.
+bench-io: build
+	@bash tests/bench/io_bench.sh $(BUILD)
 
 clean:
 	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)

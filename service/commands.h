@@ -20,7 +20,9 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
               const std::filesystem::path& out_log, bool batch = false, bool skip_bad_lines = false);
 
 // rimodo sim --scenario NAME -o DIR [--seed N]: a simulated drive as input.log + truth.csv.
-int RunSim(const std::string& scenario, const std::filesystem::path& out_dir, uint64_t seed, const std::string& iface);
+// gyro_rate_hz 0 = the simulator's default; accel_every: an accelerometer frame per that many gyro samples.
+int RunSim(const std::string& scenario, const std::filesystem::path& out_dir, uint64_t seed, const std::string& iface,
+           double gyro_rate_hz = 0.0, int accel_every = 1);
 
 struct EvalOptions {
   std::filesystem::path config;  // for the DBC; empty = built-in

@@ -36,8 +36,15 @@ int main(int argc, char** argv) {
 
   std::string scenario = "husky-loop", out_dir, iface = "can0";
   uint64_t seed = 1;
+  double gyro_rate_hz = 0.0;
+  int accel_every = 1;
   auto* sim = app.add_subcommand("sim", "Simulate a drive: DIR/input.log (candump -L) and DIR/truth.csv");
-  sim->add_option("--scenario,-s", scenario, "Scenario: husky-loop, husky-short, husky-straight")->capture_default_str();
+  sim->add_option("--scenario,-s", scenario,
+                  "Scenario: husky-loop, husky-short, husky-straight, e2o-urban, standstill, reverse-parking, "
+                  "long-cruise, hour-drive")->capture_default_str();
+  sim->add_option("--gyro-rate-hz", gyro_rate_hz, "Wheel gyro frame rate, 100..1000 (default: the sensor model's 200)");
+  sim->add_option("--accel-every", accel_every, "One wheel accelerometer frame per this many gyro frames")
+      ->capture_default_str();
   sim->add_option("-o,--output", out_dir, "Output directory")->required();
   sim->add_option("--seed", seed, "Random seed (same seed, same bytes)")->capture_default_str();
   sim->add_option("--iface", iface, "Interface name written in the log")->capture_default_str();
@@ -94,7 +101,7 @@ int main(int argc, char** argv) {
 
   if (*run) return rimodo::service::RunDaemon(config);
   if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines);
-  if (*sim) return rimodo::service::RunSim(scenario, out_dir, seed, iface);
+  if (*sim) return rimodo::service::RunSim(scenario, out_dir, seed, iface, gyro_rate_hz, accel_every);
   if (*eval) {
     eval_options.truth_csv = truth;
     eval_options.config = eval_config;

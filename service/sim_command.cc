@@ -9,7 +9,7 @@
 namespace rimodo::service {
 
 int RunSim(const std::string& scenario_name, const std::filesystem::path& out_dir, uint64_t seed,
-           const std::string& iface) {
+           const std::string& iface, double gyro_rate_hz, int accel_every) {
   auto scenario = sim::FindScenario(scenario_name);
   if (!scenario) {
     spdlog::error("{}", scenario.error());
@@ -24,6 +24,8 @@ int RunSim(const std::string& scenario_name, const std::filesystem::path& out_di
   sim::RecordingOptions options;
   options.seed = seed;
   options.iface = iface;
+  if (gyro_rate_hz > 0.0) options.sensors.gyro.rate_hz = gyro_rate_hz;
+  options.sensors.gyro.accel_every = accel_every;
   auto summary = sim::WriteRecording(*scenario, options, *rimodo_dbc, *vehicle_dbc, out_dir);
   if (!summary) {
     spdlog::error("{}", summary.error());

@@ -126,6 +126,7 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
                                                               {"SAMPLE_COUNTER", counter}, {"SATURATED", saturated ? 1.0 : 0.0}},
                                                {dbc::RangePolicy::kClamp}));
       if (!s.ok()) return MakeError(s.message());
+      if (sample % static_cast<uint32_t>(so.gyro.accel_every) != 0) continue;
       // Accelerometer at sensor_radius from the axle: centripetal and tangential terms plus gravity
       // rotating with the wheel, saturating at +-16 g.
       const double rs = so.gyro.sensor_radius_m;

@@ -137,13 +137,33 @@ Expected<Scenario> FindScenario(std::string_view name) {
     s.still_start_s = 5.0;
     return s;
   }
+  if (name == "hour-drive") {
+    Scenario s = E2o();
+    s.name = "hour-drive";
+    s.description = "e2o, one hour in town: the e2o-urban speed cycle (0-50 km/h, stops) 22 times round a 3 km loop (the throughput benchmark's drive)";
+    s.hold_ripple_mps = 0.3;
+    s.profile = Scenario::Profile::kTimeline;
+    for (int lap = 0; lap < 12; ++lap) {
+      for (const auto& seg : RoundedRectangle(1200.0, 300.0, 60.0)) s.path.push_back(seg);
+    }
+    const std::vector<SpeedLeg> cycle = {{15.0, 30 * kKph}, {6.0, 15 * kKph}, {12.0, 30 * kKph}, {8.0, 0.0},
+                                         {6.0, 0.0},        {25.0, 50 * kKph}, {10.0, 20 * kKph}, {15.0, 40 * kKph},
+                                         {10.0, 0.0},       {5.0, 0.0},        {20.0, 25 * kKph}, {10.0, 0.0},
+                                         {21.6, 0.0}};  // 163.6 s
+    s.timeline.push_back({5.0, 0.0});
+    for (int i = 0; i < 22; ++i) s.timeline.insert(s.timeline.end(), cycle.begin(), cycle.end());
+    s.timeline.push_back({5.0, 0.0});  // 3609 s in all
+    s.still_start_s = 5.0;
+    return s;
+  }
   std::string names;
   for (const auto& n : ScenarioNames()) names += (names.empty() ? "" : ", ") + n;
   return MakeError("unknown scenario '" + std::string(name) + "' (known: " + names + ")");
 }
 
 std::vector<std::string> ScenarioNames() {
-  return {"husky-loop", "husky-short", "husky-straight", "e2o-urban", "standstill", "reverse-parking", "long-cruise"};
+  return {"husky-loop", "husky-short", "husky-straight", "e2o-urban", "standstill", "reverse-parking", "long-cruise",
+          "hour-drive"};
 }
 
 }  // namespace rimodo::sim

@@ -57,7 +57,8 @@ struct Scenario {
 // 1.5 m/s), husky-short (the demo's ~90 m loop), husky-straight (12 m, for quick end-to-end tests),
 // e2o-urban (small electric car, 0-50 km/h with stops and turns: the wheel gyro saturates above
 // about 35 km/h), standstill (60 s), reverse-parking (below 1 km/h and in reverse), long-cruise
-// (10 min at a steady 30 km/h).
+// (10 min at a steady 30 km/h), hour-drive (an hour of e2o-urban's speed cycle: the throughput
+// benchmark).
 Expected<Scenario> FindScenario(std::string_view name);
 std::vector<std::string> ScenarioNames();
 

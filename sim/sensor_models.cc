@@ -6,6 +6,7 @@ namespace rimodo::sim {
 
 Status SensorOptions::Check() const {
   if (!(gyro.rate_hz >= 100.0 && gyro.rate_hz <= 1000.0)) return MakeError("gyro.rate_hz: must be 100..1000");
+  if (gyro.accel_every < 1) return MakeError("gyro.accel_every: must be >= 1");
   if (!(speedometer.scale_min <= speedometer.scale_max)) return MakeError("speedometer.scale_min: must be <= scale_max");
   if (!(speedometer.delay_min_s <= speedometer.delay_max_s)) return MakeError("speedometer.delay_min_s: must be <= delay_max_s");
   if (!(speedometer.rate_hz > 0.0)) return MakeError("speedometer.rate_hz: must be > 0");

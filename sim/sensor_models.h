@@ -34,6 +34,7 @@ struct GyroModel {
   double sensor_radius_m = 0.12;           // sensor distance from the axle (for the accelerometer)
   double accel_full_scale_mps2 = 16.0 * 9.80665;
   double accel_noise_mps2 = 0.02;
+  int accel_every = 1;                     // an accelerometer frame with every accel_every-th gyro sample
   // Per-sample white noise for a sample period: the noise density times the square root of the
   // bandwidth, taken as half the output rate.
   double noise_std_radps() const { return noise_density_radps_sqrt_hz * std::sqrt(0.5 * rate_hz); }

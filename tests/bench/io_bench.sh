@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Throughput of the whole pipeline (issue 7): `rimodo replay` of a one-hour simulated drive with
+# both wheel gyros at 1 kHz (accelerometers at 100 Hz, speedometer and compass 50 Hz, GNSS 5 Hz),
+# on one core (replay is single-threaded: the fixed-lag smoother solves inline). Prints frames per
+# second, wall and CPU time and the peak memory, with the factor graph and without it (what the
+# frame path alone costs). Then, unless IO_BENCH_LIVE=0, the live figures (latency, CPU) from
+# tests/bench/io_live_bench.sh on vcan. Asserts nothing.
+# usage: io_bench.sh BUILD_DIR
+set -euo pipefail
+build=$1
+root=$(cd "$(dirname "$0")/../.." && pwd)
+rimodo=$build/bin/rimodo
+work=$build/bench-io
+mkdir -p "$work"
+log=$work/hour/input.log
+if [ ! -s "$log" ] || [ "$log" -ot "$rimodo" ]; then
+  echo "simulating the one-hour drive (once; kept in $work/hour)..."
+  "$rimodo" sim --scenario hour-drive --seed 1 --gyro-rate-hz 1000 --accel-every 10 -o "$work/hour" --iface can0
+fi
+frames=$(wc -l < "$log")
+size_mb=$(du -m "$log" | cut -f1)
+sed 's/^enabled = true/enabled = false/' "$root/deploy/rimodo.toml" > "$work/no_graph.toml"
+cat "$log" > /dev/null  # in the page cache for both runs
+
+run() {  # label config
+  local out
+  out=$( { /usr/bin/time -f "TIME %e %U %S %M" taskset -c 0 "$rimodo" replay --config "$2" "$log" -o "$work/out.log" 2>&1; } | tail -n 2)
+  local t
+  t=$(grep '^TIME' <<<"$out")
+  read -r _ wall user sys rss <<<"$t"
+  awk -v l="$1" -v f="$frames" -v w="$wall" -v u="$user" -v s="$sys" -v r="$rss" 'BEGIN {
+    printf "| %-34s | %9.0f | %7.2f | %7.2f | %6.2f | %7.1f |\n", l, f / w, w, u, s, r / 1024
+  }'
+}
+echo
+echo "== rimodo replay of a one-hour drive: ${frames} frames (${size_mb} MB of candump -L), one core =="
+echo "| pipeline                           | frames/s  | wall s  | user s  | sys s  | peak MB |"
+echo "|---|---|---|---|---|---|"
+run "whole (speed, DR, fixed-lag graph)" "$root/deploy/rimodo.toml"
+run "without the factor graph" "$work/no_graph.toml"
+echo "(target: >= 1 M frames/s, under 8 s for about 7.5 M frames)"
+
+if [ "${IO_BENCH_LIVE:-1}" != 0 ]; then
+  echo
+  "$root/tests/vcan/vcan-run" bash "$root/tests/bench/io_live_bench.sh" "$rimodo" "$work/live" "${IO_BENCH_SECONDS:-60}"
+fi
