@@ -1,5 +1,7 @@
 #include "dbc/e2e.h"
 
+#include <array>
+
 #include "dbc/codec.h"
 
 namespace rimodo::dbc {
@@ -11,13 +13,27 @@ bool IsPlainUnsignedInteger(const Signal& s) {
 
 }  // namespace
 
-uint8_t Crc8J1850Update(uint8_t crc, std::span<const uint8_t> bytes) {
-  for (const uint8_t byte : bytes) {
-    crc ^= byte;
+namespace {
+
+// CRC-8 SAE J1850 (polynomial 0x1D), one table lookup per byte instead of eight shifts: every
+// frame in and out is checked, at up to a million frames a second in a replay.
+constexpr std::array<uint8_t, 256> MakeCrc8Table() {
+  std::array<uint8_t, 256> t{};
+  for (int i = 0; i < 256; ++i) {
+    uint8_t crc = static_cast<uint8_t>(i);
     for (int bit = 0; bit < 8; ++bit) {
       crc = (crc & 0x80) ? static_cast<uint8_t>((crc << 1) ^ 0x1D) : static_cast<uint8_t>(crc << 1);
     }
+    t[static_cast<size_t>(i)] = crc;
   }
+  return t;
+}
+constexpr std::array<uint8_t, 256> kCrc8Table = MakeCrc8Table();
+
+}  // namespace
+
+uint8_t Crc8J1850Update(uint8_t crc, std::span<const uint8_t> bytes) {
+  for (const uint8_t byte : bytes) crc = kCrc8Table[crc ^ byte];
   return crc;
 }
 

@@ -40,10 +40,29 @@ class ZeroVelocityDetector {
     TimeNs t_ns;
     Eigen::Vector3d v;
   };
-  void Trim(std::deque<Sample>& q, TimeNs now_ns) const;
-  static double MaxStd(const std::deque<Sample>& q, int axes);
+  // The samples of the last window with their running sums, so that the spread costs O(1) per
+  // sample (a 1 kHz gyro has 300 in a window). The sums are of v - ref (ref: a sample of the
+  // window, so that the differences stay small and the variance keeps its digits) and are
+  // recomputed from the samples every kResum removals, so rounding cannot accumulate.
+  class Window {
+   public:
+    void Add(const Sample& s);
+    void Trim(TimeNs oldest_ns);
+    double MaxStd(int axes) const;
+    size_t size() const { return q_.size(); }
+    bool empty() const { return q_.empty(); }
+    const Sample& front() const { return q_.front(); }
+    const Sample& back() const { return q_.back(); }
+
+   private:
+    static constexpr int kResum = 4096;
+    void Resum();
+    std::deque<Sample> q_;
+    Eigen::Vector3d ref_ = Eigen::Vector3d::Zero(), sum_ = Eigen::Vector3d::Zero(), sum2_ = Eigen::Vector3d::Zero();
+    int removals_ = 0;
+  };
   Options options_;
-  std::deque<Sample> gyro_, accel_;
+  Window gyro_, accel_;
 };
 
 }  // namespace rimodo::estimator

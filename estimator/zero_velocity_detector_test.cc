@@ -48,5 +48,20 @@ TEST(ZeroVelocityDetector, WithoutAnAccelerometerNeedsTheSpeedometer) {
   EXPECT_FALSE(still.Standstill(t2, S::kAbsent));
 }
 
+TEST(ZeroVelocityDetector, GivesTheSameAnswersAfterAnHourOfDrivingAndStopping) {
+  // The spread is kept as running sums: after 720 000 samples of driving at large rates and
+  // stopping, a stop must still look like one and a slow roll must not (no drift in the sums).
+  ZeroVelocityDetector d({});
+  TimeNs t = 0;
+  for (int cycle = 0; cycle < 60; ++cycle) {
+    Feed(d, 50.0, 30.0 + cycle, true, &t);  // 50 s at 30+ rad/s (about 30 km/h on an e2o)
+    EXPECT_FALSE(d.Standstill(t, S::kZero)) << "cycle " << cycle;
+    Feed(d, 10.0, 0.0, true, &t);
+    EXPECT_TRUE(d.Standstill(t, S::kZero)) << "cycle " << cycle;
+  }
+  Feed(d, 1.0, 0.6, true, &t);
+  EXPECT_FALSE(d.Standstill(t, S::kZero));
+}
+
 }  // namespace
 }  // namespace rimodo::estimator
