@@ -21,6 +21,9 @@ Status Localizer::Options::Check() const {
                          {covariance_period_s, "localization.covariance_period_s"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
+  if (!(solve_period_s >= 0.0) || !std::isfinite(solve_period_s)) {
+    return MakeError("localization.solve_period_s: must be >= 0, got " + std::to_string(solve_period_s));
+  }
   if (!(max_node_gap_s > min_node_spacing_s)) return MakeError("localization.max_node_gap_s: must be > min_node_spacing_s");
   if (gate_reacquire_fixes < 1) return MakeError("localization.gate_reacquire_fixes: must be >= 1");
   if (!std::isfinite(compass_declination_rad)) return MakeError("localization.compass_declination_deg: must be finite");
@@ -106,6 +109,7 @@ void Localizer::AddOdometryNode() {
   cmd.odometry = preintegrator_.Cut(preintegrator_.t_ns());
   cmd.t_ns = cmd.odometry.t1_ns;
   last_node_t_ns_ = cmd.t_ns;
+  const TimeNs cmd_t_ns = cmd.t_ns;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     increments_[cmd.id] = cmd.odometry;
@@ -118,7 +122,14 @@ void Localizer::AddOdometryNode() {
     ++counters_.nodes;
     ++counters_.odometry_nodes;
   }
-  if (options_.solve_inline) RunSolver();
+  MaybeSolveInline(cmd_t_ns);
+}
+
+void Localizer::MaybeSolveInline(TimeNs t_ns) {
+  if (!options_.solve_inline) return;
+  if (last_inline_solve_t_ns_ && ToSeconds(t_ns - *last_inline_solve_t_ns_) < options_.solve_period_s) return;
+  last_inline_solve_t_ns_ = t_ns;
+  RunSolver();
 }
 
 void Localizer::AddGnss(const GnssFix& fix) {
@@ -232,7 +243,7 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     queue_.push_back(std::move(cmd));
     ++counters_.nodes;
   }
-  if (options_.solve_inline) RunSolver();
+  MaybeSolveInline(fix.t_ns);
 }
 
 bool Localizer::work_pending() const {

@@ -69,6 +69,9 @@ class Localizer {
     double initial_yaw_std_rad = M_PI;      // without a compass at the first fix
     double covariance_period_s = 1.0;
     bool solve_inline = true;
+    // Inline, solve at most this often (0: after every node). The nodes in between wait in the
+    // queue; the pose meanwhile is the last solution composed with dead reckoning.
+    double solve_period_s = 0.0;
     Status Check() const;
   };
 
@@ -117,6 +120,7 @@ class Localizer {
   };
   void ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local);
   void AddOdometryNode();
+  void MaybeSolveInline(TimeNs t_ns);
   std::optional<std::pair<double, double>> HeadingFactorAt(TimeNs t_ns, double lat_deg, double lon_deg) const;
   // The solution composed with the increments since it up to node `upto` (inclusive), then `open`.
   LocalizedPose Compose(const Solution& s, const OdometryIncrement* open) const;
@@ -139,6 +143,7 @@ class Localizer {
   // Solver side.
   PoseGraph graph_;
   std::optional<TimeNs> last_covariance_t_ns_;
+  std::optional<TimeNs> last_inline_solve_t_ns_;
   Eigen::Matrix3d last_covariance_ = Eigen::Matrix3d::Identity();
   PoseGraph::Marginals last_marginals_;
 };

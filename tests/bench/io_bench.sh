@@ -19,24 +19,45 @@ if [ ! -s "$log" ] || [ "$log" -ot "$rimodo" ]; then
 fi
 frames=$(wc -l < "$log")
 size_mb=$(du -m "$log" | cut -f1)
-sed 's/^enabled = true/enabled = false/' "$root/deploy/rimodo.toml" > "$work/no_graph.toml"
-cat "$log" > /dev/null  # in the page cache for both runs
+# The e2o's wheels and the gyros' rate; everything else is deploy/rimodo.toml's default.
+e2o() {  # file [extra TOML]
+  cat > "$1" <<TOML
+[vehicle]
+track_m = 1.3
+[wheels.left]
+radius_m = 0.28
+axle_sign = 1
+[wheels.right]
+radius_m = 0.28
+axle_sign = -1
+[sensor]
+gyro_rate_hz = 1000.0
+[localization]
+$2
+TOML
+}
+e2o "$work/every_fix.toml" "solve_period_s = 0.0"
+e2o "$work/every_second.toml" "solve_period_s = 1.0"
+e2o "$work/no_graph.toml" "enabled = false"
+cat "$log" > /dev/null  # in the page cache for every run
 
 run() {  # label config
-  local out
+  local out t wall user sys rss ev
   out=$( { /usr/bin/time -f "TIME %e %U %S %M" taskset -c 0 "$rimodo" replay --config "$2" "$log" -o "$work/out.log" 2>&1; } | tail -n 2)
-  local t
   t=$(grep '^TIME' <<<"$out")
   read -r _ wall user sys rss <<<"$t"
-  awk -v l="$1" -v f="$frames" -v w="$wall" -v u="$user" -v s="$sys" -v r="$rss" 'BEGIN {
-    printf "| %-34s | %9.0f | %7.2f | %7.2f | %6.2f | %7.1f |\n", l, f / w, w, u, s, r / 1024
+  ev=$("$rimodo" eval --truth "$work/hour/truth.csv" "$work/out.log" 2>/dev/null)
+  awk -v l="$1" -v f="$frames" -v w="$wall" -v u="$user" -v s="$sys" -v r="$rss" \
+      -v sp="$(awk '/speed RMSE/ {print $3}' <<<"$ev")" -v po="$(awk '/position RMSE/ {print $3}' <<<"$ev")" 'BEGIN {
+    printf "| %-40s | %9.0f | %6.2f | %6.2f | %5.2f | %7.1f | %6.3f | %6.2f |\n", l, f / w, w, u, s, r / 1024, sp, po
   }'
 }
 echo
 echo "== rimodo replay of a one-hour drive: ${frames} frames (${size_mb} MB of candump -L), one core =="
-echo "| pipeline                           | frames/s  | wall s  | user s  | sys s  | peak MB |"
-echo "|---|---|---|---|---|---|"
-run "whole (speed, DR, fixed-lag graph)" "$root/deploy/rimodo.toml"
+echo "| pipeline                                 | frames/s  | wall s | user s | sys s | peak MB | speed RMSE m/s | pose RMSE m |"
+echo "|---|---|---|---|---|---|---|---|"
+run "whole: the graph solved after every fix" "$work/every_fix.toml"
+run "whole: the graph solved once a second" "$work/every_second.toml"
 run "without the factor graph" "$work/no_graph.toml"
 echo "(target: >= 1 M frames/s, under 8 s for about 7.5 M frames)"
 
