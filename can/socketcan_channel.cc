@@ -180,19 +180,27 @@ void SocketCanChannel::ArmReceive() {
 }
 
 void SocketCanChannel::DrainReceive() {
-  // Read everything queued (bounded, so other handlers get their turn); each read carries its
-  // kernel timestamp and the overflow counter.
-  for (int budget = 0; budget < 1024; ++budget) {
-    struct canfd_frame raw{};
-    struct iovec iov{&raw, sizeof(raw)};
-    alignas(struct cmsghdr) char control[CMSG_SPACE(sizeof(ScmTimestamping)) + CMSG_SPACE(sizeof(uint32_t)) + 64];
-    struct msghdr msg{};
-    msg.msg_iov = &iov;
-    msg.msg_iovlen = 1;
-    msg.msg_control = control;
-    msg.msg_controllen = sizeof(control);
-    const ssize_t n = ::recvmsg(socket_.native_handle(), &msg, MSG_DONTWAIT);
-    if (n < 0) {
+  // Read what is queued with recvmmsg, up to kBatch frames a call; a call that returns fewer found
+  // the queue empty, so one frame costs one call (not a second that says EAGAIN). Bounded per
+  // wake-up, so other handlers get their turn. Each frame carries its kernel timestamp and the
+  // overflow counter.
+  constexpr int kBatch = 32;
+  constexpr size_t kControl = CMSG_SPACE(sizeof(ScmTimestamping)) + CMSG_SPACE(sizeof(uint32_t)) + 64;
+  struct canfd_frame raws[kBatch];
+  struct iovec iovs[kBatch];
+  alignas(struct cmsghdr) char controls[kBatch][kControl];
+  struct mmsghdr msgs[kBatch];
+  for (int round = 0; round < 1024 / kBatch; ++round) {
+    for (int i = 0; i < kBatch; ++i) {
+      iovs[i] = {&raws[i], sizeof(raws[i])};
+      msgs[i] = {};
+      msgs[i].msg_hdr.msg_iov = &iovs[i];
+      msgs[i].msg_hdr.msg_iovlen = 1;
+      msgs[i].msg_hdr.msg_control = controls[i];
+      msgs[i].msg_hdr.msg_controllen = kControl;
+    }
+    const int got = ::recvmmsg(socket_.native_handle(), msgs, kBatch, MSG_DONTWAIT, nullptr);
+    if (got < 0) {
       const int err = errno;
       if (err == EAGAIN || err == EWOULDBLOCK || err == EINTR) return;
       if (err == ENETDOWN) {
@@ -204,61 +212,68 @@ void SocketCanChannel::DrainReceive() {
       }
       return;  // the socket's pending error is consumed; the loop re-arms
     }
-    if (n != CAN_MTU && n != CANFD_MTU) {
-      ++counters_.rx_bad_frames;
-      continue;
+    for (int i = 0; i < got; ++i) {
+      if (!Deliver(raws[i], msgs[i].msg_len, msgs[i].msg_hdr)) return;  // the handler closed the channel
     }
-    TimedFrame tf;
-    tf.iface = options_.iface;
-    bool stamped = false;
-    for (struct cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
-      if (c->cmsg_level != SOL_SOCKET) continue;
-      if (c->cmsg_type == SCM_TIMESTAMPING) {
-        ScmTimestamping ts;
-        std::memcpy(&ts, CMSG_DATA(c), sizeof(ts));
-        if (options_.hardware_timestamps && (ts.ts[2].tv_sec != 0 || ts.ts[2].tv_nsec != 0)) {
-          tf.t_ns = ToNs(ts.ts[2]);
-          ++counters_.rx_hw_timestamps;
-          stamped = true;
-        } else if (ts.ts[0].tv_sec != 0 || ts.ts[0].tv_nsec != 0) {
-          tf.t_ns = ToNs(ts.ts[0]);
-          stamped = true;
-        }
-      } else if (c->cmsg_type == SCM_TIMESTAMPNS) {
-        struct timespec ts;
-        std::memcpy(&ts, CMSG_DATA(c), sizeof(ts));
-        tf.t_ns = ToNs(ts);
-        stamped = true;
-      } else if (c->cmsg_type == SO_RXQ_OVFL) {
-        uint32_t dropped;
-        std::memcpy(&dropped, CMSG_DATA(c), sizeof(dropped));
-        counters_.rx_kernel_dropped += dropped - last_overflow_count_;  // the kernel's counter is cumulative
-        last_overflow_count_ = dropped;
-      }
-    }
-    if (!stamped) {
-      tf.t_ns = RealtimeNowNs();
-      ++counters_.rx_no_timestamp;
-    }
-    Frame& f = tf.frame;
-    f.error = raw.can_id & CAN_ERR_FLAG;
-    f.extended = !f.error && (raw.can_id & CAN_EFF_FLAG);
-    f.remote = raw.can_id & CAN_RTR_FLAG;
-    f.id = raw.can_id & (f.extended || f.error ? CAN_EFF_MASK : CAN_SFF_MASK);
-    f.fd = n == CANFD_MTU;
-    if (f.fd) f.fd_flags = raw.flags & 0x0F;  // BRS, ESI, FDF (Linux >= 5.14)
-    f.len = std::min<uint8_t>(raw.len, f.fd ? 64 : 8);
-    if (!f.fd) {
-      const auto* classic = reinterpret_cast<const struct can_frame*>(&raw);
-      if (classic->len == 8 && classic->len8_dlc > 8) f.raw_dlc = classic->len8_dlc;
-    }
-    std::copy(raw.data, raw.data + f.len, f.data.begin());
-    ++counters_.rx_frames;
-    if (f.error) ++counters_.rx_error_frames;
-    const uint64_t gen = generation_;
-    if (on_frame_) on_frame_(tf);
-    if (gen != generation_ || closed_) return;  // the handler closed the channel
+    if (got < kBatch) return;
   }
+}
+
+bool SocketCanChannel::Deliver(const struct canfd_frame& raw, unsigned n, struct msghdr& msg) {
+  if (n != CAN_MTU && n != CANFD_MTU) {
+    ++counters_.rx_bad_frames;
+    return true;
+  }
+  TimedFrame tf;
+  tf.iface = options_.iface;
+  bool stamped = false;
+  for (struct cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+    if (c->cmsg_level != SOL_SOCKET) continue;
+    if (c->cmsg_type == SCM_TIMESTAMPING) {
+      ScmTimestamping ts;
+      std::memcpy(&ts, CMSG_DATA(c), sizeof(ts));
+      if (options_.hardware_timestamps && (ts.ts[2].tv_sec != 0 || ts.ts[2].tv_nsec != 0)) {
+        tf.t_ns = ToNs(ts.ts[2]);
+        ++counters_.rx_hw_timestamps;
+        stamped = true;
+      } else if (ts.ts[0].tv_sec != 0 || ts.ts[0].tv_nsec != 0) {
+        tf.t_ns = ToNs(ts.ts[0]);
+        stamped = true;
+      }
+    } else if (c->cmsg_type == SCM_TIMESTAMPNS) {
+      struct timespec ts;
+      std::memcpy(&ts, CMSG_DATA(c), sizeof(ts));
+      tf.t_ns = ToNs(ts);
+      stamped = true;
+    } else if (c->cmsg_type == SO_RXQ_OVFL) {
+      uint32_t dropped;
+      std::memcpy(&dropped, CMSG_DATA(c), sizeof(dropped));
+      counters_.rx_kernel_dropped += dropped - last_overflow_count_;  // the kernel's counter is cumulative
+      last_overflow_count_ = dropped;
+    }
+  }
+  if (!stamped) {
+    tf.t_ns = RealtimeNowNs();
+    ++counters_.rx_no_timestamp;
+  }
+  Frame& f = tf.frame;
+  f.error = raw.can_id & CAN_ERR_FLAG;
+  f.extended = !f.error && (raw.can_id & CAN_EFF_FLAG);
+  f.remote = raw.can_id & CAN_RTR_FLAG;
+  f.id = raw.can_id & (f.extended || f.error ? CAN_EFF_MASK : CAN_SFF_MASK);
+  f.fd = n == CANFD_MTU;
+  if (f.fd) f.fd_flags = raw.flags & 0x0F;  // BRS, ESI, FDF (Linux >= 5.14)
+  f.len = std::min<uint8_t>(raw.len, f.fd ? 64 : 8);
+  if (!f.fd) {
+    const auto* classic = reinterpret_cast<const struct can_frame*>(&raw);
+    if (classic->len == 8 && classic->len8_dlc > 8) f.raw_dlc = classic->len8_dlc;
+  }
+  std::copy(raw.data, raw.data + f.len, f.data.begin());
+  ++counters_.rx_frames;
+  if (f.error) ++counters_.rx_error_frames;
+  const uint64_t gen = generation_;
+  if (on_frame_) on_frame_(tf);
+  return gen == generation_ && !closed_;
 }
 
 void SocketCanChannel::Send(const Frame& frame) {

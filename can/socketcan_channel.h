@@ -5,6 +5,9 @@
 
 #include <utility>  // must precede Boost 1.74's Asio in C++20
 
+#include <linux/can.h>
+#include <sys/socket.h>
+
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/posix/stream_descriptor.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -95,6 +98,8 @@ class SocketCanChannel {
                    int ifindex);
   void ArmReceive();
   void DrainReceive();
+  // One received frame to the handler; false if the handler closed or reopened the channel.
+  bool Deliver(const struct canfd_frame& raw, unsigned n, struct msghdr& msg);
   void TrySend();
   void WaitAndRetrySend(bool use_timer);
   void ArmLinkCheck(int delay_ms);

@@ -126,7 +126,10 @@ void Localizer::AddOdometryNode() {
 }
 
 void Localizer::MaybeSolveInline(TimeNs t_ns) {
-  if (!options_.solve_inline) return;
+  if (!options_.solve_inline) {
+    if (notify_) notify_();
+    return;
+  }
   if (last_inline_solve_t_ns_ && ToSeconds(t_ns - *last_inline_solve_t_ns_) < options_.solve_period_s) return;
   last_inline_solve_t_ns_ = t_ns;
   RunSolver();

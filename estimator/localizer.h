@@ -24,6 +24,7 @@
 #include <Eigen/Core>
 #include <deque>
 #include <map>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <vector>
@@ -88,6 +89,9 @@ class Localizer {
   // Solver side: applies what the front end queued, solves, publishes. Returns false if nothing to do.
   bool RunSolver();
   bool work_pending() const;
+  // Called (on the front end's thread, outside the lock) whenever work is queued for a solver that
+  // does not run inline, so that its thread can sleep until then instead of polling.
+  void SetWorkNotifier(std::function<void()> notify) { notify_ = std::move(notify); }
 
   // The newest solution's slow variables.
   struct Calibration {
@@ -137,6 +141,7 @@ class Localizer {
   int consecutive_gated_ = 0;
   // Shared.
   mutable std::mutex mutex_;
+  std::function<void()> notify_;
   std::vector<Command> queue_;
   std::optional<Solution> solution_;
   LocalizerCounters counters_;

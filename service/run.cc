@@ -5,6 +5,8 @@
 #include <boost/asio/steady_timer.hpp>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <map>
 #include <memory>
 #include <set>
@@ -88,11 +90,28 @@ int RunDaemon(const std::filesystem::path& config_path) {
   Pipeline pipeline(*config, (*dbs)->rimodo, (*dbs)->vehicle);
   std::atomic<bool> solver_stop{false};
   std::thread solver;
+  std::mutex solver_mutex;
+  std::condition_variable solver_wake;
+  bool solver_work = false;
   if (solver_thread) {
+    estimator::Localizer& loc = pipeline.mutable_estimator().mutable_localizer();
+    loc.SetWorkNotifier([&] {
+      {
+        std::lock_guard<std::mutex> lock(solver_mutex);
+        solver_work = true;
+      }
+      solver_wake.notify_one();
+    });
+    // Sleeps until the front end queues a node (no polling: a wake-up costs a syscall or two).
     solver = std::thread([&] {
-      estimator::Localizer& loc = pipeline.mutable_estimator().mutable_localizer();
       while (!solver_stop.load()) {
-        if (!loc.RunSolver()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        {
+          std::unique_lock<std::mutex> lock(solver_mutex);
+          solver_wake.wait(lock, [&] { return solver_work || solver_stop.load(); });
+          solver_work = false;
+        }
+        while (loc.RunSolver()) {
+        }
       }
     });
   }
@@ -147,7 +166,8 @@ int RunDaemon(const std::filesystem::path& config_path) {
   const can::TimeNs max_output_delay_ns = static_cast<can::TimeNs>(config->max_output_delay_ms * 1e6);
   boost::asio::steady_timer tick(io);
   std::function<void()> arm_tick = [&]() {
-    tick.expires_after(std::chrono::milliseconds(5));
+    // Half the output delay: an output no frame carried goes out at most 1.5 delays late.
+    tick.expires_after(std::chrono::microseconds(static_cast<int64_t>(config->max_output_delay_ms * 500.0)));
     tick.async_wait([&](const boost::system::error_code& ec) {
       if (ec) return;
       // Outputs no input frame came to carry (the inputs paused or stopped) go out this late.
@@ -182,7 +202,11 @@ int RunDaemon(const std::filesystem::path& config_path) {
   for (const auto& i : config->interfaces) names += (names.empty() ? "" : ", ") + i;
   spdlog::info("rimodo {} running: reading {}, publishing on {}", RIMODO_VERSION, names, config->output_interface);
   io.run();
-  solver_stop = true;
+  {
+    std::lock_guard<std::mutex> lock(solver_mutex);
+    solver_stop = true;
+  }
+  solver_wake.notify_one();
   if (solver.joinable()) solver.join();
   LogCounters(pipeline, channels);
   return 0;

@@ -22,6 +22,14 @@ cat > "$work/rimodo.toml" <<TOML
 [can]
 interfaces = ["vcan0"]
 output_interface = "vcan0"
+[vehicle]
+track_m = 1.3
+[wheels.left]
+radius_m = 0.28
+axle_sign = 1
+[wheels.right]
+radius_m = 0.28
+axle_sign = -1
 TOML
 "$rimodo" sim --scenario e2o-urban --seed 3 -o "$work/sim" --iface vcan0 2>/dev/null || { echo "sim failed"; exit 1; }
 candump -L -r 33554432 vcan0 > "$fast/bus.log" 2>/dev/null &
@@ -50,14 +58,16 @@ awk -v c0="$cpu0" -v c1="$cpu1" -v u0="$user0" -v u1="$user1" -v s0="$sys0" -v s
   printf "CPU over %.1f s: user %.2f s + sys %.2f s = %.2f %% of one core\n", w, (u1 - u0) / hz, (s1 - s0) / hz, 100 * (c1 - c0) / hz / w
 }'
 # Inputs are every id below 0x300 (rimodo's own messages are 0x300..0x305).
-awk '{
+# (mawk has no strtonum: the id's hex digits by hand)
+hexid='function hex(s,  i, v) { v = 0; for (i = 1; i <= length(s); i++) v = v * 16 + index("0123456789ABCDEF", toupper(substr(s, i, 1))) - 1; return v }'
+awk "$hexid"'{
   t = substr($1, 2, length($1) - 2) + 0
-  split($3, f, "#"); id = strtonum("0x" f[1])
+  split($3, f, "#"); id = hex(f[1])
   if (id < 768) { last_in = t; n_in++ }
   else if (id == 768 && last_in > 0) { printf "%.1f\n", (t - last_in) * 1e6 }
 }' "$work/bus.log" | sort -n > "$work/latency_us.txt"
 n=$(wc -l < "$work/latency_us.txt")
-inputs=$(awk '{ split($3, f, "#"); if (strtonum("0x" f[1]) < 768) n++ } END { print n + 0 }' "$work/bus.log")
+inputs=$(awk "$hexid"'{ split($3, f, "#"); if (hex(f[1]) < 768) n++ } END { print n + 0 }' "$work/bus.log")
 if [ "$n" -eq 0 ]; then echo "no RIMODO_SPEED frames recorded"; exit 1; fi
 pick() { sed -n "$(awk -v n="$n" -v q="$1" 'BEGIN { i = int(q * n + 0.5); if (i < 1) i = 1; if (i > n) i = n; print i }')p" "$work/latency_us.txt"; }
 echo "latency, last input frame -> RIMODO_SPEED (kernel stamps, ${n} frames, ${inputs} input frames):"
