@@ -168,48 +168,69 @@ Expected<TimedFrame> ParseCandumpLine(std::string_view line) {
   return out;
 }
 
+namespace {
+
+constexpr char kHexDigits[] = "0123456789ABCDEF";
+
+// Appends v as `digits` decimal digits, zero-padded (v must fit).
+void AppendDecimal(std::string* s, uint64_t v, int digits) {
+  char buf[20];
+  for (int i = digits - 1; i >= 0; --i, v /= 10) buf[i] = static_cast<char>('0' + v % 10);
+  s->append(buf, static_cast<size_t>(digits));
+}
+
+void AppendHex(std::string* s, uint32_t v, int digits) {
+  char buf[8];
+  for (int i = digits - 1; i >= 0; --i, v >>= 4) buf[i] = kHexDigits[v & 0xF];
+  s->append(buf, static_cast<size_t>(digits));
+}
+
+}  // namespace
+
 std::string FormatCandumpLine(const TimedFrame& f, int decimals) {
-  char stamp[48];
+  // By hand rather than snprintf: a replay writes hundreds of thousands of lines a second.
+  std::string s;
+  s.reserve(40 + f.iface.size() + 2 * f.frame.len);
   const int64_t sec = f.t_ns / 1'000'000'000LL;
   const int64_t ns = f.t_ns % 1'000'000'000LL;
-  if (decimals == 9) {
-    std::snprintf(stamp, sizeof(stamp), "(%010lld.%09lld) ", static_cast<long long>(sec), static_cast<long long>(ns));
+  if (f.t_ns < 0 || sec >= 10'000'000'000LL) {
+    char stamp[48];  // outside candump's range: as printf would have it
+    std::snprintf(stamp, sizeof(stamp), "(%010lld.%0*lld) ", static_cast<long long>(sec), decimals == 9 ? 9 : 6,
+                  static_cast<long long>(decimals == 9 ? ns : ns / 1000));
+    s += stamp;
   } else {
-    std::snprintf(stamp, sizeof(stamp), "(%010lld.%06lld) ", static_cast<long long>(sec),
-                  static_cast<long long>(ns / 1000));
+    s += '(';
+    AppendDecimal(&s, static_cast<uint64_t>(sec), 10);
+    s += '.';
+    if (decimals == 9) AppendDecimal(&s, static_cast<uint64_t>(ns), 9);
+    else AppendDecimal(&s, static_cast<uint64_t>(ns / 1000), 6);
+    s += ") ";
   }
-  std::string s = stamp;
   s += f.iface;
   s += ' ';
   const Frame& fr = f.frame;
-  char id[16];
-  if (fr.error) {
-    std::snprintf(id, sizeof(id), "%08X", fr.id | 0x20000000u);
-  } else {
-    std::snprintf(id, sizeof(id), fr.extended ? "%08X" : "%03X", fr.id);
-  }
-  s += id;
+  if (fr.error) AppendHex(&s, fr.id | 0x20000000u, 8);
+  else AppendHex(&s, fr.id, fr.extended ? 8 : 3);
   s += '#';
-  char hex[4];
   if (fr.fd) {
     s += '#';
-    s += "0123456789ABCDEF"[fr.fd_flags & 0xF];
+    s += kHexDigits[fr.fd_flags & 0xF];
   } else if (fr.remote) {
     s += 'R';
-    if (fr.len > 0) s += "0123456789ABCDEF"[fr.len & 0xF];
+    if (fr.len > 0) s += kHexDigits[fr.len & 0xF];
     if (fr.len == 8 && fr.raw_dlc > 8) {
       s += '_';
-      s += "0123456789ABCDEF"[fr.raw_dlc & 0xF];
+      s += kHexDigits[fr.raw_dlc & 0xF];
     }
     return s;
   }
   for (uint8_t i = 0; i < fr.len; ++i) {
-    std::snprintf(hex, sizeof(hex), "%02X", fr.data[i]);
-    s += hex;
+    s += kHexDigits[fr.data[i] >> 4];
+    s += kHexDigits[fr.data[i] & 0xF];
   }
   if (!fr.fd && fr.len == 8 && fr.raw_dlc > 8) {
     s += '_';
-    s += "0123456789ABCDEF"[fr.raw_dlc & 0xF];
+    s += kHexDigits[fr.raw_dlc & 0xF];
   }
   return s;
 }
@@ -225,7 +246,7 @@ Expected<CandumpReader> CandumpReader::Open(const std::filesystem::path& path, C
 
 std::optional<TimedFrame> CandumpReader::Next() {
   if (!status_.ok()) return std::nullopt;
-  std::string line;
+  std::string& line = line_;  // kept: its capacity is reused line after line
   while (std::getline(*in_, line)) {
     ++line_number_;
     // As canplayer: only a line that starts with '(' is a frame; DROPCOUNT lines, comments and

@@ -68,6 +68,7 @@ class CandumpReader {
   uint64_t skipped_lines_ = 0;
   uint64_t bad_lines_ = 0;
   std::string last_error_;
+  std::string line_;
   Status status_;
 };
 

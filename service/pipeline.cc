@@ -117,6 +117,13 @@ void Pipeline::OnFrame(const can::TimedFrame& tf) {
     return;
   }
   const Route& route = it->second;
+  if (tf.frame.len != route.message->length) {
+    // The DBC fixes each message's length; another length is a sender with a wrong DLC (or a
+    // corrupt frame), and its bytes cannot be trusted to mean the DBC's signals.
+    ++(tf.frame.len < route.message->length ? counters_.too_short : counters_.too_long);
+    MarkBad(route.input);
+    return;
+  }
   auto decoded = route.codec->Decode(tf.frame);
   if (!decoded) {
     ++counters_.unknown_id;

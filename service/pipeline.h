@@ -32,7 +32,8 @@ struct PipelineCounters {
   uint64_t other_interface = 0;      // frame from an interface not in can.interfaces
   uint64_t bad_crc = 0;              // dropped
   uint64_t counter_jumps = 0;        // frames lost upstream (the frame itself is used)
-  uint64_t too_short = 0;            // dropped
+  uint64_t too_short = 0;            // dropped: fewer bytes than the DBC's length
+  uint64_t too_long = 0;             // dropped: more bytes than the DBC's length (a wrong DLC upstream)
   uint64_t decode_problems = 0;      // e.g. unknown multiplexor value
   uint64_t missing_signals = 0;      // a needed signal absent: dropped
   uint64_t error_frames = 0;
@@ -40,7 +41,7 @@ struct PipelineCounters {
   uint64_t frames_out = 0;
   uint64_t encode_errors = 0;
   uint64_t schedule_skips = 0;       // output instants skipped after a jump in time
-  uint64_t dropped() const { return bad_crc + too_short + missing_signals + unknown_id; }
+  uint64_t dropped() const { return bad_crc + too_short + too_long + missing_signals + unknown_id; }
 };
 
 // What the I/O side knows about the interfaces (the daemon sets it; a replay has none of it).

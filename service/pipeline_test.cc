@@ -239,5 +239,20 @@ TEST_F(PipelineWithHandMadeFrames, PublishesTheBusStateAndTheIoCountersOnStatusP
   EXPECT_TRUE(seen);
 }
 
+TEST_F(PipelineWithHandMadeFrames, DropsFramesShorterOrLongerThanTheDbcSaysAndCountsEach) {
+  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  can::TimedFrame short_frame = Gyro(1'000'000'000, false);
+  short_frame.frame.len = 6;
+  p.OnFrame(short_frame);
+  can::TimedFrame long_frame = Gyro(1'010'000'000, false);
+  long_frame.frame.fd = true;  // the same id as a 12-byte CAN FD frame
+  long_frame.frame.len = 12;
+  p.OnFrame(long_frame);
+  EXPECT_EQ(p.counters().too_short, 1u);
+  EXPECT_EQ(p.counters().too_long, 1u);
+  EXPECT_EQ(p.counters().frames_used, 0u);
+  EXPECT_EQ(p.counters().dropped(), 2u);
+}
+
 }  // namespace
 }  // namespace rimodo::service

@@ -112,9 +112,9 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   if (reader->skipped_lines() > 0) {
     spdlog::info("{}: {} lines that are not frames skipped", in_log.string(), reader->skipped_lines());
   }
-  spdlog::info("replay: {} frames in, {} used, {} out; dropped: {} bad CRC, {} too short, {} unknown id, "
+  spdlog::info("replay: {} frames in, {} used, {} out; dropped: {} bad CRC, {} too short, {} too long, {} unknown id, "
                "{} missing signals; {} counter jumps, {} from other interfaces, {} out of order",
-               c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.unknown_id, c.missing_signals,
+               c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id, c.missing_signals,
                c.counter_jumps, c.other_interface, out_of_order);
   if (c.frames_in > 0 && c.other_interface == c.frames_in) {
     spdlog::error("no frame of {} came from the configured interfaces (can.interfaces)", in_log.string());

@@ -47,10 +47,10 @@ IoStatus SumIoStatus(const Channels& channels) {
 
 void LogCounters(const Pipeline& p, const Channels& channels) {
   const auto& c = p.counters();
-  spdlog::info("frames in {} used {} out {}; dropped: bad CRC {}, too short {}, unknown id {}, missing signals {}; "
-               "counter jumps {}, error frames {}",
-               c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.unknown_id, c.missing_signals,
-               c.counter_jumps, c.error_frames);
+  spdlog::info("frames in {} used {} out {}; dropped: bad CRC {}, too short {}, too long {}, unknown id {}, "
+               "missing signals {}; counter jumps {}, error frames {}",
+               c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id,
+               c.missing_signals, c.counter_jumps, c.error_frames);
   for (const auto& [name, ch] : channels) {
     const auto& k = ch->counters();
     spdlog::info("{} ({}): rx {} (kernel dropped {}, error frames {}, errors {}), tx {} (replaced {}, dropped: "
