@@ -6,6 +6,7 @@ add_library(rimodo_estimator
   rate_kalman_filter.cc
   rls_rate_filter.cc
   zero_velocity_detector.cc
+  spin_axis_leak.cc
   wheel_odometry.cc
   speedometer_model.cc
   speed_fusion.cc
@@ -22,5 +23,5 @@ rimodo_add_unit_test(estimator_test
           rls_rate_filter_test.cc zero_velocity_detector_test.cc wheel_odometry_test.cc dead_reckoning_test.cc
           odometry_estimator_test.cc interval_update_test.cc speedometer_model_test.cc speed_fusion_test.cc
           wheel_ratio_estimator_test.cc local_frame_test.cc localizer_test.cc odometry_preintegrator_test.cc
-          pose_graph_test.cc
+          pose_graph_test.cc spin_axis_leak_test.cc
   LIBS rimodo_estimator)

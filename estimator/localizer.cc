@@ -21,6 +21,9 @@ Status Localizer::Options::Check() const {
                          {covariance_period_s, "localization.covariance_period_s"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
+  if (!(align_distance_m >= 0.0) || !std::isfinite(align_distance_m)) {
+    return MakeError("localization.align_distance_m: must be >= 0, got " + std::to_string(align_distance_m));
+  }
   if (!(solve_period_s >= 0.0) || !std::isfinite(solve_period_s)) {
     return MakeError("localization.solve_period_s: must be >= 0, got " + std::to_string(solve_period_s));
   }
@@ -177,19 +180,49 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
   const double sigma = std::max(fix.h_acc_m, white);
   Command cmd;
   cmd.heading = HeadingFactorAt(fix.t_ns, fix.lat_deg, fix.lon_deg);
+  bool aligned_now = false;  // the graph starts at the anchor fix; this one becomes its second node
   if (!last_node_t_ns_) {
     // The first node: the fix with its accuracy, the compass's yaw if there is one.
+    double yaw = cmd.heading ? cmd.heading->first : 0.0;
+    double yaw_std = cmd.heading ? std::hypot(cmd.heading->second, options_.graph.compass_bias_prior_std_rad)
+                                 : options_.initial_yaw_std_rad;
+    TimeNs t0 = fix.t_ns;
+    Eigen::Vector2d p0 = p_local;
+    if (!cmd.heading && options_.align_distance_m > 0.0) {
+      // No compass: anchor at this fix and wait until both the fixes and the dead reckoning have
+      // moved; the body's yaw at the anchor is the GNSS chord's angle minus the DR chord's (the DR
+      // chord is in the anchor's body frame). Its std: the chord's white noise over its length.
+      if (!align_anchor_) {
+        align_anchor_ = std::pair{fix.t_ns, p_local};
+        preintegrator_.Start(fix.t_ns);
+        std::lock_guard<std::mutex> lock(mutex_);
+        ++counters_.fixes_aligning;
+        return;
+      }
+      const OdometryIncrement dr = preintegrator_.Current();
+      const Eigen::Vector2d d_gnss = p_local - align_anchor_->second;
+      const Eigen::Vector2d d_dr(dr.delta[0], dr.delta[1]);
+      if (d_gnss.norm() < options_.align_distance_m || d_dr.norm() < 0.5 * options_.align_distance_m) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        ++counters_.fixes_aligning;
+        return;
+      }
+      yaw = WrapAngle(std::atan2(d_gnss.y(), d_gnss.x()) - std::atan2(d_dr.y(), d_dr.x()));
+      yaw_std = std::max(0.02, 2.0 * std::sqrt(2.0) * white / d_gnss.norm());
+      t0 = align_anchor_->first;
+      p0 = align_anchor_->second;
+    } else {
+      preintegrator_.Start(fix.t_ns);
+    }
     cmd.kind = Command::kFirstNode;
     cmd.id = next_id_++;
-    cmd.t_ns = fix.t_ns;
-    const double yaw = cmd.heading ? cmd.heading->first : 0.0;
-    const double yaw_std = cmd.heading ? std::hypot(cmd.heading->second, options_.graph.compass_bias_prior_std_rad)
-                                       : options_.initial_yaw_std_rad;
-    cmd.first_pose = Eigen::Vector3d(p_local.x(), p_local.y(), yaw);
+    cmd.t_ns = t0;
+    cmd.first_pose = Eigen::Vector3d(p0.x(), p0.y(), yaw);
     cmd.first_covariance = Eigen::Vector3d(sigma * sigma, sigma * sigma, yaw_std * yaw_std).asDiagonal();
     cmd.heading.reset();  // already in the prior
-    preintegrator_.Start(fix.t_ns);
-    last_node_t_ns_ = fix.t_ns;
+    last_node_t_ns_ = t0;
+    aligned_now = align_anchor_.has_value();
+    align_anchor_.reset();
     std::lock_guard<std::mutex> lock(mutex_);
     Solution s;
     s.id = cmd.id;
@@ -202,6 +235,7 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     queue_.push_back(std::move(cmd));
     ++counters_.fixes_used;
     ++counters_.nodes;
+    if (aligned_now) --counters_.fixes_aligning;  // the anchor was counted while it waited
   } else {
     if (ToSeconds(fix.t_ns - *last_node_t_ns_) < options_.min_node_spacing_s) {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -246,6 +280,7 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     queue_.push_back(std::move(cmd));
     ++counters_.nodes;
   }
+  if (aligned_now) return ProcessFix(fix, p_local);
   MaybeSolveInline(fix.t_ns);
 }
 

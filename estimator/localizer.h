@@ -47,6 +47,7 @@ struct LocalizedPose {
 struct LocalizerCounters {
   uint64_t fixes = 0, fixes_used = 0, fixes_gated = 0, fixes_reacquired = 0, fixes_late = 0, fixes_decimated = 0;
   uint64_t fixes_bad = 0;  // outside the frame's zone, or invalid
+  uint64_t fixes_aligning = 0;  // before the graph starts, while the heading is found from the motion
   uint64_t headings_used = 0;
   uint64_t odometry_nodes = 0;  // nodes without a fix (outages)
   uint64_t nodes = 0, solves = 0, solver_failures = 0, covariance_failures = 0;
@@ -67,7 +68,11 @@ class Localizer {
     double compass_declination_rad = 0.0;
     double compass_std_floor_rad = 0.5 * M_PI / 180.0;
     double heading_max_age_s = 0.1;
-    double initial_yaw_std_rad = M_PI;      // without a compass at the first fix
+    double initial_yaw_std_rad = M_PI;      // without a compass and without alignment (align_distance_m 0)
+    // Without a compass the graph starts only once the car has moved this far: the heading is then
+    // the GNSS chord's direction minus the dead-reckoned chord's (a coarse alignment). Started with
+    // an unknown yaw, the robust GNSS loss and the gate would take the fixes for outliers.
+    double align_distance_m = 20.0;
     double covariance_period_s = 1.0;
     bool solve_inline = true;
     // Inline, solve at most this often (0: after every node). The nodes in between wait in the
@@ -84,6 +89,8 @@ class Localizer {
   void AddHeading(const HeadingMeasurement& heading);
   LocalizedPose Pose(TimeNs now_ns) const;
   const std::optional<LocalFrame>& frame() const { return frame_; }
+  // Fixes have come but the graph waits for the motion to give the heading (no compass).
+  bool aligning() const { return align_anchor_.has_value(); }
   LocalizerCounters counters() const;
 
   // Solver side: applies what the front end queued, solves, publishes. Returns false if nothing to do.
@@ -134,6 +141,7 @@ class Localizer {
   std::optional<LocalFrame> frame_;
   OdometryPreintegrator preintegrator_;
   std::optional<std::pair<GnssFix, Eigen::Vector2d>> pending_fix_;
+  std::optional<std::pair<TimeNs, Eigen::Vector2d>> align_anchor_;  // aligning: the first fix
   std::optional<TimeNs> last_node_t_ns_;
   uint64_t next_id_ = 0;
   std::map<uint64_t, OdometryIncrement> increments_;  // node id -> increment from the previous node

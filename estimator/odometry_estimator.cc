@@ -157,8 +157,12 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
       case RateFilterKind::kRaw: omega = gz - kf_[i].bias_radps(); break;
     }
   }
-  // Yaw rate from the x/y axes: |(g_x, g_y) - b_xy|, less its noise floor (sign from the wheels).
-  const Eigen::Vector2d gxy = sample.rate_radps.head<2>() - static_bias_[i].head<2>();
+  // Yaw rate from the x/y axes: |(g_x, g_y) - b_xy - m omega|, less its noise floor (sign from the
+  // wheels); m, the spin that leaks into x/y through a tilted sensor, is fitted as it drives.
+  const Eigen::Vector2d gxy_biased = sample.rate_radps.head<2>() - static_bias_[i].head<2>();
+  const double spin = gz - kf_[i].bias_radps();
+  if (!saturated) spin_leak_[i].Update(gxy_biased, spin, dt);
+  const Eigen::Vector2d gxy = spin_leak_[i].Correct(gxy_biased, spin);
   const double noise2 = 2.0 * options_.gyro_noise_std_radps() * options_.gyro_noise_std_radps();
   const double mag = std::sqrt(std::max(0.0, gxy.squaredNorm() - noise2));
   // Below three noise sigmas the magnitude is rectified noise, whose sign (taken from the wheels)
@@ -395,6 +399,12 @@ PoseEstimate OdometryEstimator::Pose(TimeNs now_ns) const {
   PoseEstimate out = Pose(now_ns, options_.heading);
   if (!options_.localization_enabled) return out;
   const LocalizedPose l = localizer_.Pose(now_ns);
+  if (localizer_.aligning()) {
+    // RIMODO_ORIGIN already names the fixes' frame, and the heading in it is not known yet: the
+    // dead reckoning's start frame would be a pose in the wrong frame. Not valid until aligned.
+    out.valid = false;
+    return out;
+  }
   if (!l.valid) return out;  // before the first fix: the dead reckoning from the start point
   out.t_ns = l.t_ns;
   out.pose = l.pose;

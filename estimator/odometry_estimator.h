@@ -30,6 +30,7 @@
 #include "estimator/rate_kalman_filter.h"
 #include "estimator/rls_rate_filter.h"
 #include "estimator/speed_fusion.h"
+#include "estimator/spin_axis_leak.h"
 #include "estimator/static_bias_estimator.h"
 #include "estimator/wheel_odometry.h"
 #include "estimator/wheel_ratio_estimator.h"
@@ -192,6 +193,7 @@ class OdometryEstimator {
   std::array<PseudoMeasurementBiasFilter, 2> bias_paper_;
   std::array<bool, 2> started_{false, false};
   std::array<Eigen::Vector3d, 2> static_bias_{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  std::array<SpinAxisLeak, 2> spin_leak_;
   std::array<RateKalmanFilter, 2> kf_;
   std::array<RlsRateFilter, 2> rls_;
   std::array<ZeroVelocityDetector, 2> zero_velocity_;

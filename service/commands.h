@@ -23,6 +23,9 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
 // gyro_rate_hz 0 = the simulator's default; accel_every: an accelerometer frame per that many gyro samples.
 int RunSim(const std::string& scenario, const std::filesystem::path& out_dir, uint64_t seed, const std::string& iface,
            double gyro_rate_hz = 0.0, int accel_every = 1);
+// `rimodo sim --from-wid DIR`: one WID trial (sim/wid_import.h) as input.log, truth.csv, rimodo.toml.
+int RunSimFromWid(const std::filesystem::path& trial_dir, const std::filesystem::path& out_dir, uint64_t seed,
+                  const std::string& iface);
 
 struct EvalOptions {
   std::filesystem::path config;  // for the DBC; empty = built-in

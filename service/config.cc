@@ -217,6 +217,7 @@ Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::strin
   r.Get("localization", "radius_scale_max_std", &e.radius_scale_from_gnss_max_std);
   r.Get("localization", "solver_thread", &c.solver_thread);
   r.Get("localization", "solve_period_s", &loc.solve_period_s);
+  r.Get("localization", "align_distance_m", &loc.align_distance_m);
   r.Get("output", "speed_rate_hz", &c.speed_rate_hz);
   r.Get("output", "pose_rate_hz", &c.pose_rate_hz);
   r.Get("output", "status_rate_hz", &c.status_rate_hz);

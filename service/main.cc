@@ -42,6 +42,11 @@ int main(int argc, char** argv) {
   sim->add_option("--scenario,-s", scenario,
                   "Scenario: husky-loop, husky-short, husky-straight, e2o-urban, standstill, reverse-parking, "
                   "long-cruise, hour-drive")->capture_default_str();
+  std::string from_wid;
+  sim->add_option("--from-wid", from_wid,
+                  "A WID trial folder (wheels.csv, gnss.csv, truth.csv) instead of a scenario: its real wheel "
+                  "IMUs, a synthesised speedometer and consumer GNSS, the RTK reference as truth, and rimodo.toml")
+      ->check(CLI::ExistingDirectory);
   sim->add_option("--gyro-rate-hz", gyro_rate_hz, "Wheel gyro frame rate, 100..1000 (default: the sensor model's 200)");
   sim->add_option("--accel-every", accel_every, "One wheel accelerometer frame per this many gyro frames")
       ->capture_default_str();
@@ -101,6 +106,7 @@ int main(int argc, char** argv) {
 
   if (*run) return rimodo::service::RunDaemon(config);
   if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines);
+  if (*sim && !from_wid.empty()) return rimodo::service::RunSimFromWid(from_wid, out_dir, seed, iface);
   if (*sim) return rimodo::service::RunSim(scenario, out_dir, seed, iface, gyro_rate_hz, accel_every);
   if (*eval) {
     eval_options.truth_csv = truth;

@@ -116,6 +116,13 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
                "{} missing signals; {} counter jumps, {} from other interfaces, {} out of order",
                c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id, c.missing_signals,
                c.counter_jumps, c.other_interface, out_of_order);
+  if (config->estimator.localization_enabled) {
+    const estimator::LocalizerCounters l = pipeline.estimator().localizer().counters();
+    spdlog::info("localizer: {} fixes, {} used, {} gated ({} taken again), {} late, {} bad; {} nodes ({} without a "
+                 "fix), {} solves, {} solver failures",
+                 l.fixes, l.fixes_used, l.fixes_gated, l.fixes_reacquired, l.fixes_late, l.fixes_bad, l.nodes,
+                 l.odometry_nodes, l.solves, l.solver_failures);
+  }
   if (c.frames_in > 0 && c.other_interface == c.frames_in) {
     spdlog::error("no frame of {} came from the configured interfaces (can.interfaces)", in_log.string());
     return 1;

@@ -17,14 +17,6 @@ namespace {
 
 constexpr double kGravity = 9.80665;
 
-// Independent, reproducible streams per sensor from one seed (splitmix64 of seed and stream id).
-uint64_t StreamSeed(uint64_t seed, uint64_t stream) {
-  uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (stream + 1);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31);
-}
-
 struct Event {
   int64_t t_ns;
   int order;  // tie-break: keeps the log's order deterministic
@@ -157,11 +149,7 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
     for (uint32_t k = 0;; ++k) {
       const double t = 0.003 + k * period;
       if (t > truth.duration_s()) break;
-      const double v = truth.At(std::max(0.0, t - delay)).speed_mps;
-      const double shown = std::abs(v) * 3.6 * scale;
-      double kph = m.rounding == SpeedometerModel::Rounding::kTruncate ? std::floor(shown) : std::round(shown);
-      kph = std::min(kph, m.max_kph);
-      if (shown < 1.0) kph = 0.0;
+      const double kph = SpeedometerKph(m, truth.At(std::max(0.0, t - delay)).speed_mps, scale);
       Status s = push(t, vehicle_codec.Encode(options.speedometer_message, {{options.speedometer_signal, kph}}));
       if (!s.ok()) return MakeError(s.message());
     }
@@ -171,36 +159,17 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
   // origin; GNSS_STATUS right after each fix.
   {
     const GnssModel& m = so.gnss;
-    std::mt19937_64 rng(StreamSeed(options.seed, 21));
-    std::normal_distribution<double> unit(0.0, 1.0);
-    std::uniform_real_distribution<double> uni(0.0, 1.0);
-    auto between = [&](double a, double b) { return a + (b - a) * uni(rng); };
+    GnssErrorProcess error(m, options.seed);
     GeographicLib::LocalCartesian local(scenario.origin_lat_deg, scenario.origin_lon_deg, 0.0);
-    GaussMarkov2d error(between(m.sigma_min_m, m.sigma_max_m), between(m.tau_min_s, m.tau_max_s),
-                        StreamSeed(options.seed, 20));
     const double period = 1.0 / m.rate_hz;
-    double multipath_until = -1.0, mp_e = 0.0, mp_n = 0.0, outage_until = -1.0;
     for (uint32_t k = 0;; ++k) {
       const double t = 0.011 + k * period;
       if (t > truth.duration_s()) break;
       const TruthState& st = truth.At(t);
-      const auto [ee, en] = error.Step(period);
-      if (t > multipath_until && uni(rng) < m.multipath_rate_hz * period) {
-        multipath_until = t + between(m.multipath_min_s, m.multipath_max_s);
-        const double dist = between(m.multipath_min_m, m.multipath_max_m), dir = between(0.0, 2.0 * M_PI);
-        mp_e = dist * std::cos(dir);
-        mp_n = dist * std::sin(dir);
-        ++summary.gnss_multipath_events;
-      }
-      if (t > outage_until && uni(rng) < m.outage_rate_hz * period) {
-        outage_until = t + between(m.outage_min_s, m.outage_max_s);
-        ++summary.gnss_outages;
-      }
-      if (t <= outage_until) continue;  // no fix: the receiver sends nothing
-      const bool mp = t <= multipath_until;
+      const auto e = error.Step(t, period);
+      if (!e) continue;  // an outage: the receiver sends nothing
       double lat, lon, h;
-      local.Reverse(st.x_m + ee + (mp ? mp_e : 0.0) + m.white_std_m * unit(rng),
-                    st.y_m + en + (mp ? mp_n : 0.0) + m.white_std_m * unit(rng), 0.0, lat, lon, h);
+      local.Reverse(st.x_m + e->first, st.y_m + e->second, 0.0, lat, lon, h);
       Status s = push(t, codec.Encode("GNSS_FIX", {{"LAT_DEG", lat}, {"LON_DEG", lon}}));
       if (!s.ok()) return MakeError(s.message());
       s = push(t + 0.0005, codec.Encode("GNSS_STATUS", {{"FIX_TYPE", 3.0},
@@ -208,6 +177,8 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
                                                         {"H_ACC_M", m.reported_h_acc_m}}));
       if (!s.ok()) return MakeError(s.message());
     }
+    summary.gnss_multipath_events = error.multipath_events();
+    summary.gnss_outages = error.outages();
   }
 
   // Compass: heading clockwise from north, with a per-seed bias and white noise.

@@ -16,6 +16,52 @@ Status SensorOptions::Check() const {
   return Status::Ok();
 }
 
+uint64_t StreamSeed(uint64_t seed, uint64_t stream) {
+  uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (stream + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+double SpeedometerKph(const SpeedometerModel& m, double speed_mps, double scale) {
+  const double shown = std::abs(speed_mps) * 3.6 * scale;
+  double kph = m.rounding == SpeedometerModel::Rounding::kTruncate ? std::floor(shown) : std::round(shown);
+  kph = std::min(kph, m.max_kph);
+  if (shown < 1.0) kph = 0.0;
+  return kph;
+}
+
+// The draws in the order the simulator always made them (sigma, tau, then per fix: the
+// Gauss-Markov step, multipath, outage, white noise north then east), so its logs stay the same.
+GnssErrorProcess::GnssErrorProcess(const GnssModel& model, uint64_t seed)
+    : m_(model),
+      rng_(StreamSeed(seed, 21)),
+      error_([&] {
+        const double sigma = Between(m_.sigma_min_m, m_.sigma_max_m);
+        const double tau = Between(m_.tau_min_s, m_.tau_max_s);
+        return GaussMarkov2d(sigma, tau, StreamSeed(seed, 20));
+      }()) {}
+
+std::optional<std::pair<double, double>> GnssErrorProcess::Step(double t, double period) {
+  const auto [ee, en] = error_.Step(period);
+  if (t > multipath_until_ && uni_(rng_) < m_.multipath_rate_hz * period) {
+    multipath_until_ = t + Between(m_.multipath_min_s, m_.multipath_max_s);
+    const double dist = Between(m_.multipath_min_m, m_.multipath_max_m), dir = Between(0.0, 2.0 * M_PI);
+    mp_e_ = dist * std::cos(dir);
+    mp_n_ = dist * std::sin(dir);
+    ++multipath_events_;
+  }
+  if (t > outage_until_ && uni_(rng_) < m_.outage_rate_hz * period) {
+    outage_until_ = t + Between(m_.outage_min_s, m_.outage_max_s);
+    ++outages_;
+  }
+  if (t <= outage_until_) return std::nullopt;
+  const bool mp = t <= multipath_until_;
+  const double white_n = m_.white_std_m * unit_(rng_);
+  const double white_e = m_.white_std_m * unit_(rng_);
+  return std::pair{ee + (mp ? mp_e_ : 0.0) + white_e, en + (mp ? mp_n_ : 0.0) + white_n};
+}
+
 GaussMarkov2d::GaussMarkov2d(double std_m, double tau_s, uint64_t seed) : std_m_(std_m), tau_s_(tau_s), rng_(seed) {}
 
 std::pair<double, double> GaussMarkov2d::Step(double dt_s) {

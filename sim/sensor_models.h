@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <random>
 
 #include "common/expected.h"
@@ -88,6 +89,13 @@ struct SensorOptions {
   Status Check() const;
 };
 
+// Independent, reproducible random streams per sensor from one seed (splitmix64 of seed and stream).
+uint64_t StreamSeed(uint64_t seed, uint64_t stream);
+
+// What the car's speedometer shows for a (delayed) speed: |v| scaled high, truncated (or rounded)
+// to whole km/h, capped, 0 below 1 km/h.
+double SpeedometerKph(const SpeedometerModel& m, double speed_mps, double scale);
+
 // First-order Gauss-Markov process in 2-D, exactly discretised.
 class GaussMarkov2d {
  public:
@@ -101,6 +109,29 @@ class GaussMarkov2d {
   bool started_ = false;
   std::mt19937_64 rng_;
   std::normal_distribution<double> unit_{0.0, 1.0};
+};
+
+// A consumer receiver's position error, fix after fix: the Gauss-Markov part (sigma and tau drawn
+// per seed), multipath jumps and outages at the model's rates, white noise. The simulator and the
+// WID importer share it, so that both degrade a true position the same way.
+class GnssErrorProcess {
+ public:
+  GnssErrorProcess(const GnssModel& model, uint64_t seed);
+  // The error (east, north) of the fix at t_s, period_s after the previous one; nullopt inside an
+  // outage (the receiver sends nothing).
+  std::optional<std::pair<double, double>> Step(double t_s, double period_s);
+  uint64_t multipath_events() const { return multipath_events_; }
+  uint64_t outages() const { return outages_; }
+
+ private:
+  double Between(double a, double b) { return a + (b - a) * uni_(rng_); }
+  GnssModel m_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> unit_{0.0, 1.0};
+  std::uniform_real_distribution<double> uni_{0.0, 1.0};
+  GaussMarkov2d error_;
+  double multipath_until_ = -1.0, mp_e_ = 0.0, mp_n_ = 0.0, outage_until_ = -1.0;
+  uint64_t multipath_events_ = 0, outages_ = 0;
 };
 
 }  // namespace rimodo::sim
