@@ -31,14 +31,15 @@ double SpeedometerKph(const SpeedometerModel& m, double speed_mps, double scale)
   return kph;
 }
 
-// The draws in the order the simulator always made them (sigma, tau, then per fix: the
-// Gauss-Markov step, multipath, outage, white noise north then east), so its logs stay the same.
+// The draws in the order the simulator always made them (g++ evaluated its call arguments right to
+// left: tau, sigma, then per fix the Gauss-Markov step, multipath, outage, white noise north then
+// east), so its logs stay the same.
 GnssErrorProcess::GnssErrorProcess(const GnssModel& model, uint64_t seed)
     : m_(model),
       rng_(StreamSeed(seed, 21)),
       error_([&] {
-        const double sigma = Between(m_.sigma_min_m, m_.sigma_max_m);
         const double tau = Between(m_.tau_min_s, m_.tau_max_s);
+        const double sigma = Between(m_.sigma_min_m, m_.sigma_max_m);
         return GaussMarkov2d(sigma, tau, StreamSeed(seed, 20));
       }()) {}
 
