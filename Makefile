@@ -8,7 +8,7 @@ FUZZ_SECONDS ?= 60
 GENERATOR  ?= Ninja
 JOBS       ?= $(shell nproc)
 
-.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io fuzz clean
+.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io bench-wid fuzz clean
 
 all: build
 
@@ -76,6 +76,10 @@ bench-fusion: build
 # vcan (user-mode Linux here) the latency from input frame to RIMODO_SPEED and rimodo run's CPU.
 bench-io: build
 	@bash tests/bench/io_bench.sh $(BUILD)
+
+# The real drives of WID (../shared/data/wid): accuracy against the RTK reference, per trial.
+bench-wid: build
+	@bash tests/bench/wid_bench.sh $(BUILD)
 
 clean:
 	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)

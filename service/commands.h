@@ -36,6 +36,10 @@ struct EvalOptions {
   // the recorded log.
   std::filesystem::path input_log;
   bool json = false;  // one JSON object of metrics instead of the text summary
+  // > 0, for a pose in its start frame only: the start frame's heading is unknown without a compass,
+  // so the track is first turned and moved onto the truth by the chord of its first align_start_m
+  // metres (the shape is scored, not the unobservable start heading).
+  double align_start_m = 0.0;
 };
 // rimodo eval --truth truth.csv OUT.log: accuracy of what rimodo published against the truth.
 int RunEval(const EvalOptions& options);

@@ -1,3 +1,4 @@
+#include <Eigen/Geometry>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -112,6 +113,48 @@ int RunEval(const EvalOptions& options) {
   can::MessageCodec codec((*dbs)->rimodo);
   const dbc::Message* speed_msg = (*dbs)->rimodo.FindMessage("RIMODO_SPEED");
   const dbc::Message* pose_msg = (*dbs)->rimodo.FindMessage("RIMODO_POSE");
+  // --align-start-m: p -> R(a) (p - p0) + q0, yaw + a, where p0, q0 are the track's and the truth's
+  // first valid points and a turns the track's chord to the truth's over the first align_start_m.
+  double align_a = 0.0;
+  Eigen::Vector2d align_p0 = Eigen::Vector2d::Zero(), align_q0 = Eigen::Vector2d::Zero();
+  bool aligned = false;
+  if (options.align_start_m > 0.0 && !*origin) {
+    auto pre = can::CandumpReader::Open(options.output_log);
+    if (!pre) {
+      spdlog::error("{}", pre.error());
+      return 2;
+    }
+    can::MessageCodec pre_codec((*dbs)->rimodo);
+    std::optional<std::pair<Eigen::Vector2d, Eigen::Vector2d>> first;  // track, truth
+    while (auto f = pre->Next()) {
+      if (f->frame.id != pose_msg->id) continue;
+      auto d = pre_codec.Decode(f->frame);
+      if (!d || d->result.Get("VALID").value_or(0.0) == 0.0) continue;
+      const TruthRow tr = TruthAt(*truth, estimator::ToSeconds(f->t_ns - offset_ns));
+      const Eigen::Vector2d p(d->result.Get("X_M").value_or(0.0), d->result.Get("Y_M").value_or(0.0));
+      const Eigen::Vector2d q(tr.x_m, tr.y_m);
+      if (!first) first = std::pair{p, q};
+      if ((q - first->second).norm() >= options.align_start_m && (p - first->first).norm() > 0.5 * options.align_start_m) {
+        const Eigen::Vector2d dp = p - first->first, dq = q - first->second;
+        align_a = std::atan2(dq.y(), dq.x()) - std::atan2(dp.y(), dp.x());
+        align_p0 = first->first;
+        align_q0 = first->second;
+        aligned = true;
+        break;
+      }
+    }
+    if (!aligned) {
+      spdlog::error("eval: {}: the track never moved {} m, nothing to align it by", options.output_log.string(),
+                    options.align_start_m);
+      return 1;
+    }
+    char text[160];
+    std::snprintf(text, sizeof(text), "start point, turned by %.1f deg onto the truth by its first %.0f m (--align-start-m)",
+                  align_a * 180.0 / M_PI, options.align_start_m);
+    frame_text = text;
+    frame_json = "start aligned";
+  }
+  const Eigen::Rotation2Dd align_r(align_a);
   const dbc::Message* status_msg = (*dbs)->rimodo.FindMessage("RIMODO_STATUS");
   std::vector<double> speed_abs_err, speed_t, speed_est;
   double yaw_se = 0.0, max_pos_err = 0.0, bias_err_sum = 0.0;
@@ -165,6 +208,12 @@ int RunEval(const EvalOptions& options) {
       p.x_m = d->result.Get("X_M").value_or(0.0);
       p.y_m = d->result.Get("Y_M").value_or(0.0);
       p.yaw_rad = d->result.Get("YAW_RAD").value_or(0.0);
+      if (aligned) {
+        const Eigen::Vector2d q = align_r * (Eigen::Vector2d(p.x_m, p.y_m) - align_p0) + align_q0;
+        p.x_m = q.x();
+        p.y_m = q.y();
+        p.yaw_rad = estimator::WrapAngle(p.yaw_rad + align_a);
+      }
       pose_se += std::pow(p.x_m - tr.x_m, 2) + std::pow(p.y_m - tr.y_m, 2);
       max_pos_err = std::max(max_pos_err, std::hypot(p.x_m - tr.x_m, p.y_m - tr.y_m));
       yaw_se += std::pow(estimator::WrapAngle(p.yaw_rad - tr.yaw_rad), 2);

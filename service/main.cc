@@ -63,6 +63,10 @@ int main(int argc, char** argv) {
   eval->add_option("--input,-i", eval_input, "The input log played into the bus, to align its clock with the truth's")
       ->check(CLI::ExistingFile);
   eval->add_flag("--json", eval_options.json, "Print one JSON object of metrics");
+  eval->add_option("--align-start-m", eval_options.align_start_m,
+                   "For a pose in its start frame (no RIMODO_ORIGIN: dead reckoning without a compass), first turn "
+                   "and move it onto the truth by the chord of its first this many metres")
+      ->check(CLI::PositiveNumber);
   eval->add_option("log", eval_log, "candump -L log with rimodo's output")->required()->check(CLI::ExistingFile);
 
   rimodo::service::PlotOptions plot_options;
