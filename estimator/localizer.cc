@@ -188,7 +188,7 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
                                  : options_.initial_yaw_std_rad;
     TimeNs t0 = fix.t_ns;
     Eigen::Vector2d p0 = p_local;
-    if (!cmd.heading && options_.align_distance_m > 0.0) {
+    if (!options_.use_compass && options_.align_distance_m > 0.0) {
       // No compass: anchor at this fix and wait until both the fixes and the dead reckoning have
       // moved; the body's yaw at the anchor is the GNSS chord's angle minus the DR chord's (the DR
       // chord is in the anchor's body frame). Its std: the chord's white noise over its length.
@@ -211,8 +211,10 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
       yaw_std = std::max(0.02, 2.0 * std::sqrt(2.0) * white / d_gnss.norm());
       t0 = align_anchor_->first;
       p0 = align_anchor_->second;
+      aligned_now = true;
+      align_anchor_.reset();
     } else {
-      preintegrator_.Start(fix.t_ns);
+      preintegrator_.Start(fix.t_ns);  // with a compass (or no alignment asked): start here
     }
     cmd.kind = Command::kFirstNode;
     cmd.id = next_id_++;
@@ -221,8 +223,6 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     cmd.first_covariance = Eigen::Vector3d(sigma * sigma, sigma * sigma, yaw_std * yaw_std).asDiagonal();
     cmd.heading.reset();  // already in the prior
     last_node_t_ns_ = t0;
-    aligned_now = align_anchor_.has_value();
-    align_anchor_.reset();
     std::lock_guard<std::mutex> lock(mutex_);
     Solution s;
     s.id = cmd.id;

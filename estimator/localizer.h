@@ -69,7 +69,7 @@ class Localizer {
     double compass_std_floor_rad = 0.5 * M_PI / 180.0;
     double heading_max_age_s = 0.1;
     double initial_yaw_std_rad = M_PI;      // without a compass and without alignment (align_distance_m 0)
-    // Without a compass the graph starts only once the car has moved this far: the heading is then
+    // Without a compass (use_compass false) the graph starts only once the car has moved this far: the heading is then
     // the GNSS chord's direction minus the dead-reckoned chord's (a coarse alignment). Started with
     // an unknown yaw, the robust GNSS loss and the gate would take the fixes for outliers.
     double align_distance_m = 20.0;

@@ -193,5 +193,32 @@ TEST(Localizer, StartsItsFrameAtTheFirstFixAndIgnoresFixesWithoutAPosition) {
   EXPECT_NEAR(l.Pose(2).pose.head<2>().norm(), 0.0, 1e-9);
 }
 
+TEST(Localizer, WithoutACompassTakesTheHeadingFromTheFirstMetresOfMotion) {
+  // The car starts heading 2.5 rad from the frame's x axis; nothing tells the localizer so. Started
+  // with yaw 0 the robust loss and the gate would reject the fixes; aligned by the first 20 m it
+  // tracks as with a compass.
+  Drive d;
+  d.truth = Eigen::Vector3d(0.0, 0.0, 2.5);
+  Localizer::Options o = WhiteGnss(d.gnss_std);
+  o.use_compass = false;
+  Localizer l(o);
+  double sq = 0;
+  int n = 0;
+  bool aligning_early = false;
+  d.Run(l, 120.0, [&](TimeNs t, const Eigen::Vector3d& truth) {
+    if (t == 2000 * kMs) aligning_early = l.aligning() && !l.Pose(t).valid;  // 10 m driven: not yet
+    if (ToSeconds(t) < 30.0 || t % (100 * kMs) != 0) return;
+    const LocalizedPose p = l.Pose(t);
+    ASSERT_TRUE(p.valid);
+    sq += (p.pose.head<2>() - truth.head<2>()).squaredNorm();
+    ++n;
+  });
+  EXPECT_TRUE(aligning_early);
+  EXPECT_FALSE(l.aligning());
+  EXPECT_LT(std::sqrt(sq / n), 1.5);
+  EXPECT_GT(l.counters().fixes_aligning, 10u);  // 20 m at 5 m/s: four seconds of fixes
+  EXPECT_LT(l.counters().fixes_gated, l.counters().fixes / 50);
+}
+
 }  // namespace
 }  // namespace rimodo::estimator

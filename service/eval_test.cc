@@ -59,7 +59,9 @@ class EvalOfAHandMadeLog : public ::testing::Test {
 
   // An output log whose pose is the truth in `frame` (nullptr: as the truth has it, the start frame),
   // announced by RIMODO_ORIGIN as valid or not.
-  std::filesystem::path WriteOutput(const std::string& name, const estimator::LocalFrame* frame, bool origin_valid) {
+  // turn_rad turns a start-frame pose about the start (dead reckoning that began with a wrong heading).
+  std::filesystem::path WriteOutput(const std::string& name, const estimator::LocalFrame* frame, bool origin_valid,
+                                    double turn_rad = 0.0) {
     auto db = dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc").value();
     can::MessageCodec codec(db);
     auto writer = can::CandumpWriter::Create(dir_ / name).value();
@@ -77,6 +79,13 @@ class EvalOfAHandMadeLog : public ::testing::Test {
       writer.Write({t_ns, "can0", codec.Encode("RIMODO_SPEED", {{"SPEED_MPS", 1.0}, {"VALID", 1.0}}).value()});
       if (k % 2 != 0) continue;
       double x = Drive::X(t), y = Drive::Y(t), yaw = Drive::kYaw;
+      if (turn_rad != 0.0) {
+        const double c = std::cos(turn_rad), sn = std::sin(turn_rad);
+        const double tx = c * x - sn * y, ty = sn * x + c * y;
+        x = tx;
+        y = ty;
+        yaw += turn_rad;
+      }
       if (frame != nullptr) {
         double lat, lon, h;
         enu_.Reverse(x, y, 0.0, lat, lon, h);
@@ -93,8 +102,10 @@ class EvalOfAHandMadeLog : public ::testing::Test {
   }
 
   // RunEval's exit code and what it printed.
-  std::pair<int, std::string> Eval(const std::filesystem::path& truth, const std::filesystem::path& log, bool json) {
+  std::pair<int, std::string> Eval(const std::filesystem::path& truth, const std::filesystem::path& log, bool json,
+                                   double align_start_m = 0.0) {
     EvalOptions o;
+    o.align_start_m = align_start_m;
     o.truth_csv = truth;
     o.output_log = log;
     o.json = json;
@@ -177,6 +188,21 @@ TEST_F(EvalOfAHandMadeLog, FailsWhenTheOriginIsValidButTheTruthHasNoLatLon) {
   const auto [rc, out] = Eval(dir_ / "old_truth.csv", WriteOutput("out.log", &frame, true), true);
   EXPECT_EQ(rc, 2) << out;
   EXPECT_THAT(out, HasSubstr("old_truth.csv has no lat_deg,lon_deg columns"));  // the logger writes to stdout here
+}
+
+TEST_F(EvalOfAHandMadeLog, TurnsAStartFrameTrackOntoTheTruthByItsFirstMetresWhenAsked) {
+  // Dead reckoning that started 0.5 rad off (no compass): metres off as written, exact once aligned.
+  const std::filesystem::path log = WriteOutput("turned.log", nullptr, false, -0.5);
+  const auto [rc, out] = Eval(dir_ / "truth.csv", log, true);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_GT(JsonNumber(out, "position_rmse_m"), 2.0) << out;
+  const auto [rc2, out2] = Eval(dir_ / "truth.csv", log, true, 5.0);
+  ASSERT_EQ(rc2, 0) << out2;
+  EXPECT_LT(JsonNumber(out2, "position_rmse_m"), 0.01) << out2;
+  EXPECT_LT(JsonNumber(out2, "yaw_rmse_rad"), 1e-3) << out2;
+  EXPECT_THAT(out2, HasSubstr("\"frame\": \"start aligned\""));
+  // A track that never moves that far cannot be aligned: an error, not a silent score.
+  EXPECT_EQ(Eval(dir_ / "truth.csv", log, true, 500.0).first, 1);
 }
 
 }  // namespace
