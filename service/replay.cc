@@ -118,10 +118,11 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
                c.counter_jumps, c.other_interface, out_of_order);
   if (config->estimator.localization_enabled) {
     const estimator::LocalizerCounters l = pipeline.estimator().localizer().counters();
-    spdlog::info("localizer: {} fixes, {} used, {} gated ({} taken again), {} late, {} bad; {} nodes ({} without a "
-                 "fix), {} solves, {} solver failures",
-                 l.fixes, l.fixes_used, l.fixes_gated, l.fixes_reacquired, l.fixes_late, l.fixes_bad, l.nodes,
-                 l.odometry_nodes, l.solves, l.solver_failures);
+    const auto cal = pipeline.estimator().localizer().calibration();
+    spdlog::info("localizer: {} fixes, {} used, {} gated ({} taken again), {} while aligning the heading, {} late, "
+                 "{} bad; {} nodes ({} without a fix), {} solves, {} solver failures; wheel scale {:.4f} +- {:.4f}",
+                 l.fixes, l.fixes_used, l.fixes_gated, l.fixes_reacquired, l.fixes_aligning, l.fixes_late, l.fixes_bad,
+                 l.nodes, l.odometry_nodes, l.solves, l.solver_failures, cal.scale, cal.scale_std);
   }
   if (c.frames_in > 0 && c.other_interface == c.frames_in) {
     spdlog::error("no frame of {} came from the configured interfaces (can.interfaces)", in_log.string());
