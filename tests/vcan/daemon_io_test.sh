@@ -6,8 +6,9 @@
 #      candump's own drops; rimodo's outputs keep their rate meanwhile.
 #   2. Faults: the interface set down and up, then deleted and created again; rimodo stays up,
 #      reports each outage, and its outputs resume after each.
-#   3. Rates: a simulated drive played in real time; over 10 s every output message appears at its
-#      configured rate, within 10 %.
+#   3. Rates, on two interfaces: a simulated drive played in real time, the wheel sensors on vcan0
+#      and the car's speedometer on vcan1; over 10 s every output message appears at its configured
+#      rate, within 10 %, and the speedometer read on vcan1 is healthy.
 # Exits 77 (skipped) when interfaces cannot be created (native host without CAP_NET_ADMIN).
 set -uo pipefail
 rimodo=$1
@@ -151,15 +152,22 @@ echo "rimodo counted ${outages} outages, ${reopened} reopen(s), ${dropped_down} 
 [ "$outages" = 2 ] && [ "$reopened" = 1 ] || fail "expected 2 outages and 1 reopen"
 
 # ---------------------------------------------------------------------------------------------
-echo "== 3. rates: a simulated drive in real time, every output over 10 s =="
-"$rimodo" sim --scenario husky-straight --seed 5 -o "$work/sim" --iface vcan0 2>/dev/null || fail "sim"
+echo "== 3. rates: a simulated drive in real time on two buses, every output over 10 s =="
+"$rimodo" sim --scenario husky-straight --seed 5 -o "$work/sim" 2>/dev/null || fail "sim"
+# The car's speedometer (VEHICLE_SPEED, 0x200) on the second bus.
+awk '{ if (index($3, "200#") == 1) $2 = "can1"; print }' "$work/sim/input.log" > "$work/sim/two_buses.log"
+cat > "$work/two.toml" <<TOML
+[can]
+interfaces = ["vcan0", "vcan1"]
+output_interface = "vcan0"
+TOML
 candump -L -r 8388608 vcan0,300:7F8 > "$work/rates.log" 2>/dev/null &
 pids+=($!)
-"$rimodo" run --config "$work/load.toml" 2> "$work/rates_rimodo.err" &
+"$rimodo" run --config "$work/two.toml" 2> "$work/rates_rimodo.err" &
 rimodo_pid=$!
 pids+=($rimodo_pid)
 sleep 0.5
-canplayer -I "$work/sim/input.log" &
+canplayer -I "$work/sim/two_buses.log" vcan0=can0 vcan1=can1 &
 pids+=($!)
 sleep 1
 t0=$(now)
@@ -181,4 +189,10 @@ for spec in "300 RIMODO_SPEED 100" "303 RIMODO_WHEELS 100" "301 RIMODO_POSE 50" 
   [ "$ok" = ok ] || rc=1
 done
 [ $rc = 0 ] || fail "an output is off its configured rate"
+rx1=$(rimodo_field "$work/rates_rimodo.err" vcan1 "rx")
+health=$("$rimodo" decode --dbc "$(dirname "$0")/../../dbc/rimodo.dbc" "$work/rates.log" 2>/dev/null |
+         grep 'PAGE: 0,' | tail -n 1 | grep -oE "HEALTH_SPEEDOMETER: '[a-z]+'")
+echo "  vcan1: rimodo received ${rx1} speedometer frames; last RIMODO_STATUS says ${health}"
+[ "${rx1:-0}" -gt 100 ] || fail "nothing received on the second interface"
+[ "$health" = "HEALTH_SPEEDOMETER: 'ok'" ] || fail "the speedometer on vcan1 is not healthy (${health})"
 echo "PASS"
