@@ -209,29 +209,27 @@ can::BusState Pipeline::WorstBusState() const {
   return worst;
 }
 
-bool Pipeline::Due(Schedule& s, can::TimeNs now_ns, can::TimeNs* at_ns) {
+bool Pipeline::Due(Schedule& s, can::TimeNs now_ns) {
   if (now_ns - *s.next_ns > 1'000'000'000LL) {
     // A jump in time (a pause in the log, a clock step): resume from now instead of catching up.
     ++counters_.schedule_skips;
     s.next_ns = (now_ns / s.period_ns) * s.period_ns;
   }
   if (*s.next_ns > now_ns) return false;
-  *at_ns = *s.next_ns;
   *s.next_ns += s.period_ns;
   return true;
 }
 
 void Pipeline::AdvanceTo(can::TimeNs now_ns, std::vector<can::TimedFrame>* out) {
-  // Emit in time order across the three schedules so that the output log is sorted.
+  // Emit in the order of the schedules' instants (each output is evaluated and stamped at now_ns).
   for (;;) {
-    can::TimeNs at = 0;
     Schedule* first = nullptr;
     for (Schedule* s : {&speed_, &pose_, &status_, &origin_}) {
       if (!s->next_ns) s->next_ns = (now_ns / s->period_ns + 1) * s->period_ns;  // first instant after the start
       if (*s->next_ns <= now_ns && (first == nullptr || *s->next_ns < *first->next_ns)) first = s;
     }
     if (first == nullptr) return;
-    if (!Due(*first, now_ns, &at)) continue;
+    if (!Due(*first, now_ns)) continue;
     if (first == &speed_) EmitSpeed(now_ns, out);
     else if (first == &pose_) EmitPose(now_ns, out);
     else if (first == &status_) EmitStatus(now_ns, out);

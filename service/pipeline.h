@@ -111,7 +111,7 @@ class Pipeline {
   void EmitOrigin(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void MarkGood(Input input, can::TimeNs t_ns, bool counter_jumped);
   void MarkBad(Input input);
-  bool Due(Schedule& s, can::TimeNs now_ns, can::TimeNs* at_ns);
+  bool Due(Schedule& s, can::TimeNs now_ns);
 
   ServiceConfig config_;
   const dbc::Database& rimodo_dbc_;

@@ -119,10 +119,13 @@ int RunDaemon(const std::filesystem::path& config_path) {
   can::SocketCanChannel* output = nullptr;
   std::vector<can::TimedFrame> due;
 
-  auto publish = [&](can::TimeNs now_ns) {
+  // One step of the pipeline: a received frame (Process: the outputs that came due go out with the
+  // frame that made them due, and include it), or, from the timer, none (AdvanceTo now_ns).
+  auto step = [&](const can::TimedFrame* frame, can::TimeNs now_ns) {
     due.clear();
     pipeline.SetIoStatus(SumIoStatus(channels));
-    pipeline.AdvanceTo(now_ns, &due);
+    if (frame != nullptr) pipeline.Process(*frame, &due);
+    else pipeline.AdvanceTo(now_ns, &due);
     for (const auto& f : due) output->Send(f.frame);
   };
 
@@ -144,13 +147,7 @@ int RunDaemon(const std::filesystem::path& config_path) {
     };
     auto channel = can::SocketCanChannel::Open(
         io, options,
-        [&](const can::TimedFrame& f) {
-          // The outputs that came due go out with the frame that made them due, and include it.
-          due.clear();
-          pipeline.SetIoStatus(SumIoStatus(channels));
-          pipeline.Process(f, &due);
-          for (const auto& d : due) output->Send(d.frame);
-        },
+        [&](const can::TimedFrame& f) { step(&f, f.t_ns); },
         on_link);
     if (!channel) {
       spdlog::error("{}", channel.error());
@@ -171,7 +168,7 @@ int RunDaemon(const std::filesystem::path& config_path) {
     tick.async_wait([&](const boost::system::error_code& ec) {
       if (ec) return;
       // Outputs no input frame came to carry (the inputs paused or stopped) go out this late.
-      publish(RealtimeNowNs() - max_output_delay_ns);
+      step(nullptr, RealtimeNowNs() - max_output_delay_ns);
       arm_tick();
     });
   };
