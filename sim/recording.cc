@@ -8,6 +8,7 @@
 #include <random>
 
 #include "can/candump_log.h"
+#include "sim/frame_log.h"
 #include "can/message_codec.h"
 #include "sim/vehicle_simulator.h"
 
@@ -16,12 +17,6 @@ namespace rimodo::sim {
 namespace {
 
 constexpr double kGravity = 9.80665;
-
-struct Event {
-  int64_t t_ns;
-  int order;  // tie-break: keeps the log's order deterministic
-  can::Frame frame;
-};
 
 double WrapPi(double a) {
   a = std::fmod(a + M_PI, 2.0 * M_PI);
@@ -44,18 +39,12 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
   const SensorOptions& so = options.sensors;
   can::MessageCodec codec(rimodo_dbc);
   can::MessageCodec vehicle_codec(vehicle_dbc);
-  std::vector<Event> events;
+  FrameLog log(options.epoch_s);
   RecordingSummary summary;
   summary.duration_s = truth.duration_s();
   summary.distance_m = truth.states().back().distance_m;
-  const int64_t epoch_ns = options.epoch_s * 1'000'000'000LL;
-  auto stamp = [&](double t_s) { return epoch_ns + static_cast<int64_t>(std::llround(t_s * 1e9)); };
-  int order = 0;
-  auto push = [&](double t_s, Expected<can::Frame> f) -> Status {
-    if (!f) return MakeError(f.error());
-    events.push_back({stamp(t_s), order++, *f});
-    return Status::Ok();
-  };
+  auto stamp = [&](double t_s) { return log.Stamp(t_s); };
+  auto push = [&](double t_s, const Expected<can::Frame>& f) { return log.Push(t_s, f); };
 
   // Wheel gyros and accelerometers. Per wheel and seed: the true rolling radius, turn-on bias,
   // scale error and misalignment; then per sample a bias random walk, white noise and saturation.
@@ -202,13 +191,8 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
     }
   }
 
-  std::sort(events.begin(), events.end(),
-            [](const Event& a, const Event& b) { return a.t_ns != b.t_ns ? a.t_ns < b.t_ns : a.order < b.order; });
-  auto writer = can::CandumpWriter::Create(dir / "input.log");
-  if (!writer) return MakeError(writer.error());
-  for (const Event& e : events) writer->Write(can::TimedFrame{e.t_ns, options.iface, e.frame});
-  if (Status s = writer->Close(); !s.ok()) return MakeError(s.message());
-  summary.frames = events.size();
+  if (Status s = log.Write(dir / "input.log", options.iface); !s.ok()) return MakeError(s.message());
+  summary.frames = log.size();
 
   std::ofstream csv(dir / "truth.csv", std::ios::trunc);
   if (!csv) return MakeError("cannot create " + (dir / "truth.csv").string());

@@ -37,6 +37,14 @@ Scenario E2o() {
 
 constexpr double kKph = 1.0 / 3.6;
 
+// e2o-urban's speed cycle in town (142 s: 0-50 km/h with stops), also hour-drive's.
+const std::vector<SpeedLeg>& UrbanCycle() {
+  static const std::vector<SpeedLeg> cycle = {
+      {15.0, 30 * kKph}, {6.0, 15 * kKph},  {12.0, 30 * kKph}, {8.0, 0.0},  {6.0, 0.0},        {25.0, 50 * kKph},
+      {10.0, 20 * kKph}, {15.0, 40 * kKph}, {10.0, 0.0},       {5.0, 0.0},  {20.0, 25 * kKph}, {10.0, 0.0}};
+  return cycle;
+}
+
 }  // namespace
 
 double Scenario::PathLength() const {
@@ -96,9 +104,9 @@ Expected<Scenario> FindScenario(std::string_view name) {
     s.path = {{150.0, 0.0}, {0.5 * M_PI * 12.0, 1.0 / 12.0}, {250.0, 0.0}, {0.5 * M_PI * 15.0, -1.0 / 15.0},
               {300.0, 0.0}, {0.5 * M_PI * 10.0, 1.0 / 10.0}, {200.0, 0.0}, {0.5 * M_PI * 10.0, 1.0 / 10.0},
               {2000.0, 0.0}};
-    s.timeline = {{5.0, 0.0},         {15.0, 30 * kKph}, {6.0, 15 * kKph}, {12.0, 30 * kKph}, {8.0, 0.0},
-                  {6.0, 0.0},         {25.0, 50 * kKph}, {10.0, 20 * kKph}, {15.0, 40 * kKph}, {10.0, 0.0},
-                  {5.0, 0.0},         {20.0, 25 * kKph}, {10.0, 0.0},      {4.0, 0.0}};
+    s.timeline.push_back({5.0, 0.0});
+    for (const SpeedLeg& leg : UrbanCycle()) s.timeline.push_back(leg);
+    s.timeline.push_back({4.0, 0.0});
     s.still_start_s = 5.0;
     return s;
   }
@@ -146,12 +154,11 @@ Expected<Scenario> FindScenario(std::string_view name) {
     for (int lap = 0; lap < 12; ++lap) {
       for (const auto& seg : RoundedRectangle(1200.0, 300.0, 60.0)) s.path.push_back(seg);
     }
-    const std::vector<SpeedLeg> cycle = {{15.0, 30 * kKph}, {6.0, 15 * kKph}, {12.0, 30 * kKph}, {8.0, 0.0},
-                                         {6.0, 0.0},        {25.0, 50 * kKph}, {10.0, 20 * kKph}, {15.0, 40 * kKph},
-                                         {10.0, 0.0},       {5.0, 0.0},        {20.0, 25 * kKph}, {10.0, 0.0},
-                                         {21.6, 0.0}};  // 163.6 s
     s.timeline.push_back({5.0, 0.0});
-    for (int i = 0; i < 22; ++i) s.timeline.insert(s.timeline.end(), cycle.begin(), cycle.end());
+    for (int i = 0; i < 22; ++i) {
+      for (const SpeedLeg& leg : UrbanCycle()) s.timeline.push_back(leg);
+      s.timeline.push_back({21.6, 0.0});  // 163.6 s a cycle with the stop
+    }
     s.timeline.push_back({5.0, 0.0});  // 3609 s in all
     s.still_start_s = 5.0;
     return s;

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "can/candump_log.h"
+#include "sim/frame_log.h"
 #include "can/message_codec.h"
 
 namespace rimodo::sim {
@@ -83,12 +84,6 @@ Expected<Csv> ReadCsv(const std::filesystem::path& path) {
   return csv;
 }
 
-struct Event {
-  int64_t t_ns;
-  int order;
-  can::Frame frame;
-};
-
 // Linear interpolation of column c of time-sorted rows (time in column 0), clamped at the ends.
 double Interpolate(const std::vector<std::vector<double>>& rows, size_t tc, size_t c, double t) {
   auto it = std::lower_bound(rows.begin(), rows.end(), t, [&](const std::vector<double>& r, double v) { return r[tc] < v; });
@@ -143,14 +138,9 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
 
   can::MessageCodec codec(rimodo_dbc);
   can::MessageCodec vehicle_codec(vehicle_dbc);
-  std::vector<Event> events;
-  int order = 0;
-  auto stamp = [&](double t) { return options.epoch_s * 1'000'000'000LL + static_cast<int64_t>(std::llround(t * 1e9)); };
-  auto push = [&](double t, Expected<can::Frame> f) -> Status {
-    if (!f) return MakeError(f.error());
-    events.push_back(Event{stamp(t), order++, *f});
-    return Status::Ok();
-  };
+  FrameLog log(options.epoch_s);
+  auto stamp = [&](double t) { return log.Stamp(t); };
+  auto push = [&](double t, const Expected<can::Frame>& f) { return log.Push(t, f); };
 
   WidImportSummary summary;
   const double t_end = std::min(wheels->rows.back()[w["t_s"]], ref->rows.back()[r["t_s"]]);
@@ -158,32 +148,42 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
   summary.distance_m = ref->rows.back()[r["path_m"]];
 
   // The rear wheels' hub sensors at their sample instants; corrupt and lost samples left out.
+  // Each side's columns, looked up once: gyro x/y/z, accel x/y/z, flag.
+  struct SideColumns {
+    size_t v[6];
+    size_t flag;
+  };
+  SideColumns cols[2];
   const char* prefix[2] = {"rl_", "rr_"};
+  const char* value_names[6] = {"gx_radps", "gy_radps", "gz_radps", "ax_mps2", "ay_mps2", "az_mps2"};
+  for (int side = 0; side < 2; ++side) {
+    for (int c = 0; c < 6; ++c) cols[side].v[c] = w[std::string(prefix[side]) + value_names[c]];
+    cols[side].flag = w[std::string(prefix[side]) + "flag"];
+  }
   const char* gyro_msg[2] = {"WHEEL_GYRO_L", "WHEEL_GYRO_R"};
   const char* accel_msg[2] = {"WHEEL_ACCEL_L", "WHEEL_ACCEL_R"};
+  const size_t t_col = w["t_s"];
   for (size_t k = 0; k < wheels->rows.size(); ++k) {
     const auto& row = wheels->rows[k];
-    const double t = row[w["t_s"]];
+    const double t = row[t_col];
     if (t < 0.0) continue;
     ++summary.samples;
     for (int side = 0; side < 2; ++side) {
-      const std::string p = prefix[side];
+      const SideColumns& sc = cols[side];
+      double v[6];
       bool finite = true;
-      for (const char* c : {"gx_radps", "gy_radps", "gz_radps", "ax_mps2", "ay_mps2", "az_mps2"}) {
-        finite = finite && std::isfinite(row[w[p + c]]);
-      }
-      if (row[w[p + "flag"]] != 0.0 || !finite) {
+      for (int c = 0; c < 6; ++c) finite = std::isfinite(v[c] = row[sc.v[c]]) && finite;
+      if (row[sc.flag] != 0.0 || !finite) {
         ++summary.samples_left_out;
         continue;
       }
       const double counter = static_cast<double>(k % 8);
-      Status s = push(t, codec.Encode(gyro_msg[side], {{"GYRO_X", row[w[p + "gx_radps"]]}, {"GYRO_Y", row[w[p + "gy_radps"]]},
-                                                         {"GYRO_Z", row[w[p + "gz_radps"]]}, {"SAMPLE_COUNTER", counter},
-                                                         {"SATURATED", 0.0}},
+      Status s = push(t, codec.Encode(gyro_msg[side], {{"GYRO_X", v[0]}, {"GYRO_Y", v[1]}, {"GYRO_Z", v[2]},
+                                                         {"SAMPLE_COUNTER", counter}, {"SATURATED", 0.0}},
                                       {dbc::RangePolicy::kClamp}));
       if (!s.ok()) return MakeError(s.message());
-      s = push(t + 50e-6, codec.Encode(accel_msg[side], {{"ACC_X", row[w[p + "ax_mps2"]]}, {"ACC_Y", row[w[p + "ay_mps2"]]},
-                                                          {"ACC_Z", row[w[p + "az_mps2"]]}, {"SAMPLE_COUNTER", counter}},
+      s = push(t + 50e-6, codec.Encode(accel_msg[side], {{"ACC_X", v[3]}, {"ACC_Y", v[4]}, {"ACC_Z", v[5]},
+                                                          {"SAMPLE_COUNTER", counter}},
                                        {dbc::RangePolicy::kClamp}));
       if (!s.ok()) return MakeError(s.message());
     }
@@ -236,13 +236,8 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
     summary.gnss_outages = error.outages();
   }
 
-  std::sort(events.begin(), events.end(),
-            [](const Event& a, const Event& b) { return a.t_ns != b.t_ns ? a.t_ns < b.t_ns : a.order < b.order; });
-  auto writer = can::CandumpWriter::Create(out_dir / "input.log");
-  if (!writer) return MakeError(writer.error());
-  for (const Event& e : events) writer->Write(can::TimedFrame{e.t_ns, options.iface, e.frame});
-  if (Status s = writer->Close(); !s.ok()) return MakeError(s.message());
-  summary.frames = events.size();
+  if (Status s = log.Write(out_dir / "input.log", options.iface); !s.ok()) return MakeError(s.message());
+  summary.frames = log.size();
 
   // The reference in the simulator's truth format: ENU from the first fix, and the RTK lat/lon so
   // that rimodo eval can put it in rimodo's own frame.
