@@ -12,7 +12,7 @@ PACKAGES=(
   # I/O, config, CLI, logging
   libboost-dev libtomlplusplus-dev libcli11-dev libspdlog-dev libfmt-dev
   # tests and benchmarks
-  googletest libgtest-dev libgmock-dev libbenchmark-dev
+  googletest libgtest-dev libgmock-dev libbenchmark-dev time
   # fuzzing (libFuzzer): clang and its sanitizer runtimes
   clang libclang-rt-14-dev
   # CAN: tools, link setup, and a kernel with CAN modules for machines whose kernel has none

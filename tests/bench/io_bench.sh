@@ -19,22 +19,9 @@ if [ ! -s "$log" ] || [ "$log" -ot "$rimodo" ]; then
 fi
 frames=$(wc -l < "$log")
 size_mb=$(du -m "$log" | cut -f1)
-# The e2o's wheels and the gyros' rate; everything else is deploy/rimodo.toml's default.
-e2o() {  # file [extra TOML]
-  cat > "$1" <<TOML
-[vehicle]
-track_m = 1.3
-[wheels.left]
-radius_m = 0.28
-axle_sign = 1
-[wheels.right]
-radius_m = 0.28
-axle_sign = -1
-[sensor]
-gyro_rate_hz = 1000.0
-[localization]
-$2
-TOML
+# The e2o's wheels (tests/bench/e2o.toml) and the gyros' rate.
+e2o() {  # file [localization TOML]
+  { cat "$root/tests/bench/e2o.toml"; printf '\n[sensor]\ngyro_rate_hz = 1000.0\n\n[localization]\n%s\n' "$2"; } > "$1"
 }
 e2o "$work/every_fix.toml" "solve_period_s = 0.0"
 e2o "$work/every_second.toml" "solve_period_s = 1.0"

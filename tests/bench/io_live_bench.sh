@@ -18,19 +18,7 @@ fast=$(mktemp -d /dev/shm/rimodo_bench.XXXXXX 2>/dev/null || mktemp -d)
 pids=()
 trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done; wait 2>/dev/null; rm -rf "$fast"' EXIT
 
-cat > "$work/rimodo.toml" <<TOML
-[can]
-interfaces = ["vcan0"]
-output_interface = "vcan0"
-[vehicle]
-track_m = 1.3
-[wheels.left]
-radius_m = 0.28
-axle_sign = 1
-[wheels.right]
-radius_m = 0.28
-axle_sign = -1
-TOML
+{ printf '[can]\ninterfaces = ["vcan0"]\noutput_interface = "vcan0"\n\n'; cat "$(dirname "$0")/e2o.toml"; } > "$work/rimodo.toml"
 "$rimodo" sim --scenario e2o-urban --seed 3 -o "$work/sim" --iface vcan0 2>/dev/null || { echo "sim failed"; exit 1; }
 candump -L -r 33554432 vcan0 > "$fast/bus.log" 2>/dev/null &
 pids+=($!)
