@@ -18,8 +18,13 @@ Status Localizer::Options::Check() const {
                          {compass_std_floor_rad, "localization.compass_std_floor_rad"},
                          {heading_max_age_s, "localization.heading_max_age_s"},
                          {initial_yaw_std_rad, "localization.initial_yaw_std_rad"},
-                         {covariance_period_s, "localization.covariance_period_s"}}) {
+                         {covariance_period_s, "localization.covariance_period_s"},
+                         {course_min_speed_mps, "localization.course_min_speed_mps"},
+                         {course_std_floor_rad, "localization.course_std_floor_rad"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
+  }
+  if (!(course_lever_arm_m >= 0.0) || !std::isfinite(course_lever_arm_m)) {
+    return MakeError("localization.course_lever_arm_m: must be >= 0, got " + std::to_string(course_lever_arm_m));
   }
   if (!(align_distance_m >= 0.0) || !std::isfinite(align_distance_m)) {
     return MakeError("localization.align_distance_m: must be >= 0, got " + std::to_string(align_distance_m));
@@ -90,13 +95,50 @@ void Localizer::AddHeading(const HeadingMeasurement& heading) {
   heading_ = heading;
 }
 
+void Localizer::AddGnssVelocity(const GnssVelocity& v) {
+  if (pending_fix_) {
+    pending_velocity_ = v;  // its fix waits for the odometry to reach it: so does it
+    return;
+  }
+  if (!options_.use_gnss_course || !frame_ || !last_node_t_ns_ || !last_fix_lat_lon_) return;
+  if (!std::isfinite(v.course_rad) || !std::isfinite(v.speed_mps) || v.speed_mps < options_.course_min_speed_mps) return;
+  // The velocity comes with the fix just before it: only if that fix made the newest node.
+  if (std::abs(ToSeconds(v.t_ns - *last_node_t_ns_)) > 0.05) return;
+  auto gamma = frame_->ConvergenceRad(last_fix_lat_lon_->first, last_fix_lat_lon_->second);
+  if (!gamma) return;
+  // Driving backwards, the velocity points behind the car.
+  const double yaw_enu = step_forward_ ? v.course_rad : v.course_rad + M_PI;
+  const double s_noise = std::max(v.speed_acc_mps, 0.0) / v.speed_mps;
+  const double s_slip = options_.course_lever_arm_m * std::abs(step_yaw_rate_radps_) / v.speed_mps;
+  const double std_rad = std::sqrt(s_noise * s_noise + s_slip * s_slip +
+                                   options_.course_std_floor_rad * options_.course_std_floor_rad);
+  Command cmd;
+  cmd.kind = Command::kCourse;
+  cmd.id = next_id_ - 1;  // the newest node's
+  cmd.t_ns = *last_node_t_ns_;
+  cmd.heading = std::pair{WrapAngle(yaw_enu + *gamma), std_rad};
+  std::lock_guard<std::mutex> lock(mutex_);
+  queue_.push_back(std::move(cmd));
+  ++counters_.courses_used;
+}
+
 void Localizer::AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen::Matrix2d& Q) {
+  if (last_step_t_ns_ && t_ns > *last_step_t_ns_) {
+    step_yaw_rate_radps_ = dtheta_rad / ToSeconds(t_ns - *last_step_t_ns_);
+    if (ds_m != 0.0) step_forward_ = ds_m > 0.0;
+  }
+  last_step_t_ns_ = t_ns;
   if (!preintegrator_.started()) return;  // before the first node nothing is anchored
   preintegrator_.Add(t_ns, ds_m, dtheta_rad, Q);
   if (pending_fix_ && preintegrator_.t_ns() >= pending_fix_->first.t_ns) {
     auto [fix, p] = *pending_fix_;
     pending_fix_.reset();
     ProcessFix(fix, p);
+    if (pending_velocity_) {
+      const GnssVelocity v = *pending_velocity_;
+      pending_velocity_.reset();
+      AddGnssVelocity(v);
+    }
   } else if (!pending_fix_ && last_node_t_ns_ &&
              ToSeconds(preintegrator_.t_ns() - *last_node_t_ns_) >= options_.max_node_gap_s) {
     AddOdometryNode();
@@ -164,6 +206,11 @@ void Localizer::AddGnss(const GnssFix& fix) {
       ++counters_.fixes_late;
     }
     ProcessFix(old, q);  // the cut clamps to the odometry's end
+    if (pending_velocity_) {
+      const GnssVelocity v = *pending_velocity_;
+      pending_velocity_.reset();
+      AddGnssVelocity(v);
+    }
   }
   if (!preintegrator_.started() || fix.t_ns <= preintegrator_.t_ns()) {
     ProcessFix(fix, *p);
@@ -173,6 +220,7 @@ void Localizer::AddGnss(const GnssFix& fix) {
 }
 
 void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
+  last_fix_lat_lon_ = std::pair{fix.lat_deg, fix.lon_deg};
   // The fix's white noise; its slow error is the graph's beta (the receiver's h_acc is the total:
   // it sets the first node's prior, where beta and the position cannot be told apart).
   const double white = options_.gnss_white_std_m;
@@ -297,6 +345,11 @@ bool Localizer::RunSolver() {
   }
   if (work.empty()) return false;
   for (const Command& c : work) {
+    if (c.kind == Command::kCourse) {
+      // Its node is the newest unless it was never added (cannot happen: it is queued after it).
+      if (!graph_.empty() && graph_.newest().id == c.id) graph_.AddCourse(c.heading->first, c.heading->second);
+      continue;
+    }
     if (c.kind == Command::kFirstNode) {
       graph_.AddFirstNode(c.t_ns, c.id, c.first_pose, c.first_covariance);
     } else {

@@ -49,6 +49,7 @@ struct LocalizerCounters {
   uint64_t fixes_bad = 0;  // outside the frame's zone, or invalid
   uint64_t fixes_aligning = 0;  // before the graph starts, while the heading is found from the motion
   uint64_t headings_used = 0;
+  uint64_t courses_used = 0;    // GNSS courses over ground put on their fix's node
   uint64_t odometry_nodes = 0;  // nodes without a fix (outages)
   uint64_t nodes = 0, solves = 0, solver_failures = 0, covariance_failures = 0;
 };
@@ -68,6 +69,13 @@ class Localizer {
     double compass_declination_rad = 0.0;
     double compass_std_floor_rad = 0.5 * M_PI / 180.0;
     double heading_max_age_s = 0.1;
+    // The GNSS course over ground (GNSS_VEL) as a yaw factor on its fix's node, above this speed;
+    // its std: the receiver's speed accuracy over the speed, the antenna's sideslip in turns (lever
+    // arm ahead of the rear axle times the yaw rate, over the speed) and a floor.
+    bool use_gnss_course = true;
+    double course_min_speed_mps = 3.0;
+    double course_lever_arm_m = 1.5;
+    double course_std_floor_rad = 0.01;
     double initial_yaw_std_rad = M_PI;      // without a compass and without alignment (align_distance_m 0)
     // Without a compass (use_compass false) the graph starts only once the car has moved this far: the heading is then
     // the GNSS chord's direction minus the dead-reckoned chord's (a coarse alignment). Started with
@@ -87,6 +95,8 @@ class Localizer {
   void AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen::Matrix2d& Q);
   void AddGnss(const GnssFix& fix);
   void AddHeading(const HeadingMeasurement& heading);
+  // The receiver's velocity: its course becomes a yaw factor on the node of the fix it came with.
+  void AddGnssVelocity(const GnssVelocity& velocity);
   LocalizedPose Pose(TimeNs now_ns) const;
   const std::optional<LocalFrame>& frame() const { return frame_; }
   // Fixes have come but the graph waits for the motion to give the heading (no compass).
@@ -112,7 +122,7 @@ class Localizer {
 
  private:
   struct Command {
-    enum Kind { kFirstNode, kNode } kind = kNode;
+    enum Kind { kFirstNode, kNode, kCourse } kind = kNode;  // kCourse: `heading` on node `id`
     uint64_t id = 0;
     TimeNs t_ns = 0;
     OdometryIncrement odometry;
@@ -140,7 +150,12 @@ class Localizer {
   // Front end.
   std::optional<LocalFrame> frame_;
   OdometryPreintegrator preintegrator_;
+  std::optional<TimeNs> last_step_t_ns_;
+  double step_yaw_rate_radps_ = 0.0;  // of the newest dead-reckoning step
+  bool step_forward_ = true;
+  std::optional<std::pair<double, double>> last_fix_lat_lon_;
   std::optional<std::pair<GnssFix, Eigen::Vector2d>> pending_fix_;
+  std::optional<GnssVelocity> pending_velocity_;  // came while its fix waited for the odometry
   std::optional<std::pair<TimeNs, Eigen::Vector2d>> align_anchor_;  // aligning: the first fix
   std::optional<TimeNs> last_node_t_ns_;
   uint64_t next_id_ = 0;

@@ -22,6 +22,8 @@ constexpr double kLat0 = 48.0, kLon0 = 11.0;
 struct Drive {
   double v = 5.0, true_scale = 1.02, gnss_std = 2.0, compass_bias = 0.03, compass_std = 0.02;
   double gyro_std = 0.001;     // per step (rad)
+  double odometry_yaw_scale = 1.0;  // the odometry's heading change over the true one (a wrong track)
+  bool gnss_velocity = false;       // GNSS_VEL after each fix: speed and course, 0.01 rad noise
   std::function<double(double)> yaw_rate = [](double t) { return std::fmod(t, 40.0) < 10.0 ? 0.15 : 0.0; };
   std::function<Eigen::Vector2d(double, const Eigen::Vector2d&)> gnss_error = [](double, const Eigen::Vector2d& w) { return w; };
   std::function<bool(double)> gnss_on = [](double) { return true; };
@@ -38,7 +40,7 @@ struct Drive {
         const double ds = v * 0.01, dth = yaw_rate(ts) * 0.01;
         PropagateUnicycle(truth.data(), ds, dth, truth.data());
         Eigen::Matrix2d Q = Eigen::Vector2d(1e-8, gyro_std * gyro_std).asDiagonal();
-        l.AddStep(t, ds / true_scale, dth + gyro_std * n(rng), Q);
+        l.AddStep(t, ds / true_scale, odometry_yaw_scale * dth + gyro_std * n(rng), Q);
       }
       if (t % (200 * kMs) == 0) {
         if (gnss_on(ts)) {
@@ -47,6 +49,10 @@ struct Drive {
           const Eigen::Vector2d ll = *frame.ToGeodetic(p);
           l.AddGnss(GnssFix{t + 2 * kMs, ll[0], ll[1], gnss_std, 3});
           truth_at.push_back({t, truth});
+          if (gnss_velocity) {
+            const double gamma = *frame.ConvergenceRad(ll[0], ll[1]);
+            l.AddGnssVelocity(GnssVelocity{t + 3 * kMs, v, 0.05, truth[2] - gamma + 0.01 * n(rng)});
+          }
         }
         // A compass heading, ENU from true north: grid yaw - gamma (~0 here near 9 E? no: zone 32, 11 E).
         const double gamma = *frame.ConvergenceRad(kLat0, kLon0);
@@ -218,6 +224,40 @@ TEST(Localizer, WithoutACompassTakesTheHeadingFromTheFirstMetresOfMotion) {
   EXPECT_LT(std::sqrt(sq / n), 1.5);
   EXPECT_GT(l.counters().fixes_aligning, 10u);  // 20 m at 5 m/s: four seconds of fixes
   EXPECT_LT(l.counters().fixes_gated, l.counters().fixes / 50);
+}
+
+TEST(Localizer, HoldsTheHeadingWithTheGnssCourseWhenTheOdometrysTurnsAreWrong) {
+  // No compass; the odometry turns 4 % too much (a wrong track width) and the receiver's error
+  // wanders slowly (3 m, turning over a minute): the fixes alone let the heading drift in every
+  // turn, the Doppler course holds it.
+  auto run = [](bool course, LocalizerCounters* counters) {
+    Drive d;
+    d.odometry_yaw_scale = 1.04;
+    d.gnss_velocity = course;
+    d.gnss_error = [](double t, const Eigen::Vector2d& w) -> Eigen::Vector2d {
+      return Eigen::Vector2d(3.0 * std::cos(t / 60.0), 3.0 * std::sin(t / 60.0)) + 0.2 * w;
+    };
+    Localizer::Options o = WhiteGnss(0.5);
+    o.use_compass = false;
+    Localizer l(o);
+    double sq = 0;
+    int n = 0;
+    d.Run(l, 160.0, [&](TimeNs t, const Eigen::Vector3d& truth) {
+      if (ToSeconds(t) < 30.0 || t % (100 * kMs) != 0) return;
+      const LocalizedPose p = l.Pose(t);
+      if (!p.valid) return;
+      sq += std::pow(WrapAngle(p.pose[2] - truth[2]), 2);
+      ++n;
+    });
+    *counters = l.counters();
+    return std::sqrt(sq / n);
+  };
+  LocalizerCounters with, without;
+  const double yaw_rmse_course = run(true, &with), yaw_rmse_fixes = run(false, &without);
+  EXPECT_GT(with.courses_used, with.fixes_used / 2);
+  EXPECT_EQ(without.courses_used, 0u);
+  EXPECT_LT(yaw_rmse_course, 0.02);
+  EXPECT_LT(yaw_rmse_course, 0.5 * yaw_rmse_fixes) << yaw_rmse_course << " vs " << yaw_rmse_fixes;
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 // measurement was taken (kernel receive time live, log time in replay), never the wall clock.
 #pragma once
 
+#include <limits>
+
 #include <Eigen/Core>
 #include <cstdint>
 
@@ -41,6 +43,15 @@ struct GnssFix {
   double lon_deg = 0.0;
   double h_acc_m = 0.0;  // receiver's 1-sigma horizontal accuracy
   int fix_type = 0;      // 0 none .. 6 RTK fixed (GNSS_STATUS.FIX_TYPE)
+};
+
+// A receiver's velocity from carrier Doppler (GNSS_VEL): far better than differencing its positions
+// (u-blox class: 0.05-0.1 m/s), and free of the position's slow, correlated error.
+struct GnssVelocity {
+  TimeNs t_ns = 0;
+  double speed_mps = 0.0;      // horizontal speed over ground
+  double speed_acc_mps = 0.0;  // receiver's 1-sigma speed accuracy
+  double course_rad = std::numeric_limits<double>::quiet_NaN();  // ENU yaw of the velocity; NaN: none
 };
 
 // A compass / INS heading, already converted to ENU yaw (counter-clockwise from east).

@@ -43,6 +43,7 @@ Status OdometryEstimator::Options::Check() const {
   if (Status s = RateFilterOptions().Check(); !s.ok()) return s;
   if (Status s = fusion.Check(); !s.ok()) return s;
   if (Status s = wheel_ratio.Check(); !s.ok()) return s;
+  if (Status s = gnss_speed.Check(); !s.ok()) return s;
   if (!(gyro_full_scale_radps > 0.0)) return MakeError("sensor.gyro_full_scale_radps: must be > 0");
   if (!(saturation_margin > 0.5 && saturation_margin <= 1.0)) {
     return MakeError("sensor.saturation_margin: must be in (0.5, 1], got " + std::to_string(saturation_margin));
@@ -72,6 +73,11 @@ OdometryEstimator::OdometryEstimator(const Options& options)
       fusion_(options.fusion),
       wheel_ratio_(options.wheel_ratio),
       radius_scale_std_(options.radius_rel_std),
+      gnss_speed_([&] {
+        GnssSpeedScale::Options o = options.gnss_speed;
+        o.prior_std = options.radius_rel_std;
+        return o;
+      }()),
       localizer_(LocalizerOptions(options)) {
   assert(options_.Check().ok());
   fusion_.SetRadiusScale(radius_scale_, radius_scale_std_);
@@ -295,6 +301,12 @@ void OdometryEstimator::UpdateVehicleSpeed(TimeNs t_ns) {
     const double z = 0.5 * (wheels_[0].speed_mps + wheels_[1].speed_mps);
     const double var = 0.25 * (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2);
     fusion_.AddWheels(t_ns, z, var, SpeedFusion::Wheels::kBoth);
+    if (!wheels_[0].saturated && !wheels_[1].saturated) {
+      // The Doppler scale compares against the configured radii (left/right corrected).
+      const double vl = wheel_ratio_.CorrectLeft(wheels_[0].raw_speed_mps);
+      const double vr = wheel_ratio_.CorrectRight(wheels_[1].raw_speed_mps);
+      gnss_speed_.AddWheels(t_ns, 0.5 * (vl + vr), (vr - vl) / options_.track_m);
+    }
     return;
   }
   if (!l && !r) return;
@@ -328,12 +340,28 @@ void OdometryEstimator::Add(const GnssFix& fix) {
   if (!first_fix_ && fix.fix_type >= 2) first_fix_ = fix;
   if (!options_.localization_enabled) return;
   localizer_.AddGnss(fix);
-  // The GNSS hook of the speed fusion: the graph's wheel scale, once it is certain enough.
-  const Localizer::Calibration c = localizer_.calibration();
-  if (options_.radius_scale_from_gnss && c.valid && c.scale_std > 0.0 &&
-      c.scale_std <= options_.radius_scale_from_gnss_max_std) {
-    SetRadiusScale(c.scale, c.scale_std);
+  ApplyGnssRadiusScale();
+}
+
+void OdometryEstimator::Add(const GnssVelocity& velocity) {
+  if (options_.localization_enabled) localizer_.AddGnssVelocity(velocity);
+  if (options_.radius_scale_from_gnss_speed && gnss_speed_.Add(velocity)) ApplyGnssRadiusScale();
+}
+
+// The GNSS hook of the speed fusion: the graph's wheel scale or the Doppler's, the more certain,
+// once it is certain enough.
+void OdometryEstimator::ApplyGnssRadiusScale() {
+  const double max_std = options_.radius_scale_from_gnss_max_std;
+  std::optional<std::pair<double, double>> best;
+  if (options_.radius_scale_from_gnss_speed && gnss_speed_.updates() > 0 && gnss_speed_.scale_std() <= max_std) {
+    best = {gnss_speed_.scale(), gnss_speed_.scale_std()};
   }
+  const Localizer::Calibration c = localizer_.calibration();
+  if (options_.localization_enabled && options_.radius_scale_from_gnss && c.valid && c.scale_std > 0.0 &&
+      c.scale_std <= max_std && (!best || c.scale_std < best->second)) {
+    best = {c.scale, c.scale_std};
+  }
+  if (best) SetRadiusScale(best->first, best->second);
 }
 
 void OdometryEstimator::Add(const HeadingMeasurement& heading) {

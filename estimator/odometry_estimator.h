@@ -23,6 +23,7 @@
 
 #include "common/expected.h"
 #include "estimator/dead_reckoning.h"
+#include "estimator/gnss_speed_scale.h"
 #include "estimator/local_frame.h"
 #include "estimator/localizer.h"
 #include "estimator/measurements.h"
@@ -130,9 +131,12 @@ class OdometryEstimator {
     // GNSS + compass localisation (localizer.h): off, Pose() is the dead reckoning.
     bool localization_enabled = true;
     Localizer::Options localization;
-    // Once the graph's wheel scale is this certain, it becomes the speed's radius scale.
+    // Once the graph's wheel scale (GNSS positions) or the Doppler speed's (gnss_speed_scale.h) is
+    // this certain, the more certain of the two becomes the speed's radius scale.
     double radius_scale_from_gnss_max_std = 0.005;
     bool radius_scale_from_gnss = true;
+    bool radius_scale_from_gnss_speed = true;
+    GnssSpeedScale::Options gnss_speed;  // its prior_std is radius_rel_std
     Status Check() const;
     double gyro_noise_std_radps() const;      // per sample: density * sqrt(rate / 2)
     RateKalmanFilter::Options RateFilterOptions() const;
@@ -144,6 +148,7 @@ class OdometryEstimator {
   void Add(const WheelAccelSample& sample);
   void Add(const SpeedometerReading& reading);
   void Add(const GnssFix& fix);
+  void Add(const GnssVelocity& velocity);
   void Add(const HeadingMeasurement& heading);
 
   SpeedEstimate Speed(TimeNs now_ns) const;
@@ -161,6 +166,7 @@ class OdometryEstimator {
   // localisation: Pose() is then the dead reckoning from the start point).
   const std::optional<LocalFrame>& frame() const { return localizer_.frame(); }
   const Localizer& localizer() const { return localizer_; }
+  const GnssSpeedScale& gnss_speed_scale() const { return gnss_speed_; }
   Localizer& mutable_localizer() { return localizer_; }  // the service's solver thread
   // The yaw rate seen by the wheel gyros' x/y axes (mean of the fresh wheels), if any.
   std::optional<double> wheel_gyro_yaw_rate_radps() const { return gyro_yaw_rate_; }
@@ -187,6 +193,7 @@ class OdometryEstimator {
   void StepDeadReckoning(TimeNs t_ns);
   ZeroVelocityDetector::Speedometer SpeedometerState(TimeNs t_ns) const;
   std::optional<double> CompassYawRate(TimeNs t_ns) const;
+  void ApplyGnssRadiusScale();
 
   Options options_;
   std::array<StaticBiasEstimator, 2> bias_mean_;
@@ -207,6 +214,7 @@ class OdometryEstimator {
   SpeedFusion fusion_;
   WheelRatioEstimator wheel_ratio_;
   double radius_scale_ = 1.0, radius_scale_std_ = 0.0;
+  GnssSpeedScale gnss_speed_;
   std::optional<GnssFix> first_fix_;
   Localizer localizer_;
   std::optional<double> gyro_yaw_rate_;

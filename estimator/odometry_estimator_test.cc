@@ -102,6 +102,7 @@ struct CarDrive {
   std::function<bool(double)> right_on = [](double) { return true; };
   std::function<bool(double)> speedometer_on = [](double) { return true; };
   std::function<bool(double)> saturated = [](double) { return false; };
+  bool gnss_velocity = false;  // a receiver's Doppler speed at 5 Hz, 0.05 m/s noise
   OdometryEstimator::Options Options() const {
     OdometryEstimator::Options o;
     o.left.radius_m = o.right.radius_m = kRadius;
@@ -114,6 +115,7 @@ struct CarDrive {
     for (TimeNs t = static_cast<TimeNs>(from_s * 1e9); t <= static_cast<TimeNs>(until_s * 1e9); t += 5'000'000) {
       const double ts = ToSeconds(t), v = speed(ts), omega = v / kRadius;
       const double angle = omega * ts;
+      if (gnss_velocity && t % 200'000'000 == 0) est.Add(GnssVelocity{t + 1'000'000, std::abs(v) + 0.05 * n(rng) * 1e3, 0.05});
       if (t % 20'000'000 == 0 && speedometer_on(ts)) {
         const double shown = std::abs(v) * 3.6 * 1.02;
         est.Add(SpeedometerReading{t, shown < 1.0 ? 0.0 : std::floor(shown)});
@@ -151,6 +153,27 @@ TEST(OdometryEstimatorFusion, FusesBothWheelsWithTheSpeedometer) {
   EXPECT_NEAR(s.speed_mps, 9.0, 0.02);
   EXPECT_GT(est.SpeedCalibrationState().speedometer_edges, 10u);
   EXPECT_NEAR(est.SpeedCalibrationState().speedometer_scale, 1.02, 0.005);
+}
+
+TEST(OdometryEstimatorFusion, TakesTheRollingRadiusFromTheGnssDopplerSpeed) {
+  // Configured 3 % too large: the wheels (and the speedometer's scale relative to them) say 9.27
+  // m/s until the receiver's speed tells the radius.
+  CarDrive d;
+  OdometryEstimator::Options o = d.Options();
+  o.left.radius_m = o.right.radius_m = 1.03 * CarDrive::kRadius;
+  {
+    OdometryEstimator est(o);
+    d.Run(est, 0.0, 30.0);
+    EXPECT_NEAR(est.Speed(30'000'000'000).speed_mps, 9.27, 0.03);
+  }
+  d.gnss_velocity = true;
+  OdometryEstimator est(o);
+  d.Run(est, 0.0, 30.0);
+  const SpeedEstimate s = est.Speed(30'000'000'000);
+  ASSERT_TRUE(s.valid);
+  EXPECT_NEAR(s.speed_mps, 9.0, 0.02);
+  EXPECT_GT(est.gnss_speed_scale().updates(), 50u);
+  EXPECT_NEAR(est.Calibration(Wheel::kLeft).radius_m, CarDrive::kRadius, 0.002);
 }
 
 TEST(OdometryEstimatorFusion, FollowsTheSpeedometerWhileTheGyrosSaturate) {

@@ -196,6 +196,11 @@ void PoseGraph::AddHeading(double yaw_grid_rad, double std_rad) {
                              &compass_bias_);
 }
 
+void PoseGraph::AddCourse(double yaw_grid_rad, double std_rad) {
+  assert(!nodes_.empty() && std_rad > 0.0);
+  problem_->AddResidualBlock(CourseFactor::Create(yaw_grid_rad, std_rad), heading_loss_.get(), nodes_.back()->pose);
+}
+
 void PoseGraph::MarginaliseOldest() {
   assert(nodes_.size() >= 2);
   Node& m = *nodes_.front();

@@ -77,6 +77,8 @@ class PoseGraph {
   // Factors on the newest node.
   void AddGnss(const Eigen::Vector2d& p_local_m, const Eigen::Matrix2d& covariance);
   void AddHeading(double yaw_grid_rad, double std_rad);
+  // A GNSS course over ground on the newest node (no bias variable).
+  void AddCourse(double yaw_grid_rad, double std_rad);
 
   // Marginalises what left the window, then solves (with `iterations` instead of the option's, if > 0).
   Summary Solve(int iterations = 0);

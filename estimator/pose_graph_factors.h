@@ -124,6 +124,21 @@ struct HeadingFactor {
   double z_, inv_std_;
 };
 
+// The GNSS course over ground (Doppler velocity's direction) on a node's yaw: no bias, unlike the
+// compass: r = wrap(p[theta] - z_grid) / sigma.
+struct CourseFactor {
+  CourseFactor(double yaw_grid_rad, double std_rad) : z_(yaw_grid_rad), inv_std_(1.0 / std_rad) {}
+  template <typename T>
+  bool operator()(const T* p, T* residual) const {
+    residual[0] = T(inv_std_) * WrapAngleT(p[2] - T(z_));
+    return true;
+  }
+  static ceres::CostFunction* Create(double yaw_grid_rad, double std_rad) {
+    return new ceres::AutoDiffCostFunction<CourseFactor, 1, 3>(new CourseFactor(yaw_grid_rad, std_rad));
+  }
+  double z_, inv_std_;
+};
+
 // A Gaussian on a set of parameter blocks, linear in their deviation from the linearisation point
 // x0: r = J (x - x0) + e. Angles (flagged) are differenced wrapped. Analytic Jacobian: J.
 class LinearPrior : public ceres::CostFunction {

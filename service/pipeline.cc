@@ -54,6 +54,7 @@ Pipeline::Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc,
   route(rimodo_dbc, &rx_rimodo_, "WHEEL_ACCEL_R", Input::kAccelRight);
   route(rimodo_dbc, &rx_rimodo_, "GNSS_STATUS", Input::kGnss);
   route(rimodo_dbc, &rx_rimodo_, "GNSS_FIX", Input::kGnss);
+  route(rimodo_dbc, &rx_rimodo_, "GNSS_VEL", Input::kGnss);  // optional: a DBC without it still works
   route(rimodo_dbc, &rx_rimodo_, "INS_HEADING", Input::kHeading);
   route(vehicle_dbc, &rx_vehicle_, config.speedometer_message, Input::kSpeedometer);
   speed_.period_ns = static_cast<int64_t>(std::llround(1e9 / config.speed_rate_hz));
@@ -191,6 +192,17 @@ void Pipeline::OnFrame(const can::TimedFrame& tf) {
     auto lat = r.Get("LAT_DEG"), lon = r.Get("LON_DEG");
     if (lat && lon) {
       estimator_.Add(estimator::GnssFix{t, *lat, *lon, gnss_h_acc_m_.value_or(10.0), gnss_fix_type_.value_or(0)});
+      used = true;
+    }
+  } else if (name == "GNSS_VEL") {
+    if (auto v = r.Get("SPEED_MPS")) {
+      // Without a fix (the last GNSS_STATUS's) a receiver's velocity is not a measurement.
+      if (gnss_fix_type_.value_or(0) >= 2) {
+        // Course clockwise from north -> the velocity's ENU yaw.
+        const auto course = r.Get("COURSE_DEG");
+        estimator_.Add(estimator::GnssVelocity{t, *v, r.Get("S_ACC_MPS").value_or(0.5),
+                                               course ? estimator::WrapAngle(M_PI / 2.0 - *course * kDegToRad) : NAN});
+      }
       used = true;
     }
   }

@@ -120,9 +120,15 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     const estimator::LocalizerCounters l = pipeline.estimator().localizer().counters();
     const auto cal = pipeline.estimator().localizer().calibration();
     spdlog::info("localizer: {} fixes, {} used, {} gated ({} taken again), {} while aligning the heading, {} late, "
-                 "{} bad; {} nodes ({} without a fix), {} solves, {} solver failures; wheel scale {:.4f} +- {:.4f}",
+                 "{} bad, {} courses; {} nodes ({} without a fix), {} solves, {} solver failures; wheel scale {:.4f} +- {:.4f}",
                  l.fixes, l.fixes_used, l.fixes_gated, l.fixes_reacquired, l.fixes_aligning, l.fixes_late, l.fixes_bad,
+                 l.courses_used,
                  l.nodes, l.odometry_nodes, l.solves, l.solver_failures, cal.scale, cal.scale_std);
+  }
+  if (config->estimator.radius_scale_from_gnss_speed) {
+    const estimator::GnssSpeedScale& g = pipeline.estimator().gnss_speed_scale();
+    spdlog::info("gnss speed: {} used, {} left out (slow, accelerating, turning), {} rejected; radius scale {:.4f} +- {:.4f}",
+                 g.updates(), g.skipped(), g.rejected(), g.scale(), g.scale_std());
   }
   if (c.frames_in > 0 && c.other_interface == c.frames_in) {
     spdlog::error("no frame of {} came from the configured interfaces (can.interfaces)", in_log.string());

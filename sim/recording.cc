@@ -145,10 +145,11 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
   }
 
   // GNSS: truth plus a correlated error, multipath jumps and outages, as WGS84 about the scenario's
-  // origin; GNSS_STATUS right after each fix.
+  // origin; GNSS_STATUS right after each fix, then its Doppler velocity (GNSS_VEL).
   {
     const GnssModel& m = so.gnss;
     GnssErrorProcess error(m, options.seed);
+    GnssVelocityNoise velocity(m, options.seed);
     GeographicLib::LocalCartesian local(scenario.origin_lat_deg, scenario.origin_lon_deg, 0.0);
     const double period = 1.0 / m.rate_hz;
     for (uint32_t k = 0;; ++k) {
@@ -165,6 +166,12 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
                                                         {"NUM_SATS", static_cast<double>(m.num_sats)},
                                                         {"H_ACC_M", m.reported_h_acc_m}}));
       if (!s.ok()) return MakeError(s.message());
+      if (m.velocity) {
+        const auto [speed, course_deg] = velocity.Step(st.speed_mps, st.yaw_rad);
+        s = push(t + 0.001, codec.Encode("GNSS_VEL", {{"SPEED_MPS", speed}, {"COURSE_DEG", course_deg},
+                                                     {"S_ACC_MPS", m.reported_speed_acc_mps}}));
+        if (!s.ok()) return MakeError(s.message());
+      }
     }
     summary.gnss_multipath_events = error.multipath_events();
     summary.gnss_outages = error.outages();

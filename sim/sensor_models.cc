@@ -80,4 +80,16 @@ std::pair<double, double> GaussMarkov2d::Step(double dt_s) {
   return {e_, n_};
 }
 
+GnssVelocityNoise::GnssVelocityNoise(const GnssModel& model, uint64_t seed) : m_(model), rng_(StreamSeed(seed, 22)) {}
+
+std::pair<double, double> GnssVelocityNoise::Step(double speed_mps, double yaw_enu_rad) {
+  // Driving backwards the velocity points behind the car.
+  const double course_enu = speed_mps < 0.0 ? yaw_enu_rad + M_PI : yaw_enu_rad;
+  const double ve = std::abs(speed_mps) * std::cos(course_enu) + m_.speed_std_mps * unit_(rng_);
+  const double vn = std::abs(speed_mps) * std::sin(course_enu) + m_.speed_std_mps * unit_(rng_);
+  double course_deg = 90.0 - std::atan2(vn, ve) * 180.0 / M_PI;
+  course_deg = std::fmod(course_deg + 360.0, 360.0);
+  return {std::hypot(ve, vn), course_deg};
+}
+
 }  // namespace rimodo::sim

@@ -71,6 +71,10 @@ struct GnssModel {
   double outage_min_s = 5.0, outage_max_s = 20.0;
   double reported_h_acc_m = 3.0;
   int num_sats = 9;
+  // Velocity from carrier Doppler (GNSS_VEL): white noise per fix (u-blox M8/F9 class).
+  bool velocity = true;
+  double speed_std_mps = 0.05;
+  double reported_speed_acc_mps = 0.05;
 };
 
 struct CompassModel {
@@ -132,6 +136,20 @@ class GnssErrorProcess {
   GaussMarkov2d error_;
   double multipath_until_ = -1.0, mp_e_ = 0.0, mp_n_ = 0.0, outage_until_ = -1.0;
   uint64_t multipath_events_ = 0, outages_ = 0;
+};
+
+// The receiver's Doppler velocity, fix after fix: the true horizontal speed and course with white
+// noise (its own random stream). Returns (speed_mps >= 0, course_deg clockwise from north in
+// [0, 360)).
+class GnssVelocityNoise {
+ public:
+  GnssVelocityNoise(const GnssModel& model, uint64_t seed);
+  std::pair<double, double> Step(double speed_mps, double yaw_enu_rad);
+
+ private:
+  GnssModel m_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> unit_{0.0, 1.0};
 };
 
 }  // namespace rimodo::sim

@@ -209,11 +209,13 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
     }
   }
 
-  // A consumer receiver: each RTK fix plus the simulator's GNSS error, GNSS_STATUS after it.
+  // A consumer receiver: each RTK fix plus the simulator's GNSS error, GNSS_STATUS after it, then
+  // the Doppler velocity (GNSS_VEL) from the reference's speed and heading plus white noise.
   {
     const auto& first = gnss->rows.front();
     GeographicLib::LocalCartesian local(first[g["lat_deg"]], first[g["lon_deg"]], 0.0);
     GnssErrorProcess error(options.gnss, options.seed);
+    GnssVelocityNoise velocity(options.gnss, options.seed);
     double prev_t = first[g["t_s"]] - 1.0 / options.gnss.rate_hz;
     for (const auto& row : gnss->rows) {
       const double t = row[g["t_s"]];
@@ -230,6 +232,14 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
                                                         {"NUM_SATS", static_cast<double>(options.gnss.num_sats)},
                                                         {"H_ACC_M", options.gnss.reported_h_acc_m}}));
       if (!s.ok()) return MakeError(s.message());
+      if (options.gnss.velocity) {
+        // The Doppler velocity from the reference's speed and heading at the fix.
+        const auto [speed, course_deg] = velocity.Step(Interpolate(ref->rows, r["t_s"], r["speed_mps"], t),
+                                                       Interpolate(ref->rows, r["t_s"], r["yaw_rad"], t));
+        s = push(t + 0.001, codec.Encode("GNSS_VEL", {{"SPEED_MPS", speed}, {"COURSE_DEG", course_deg},
+                                                     {"S_ACC_MPS", options.gnss.reported_speed_acc_mps}}));
+        if (!s.ok()) return MakeError(s.message());
+      }
       ++summary.fixes;
     }
     summary.gnss_multipath_events = error.multipath_events();
