@@ -40,6 +40,9 @@ struct EvalOptions {
   // so the track is first turned and moved onto the truth by the chord of its first align_start_m
   // metres (the shape is scored, not the unobservable start heading).
   double align_start_m = 0.0;
+  // An input log whose GNSS_FIX fixes are scored against the truth too, in the pose's frame: the
+  // receiver alone, for comparison with the fused pose.
+  std::filesystem::path gnss_log;
 };
 // rimodo eval --truth truth.csv OUT.log: accuracy of what rimodo published against the truth.
 int RunEval(const EvalOptions& options);

@@ -251,17 +251,42 @@ int RunEval(const EvalOptions& options) {
       lag_s = 0.01 * k;
     }
   }
+  // --gnss: the receiver's fixes against the truth, in the pose's frame.
+  std::optional<std::pair<double, size_t>> gnss_rmse;  // RMSE, fixes
+  if (!options.gnss_log.empty()) {
+    if (!*origin) {
+      spdlog::error("eval --gnss: {} has no valid RIMODO_ORIGIN to express the fixes in", options.output_log.string());
+      return 2;
+    }
+    auto fixes = ReadGnssFixes(options.gnss_log, (*dbs)->rimodo, &malformed_log);
+    if (!fixes) {
+      spdlog::error("eval --gnss: {}", fixes.error());
+      return malformed_log ? 1 : 2;
+    }
+    double se = 0.0;
+    size_t n = 0;
+    for (const GnssFixRecord& f : *fixes) {
+      if (f.t_s < truth->front().t_s || f.t_s > truth->back().t_s) continue;
+      auto p = (*origin)->frame.ToLocal(f.lat_deg, f.lon_deg);
+      if (!p) continue;
+      const TruthRow tr = TruthAt(*truth, f.t_s);
+      se += std::pow(p->x() - tr.x_m, 2) + std::pow(p->y() - tr.y_m, 2);
+      ++n;
+    }
+    if (n > 0) gnss_rmse = std::pair{std::sqrt(se / static_cast<double>(n)), n};
+  }
   if (options.json) {
     std::printf("{\"speed_rmse_mps\": %.6f, \"speed_p95_mps\": %.6f, \"speed_lag_s\": %.3f, \"yaw_rmse_rad\": %.6f, "
                 "\"position_rmse_m\": %.4f, \"dr_final_error_pct\": %.4f, \"dr_max_error_pct\": %.4f, "
                 "\"distance_m\": %.3f, \"bias_error_radps\": %s, \"speed_frames\": %llu, \"speed_valid\": %llu, "
-                "\"pose_valid\": %llu, \"frame\": \"%s\"}\n",
+                "\"pose_valid\": %llu, \"gnss_rmse_m\": %s, \"frame\": \"%s\"}\n",
                 std::sqrt(speed_se / static_cast<double>(speed_valid)), p95, lag_s,
                 std::sqrt(yaw_se / static_cast<double>(pose_valid)), std::sqrt(pose_se / static_cast<double>(pose_valid)),
                 dist_truth > 0 ? 100.0 * final_err / dist_truth : 0.0, dist_truth > 0 ? 100.0 * max_pos_err / dist_truth : 0.0,
                 dist_truth, bias_n ? std::to_string(bias_err_sum / static_cast<double>(bias_n)).c_str() : "null",
                 static_cast<unsigned long long>(speed_frames), static_cast<unsigned long long>(speed_valid),
-                static_cast<unsigned long long>(pose_valid), frame_json.c_str());
+                static_cast<unsigned long long>(pose_valid),
+                gnss_rmse ? std::to_string(gnss_rmse->first).c_str() : "null", frame_json.c_str());
     return 0;
   }
   std::printf("rimodo eval: %s against %s\n", options.output_log.string().c_str(), options.truth_csv.string().c_str());
@@ -279,6 +304,10 @@ int RunEval(const EvalOptions& options) {
   std::printf("  speed p95 error      %8.4f m/s, lag %.2f s; yaw RMSE %.4f rad; max position error %.2f %% of distance\n",
               p95, lag_s, std::sqrt(yaw_se / static_cast<double>(pose_valid)),
               dist_truth > 0 ? 100.0 * max_pos_err / dist_truth : 0.0);
+  if (gnss_rmse) {
+    std::printf("  GNSS alone RMSE      %8.3f m over %zu fixes (the receiver's fixes, %s)\n", gnss_rmse->first,
+                gnss_rmse->second, options.gnss_log.string().c_str());
+  }
   if (bias_n) std::printf("  gyro bias error      %8.5f rad/s (mean over RIMODO_STATUS pages 1-2)\n", bias_err_sum / static_cast<double>(bias_n));
   if (bad_e2e > 0) std::printf("  frames with bad CRC  %llu (ignored)\n", static_cast<unsigned long long>(bad_e2e));
   return 0;

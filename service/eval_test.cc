@@ -103,8 +103,9 @@ class EvalOfAHandMadeLog : public ::testing::Test {
 
   // RunEval's exit code and what it printed.
   std::pair<int, std::string> Eval(const std::filesystem::path& truth, const std::filesystem::path& log, bool json,
-                                   double align_start_m = 0.0) {
+                                   double align_start_m = 0.0, const std::filesystem::path& gnss_log = {}) {
     EvalOptions o;
+    o.gnss_log = gnss_log;
     o.align_start_m = align_start_m;
     o.truth_csv = truth;
     o.output_log = log;
@@ -151,6 +152,35 @@ TEST_F(EvalOfAHandMadeLog, FailsWithExitCodeOneOnAMalformedLogLine) {
   bad.close();
   EXPECT_EQ(Eval(dir_ / "truth.csv", dir_ / "bad.log", true).first, 1);
   EXPECT_EQ(Eval(dir_ / "truth.csv", good, true).first, 0);
+}
+
+// An input log with GNSS_FIX at 5 Hz, each fix `north_m` north of the truth.
+std::filesystem::path WriteFixes(const std::filesystem::path& path, const GeographicLib::LocalCartesian& enu, double north_m) {
+  auto db = dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc").value();
+  can::MessageCodec codec(db);
+  auto writer = can::CandumpWriter::Create(path).value();
+  for (int k = 0; k * 0.2 <= Drive::kDuration + 1e-9; ++k) {
+    const double t = 0.2 * k;
+    double lat, lon, h;
+    enu.Reverse(Drive::X(t), Drive::Y(t) + north_m, 0.0, lat, lon, h);
+    writer.Write({kEpochNs + static_cast<int64_t>(k) * 200'000'000LL, "can0",
+                  codec.Encode("GNSS_FIX", {{"LAT_DEG", lat}, {"LON_DEG", lon}}).value()});
+  }
+  EXPECT_TRUE(writer.Close().ok());
+  return path;
+}
+
+TEST_F(EvalOfAHandMadeLog, ScoresTheReceiversFixesAloneInThePosesFrameWhenGivenTheInputLog) {
+  const estimator::LocalFrame frame = OriginFrame();
+  const std::filesystem::path out_log = WriteOutput("out.log", &frame, true);
+  const auto [rc, out] = Eval(dir_ / "truth.csv", out_log, true, 0.0, WriteFixes(dir_ / "in.log", enu_, 3.0));
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NEAR(JsonNumber(out, "gnss_rmse_m"), 3.0, 0.02) << out;
+  EXPECT_LT(JsonNumber(out, "position_rmse_m"), 0.002) << out;
+  const auto [rc2, text] = Eval(dir_ / "truth.csv", out_log, false, 0.0, dir_ / "in.log");
+  EXPECT_THAT(text, HasSubstr("GNSS alone RMSE         2.99"));
+  // Without the origin's frame the fixes cannot be put next to the pose.
+  EXPECT_EQ(Eval(dir_ / "truth.csv", WriteOutput("start.log", nullptr, false), true, 0.0, dir_ / "in.log").first, 2);
 }
 
 TEST_F(EvalOfAHandMadeLog, PrintsTheFrameItScoredIn) {

@@ -67,6 +67,9 @@ int main(int argc, char** argv) {
                    "For a pose in its start frame (no RIMODO_ORIGIN: dead reckoning without a compass), first turn "
                    "and move it onto the truth by the chord of its first this many metres")
       ->check(CLI::PositiveNumber);
+  std::string eval_gnss;
+  eval->add_option("--gnss", eval_gnss, "An input log whose GNSS_FIX fixes are scored too (the receiver alone)")
+      ->check(CLI::ExistingFile);
   eval->add_option("log", eval_log, "candump -L log with rimodo's output")->required()->check(CLI::ExistingFile);
 
   rimodo::service::PlotOptions plot_options;
@@ -117,6 +120,7 @@ int main(int argc, char** argv) {
     eval_options.config = eval_config;
     eval_options.output_log = eval_log;
     eval_options.input_log = eval_input;
+    eval_options.gnss_log = eval_gnss;
     return rimodo::service::RunEval(eval_options);
   }
   if (*plot) {

@@ -144,31 +144,6 @@ Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool
   return track;
 }
 
-struct Fix {
-  double t_s, lat_deg, lon_deg;
-};
-
-Expected<std::vector<Fix>> ReadGnss(const std::filesystem::path& log, const dbc::Database& db, bool* malformed_log) {
-  const dbc::Message* fix_msg = db.FindMessage("GNSS_FIX");
-  auto reader = can::CandumpReader::Open(log);
-  if (!reader) return MakeError(reader.error());
-  can::MessageCodec codec(db);
-  std::vector<Fix> fixes;
-  while (auto f = reader->Next()) {
-    if (f->frame.id != fix_msg->id || f->frame.extended != fix_msg->is_extended) continue;
-    auto d = codec.Decode(f->frame);
-    if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
-    const auto lat = d->result.Get("LAT_DEG"), lon = d->result.Get("LON_DEG");
-    if (lat && lon) fixes.push_back({static_cast<double>(f->t_ns) * 1e-9, *lat, *lon});
-  }
-  if (reader->failed()) {
-    *malformed_log = true;
-    return MakeError(reader->status().message());
-  }
-  if (fixes.empty()) return MakeError(log.string() + ": no GNSS_FIX frame");
-  return fixes;
-}
-
 // A tick step of 1, 2 or 5 times a power of ten giving about `target` intervals over `range`.
 double NiceStep(double range, int target) {
   const double raw = range / target;
@@ -375,9 +350,9 @@ Status WritePlot(const PlotOptions& options, bool* malformed_log) {
     if (!t) return MakeError(t.error());
     tracks.push_back(std::move(t).value());
   }
-  std::vector<Fix> fixes;
+  std::vector<GnssFixRecord> fixes;
   if (!options.gnss_log.empty()) {
-    auto f = ReadGnss(options.gnss_log, db, malformed_log);
+    auto f = ReadGnssFixes(options.gnss_log, db, malformed_log);
     if (!f) return MakeError(f.error());
     fixes = std::move(f).value();
   }
@@ -439,7 +414,7 @@ Status WritePlot(const PlotOptions& options, bool* malformed_log) {
     Line dots;
     uint64_t outside = 0;
     if (frame) {
-      for (const Fix& f : fixes) {
+      for (const GnssFixRecord& f : fixes) {
         auto p = frame->ToLocal(f.lat_deg, f.lon_deg);
         if (p) dots.push_back({p->x(), p->y()});
         else ++outside;
@@ -456,7 +431,7 @@ Status WritePlot(const PlotOptions& options, bool* malformed_log) {
         s.legend += " (about the first fix)";
       }
       const GeographicLib::LocalCartesian enu(lat0, lon0, 0.0);
-      for (const Fix& f : fixes) {
+      for (const GnssFixRecord& f : fixes) {
         double x, y, z;
         enu.Forward(f.lat_deg, f.lon_deg, 0.0, x, y, z);
         if (std::isfinite(x) && std::isfinite(y)) dots.push_back({x + dx, y + dy});

@@ -177,4 +177,27 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
   return out;
 }
 
+Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const dbc::Database& db,
+                                                   bool* malformed_log) {
+  const dbc::Message* fix_msg = db.FindMessage("GNSS_FIX");
+  if (fix_msg == nullptr) return MakeError("the DBC has no GNSS_FIX");
+  auto reader = can::CandumpReader::Open(log);
+  if (!reader) return MakeError(reader.error());
+  can::MessageCodec codec(db);
+  std::vector<GnssFixRecord> fixes;
+  while (auto f = reader->Next()) {
+    if (f->frame.id != fix_msg->id || f->frame.extended != fix_msg->is_extended) continue;
+    auto d = codec.Decode(f->frame);
+    if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
+    const auto lat = d->result.Get("LAT_DEG"), lon = d->result.Get("LON_DEG");
+    if (lat && lon) fixes.push_back({static_cast<double>(f->t_ns) * 1e-9, *lat, *lon});
+  }
+  if (reader->failed()) {
+    if (malformed_log != nullptr) *malformed_log = true;
+    return MakeError(reader->status().message());
+  }
+  if (fixes.empty()) return MakeError(log.string() + ": no GNSS_FIX frame");
+  return fixes;
+}
+
 }  // namespace rimodo::service

@@ -54,4 +54,13 @@ struct OutputOrigin {
 Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
                                                        bool* malformed_log = nullptr);
 
+// The GNSS_FIX positions of a candump -L log (an input log), in order; frames with a bad CRC are
+// left out. Fails if the log cannot be read, has a malformed line (*malformed_log set, if given)
+// or holds no fix.
+struct GnssFixRecord {
+  double t_s, lat_deg, lon_deg;
+};
+Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
+                                                   bool* malformed_log = nullptr);
+
 }  // namespace rimodo::service

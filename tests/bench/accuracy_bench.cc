@@ -75,6 +75,7 @@ Metrics Run(const std::filesystem::path& dir, const std::vector<Truth>& truth, c
     // the online calibration of the fusion issue has to find).
     c.estimator.left.radius_m = rec.true_radius_left_m / rec.gyro_scale_left;
     c.estimator.right.radius_m = rec.true_radius_right_m / rec.gyro_scale_right;
+    c.estimator.radius_rel_std = 0.001;  // and known to be: the GNSS Doppler's scale starts from that prior
   }
   // The car's geometry as its config would give it: nominal radius and track from the scenario.
   c.estimator.track_m = scenario.track_m;

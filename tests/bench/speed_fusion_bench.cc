@@ -86,6 +86,7 @@ std::vector<Sample> Run(const std::filesystem::path& dir, const std::vector<serv
   c.estimator.left.radius_m = c.estimator.right.radius_m = sc.wheel_radius_m;
   c.estimator.wheel_accel_std_radps2 = 6.0;
   c.estimator.radius_scale_from_gnss = mode == RadiusMode::kGnss;
+  c.estimator.radius_scale_from_gnss_speed = mode == RadiusMode::kGnss;  // Doppler speed too
   service::Pipeline p(c, rdb, vdb);
   // Per wheel, true speed = configured speed * c_w, c_w = true radius / (gyro scale * configured radius).
   const double cl = rec.true_radius_left_m / (rec.gyro_scale_left * sc.wheel_radius_m);

@@ -9,7 +9,8 @@
 #               gyros' x/y yaw rate: final and maximum position error, % of the distance, after
 #               turning the start onto the truth by the first 20 m (no compass: the start heading
 #               is unobservable); and, for reference only, with the offline radius
-#   pose        with the degraded GNSS (the RTK fix + the simulator's consumer-receiver error): RMSE
+#   pose        with the degraded GNSS (the RTK fix + the simulator's consumer-receiver error): RMSE;
+#               and that receiver's fixes alone against the reference
 set -uo pipefail
 build=$1
 root=$(cd "$(dirname "$0")/../.." && pwd)
@@ -18,22 +19,24 @@ rimodo=$build/bin/rimodo
 work=$build/bench-wid
 if [ ! -f "$wid/trial02/wheels.csv" ]; then echo "no WID data at $wid"; exit 1; fi
 mkdir -p "$work"
-printf '\n| trial | speed RMSE m/s | speed p95 m/s | radius L / R m (vs 0.2925) | DR wheels final / max %% | DR x/y gyro final / max %% | DR wheels, offline radius final / max %% | pose RMSE m |\n'
-printf '|---|---|---|---|---|---|---|---|\n'
+printf '\n| trial | speed RMSE m/s | speed p95 m/s | radius L / R m (vs 0.2925) | DR wheels final / max %% | DR x/y gyro final / max %% | DR wheels, offline radius final / max %% | pose RMSE m | GNSS alone RMSE m |\n'
+printf '|---|---|---|---|---|---|---|---|---|\n'
 for trial in trial02 trial04; do
   d=$work/$trial
   "$rimodo" sim --from-wid "$wid/$trial" --seed 1 -o "$d" 2>/dev/null || { echo "$trial: sim --from-wid failed"; continue; }
   base=$(sed '/^\[heading\]/,/^$/d' "$d/rimodo.toml")
   "$rimodo" replay --config "$d/rimodo.toml" "$d/input.log" -o "$d/fused.log" 2>/dev/null
-  ev=$("$rimodo" eval --truth "$d/truth.csv" "$d/fused.log" 2>&1)
+  ev=$("$rimodo" eval --truth "$d/truth.csv" --gnss "$d/input.log" "$d/fused.log" 2>&1)
   speed=$(grep 'speed RMSE' <<<"$ev" | awk '{print $3}')
   p95=$(grep 'speed p95' <<<"$ev" | awk '{print $4}')
   pose=$(grep 'position RMSE' <<<"$ev" | awk '{print $3}')
+  gnss=$(grep 'GNSS alone RMSE' <<<"$ev" | awk '{print $4}')
   radii=$("$rimodo" decode --dbc "$root/dbc/rimodo.dbc" "$d/fused.log" 2>/dev/null |
           awk '/WHEEL_RADIUS_L_M/ { sub(/.*WHEEL_RADIUS_L_M: /, ""); l = $1 } /WHEEL_RADIUS_R_M/ { sub(/.*WHEEL_RADIUS_R_M: /, ""); r = $1 }
                END { printf "%.4f / %.4f (%+.1f / %+.1f %%)", l, r, 100 * (l / 0.2925 - 1), 100 * (r / 0.2925 - 1) }')
   dr() {  # heading radius -> "final / max"
-    printf '%s\n[heading]\nsource = "%s"\n' "$(sed "s/^radius_m = .*/radius_m = $2/; s/^use_compass = false/use_compass = false\nenabled = false/" <<<"$base")" "$1" > "$d/dr.toml"
+    # Without GNSS: no graph, and no radius from the Doppler speed either.
+    printf '%s\n[heading]\nsource = "%s"\n[gnss_speed]\nenabled = false\n' "$(sed "s/^radius_m = .*/radius_m = $2/; s/^use_compass = false/use_compass = false\nenabled = false/" <<<"$base")" "$1" > "$d/dr.toml"
     "$rimodo" replay --config "$d/dr.toml" "$d/input.log" -o "$d/dr_$1_$2.log" 2>/dev/null
     local e
     e=$("$rimodo" eval --align-start-m 20 --truth "$d/truth.csv" "$d/dr_$1_$2.log" 2>&1)
@@ -42,7 +45,7 @@ for trial in trial02 trial04; do
   dr_w=$(dr wheels 0.3)
   dr_g=$(dr wheel_gyro 0.3)
   dr_ref=$(dr wheels 0.2925)
-  printf '| %s | %s | %s | %s | %s | %s | %s | %s |\n' "$trial" "$speed" "$p95" "$radii" "$dr_w" "$dr_g" "$dr_ref" "$pose"
+  printf '| %s | %s | %s | %s | %s | %s | %s | %s | %s |\n' "$trial" "$speed" "$p95" "$radii" "$dr_w" "$dr_g" "$dr_ref" "$pose" "$gnss"
   if [ "${DOCS:-0}" = 1 ]; then
     "$rimodo" plot --truth "$d/truth.csv" --gnss "$d/input.log" --track "fused=$d/fused.log" --track "DR (wheels)=$d/dr_wheels_0.3.log" \
       --title "WID $trial: RTK reference, degraded GNSS, rimodo" -o "$root/docs/wid-$trial.svg" 2>/dev/null && echo "(plot: docs/wid-$trial.svg)"
