@@ -82,7 +82,7 @@ TEST(MessageSet, MergesTheVehicleFileIntoRimodos) {
   Database db = LoadStrict(kRimodoDbc);
   const Status merged = db.Merge(LoadStrict(kVehicleDbc));
   ASSERT_TRUE(merged.ok()) << merged.message();
-  EXPECT_EQ(db.messages().size(), 15u);
+  EXPECT_EQ(db.messages().size(), 19u);
   ASSERT_NE(db.FindMessage(512, false), nullptr);
   EXPECT_EQ(db.FindMessage(512, false)->name, "VEHICLE_SPEED");
   EXPECT_NE(db.FindMessage("WHEEL_GYRO_L"), nullptr);
@@ -147,6 +147,19 @@ TEST(MessageSet, RoundTripsTheVehicleSpeed) {
   const Database db = LoadStrict(kVehicleDbc);
   const Bytes payload = RoundTrip(*db.FindMessage("VEHICLE_SPEED"), {{"SPEED_KPH", 42}}, 4);
   EXPECT_EQ(payload[2], 42);
+}
+
+TEST(MessageSet, RoundTripsTheDriveByWireMessagesAtTheirLimits) {
+  const Database db = LoadStrict(kVehicleDbc);
+  RoundTrip(*db.FindMessage("DBW_STATE"), {{"ENGAGED", 1}, {"BRAKE_PEDAL", 1}, {"ACCEL_PEDAL", 0}, {"STEER_OVERRIDE", 1},
+                                           {"FAULT", 1}, {"FAULT_CODE", 127}, {"STEER_ANGLE_DEG", -327.68}}, 5);
+  RoundTrip(*db.FindMessage("DBW_LONG_CMD"), {{"ENABLE", 1}, {"STATE", 3}, {"ACCEL_CMD_MPS2", -3.5},
+                                              {"THROTTLE_PCT", 100}, {"BRAKE_PCT", 37.5}}, 6);
+  RoundTrip(*db.FindMessage("DBW_STEER_CMD"), {{"ENABLE", 1}, {"STEER_ANGLE_CMD_DEG", 30.25}, {"CURVATURE_CMD_1PM", -0.2}}, 7);
+  RoundTrip(*db.FindMessage("CRUISE_SETPOINT"), {{"ENGAGE", 1}, {"CANCEL", 0}, {"SET_SPEED_MPS", 2.0}}, 8);
+  for (const char* name : {"DBW_STATE", "DBW_LONG_CMD", "DBW_STEER_CMD"}) {
+    EXPECT_EQ(*db.FindMessage(name)->cycle_time_ms, 20.0) << name;  // 50 Hz
+  }
 }
 
 std::vector<std::filesystem::path> DbcFilesIn(const std::filesystem::path& dir) {
