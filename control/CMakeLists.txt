@@ -1,4 +1,4 @@
 # rimodo_control: cruise and trajectory controllers and their safety gates. Pure, like estimator/.
-add_library(rimodo_control safety_gate.cc longitudinal_model.cc speed_planner.cc)
+add_library(rimodo_control safety_gate.cc longitudinal_model.cc speed_planner.cc cruise_controller.cc)
 target_link_libraries(rimodo_control PUBLIC rimodo_common)
-rimodo_add_unit_test(control_test SOURCES safety_gate_test.cc longitudinal_model_test.cc speed_planner_test.cc LIBS rimodo_control)
+rimodo_add_unit_test(control_test SOURCES safety_gate_test.cc longitudinal_model_test.cc speed_planner_test.cc cruise_controller_test.cc LIBS rimodo_control)
