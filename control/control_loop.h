@@ -1,0 +1,102 @@
+// The controllers behind their safety gate, one step at a time: what `rimodo control` (and the
+// closed-loop simulation) runs at 50 Hz. Inputs are what the CAN side decoded, with their times;
+// outputs are the longitudinal and steering commands and, when control ends, why.
+//   engage:     CRUISE_SETPOINT.ENGAGE's rising edge (or auto_engage once the inputs are good);
+//   hand back:  the gate's driver / DBW-fault causes and CANCEL: commands disabled at once;
+//   ramp down:  stale / invalid / corrupt rimodo input, a stale DBW state, a not-a-number set speed:
+//               decelerate at ramp_decel_mps2 from the last good speed (open loop: the speed is
+//               not to be trusted), hold the brake once stopped, then disengage.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <optional>
+
+#include "common/expected.h"
+#include "control/cruise_controller.h"
+#include "control/path.h"
+#include "control/pure_pursuit.h"
+#include "control/safety_gate.h"
+
+namespace rimodo::control {
+
+struct PoseInput {
+  TimeNs t_ns = 0;
+  Eigen::Vector3d pose = Eigen::Vector3d::Zero();  // x_m, y_m, yaw_rad in rimodo's local frame
+  bool valid = false;
+};
+
+struct SetpointInput {
+  TimeNs t_ns = 0;
+  double set_speed_mps = 0.0;
+  bool engage = false, cancel = false;
+  bool present = false;  // a CRUISE_SETPOINT has been received
+};
+
+struct ControlInputs {
+  TimeNs now_ns = 0;
+  SpeedInput speed;
+  double accel_mps2 = 0.0;
+  PoseInput pose;
+  DbwState dbw;
+  SetpointInput setpoint;
+};
+
+struct SteerCommand {
+  bool enable = false;
+  double steer_rad = 0.0;
+  double curvature_1pm = 0.0;
+};
+
+struct ControlOutputs {
+  LongCommand longitudinal;
+  SteerCommand steer;
+  bool engaged = false;
+  bool ramping = false;
+  Disengagement disengaged = Disengagement::kNone;  // this step's, if control ended now
+  double cross_track_m = 0.0;
+};
+
+class ControlLoop {
+ public:
+  struct Options {
+    CruiseController::Options cruise;
+    SafetyGate::Options gate;
+    PurePursuit::Options trajectory;
+    double set_speed_mps = 0.0;     // without CRUISE_SETPOINT
+    bool auto_engage = false;       // engage once the inputs are good (simulation, benches)
+    bool steering = true;           // follow the path (if one is given)
+    double ramp_hold_s = 1.0;       // brake held this long at the ramp's end before disengaging
+    // The open-loop ramp keeps decelerating this long past its own zero (the stale input's age and
+    // the actuator's delay), so the hold brake never meets a moving car.
+    double ramp_margin_s = 0.5;
+    Status Check() const;
+  };
+  ControlLoop(const Options& options, std::optional<Path> path);
+
+  ControlOutputs Step(const ControlInputs& in, double dt_s);
+  bool engaged() const { return engaged_; }
+  uint64_t engagements() const { return engagements_; }
+  uint64_t disengagements(Disengagement d) const { return disengagements_[static_cast<size_t>(d)]; }
+  uint64_t rejected_setpoints() const { return rejected_setpoints_; }
+
+ private:
+  void End(Disengagement why, ControlOutputs* out);
+  Options options_;
+  SafetyGate gate_;
+  CruiseController cruise_;
+  std::optional<PurePursuit> pursuit_;
+  bool engaged_ = false, engage_was_ = false;
+  double set_speed_mps_;
+  // Ramp-down state.
+  bool ramping_ = false;
+  Disengagement ramp_reason_ = Disengagement::kNone;
+  double ramp_speed_mps_ = 0.0, ramp_stopped_s_ = 0.0;
+  double last_good_speed_mps_ = 0.0;
+  double steer_rad_ = 0.0;
+  bool path_done_ = false;  // at the path's end: stop there, whatever the set point says
+  uint64_t engagements_ = 0, rejected_setpoints_ = 0;
+  std::array<uint64_t, 11> disengagements_{};
+};
+
+}  // namespace rimodo::control
