@@ -22,6 +22,11 @@ ControlLoop::ControlLoop(const Options& options, std::optional<Path> path)
   if (path) pursuit_.emplace(options.trajectory, std::move(*path));
 }
 
+void ControlLoop::SetPath(Path path) {
+  pursuit_.emplace(options_.trajectory, std::move(path));
+  path_done_ = false;
+}
+
 void ControlLoop::End(Disengagement why, ControlOutputs* out) {
   if (engaged_) {
     ++disengagements_[static_cast<size_t>(why)];

@@ -75,6 +75,8 @@ class ControlLoop {
   ControlLoop(const Options& options, std::optional<Path> path);
 
   ControlOutputs Step(const ControlInputs& in, double dt_s);
+  // A path to follow from now on (its frame: rimodo's, known once RIMODO_ORIGIN is).
+  void SetPath(Path path);
   bool engaged() const { return engaged_; }
   uint64_t engagements() const { return engagements_; }
   uint64_t disengagements(Disengagement d) const { return disengagements_[static_cast<size_t>(d)]; }

@@ -8,6 +8,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
 
 add_library(rimodo_service STATIC
   config.cc pipeline.cc databases.cc replay.cc run.cc eval.cc sim_command.cc dbc_commands.cc truth.cc plot.cc
+  control_node.cc closed_loop.cc
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_dbc.cc)
 target_link_libraries(rimodo_service PUBLIC rimodo_can rimodo_dbc rimodo_estimator rimodo_control rimodo_sim
   tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt)
@@ -17,4 +18,5 @@ add_executable(rimodo main.cc)
 target_link_libraries(rimodo PRIVATE rimodo_service CLI11::CLI11)
 
 rimodo_add_unit_test(service_test SOURCES config_test.cc pipeline_test.cc dbc_commands_test.cc truth_test.cc eval_test.cc plot_test.cc
+  closed_loop_test.cc
   LIBS rimodo_service)

@@ -27,6 +27,20 @@ int RunSim(const std::string& scenario, const std::filesystem::path& out_dir, ui
 int RunSimFromWid(const std::filesystem::path& trial_dir, const std::filesystem::path& out_dir, uint64_t seed,
                   const std::string& iface);
 
+// `rimodo sim --closed-loop`: plant, sensors, rimodo and the controllers in one process on
+// simulated time (closed_loop.h); prints the figures, writes DIR/bus.log.
+struct ClosedLoopCliOptions {
+  std::filesystem::path config;    // rimodo's config; empty: the simulated e2o's
+  std::filesystem::path out_dir;
+  uint64_t seed = 1;
+  double set_speed_mps = 2.0, duration_s = 60.0;
+  std::string speed_source = "rimodo";  // or "speedometer"
+  bool track_loop = false;
+  std::vector<std::string> inject;  // CAUSE@SECONDS: brake, stale, crc, nan
+  bool json = false;
+};
+int RunSimClosedLoop(const ClosedLoopCliOptions& options);
+
 struct EvalOptions {
   std::filesystem::path config;  // for the DBC; empty = built-in
   std::filesystem::path truth_csv;

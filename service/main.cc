@@ -53,6 +53,21 @@ int main(int argc, char** argv) {
   sim->add_option("-o,--output", out_dir, "Output directory")->required();
   sim->add_option("--seed", seed, "Random seed (same seed, same bytes)")->capture_default_str();
   sim->add_option("--iface", iface, "Interface name written in the log")->capture_default_str();
+  bool closed_loop = false;
+  rimodo::service::ClosedLoopCliOptions cl;
+  sim->add_flag("--closed-loop", closed_loop,
+                "The car obeys rimodo control's commands: plant, sensors, rimodo and the controllers in one process "
+                "on simulated time; prints the control figures, writes DIR/bus.log");
+  sim->add_option("--config", cl.config, "rimodo's config for --closed-loop (default: the simulated e2o's)")
+      ->check(CLI::ExistingFile);
+  sim->add_option("--set-speed", cl.set_speed_mps, "--closed-loop: cruise set speed, m/s")->capture_default_str();
+  sim->add_option("--duration", cl.duration_s, "--closed-loop: seconds of driving after the standstill")
+      ->capture_default_str();
+  sim->add_option("--speed-source", cl.speed_source, "--closed-loop: what the cruise control reads: rimodo or speedometer")
+      ->check(CLI::IsMember({"rimodo", "speedometer"}))->capture_default_str();
+  sim->add_flag("--track-loop", cl.track_loop, "--closed-loop: follow the husky-style loop with RIMODO_POSE");
+  sim->add_option("--inject", cl.inject, "--closed-loop: a fault CAUSE@SECONDS after engaging: brake, stale, crc, nan");
+  sim->add_flag("--json", cl.json, "--closed-loop: print one JSON object");
 
   rimodo::service::EvalOptions eval_options;
   std::string truth, eval_config, eval_log;
@@ -113,6 +128,11 @@ int main(int argc, char** argv) {
 
   if (*run) return rimodo::service::RunDaemon(config);
   if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines);
+  if (*sim && closed_loop) {
+    cl.out_dir = out_dir;
+    cl.seed = seed;
+    return rimodo::service::RunSimClosedLoop(cl);
+  }
   if (*sim && !from_wid.empty()) return rimodo::service::RunSimFromWid(from_wid, out_dir, seed, iface);
   if (*sim) return rimodo::service::RunSim(scenario, out_dir, seed, iface, gyro_rate_hz, accel_every);
   if (*eval) {

@@ -1,8 +1,13 @@
 #include <spdlog/spdlog.h>
 
+#include <cstdio>
+#include <cstdlib>
+
 #include "dbc/database.h"
 #include "service/builtin_dbc.h"
+#include "service/closed_loop.h"
 #include "service/commands.h"
+#include "service/config.h"
 #include "sim/recording.h"
 #include "sim/scenario.h"
 #include "sim/wid_import.h"
@@ -60,6 +65,102 @@ int RunSimFromWid(const std::filesystem::path& trial_dir, const std::filesystem:
                trial_dir.string(), seed, summary->duration_s, summary->distance_m, summary->frames, summary->samples,
                summary->samples_left_out, summary->speedometer_scale, summary->speedometer_delay_s * 1e3,
                summary->fixes, summary->gnss_multipath_events, summary->gnss_outages, out_dir.string());
+  return 0;
+}
+
+}  // namespace rimodo::service
+
+namespace rimodo::service {
+
+int RunSimClosedLoop(const ClosedLoopCliOptions& cli) {
+  ServiceConfig config;
+  if (!cli.config.empty()) {
+    auto c = LoadConfig(cli.config);
+    if (!c) {
+      spdlog::error("{}", c.error());
+      return 2;
+    }
+    config = *c;
+  } else {
+    // The simulated e2o (sim/scenario.cc), as tests/bench/e2o.toml configures it.
+    const sim::Scenario car = *sim::FindScenario("e2o-urban");
+    config.estimator.track_m = car.track_m;
+    config.estimator.left.radius_m = config.estimator.right.radius_m = car.wheel_radius_m;
+    config.estimator.wheel_accel_std_radps2 = 6.0;
+  }
+  ClosedLoopOptions o;
+  o.seed = cli.seed;
+  o.set_speed_mps = cli.set_speed_mps;
+  o.duration_s = cli.duration_s;
+  o.track_loop = cli.track_loop;
+  o.speed_source = cli.speed_source == "speedometer" ? ControlNodeOptions::SpeedSource::kSpeedometer
+                                                     : ControlNodeOptions::SpeedSource::kRimodo;
+  for (const std::string& f : cli.inject) {
+    const size_t at = f.find('@');
+    char* end = nullptr;
+    const double t = at == std::string::npos ? -1.0 : std::strtod(f.c_str() + at + 1, &end);
+    const std::string cause = f.substr(0, at);
+    double* slot = cause == "brake" ? &o.brake_at_s : cause == "stale" ? &o.stale_speed_at_s
+                 : cause == "crc" ? &o.bad_crc_at_s : cause == "nan" ? &o.nan_setpoint_at_s : nullptr;
+    if (slot == nullptr || at == std::string::npos || end == f.c_str() + at + 1 || *end != '\0' || !(t >= 0.0)) {
+      spdlog::error("--inject {}: expected CAUSE@SECONDS with CAUSE brake, stale, crc or nan", f);
+      return 2;
+    }
+    *slot = t;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(cli.out_dir, ec);
+  if (ec) {
+    spdlog::error("cannot create {}: {}", cli.out_dir.string(), ec.message());
+    return 2;
+  }
+  o.bus_log = cli.out_dir / "bus.log";
+  ControlNodeOptions control;
+  auto r = RunClosedLoop(o, config, control);
+  if (!r) {
+    spdlog::error("{}", r.error());
+    return 1;
+  }
+  std::string events;
+  for (const ClosedLoopEvent& e : r->disengagements) {
+    events += (events.empty() ? "" : ", ") + std::string(control::ToString(e.reason)) + " at " + fmt::format("{:.2f} s", e.t_s);
+  }
+  if (cli.json) {
+    std::printf("{\"speed_rms_error_mps\": %.5f, \"speed_peak_error_mps\": %.5f, \"oscillation_amplitude_mps\": %.5f, "
+                "\"oscillation_period_s\": %.3f, \"pedal_activity_pct_per_s\": %.3f, \"pedal_switches\": %llu, "
+                "\"cross_track_rms_m\": %.4f, \"cross_track_max_m\": %.4f, \"pose_cross_track_rms_m\": %.4f, "
+                "\"pose_cross_track_max_m\": %.4f, \"distance_m\": %.2f, "
+                "\"disengagements\": %zu, \"first_disengagement\": \"%s\", \"first_disengagement_s\": %.3f, "
+                "\"stopped_after_s\": %.3f, \"engaged_at_end\": %s, \"final_speed_mps\": %.4f}\n",
+                r->speed_rms_error_mps, r->speed_peak_error_mps, r->oscillation_amplitude_mps, r->oscillation_period_s,
+                r->pedal_activity_pct_per_s, static_cast<unsigned long long>(r->pedal_switches), r->cross_track_rms_m,
+                r->cross_track_max_m, r->pose_cross_track_rms_m, r->pose_cross_track_max_m, r->distance_m,
+                r->disengagements.size(),
+                r->disengagements.empty() ? "none" : control::ToString(r->disengagements.front().reason),
+                r->disengagements.empty() ? -1.0 : r->disengagements.front().t_s, r->stopped_after_s,
+                r->engaged_at_end ? "true" : "false", r->final_speed_mps);
+    return 0;
+  }
+  std::printf("rimodo sim --closed-loop (seed %llu, %s speed, set %.2f m/s, %.0f s%s): %llu frames -> %s\n",
+              static_cast<unsigned long long>(cli.seed), cli.speed_source.c_str(), cli.set_speed_mps, cli.duration_s,
+              cli.track_loop ? ", husky-style loop" : "", static_cast<unsigned long long>(r->frames), o.bus_log.string().c_str());
+  std::printf("  speed error          RMS %.4f m/s, peak %.4f m/s (from 15 s after engaging)\n", r->speed_rms_error_mps,
+              r->speed_peak_error_mps);
+  if (r->oscillation_period_s > 0.0) {
+    std::printf("  oscillation          amplitude %.4f m/s, period %.2f s\n", r->oscillation_amplitude_mps, r->oscillation_period_s);
+  } else {
+    std::printf("  oscillation          amplitude %.4f m/s, no limit cycle\n", r->oscillation_amplitude_mps);
+  }
+  std::printf("  pedals               %.1f %%/s of travel, %llu throttle/brake switches\n", r->pedal_activity_pct_per_s,
+              static_cast<unsigned long long>(r->pedal_switches));
+  if (cli.track_loop) {
+    std::printf("  cross-track          RMS %.3f m, max %.3f m (true position); RMS %.3f m, max %.3f m (rimodo's pose)\n",
+                r->cross_track_rms_m, r->cross_track_max_m, r->pose_cross_track_rms_m, r->pose_cross_track_max_m);
+  }
+  std::printf("  distance             %.1f m; %s at the end (%.2f m/s)\n", r->distance_m,
+              r->engaged_at_end ? "engaged" : "not engaged", r->final_speed_mps);
+  std::printf("  disengagements       %s\n", events.empty() ? "none" : events.c_str());
+  if (r->stopped_after_s >= 0.0) std::printf("  stopped              %.2f s after the fault\n", r->stopped_after_s);
   return 0;
 }
 

@@ -1,0 +1,62 @@
+// The CAN side of the controllers (control/control_loop.h): decodes what they read (RIMODO_SPEED,
+// RIMODO_POSE, DBW_STATE, CRUISE_SETPOINT, and the car's speedometer for the comparison run),
+// runs the loop when asked, and encodes DBW_LONG_CMD and DBW_STEER_CMD with COUNTER and CRC.
+// No I/O: `rimodo control` owns the sockets, the closed-loop simulation feeds it frames directly.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "can/frame.h"
+#include "can/message_codec.h"
+#include "control/control_loop.h"
+#include "dbc/database.h"
+
+namespace rimodo::service {
+
+struct ControlNodeOptions {
+  control::ControlLoop::Options loop;
+  // Which speed the cruise controller is fed: rimodo's (RIMODO_SPEED with its acceleration) or,
+  // for comparison, the car's 1 km/h speedometer (the middle of its interval, the acceleration a
+  // low-passed difference of it, as a controller without rimodo would have to do).
+  enum class SpeedSource { kRimodo, kSpeedometer } speed_source = SpeedSource::kRimodo;
+  std::string speedometer_message = "VEHICLE_SPEED";
+  std::string speedometer_signal = "SPEED_KPH";
+  double speedometer_accel_tau_s = 0.3;
+  double rate_hz = 50.0;
+};
+
+struct ControlNodeCounters {
+  uint64_t frames_in = 0, frames_used = 0, bad_e2e = 0, commands_out = 0, encode_errors = 0;
+};
+
+class ControlNode {
+ public:
+  // The databases must outlive the node.
+  ControlNode(const ControlNodeOptions& options, const dbc::Database& rimodo_dbc, const dbc::Database& vehicle_dbc,
+              std::optional<control::Path> path);
+  void OnFrame(const can::TimedFrame& frame);
+  // One control step at now_ns (the caller keeps the 50 Hz): appends DBW_LONG_CMD and DBW_STEER_CMD.
+  const control::ControlOutputs& Step(can::TimeNs now_ns, std::vector<can::TimedFrame>* out);
+  const control::ControlLoop& loop() const { return loop_; }
+  void SetPath(control::Path path) { loop_.SetPath(std::move(path)); }
+  const ControlNodeCounters& counters() const { return counters_; }
+  // The ids it reads, for kernel filters: (id, extended).
+  std::vector<std::pair<uint32_t, bool>> InputIds() const;
+
+ private:
+  ControlNodeOptions options_;
+  const dbc::Database& rimodo_dbc_;
+  const dbc::Database& vehicle_dbc_;
+  can::MessageCodec rimodo_rx_, vehicle_rx_, tx_;
+  control::ControlLoop loop_;
+  control::ControlInputs in_;
+  control::ControlOutputs last_;
+  std::optional<can::TimeNs> last_step_ns_;
+  std::optional<std::pair<can::TimeNs, double>> last_speedo_;  // for its difference
+  double speedo_accel_ = 0.0;
+  ControlNodeCounters counters_;
+};
+
+}  // namespace rimodo::service
