@@ -11,8 +11,7 @@
 #include "service/builtin_dbc.h"
 #include "service/pipeline.h"
 #include "sim/scenario.h"
-#include "sim/sensor_suite.h"
-#include "sim/vehicle_plant.h"
+#include "sim/dbw_car.h"
 #include "sim/vehicle_simulator.h"
 
 namespace rimodo::service {
@@ -20,8 +19,7 @@ namespace {
 
 constexpr int64_t kEpochNs = 1'700'000'000'000'000'000LL;
 constexpr double kStep = 0.005;        // the loop's time step: sensors, pipeline, faults
-constexpr int kControlEvery = 4;       // 50 Hz control and DBW state
-constexpr int kSetpointEvery = 20;     // 10 Hz set point
+constexpr int kControlEvery = 4;       // 50 Hz control
 constexpr double kSettleS = 15.0;      // after engaging: from here on the speed is scored
 
 int64_t Stamp(double t_s) { return kEpochNs + static_cast<int64_t>(std::llround(t_s * 1e9)); }
@@ -55,12 +53,18 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   std::vector<Eigen::Vector2d> loop_enu;
   if (o.track_loop) loop_enu = LoopWaypoints(&start);
 
-  sim::VehiclePlant::Options po;
-  po.track_m = car.track_m;
-  sim::VehiclePlant plant(po, start[0], start[1], start[2]);
-  sim::SensorSuite::Options so;
-  so.seed = o.seed;
-  sim::SensorSuite sensors(car, so, *rdb, *vdb);
+  const double t_engage = o.standstill_s, t_end = o.standstill_s + o.duration_s;
+  sim::DbwCar::Options caro;
+  caro.seed = o.seed;
+  caro.x_m = start[0];
+  caro.y_m = start[1];
+  caro.yaw_rad = start[2];
+  caro.set_speed_mps = o.set_speed_mps;
+  caro.engage_at_s = t_engage;
+  caro.brake_at_s = o.brake_at_s >= 0.0 ? t_engage + o.brake_at_s : -1.0;
+  caro.nan_setpoint_at_s = o.nan_setpoint_at_s >= 0.0 ? t_engage + o.nan_setpoint_at_s : -1.0;
+  sim::DbwCar dbw_car(car, caro, *rdb, *vdb);
+  const sim::VehiclePlant& plant = dbw_car.plant();
   Pipeline pipeline(config, *rdb, *vdb);
   ControlNodeOptions co = control;
   co.speed_source = o.speed_source;
@@ -68,7 +72,6 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   co.loop.auto_engage = false;
   co.loop.steering = o.track_loop;
   ControlNode node(co, *rdb, *vdb, std::nullopt);
-  can::MessageCodec ecu_tx(*vdb), ecu_rx(*vdb);
   std::optional<can::CandumpWriter> bus;
   if (!o.bus_log.empty()) {
     auto w = can::CandumpWriter::Create(o.bus_log);
@@ -76,18 +79,13 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
     bus.emplace(std::move(*w));
   }
   const dbc::Message* speed_msg = rdb->FindMessage("RIMODO_SPEED");
-  const dbc::Message* setpoint_msg = vdb->FindMessage("CRUISE_SETPOINT");
-  const std::optional<dbc::E2eLayout> setpoint_e2e = dbc::FindE2eLayout(*setpoint_msg);
 
   ClosedLoopResult res;
-  std::vector<std::pair<double, const can::Frame*>> batch_order;
-  std::vector<std::pair<double, can::Frame>> batch;
   std::vector<can::TimedFrame> outs, cmds;
   auto deliver = [&](const can::TimedFrame& tf) {
     if (bus) bus->Write(tf);
     ++res.frames;
   };
-  const double t_engage = o.standstill_s, t_end = o.standstill_s + o.duration_s;
   auto fault_on = [&](double at, double t) { return at >= 0.0 && t >= t_engage + at; };
   double first_fault = 1e18;
   for (double at : {o.brake_at_s, o.stale_speed_at_s, o.bad_crc_at_s, o.nan_setpoint_at_s}) {
@@ -109,23 +107,14 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   const int steps = static_cast<int>(std::ceil(t_end / kStep));
   for (int k = 1; k <= steps; ++k) {
     const double t = k * kStep;
-    plant.AdvanceTo(t);
-    // The sensors' frames of this step, in time order, through rimodo; rimodo's outputs (and, for
-    // the comparison run, the speedometer) to the controller, with the injected faults.
-    batch.clear();
-    Status s = sensors.Advance(
-        t, [&](double ts) -> const sim::TruthState& { return plant.At(ts); },
-        [&](double ts, const Expected<can::Frame>& f) -> Status {
-          if (!f) return MakeError(f.error());
-          batch.emplace_back(ts, *f);
-          return Status::Ok();
-        });
-    if (!s.ok()) return MakeError(s.message());
-    std::stable_sort(batch.begin(), batch.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-    for (const auto& [ts, f] : batch) {
-      const can::TimedFrame tf{Stamp(ts), "can0", f};
+    // The car's frames of this step (sensors, DBW state, set point), in time order, through rimodo;
+    // rimodo's outputs to the controller, with the injected faults; the controller also sees the
+    // car's own frames (DBW_STATE, CRUISE_SETPOINT, the speedometer for the comparison run).
+    Status s = dbw_car.AdvanceTo(t, [&](double ts, const Expected<can::Frame>& f) -> Status {
+      if (!f) return MakeError(f.error());
+      const can::TimedFrame tf{Stamp(ts), "can0", *f};
       deliver(tf);
-      node.OnFrame(tf);  // the speedometer, for the comparison run
+      node.OnFrame(tf);
       outs.clear();
       pipeline.Process(tf, &outs);
       for (can::TimedFrame& out : outs) {
@@ -139,7 +128,9 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
         deliver(out);
         node.OnFrame(out);
       }
-    }
+      return Status::Ok();
+    });
+    if (!s.ok()) return MakeError(s.message());
     // Once rimodo's frame is known the path can be given in it.
     if (o.track_loop && !path_set && pipeline.estimator().frame()) {
       const estimator::LocalFrame& frame = *pipeline.estimator().frame();
@@ -155,32 +146,7 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
       node.SetPath(std::move(*path));
       path_set = true;
     }
-    if (k % kSetpointEvery == 0) {
-      // The driver's set point: ENGAGE held from the end of the standstill.
-      auto f = ecu_tx.Encode("CRUISE_SETPOINT", {{"ENGAGE", t >= t_engage ? 1.0 : 0.0}, {"CANCEL", 0.0},
-                                                 {"SET_SPEED_MPS", o.set_speed_mps}});
-      if (!f) return MakeError(f.error());
-      if (fault_on(o.nan_setpoint_at_s, t)) {
-        const float nan = std::numeric_limits<float>::quiet_NaN();
-        std::memcpy(&f->data[2], &nan, sizeof(nan));  // SET_SPEED_MPS, float32 little-endian at bit 16
-        dbc::E2eProtect(*setpoint_e2e, std::span<uint8_t>(f->data.data(), f->len), f->data[1] & 0x0F);
-      }
-      const can::TimedFrame tf{Stamp(t), "can0", *f};
-      deliver(tf);
-      node.OnFrame(tf);
-    }
     if (k % kControlEvery == 0) {
-      // The DBW ECU: what the driver does (the injected brake: pressed for a second).
-      const bool brake = fault_on(o.brake_at_s, t) && t < t_engage + o.brake_at_s + 1.0;
-      auto f = ecu_tx.Encode("DBW_STATE", {{"ENGAGED", node.loop().engaged() ? 1.0 : 0.0},
-                                           {"BRAKE_PEDAL", brake ? 1.0 : 0.0}, {"ACCEL_PEDAL", 0.0},
-                                           {"STEER_OVERRIDE", 0.0}, {"FAULT", 0.0}, {"FAULT_CODE", 0.0},
-                                           {"STEER_ANGLE_DEG", plant.steer_rad() * 180.0 / M_PI}},
-                             {dbc::RangePolicy::kClamp});
-      if (!f) return MakeError(f.error());
-      const can::TimedFrame st{Stamp(t), "can0", *f};
-      deliver(st);
-      node.OnFrame(st);
       // The controller, and its commands to the plant through their frames.
       cmds.clear();
       const control::ControlOutputs& ctl = node.Step(Stamp(t), &cmds);
@@ -188,22 +154,8 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
         c.iface = "can0";
         deliver(c);
       }
-      bool long_en = false, steer_en = false;
-      control::Pedals pedals;
-      double steer = 0.0;
-      for (const can::TimedFrame& c : cmds) {
-        auto d = ecu_rx.Decode(c.frame);
-        if (!d) continue;
-        if (d->message->name == "DBW_LONG_CMD") {
-          long_en = d->result.Get("ENABLE").value_or(0.0) != 0.0;
-          pedals.throttle_pct = d->result.Get("THROTTLE_PCT").value_or(0.0);
-          pedals.brake_pct = d->result.Get("BRAKE_PCT").value_or(0.0);
-        } else if (d->message->name == "DBW_STEER_CMD") {
-          steer_en = d->result.Get("ENABLE").value_or(0.0) != 0.0;
-          steer = d->result.Get("STEER_ANGLE_CMD_DEG").value_or(0.0) * M_PI / 180.0;
-        }
-      }
-      plant.Command(t, long_en, pedals, steer_en, steer);
+      for (const can::TimedFrame& c : cmds) dbw_car.OnFrame(c.frame, t);
+      const control::Pedals pedals = dbw_car.commanded() ? ctl.longitudinal.pedals : control::Pedals{};
       if (ctl.disengaged != control::Disengagement::kNone) res.disengagements.push_back({t - t_engage, ctl.disengaged});
       last_pose_ct = ctl.cross_track_m;
       if (t >= t_engage) {

@@ -12,6 +12,8 @@ namespace rimodo::service {
 
 // rimodo run --config FILE: the daemon on SocketCAN until SIGINT/SIGTERM.
 int RunDaemon(const std::filesystem::path& config_path);
+// `rimodo control --config FILE`: the controllers' daemon (control_daemon.cc).
+int RunControlDaemon(const std::filesystem::path& config_path);
 
 // rimodo replay --config FILE IN.log -o OUT.log: the daemon's pipeline on a log's timestamps.
 // A malformed frame line in IN.log is an error (exit 1, "file:line: why") unless skip_bad_lines

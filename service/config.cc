@@ -32,6 +32,13 @@ class Reader {
       if (auto v = node->value<double>()) *out = *v; else Fail(full, "a number", *node);
     } else if constexpr (std::is_integral_v<T>) {
       if (auto v = node->value<int64_t>()) *out = static_cast<T>(*v); else Fail(full, "an integer", *node);
+    } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+      const toml::array* arr = node->as_array();
+      if (arr == nullptr) return Fail(full, "an array of numbers", *node);
+      out->clear();
+      for (const auto& el : *arr) {
+        if (auto v = el.value<double>()) out->push_back(*v); else return Fail(full, "an array of numbers", el);
+      }
     } else {
       static_assert(std::is_same_v<T, std::vector<std::string>>);
       const toml::array* arr = node->as_array();
@@ -113,6 +120,11 @@ Status ServiceConfig::Check() const {
   if (max_bad_frames < 1) return MakeError("health.max_bad_frames: must be >= 1");
   static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error", "off"};
   if (!levels.count(log_level)) return MakeError("log.level: must be one of trace, debug, info, warn, error, off");
+  if (control_speed_source != "rimodo" && control_speed_source != "speedometer") {
+    return MakeError("control.speed_source: '" + control_speed_source + "' is not one of rimodo, speedometer");
+  }
+  if (!(control_rate_hz >= 1.0 && control_rate_hz <= 1000.0)) return MakeError("control.rate_hz: must be 1..1000");
+  if (Status s = control.Check(); !s.ok()) return s;
   return estimator.Check();
 }
 
@@ -235,6 +247,49 @@ Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::strin
   r.Get("health", "timeout_periods", &c.timeout_periods);
   r.Get("health", "max_bad_frames", &c.max_bad_frames);
   r.Get("log", "level", &c.log_level);
+  // The controllers (`rimodo control`).
+  control::ControlLoop::Options& k = c.control;
+  r.Get("control", "set_speed_mps", &k.set_speed_mps);
+  r.Get("control", "speed_source", &c.control_speed_source);
+  r.Get("control", "path_csv", &c.control_path_csv);
+  r.Get("control", "rate_hz", &c.control_rate_hz);
+  r.Get("control", "max_input_age_s", &k.gate.max_input_age_s);
+  r.Get("control", "max_dbw_age_s", &k.gate.max_dbw_age_s);
+  r.Get("control", "ramp_decel_mps2", &k.gate.ramp_decel_mps2);
+  r.Get("control", "ramp_hold_s", &k.ramp_hold_s);
+  r.Get("cruise", "max_accel_mps2", &k.cruise.planner.max_accel_mps2);
+  r.Get("cruise", "max_decel_mps2", &k.cruise.planner.max_decel_mps2);
+  r.Get("cruise", "max_jerk_mps3", &k.cruise.planner.max_jerk_mps3);
+  r.Get("cruise", "low_speed_jerk_mps3", &k.cruise.planner.low_speed_jerk_mps3);
+  r.Get("cruise", "jerk_full_speed_mps", &k.cruise.planner.jerk_full_speed_mps);
+  r.Get("cruise", "speed_gain_per_s", &k.cruise.speed_gain_per_s);
+  r.Get("cruise", "gain_speeds_mps", &k.cruise.gain_speeds_mps);
+  r.Get("cruise", "kp", &k.cruise.kp);
+  r.Get("cruise", "ki", &k.cruise.ki);
+  r.Get("cruise", "integrator_limit_mps2", &k.cruise.integrator_limit_mps2);
+  r.Get("cruise", "hold_brake_pct", &k.cruise.hold_brake_pct);
+  control::LongitudinalModel::Options& m = k.cruise.model;
+  r.Get("longitudinal", "mass_kg", &m.mass_kg);
+  r.Get("longitudinal", "cda_m2", &m.cda_m2);
+  r.Get("longitudinal", "rolling_coefficient", &m.rolling_coefficient);
+  r.Get("longitudinal", "motor_power_w", &m.motor_power_w);
+  r.Get("longitudinal", "regen_fade_mps", &m.regen_fade_mps);
+  r.Get("longitudinal", "throttle_pct", &m.throttle.pct);
+  r.Get("longitudinal", "throttle_force_n", &m.throttle.force_n);
+  r.Get("longitudinal", "brake_pct", &m.brake.pct);
+  r.Get("longitudinal", "brake_force_n", &m.brake.force_n);
+  control::PurePursuit::Options& t = k.trajectory;
+  r.Get("trajectory", "wheelbase_m", &t.wheelbase_m);
+  r.Get("trajectory", "lookahead_min_m", &t.lookahead_min_m);
+  r.Get("trajectory", "lookahead_time_s", &t.lookahead_time_s);
+  r.Get("trajectory", "lookahead_max_m", &t.lookahead_max_m);
+  double steer_deg = t.max_steer_rad * 180.0 / M_PI, steer_rate_degps = t.max_steer_rate_radps * 180.0 / M_PI;
+  r.Get("trajectory", "max_steer_deg", &steer_deg);
+  r.Get("trajectory", "max_steer_rate_degps", &steer_rate_degps);
+  t.max_steer_rad = k.gate.max_steer_rad = steer_deg * M_PI / 180.0;
+  t.max_steer_rate_radps = k.gate.max_steer_rate_radps = steer_rate_degps * M_PI / 180.0;
+  k.gate.max_accel_mps2 = k.cruise.planner.max_accel_mps2;
+  k.gate.max_decel_mps2 = k.cruise.planner.max_decel_mps2;
   r.CheckUnknown();
   if (!r.error().empty()) return MakeError(r.error());
   // Enumerations: the text must be one of the names.

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "common/expected.h"
+#include "control/control_loop.h"
 #include "estimator/odometry_estimator.h"
 
 namespace rimodo::service {
@@ -52,6 +53,12 @@ struct ServiceConfig {
   // [localization] solver_thread: `rimodo run` solves the fixed-lag smoother on its own thread
   // (replay always solves inline, so it stays deterministic).
   bool solver_thread = true;
+
+  // [control], [cruise], [longitudinal], [trajectory]: `rimodo control`, the controllers' daemon.
+  control::ControlLoop::Options control;
+  std::string control_speed_source = "rimodo";  // [control] speed_source: rimodo or speedometer
+  std::string control_path_csv;                 // [control] path_csv: waypoints x_m,y_m in rimodo's frame; "" = no steering
+  double control_rate_hz = 50.0;                // [control] rate_hz
 
   std::filesystem::path source;  // the file it was loaded from ("" = defaults)
 

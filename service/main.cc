@@ -22,6 +22,10 @@ int main(int argc, char** argv) {
   auto* run = app.add_subcommand("run", "Run the daemon on the CAN interfaces named in the config");
   run->add_option("--config,-c", config, "Config file (TOML)")->required()->check(CLI::ExistingFile);
 
+  auto* control_cmd = app.add_subcommand(
+      "control", "Run the cruise and trajectory controllers as their own daemon on CAN (the config's [control])");
+  control_cmd->add_option("--config,-c", config, "Config file (TOML)")->required()->check(CLI::ExistingFile);
+
   std::string in_log, out_log;
   auto* replay = app.add_subcommand("replay", "Run the daemon's pipeline on a candump -L log, deterministically");
   replay->add_option("--config,-c", config, "Config file (TOML)")->required()->check(CLI::ExistingFile);
@@ -127,6 +131,7 @@ int main(int argc, char** argv) {
   if (*encode) return rimodo::service::RunEncode(encode_options, std::cout, std::cerr);
 
   if (*run) return rimodo::service::RunDaemon(config);
+  if (*control_cmd) return rimodo::service::RunControlDaemon(config);
   if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines);
   if (*sim && closed_loop) {
     cl.out_dir = out_dir;
