@@ -8,7 +8,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
 
 add_library(rimodo_service STATIC
   config.cc pipeline.cc databases.cc replay.cc run.cc eval.cc sim_command.cc dbc_commands.cc truth.cc plot.cc
-  control_node.cc closed_loop.cc control_daemon.cc
+  control_node.cc closed_loop.cc control_daemon.cc sim_live.cc
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_dbc.cc)
 target_link_libraries(rimodo_service PUBLIC rimodo_can rimodo_dbc rimodo_estimator rimodo_control rimodo_sim
   tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt)

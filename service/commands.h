@@ -43,6 +43,16 @@ struct ClosedLoopCliOptions {
 };
 int RunSimClosedLoop(const ClosedLoopCliOptions& options);
 
+// `rimodo sim --live --iface IF`: the simulated DBW car on a real bus in real time (sim_live.cc).
+struct SimLiveOptions {
+  std::string iface = "vcan0";
+  uint64_t seed = 1;
+  double set_speed_mps = 2.0, duration_s = 40.0, standstill_s = 5.0;
+  double brake_at_s = -1.0, nan_setpoint_at_s = -1.0;  // faults the car itself injects (after engaging)
+  double fault_at_s = -1.0;  // a fault injected from outside at this time (scoring only: the speed is scored before it)
+};
+int RunSimLive(const SimLiveOptions& options);
+
 struct EvalOptions {
   std::filesystem::path config;  // for the DBC; empty = built-in
   std::filesystem::path truth_csv;

@@ -50,6 +50,7 @@ void ControlNode::OnFrame(const can::TimedFrame& tf) {
     // A corrupt frame marks the input corrupt (the gate ramps down); its values are not taken.
     in_.speed.t_ns = t;
     in_.speed.e2e_ok = ok;
+    speed_corrupt_ |= !ok;
     if (ok) {
       in_.speed.speed_mps = r.Get("SPEED_MPS").value_or(NAN);
       in_.speed.valid = r.Get("VALID").value_or(0.0) != 0.0;
@@ -103,7 +104,12 @@ const control::ControlOutputs& ControlNode::Step(can::TimeNs now_ns, std::vector
                                                                : 1.0 / options_.rate_hz;
   last_step_ns_ = now_ns;
   in_.now_ns = now_ns;
+  // One corrupt frame between two steps is seen even if a good one followed it.
+  const bool e2e_ok = in_.speed.e2e_ok;
+  if (speed_corrupt_) in_.speed.e2e_ok = false;
+  speed_corrupt_ = false;
   last_ = loop_.Step(in_, dt);
+  in_.speed.e2e_ok = e2e_ok;
   const control::LongCommand& l = last_.longitudinal;
   auto emit = [&](const char* message, const std::map<std::string, double>& values) {
     auto f = tx_.Encode(message, values, {dbc::RangePolicy::kClamp});

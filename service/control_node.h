@@ -56,6 +56,7 @@ class ControlNode {
   std::optional<can::TimeNs> last_step_ns_;
   std::optional<std::pair<can::TimeNs, double>> last_speedo_;  // for its difference
   double speedo_accel_ = 0.0;
+  bool speed_corrupt_ = false;  // a corrupt speed frame since the last step: the gate must see it
   ControlNodeCounters counters_;
 };
 

@@ -1,6 +1,8 @@
 // rimodo: wheel-rim IMU odometry daemon. See README.md.
 #include <CLI/CLI.hpp>
 #include <filesystem>
+#include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <vector>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -54,7 +56,7 @@ int main(int argc, char** argv) {
   sim->add_option("--gyro-rate-hz", gyro_rate_hz, "Wheel gyro frame rate, 100..1000 (default: the sensor model's 200)");
   sim->add_option("--accel-every", accel_every, "One wheel accelerometer frame per this many gyro frames")
       ->capture_default_str();
-  sim->add_option("-o,--output", out_dir, "Output directory")->required();
+  sim->add_option("-o,--output", out_dir, "Output directory (all but --live)");
   sim->add_option("--seed", seed, "Random seed (same seed, same bytes)")->capture_default_str();
   sim->add_option("--iface", iface, "Interface name written in the log")->capture_default_str();
   bool closed_loop = false;
@@ -72,6 +74,13 @@ int main(int argc, char** argv) {
   sim->add_flag("--track-loop", cl.track_loop, "--closed-loop: follow the husky-style loop with RIMODO_POSE");
   sim->add_option("--inject", cl.inject, "--closed-loop: a fault CAUSE@SECONDS after engaging: brake, stale, crc, nan");
   sim->add_flag("--json", cl.json, "--closed-loop: print one JSON object");
+  bool live = false;
+  double fault_at = -1.0;
+  sim->add_flag("--live", live,
+                "The DBW car on the bus --iface in real time (sensors, DBW_STATE, CRUISE_SETPOINT out; DBW commands "
+                "in); prints what it did as JSON at the end (--set-speed, --duration, --inject brake@/nan@)");
+  sim->add_option("--fault-at", fault_at, "--live: a fault injected from outside at this time after engaging (the "
+                  "speed is scored before it)");
 
   rimodo::service::EvalOptions eval_options;
   std::string truth, eval_config, eval_log;
@@ -133,6 +142,30 @@ int main(int argc, char** argv) {
   if (*run) return rimodo::service::RunDaemon(config);
   if (*control_cmd) return rimodo::service::RunControlDaemon(config);
   if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines);
+  if (*sim && live) {
+    rimodo::service::SimLiveOptions lo;
+    lo.iface = iface;
+    lo.seed = seed;
+    lo.set_speed_mps = cl.set_speed_mps;
+    lo.duration_s = cl.duration_s;
+    lo.fault_at_s = fault_at;
+    for (const std::string& f : cl.inject) {
+      const size_t at = f.find('@');
+      const std::string cause = f.substr(0, at);
+      const double t = at == std::string::npos ? -1.0 : std::atof(f.c_str() + at + 1);
+      if (cause == "brake" && t >= 0.0) lo.brake_at_s = t;
+      else if (cause == "nan" && t >= 0.0) lo.nan_setpoint_at_s = t;
+      else {
+        std::fprintf(stderr, "--inject %s: --live injects brake@SECONDS or nan@SECONDS\n", f.c_str());
+        return 2;
+      }
+    }
+    return rimodo::service::RunSimLive(lo);
+  }
+  if (*sim && out_dir.empty()) {
+    std::fprintf(stderr, "sim: -o,--output DIR is required\n");
+    return 2;
+  }
   if (*sim && closed_loop) {
     cl.out_dir = out_dir;
     cl.seed = seed;
