@@ -18,5 +18,5 @@ add_executable(rimodo main.cc)
 target_link_libraries(rimodo PRIVATE rimodo_service CLI11::CLI11)
 
 rimodo_add_unit_test(service_test SOURCES config_test.cc pipeline_test.cc dbc_commands_test.cc truth_test.cc eval_test.cc plot_test.cc
-  closed_loop_test.cc
+  closed_loop_test.cc control_node_test.cc
   LIBS rimodo_service)

@@ -17,6 +17,34 @@ TEST(Config, TheExampleConfigLoadsWithItsDocumentedDefaults) {
   EXPECT_EQ(c->speed_rate_hz, 100.0);
 }
 
+TEST(Config, TheExampleControlConfigLoadsWithItsDocumentedDefaults) {
+  auto c = LoadConfig(RIMODO_SOURCE_DIR "/deploy/rimodo-control.toml");
+  ASSERT_TRUE(c) << c.error();
+  const ServiceConfig d;
+  EXPECT_EQ(c->control_speed_source, "rimodo");
+  EXPECT_EQ(c->control_rate_hz, d.control_rate_hz);
+  EXPECT_EQ(c->control.cruise.kp, d.control.cruise.kp);
+  EXPECT_EQ(c->control.cruise.model.throttle.force_n, d.control.cruise.model.throttle.force_n);
+  EXPECT_EQ(c->control.gate.ramp_decel_mps2, d.control.gate.ramp_decel_mps2);
+  EXPECT_NEAR(c->control.trajectory.max_steer_rad, d.control.trajectory.max_steer_rad, 1e-3);  // written in degrees
+  EXPECT_EQ(c->control.trajectory.wheelbase_m, d.control.trajectory.wheelbase_m);
+}
+
+TEST(Config, ABadControllerSettingNamesItsField) {
+  auto gains = ParseConfig("[cruise]\nkp = [0.5, 0.4]\n", "c.toml");
+  ASSERT_FALSE(gains);
+  EXPECT_NE(gains.error().find("cruise.kp"), std::string::npos) << gains.error();
+  auto source = ParseConfig("[control]\nspeed_source = \"gps\"\n", "c.toml");
+  ASSERT_FALSE(source);
+  EXPECT_NE(source.error().find("control.speed_source"), std::string::npos) << source.error();
+  auto map = ParseConfig("[longitudinal]\nbrake_pct = [0.0, 50.0]\nbrake_force_n = [0.0, -1.0]\n", "c.toml");
+  ASSERT_FALSE(map);
+  EXPECT_NE(map.error().find("longitudinal.brake_map"), std::string::npos) << map.error();
+  auto numbers = ParseConfig("[cruise]\nki = [\"a\"]\n", "c.toml");
+  ASSERT_FALSE(numbers);
+  EXPECT_NE(numbers.error().find("an array of numbers"), std::string::npos) << numbers.error();
+}
+
 TEST(Config, AnUnknownKeyIsAnErrorWithItsLine) {
   auto c = ParseConfig("[can]\ninterfaces = [\"vcan0\"]\n\n[wheels.left]\nradius = 0.3\n", "x.toml");
   ASSERT_FALSE(c);
