@@ -5,11 +5,9 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <random>
 
 #include "can/candump_log.h"
 #include "sim/frame_log.h"
-#include "can/message_codec.h"
 #include "sim/sensor_suite.h"
 #include "sim/vehicle_simulator.h"
 
@@ -36,8 +34,6 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
 
   const VehicleSimulator truth(scenario);
   const SensorOptions& so = options.sensors;
-  can::MessageCodec codec(rimodo_dbc);
-  can::MessageCodec vehicle_codec(vehicle_dbc);
   FrameLog log(options.epoch_s);
   RecordingSummary summary;
   summary.duration_s = truth.duration_s();
