@@ -7,6 +7,7 @@
 #include <sstream>
 #include <unistd.h>
 
+#include "service/commands.h"
 #include "sim/scenario.h"
 
 namespace rimodo::service {
@@ -111,6 +112,20 @@ TEST(ClosedLoop, FollowsTheLoopOnRimodosPose) {
   // rimodo's pose error (GNSS's slow error), which the control cannot see.
   EXPECT_LT(r.pose_cross_track_rms_m, 0.4);
   EXPECT_GT(r.cross_track_rms_m, r.pose_cross_track_rms_m);
+}
+
+TEST(ClosedLoopCli, ParsesTheInjectedFaultsAndRefusesWhatTheModeCannotInject) {
+  auto all = ParseInjections({"brake@20", "crc@3.5"}, {"brake", "stale", "crc", "nan"});
+  ASSERT_TRUE(all) << all.error();
+  EXPECT_DOUBLE_EQ(all->brake_s, 20.0);
+  EXPECT_DOUBLE_EQ(all->crc_s, 3.5);
+  EXPECT_LT(all->stale_s, 0.0);
+  for (const char* bad : {"brake", "brake@", "brake@x", "brake@-1", "slip@2"}) {
+    EXPECT_FALSE(ParseInjections({bad}, {"brake", "stale", "crc", "nan"})) << bad;
+  }
+  auto live = ParseInjections({"stale@3"}, {"brake", "nan"});
+  ASSERT_FALSE(live);
+  EXPECT_NE(live.error().find("one of brake, nan"), std::string::npos) << live.error();
 }
 
 }  // namespace

@@ -52,6 +52,12 @@ struct SimLiveOptions {
   double fault_at_s = -1.0;  // a fault injected from outside at this time (scoring only: the speed is scored before it)
 };
 int RunSimLive(const SimLiveOptions& options);
+// --inject CAUSE@SECONDS: the time after engaging of each cause (negative: not injected); `allowed`
+// names the causes the caller can inject. An error names the bad argument.
+struct Injections {
+  double brake_s = -1.0, stale_s = -1.0, crc_s = -1.0, nan_s = -1.0;
+};
+Expected<Injections> ParseInjections(const std::vector<std::string>& args, const std::vector<std::string>& allowed);
 
 struct EvalOptions {
   std::filesystem::path config;  // for the DBC; empty = built-in

@@ -149,17 +149,13 @@ int main(int argc, char** argv) {
     lo.set_speed_mps = cl.set_speed_mps;
     lo.duration_s = cl.duration_s;
     lo.fault_at_s = fault_at;
-    for (const std::string& f : cl.inject) {
-      const size_t at = f.find('@');
-      const std::string cause = f.substr(0, at);
-      const double t = at == std::string::npos ? -1.0 : std::atof(f.c_str() + at + 1);
-      if (cause == "brake" && t >= 0.0) lo.brake_at_s = t;
-      else if (cause == "nan" && t >= 0.0) lo.nan_setpoint_at_s = t;
-      else {
-        std::fprintf(stderr, "--inject %s: --live injects brake@SECONDS or nan@SECONDS\n", f.c_str());
-        return 2;
-      }
+    auto inj = rimodo::service::ParseInjections(cl.inject, {"brake", "nan"});
+    if (!inj) {
+      std::fprintf(stderr, "%s\n", inj.error().c_str());
+      return 2;
     }
+    lo.brake_at_s = inj->brake_s;
+    lo.nan_setpoint_at_s = inj->nan_s;
     return rimodo::service::RunSimLive(lo);
   }
   if (*sim && out_dir.empty()) {

@@ -1,5 +1,6 @@
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
@@ -72,6 +73,26 @@ int RunSimFromWid(const std::filesystem::path& trial_dir, const std::filesystem:
 
 namespace rimodo::service {
 
+Expected<Injections> ParseInjections(const std::vector<std::string>& args, const std::vector<std::string>& allowed) {
+  Injections out;
+  std::string names;
+  for (const std::string& a : allowed) names += (names.empty() ? "" : ", ") + a;
+  for (const std::string& f : args) {
+    const size_t at = f.find('@');
+    const std::string cause = f.substr(0, at);
+    char* end = nullptr;
+    const double t = at == std::string::npos ? -1.0 : std::strtod(f.c_str() + at + 1, &end);
+    double* slot = cause == "brake" ? &out.brake_s : cause == "stale" ? &out.stale_s : cause == "crc" ? &out.crc_s
+                 : cause == "nan" ? &out.nan_s : nullptr;
+    const bool known = std::find(allowed.begin(), allowed.end(), cause) != allowed.end();
+    if (slot == nullptr || !known || at == std::string::npos || end == f.c_str() + at + 1 || *end != '\0' || !(t >= 0.0)) {
+      return MakeError("--inject " + f + ": expected CAUSE@SECONDS with CAUSE one of " + names);
+    }
+    *slot = t;
+  }
+  return out;
+}
+
 int RunSimClosedLoop(const ClosedLoopCliOptions& cli) {
   ServiceConfig config;
   if (!cli.config.empty()) {
@@ -95,19 +116,15 @@ int RunSimClosedLoop(const ClosedLoopCliOptions& cli) {
   o.track_loop = cli.track_loop;
   o.speed_source = cli.speed_source == "speedometer" ? ControlNodeOptions::SpeedSource::kSpeedometer
                                                      : ControlNodeOptions::SpeedSource::kRimodo;
-  for (const std::string& f : cli.inject) {
-    const size_t at = f.find('@');
-    char* end = nullptr;
-    const double t = at == std::string::npos ? -1.0 : std::strtod(f.c_str() + at + 1, &end);
-    const std::string cause = f.substr(0, at);
-    double* slot = cause == "brake" ? &o.brake_at_s : cause == "stale" ? &o.stale_speed_at_s
-                 : cause == "crc" ? &o.bad_crc_at_s : cause == "nan" ? &o.nan_setpoint_at_s : nullptr;
-    if (slot == nullptr || at == std::string::npos || end == f.c_str() + at + 1 || *end != '\0' || !(t >= 0.0)) {
-      spdlog::error("--inject {}: expected CAUSE@SECONDS with CAUSE brake, stale, crc or nan", f);
-      return 2;
-    }
-    *slot = t;
+  auto inj = ParseInjections(cli.inject, {"brake", "stale", "crc", "nan"});
+  if (!inj) {
+    spdlog::error("{}", inj.error());
+    return 2;
   }
+  o.brake_at_s = inj->brake_s;
+  o.stale_speed_at_s = inj->stale_s;
+  o.bad_crc_at_s = inj->crc_s;
+  o.nan_setpoint_at_s = inj->nan_s;
   std::error_code ec;
   std::filesystem::create_directories(cli.out_dir, ec);
   if (ec) {
