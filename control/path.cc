@@ -19,19 +19,20 @@ Expected<Path> Path::FromPoints(std::vector<Eigen::Vector2d> points) {
   return p;
 }
 
-Expected<Path> Path::ParseCsv(const std::string& text, const std::string& name) {
+Expected<std::vector<Eigen::Vector2d>> Path::ParseCsvRows(const std::string& text, const std::string& name,
+                                                          const std::string& header) {
   std::istringstream in(text);
   std::string line;
   std::vector<Eigen::Vector2d> points;
   int n = 0;
-  bool header = false;
+  bool seen_header = false;
   while (std::getline(in, line)) {
     ++n;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
-    if (!header) {
-      if (line.rfind("x_m,y_m", 0) != 0) return MakeError(name + ":" + std::to_string(n) + ": expected the header x_m,y_m");
-      header = true;
+    if (!seen_header) {
+      if (line.rfind(header, 0) != 0) return MakeError(name + ":" + std::to_string(n) + ": expected the header " + header);
+      seen_header = true;
       continue;
     }
     const size_t comma = line.find(',');
@@ -46,12 +47,18 @@ Expected<Path> Path::ParseCsv(const std::string& text, const std::string& name) 
       y_ok = end != ys && (*end == '\0' || *end == ',');
     }
     if (!x_ok || !y_ok || !std::isfinite(x) || !std::isfinite(y)) {
-      return MakeError(name + ":" + std::to_string(n) + ": expected two numbers x_m,y_m, got '" + line + "'");
+      return MakeError(name + ":" + std::to_string(n) + ": expected two numbers " + header + ", got '" + line + "'");
     }
     points.emplace_back(x, y);
   }
-  if (!header) return MakeError(name + ": empty (expected the header x_m,y_m)");
-  auto p = FromPoints(std::move(points));
+  if (!seen_header) return MakeError(name + ": empty (expected the header " + header + ")");
+  return points;
+}
+
+Expected<Path> Path::ParseCsv(const std::string& text, const std::string& name) {
+  auto rows = ParseCsvRows(text, name, "x_m,y_m");
+  if (!rows) return MakeError(rows.error());
+  auto p = FromPoints(std::move(*rows));
   if (!p) return MakeError(name + ": " + p.error());
   return p;
 }

@@ -1,6 +1,7 @@
 // A path of waypoints in rimodo's local frame (x east, y north, metres), as the trajectory
 // controller follows it. Parsed from CSV text ("x_m,y_m" header, then one waypoint per line; the
-// caller reads the file); errors name the line. Projection searches forward from a hint, so a
+// caller reads the file; "lat_deg,lon_deg" for a path in WGS84, which the CAN side turns into the
+// local frame once RIMODO_ORIGIN names it); errors name the line. Projection searches forward from a hint, so a
 // path that crosses or closes on itself is followed in order.
 #pragma once
 
@@ -16,6 +17,9 @@ class Path {
  public:
   // "name:line: why" on a bad line; at least two distinct waypoints.
   static Expected<Path> ParseCsv(const std::string& text, const std::string& name);
+  // The rows of a two-column CSV under `header` ("x_m,y_m" or "lat_deg,lon_deg"), "name:line: why".
+  static Expected<std::vector<Eigen::Vector2d>> ParseCsvRows(const std::string& text, const std::string& name,
+                                                            const std::string& header);
   static Expected<Path> FromPoints(std::vector<Eigen::Vector2d> points);
 
   struct Projection {

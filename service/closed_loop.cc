@@ -7,7 +7,6 @@
 #include "can/candump_log.h"
 #include "can/message_codec.h"
 #include "dbc/e2e.h"
-#include "estimator/local_frame.h"
 #include "service/builtin_dbc.h"
 #include "service/pipeline.h"
 #include "sim/scenario.h"
@@ -72,6 +71,18 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   co.loop.auto_engage = false;
   co.loop.steering = o.track_loop;
   ControlNode node(co, *rdb, *vdb, std::nullopt);
+  if (o.track_loop) {
+    // The loop in WGS84, as a planner would give it: the node puts it in rimodo's frame when
+    // RIMODO_ORIGIN comes.
+    const GeographicLib::LocalCartesian enu(car.origin_lat_deg, car.origin_lon_deg, 0.0);
+    std::vector<Eigen::Vector2d> lat_lon;
+    for (const Eigen::Vector2d& p : loop_enu) {
+      double lat, lon, h;
+      enu.Reverse(p.x(), p.y(), 0.0, lat, lon, h);
+      lat_lon.emplace_back(lat, lon);
+    }
+    node.SetGeodeticPath(std::move(lat_lon));
+  }
   std::optional<can::CandumpWriter> bus;
   if (!o.bus_log.empty()) {
     auto w = can::CandumpWriter::Create(o.bus_log);
@@ -91,7 +102,6 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   for (double at : {o.brake_at_s, o.stale_speed_at_s, o.bad_crc_at_s, o.nan_setpoint_at_s}) {
     if (at >= 0.0) first_fault = std::min(first_fault, t_engage + at);
   }
-  bool path_set = false;
   // Scoring.
   double se = 0.0, peak = 0.0, ct_se = 0.0, ct_max = 0.0, pct_se = 0.0, pct_max = 0.0, v_sum = 0.0, v_min = 1e9, v_max = -1e9;
   uint64_t n = 0, ct_n = 0;
@@ -131,21 +141,6 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
       return Status::Ok();
     });
     if (!s.ok()) return MakeError(s.message());
-    // Once rimodo's frame is known the path can be given in it.
-    if (o.track_loop && !path_set && pipeline.estimator().frame()) {
-      const estimator::LocalFrame& frame = *pipeline.estimator().frame();
-      const GeographicLib::LocalCartesian enu(car.origin_lat_deg, car.origin_lon_deg, 0.0);
-      std::vector<Eigen::Vector2d> local;
-      for (const Eigen::Vector2d& p : loop_enu) {
-        double lat, lon, h;
-        enu.Reverse(p.x(), p.y(), 0.0, lat, lon, h);
-        if (auto q = frame.ToLocal(lat, lon)) local.push_back(*q);
-      }
-      auto path = control::Path::FromPoints(local);
-      if (!path) return MakeError(path.error());
-      node.SetPath(std::move(*path));
-      path_set = true;
-    }
     if (k % kControlEvery == 0) {
       // The controller, and its commands to the plant through their frames.
       cmds.clear();

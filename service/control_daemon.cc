@@ -9,6 +9,7 @@
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -32,17 +33,36 @@ can::TimeNs RealtimeNowNs() {
 }
 }  // namespace
 
-Expected<std::optional<control::Path>> LoadControlPath(const ServiceConfig& config) {
-  if (config.control_path_csv.empty()) return std::optional<control::Path>{};
+// control.path_csv: "x_m,y_m" rows in rimodo's local frame, or "lat_deg,lon_deg" rows in WGS84 (the
+// node turns them into the frame RIMODO_ORIGIN names). Relative paths are beside the config.
+struct ControlPathFile {
+  std::optional<control::Path> local;
+  std::optional<std::vector<Eigen::Vector2d>> geodetic;
+};
+Expected<ControlPathFile> LoadControlPath(const ServiceConfig& config) {
+  ControlPathFile out;
+  if (config.control_path_csv.empty()) return out;
   std::filesystem::path p = config.control_path_csv;
-  if (p.is_relative() && !config.source.empty()) p = config.source.parent_path() / p;  // beside the config
+  if (p.is_relative() && !config.source.empty()) p = config.source.parent_path() / p;
   std::ifstream in(p);
   if (!in) return MakeError("control.path_csv: cannot read " + p.string());
   std::stringstream ss;
   ss << in.rdbuf();
-  auto path = control::Path::ParseCsv(ss.str(), p.string());
+  const std::string text = ss.str();
+  if (text.find("lat_deg,lon_deg") != std::string::npos && text.find("x_m,y_m") == std::string::npos) {
+    auto rows = control::Path::ParseCsvRows(text, p.string(), "lat_deg,lon_deg");
+    if (!rows) return MakeError(rows.error());
+    if (rows->size() < 2) return MakeError(p.string() + ": needs at least two waypoints");
+    for (const Eigen::Vector2d& ll : *rows) {
+      if (std::abs(ll.x()) > 90.0 || std::abs(ll.y()) > 180.0) return MakeError(p.string() + ": a latitude or longitude is out of range");
+    }
+    out.geodetic = std::move(*rows);
+    return out;
+  }
+  auto path = control::Path::ParseCsv(text, p.string());
   if (!path) return MakeError(path.error());
-  return std::optional<control::Path>(std::move(*path));
+  out.local = std::move(*path);
+  return out;
 }
 
 int RunControlDaemon(const std::filesystem::path& config_path) {
@@ -64,13 +84,14 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   }
   ControlNodeOptions options;
   options.loop = config->control;
-  options.loop.steering = path->has_value();
+  options.loop.steering = path->local.has_value() || path->geodetic.has_value();
   options.speed_source = config->control_speed_source == "speedometer" ? ControlNodeOptions::SpeedSource::kSpeedometer
                                                                         : ControlNodeOptions::SpeedSource::kRimodo;
   options.speedometer_message = config->speedometer_message;
   options.speedometer_signal = config->speedometer_signal;
   options.rate_hz = config->control_rate_hz;
-  ControlNode node(options, (*dbs)->rimodo, (*dbs)->vehicle, std::move(*path));
+  ControlNode node(options, (*dbs)->rimodo, (*dbs)->vehicle, std::move(path->local));
+  if (path->geodetic) node.SetGeodeticPath(std::move(*path->geodetic));
 
   boost::asio::io_context io;
   std::map<std::string, std::unique_ptr<can::SocketCanChannel>> channels;
@@ -148,7 +169,9 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   });
   spdlog::info("rimodo control {} running: {} speed, set speed {:.2f} m/s, {}; commands on {}", RIMODO_VERSION,
                config->control_speed_source, config->control.set_speed_mps,
-               options.loop.steering ? "following " + config->control_path_csv : std::string("no path (no steering)"),
+               options.loop.steering ? "following " + config->control_path_csv +
+                                           (node.has_path() ? "" : " once RIMODO_ORIGIN names rimodo's frame")
+                                     : std::string("no path (no steering)"),
                config->output_interface);
   io.run();
   return 0;

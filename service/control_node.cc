@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "estimator/local_frame.h"
+
 namespace rimodo::service {
 namespace {
 constexpr double kRadToDeg = 180.0 / M_PI;
@@ -17,11 +19,12 @@ ControlNode::ControlNode(const ControlNodeOptions& options, const dbc::Database&
       rimodo_rx_(rimodo_dbc),
       vehicle_rx_(vehicle_dbc),
       tx_(vehicle_dbc),
-      loop_(options.loop, std::move(path)) {}
+      loop_(options.loop, path),
+      path_active_(path.has_value()) {}
 
 std::vector<std::pair<uint32_t, bool>> ControlNode::InputIds() const {
   std::vector<std::pair<uint32_t, bool>> ids;
-  for (const char* name : {"RIMODO_SPEED", "RIMODO_POSE"}) {
+  for (const char* name : {"RIMODO_SPEED", "RIMODO_POSE", "RIMODO_ORIGIN"}) {
     if (const dbc::Message* m = rimodo_dbc_.FindMessage(name)) ids.emplace_back(m->id, m->is_extended);
   }
   for (const std::string& name : {std::string("DBW_STATE"), std::string("CRUISE_SETPOINT"), options_.speedometer_message}) {
@@ -37,7 +40,7 @@ void ControlNode::OnFrame(const can::TimedFrame& tf) {
   if (rm == nullptr && vm == nullptr) return;
   const std::string& name = rm ? rm->name : vm->name;
   const bool wanted = name == "RIMODO_SPEED" || name == "RIMODO_POSE" || name == "DBW_STATE" || name == "CRUISE_SETPOINT" ||
-                      name == options_.speedometer_message;
+                      name == options_.speedometer_message || (name == "RIMODO_ORIGIN" && geo_path_);
   if (!wanted) return;
   auto d = rm ? rimodo_rx_.Decode(tf.frame) : vehicle_rx_.Decode(tf.frame);
   if (!d) return;
@@ -56,6 +59,20 @@ void ControlNode::OnFrame(const can::TimedFrame& tf) {
       in_.speed.valid = r.Get("VALID").value_or(0.0) != 0.0;
       in_.accel_mps2 = r.Get("ACCEL_MPS2").value_or(0.0);
     }
+  } else if (name == "RIMODO_ORIGIN") {
+    // rimodo's frame, once: the WGS84 path in it (the origin never moves while rimodo runs).
+    if (!ok || r.Get("VALID").value_or(0.0) == 0.0) return;
+    auto frame = estimator::LocalFrame::At(r.Get("LAT_DEG").value_or(NAN), r.Get("LON_DEG").value_or(NAN));
+    if (!frame) return;
+    std::vector<Eigen::Vector2d> local;
+    for (const Eigen::Vector2d& ll : *geo_path_) {
+      if (auto p = frame->ToLocal(ll.x(), ll.y())) local.push_back(*p);
+    }
+    auto path = control::Path::FromPoints(std::move(local));
+    geo_path_.reset();
+    if (!path) return;
+    loop_.SetPath(std::move(*path));
+    path_active_ = true;
   } else if (name == "RIMODO_POSE") {
     in_.pose.t_ns = t;
     in_.pose.valid = ok && r.Get("VALID").value_or(0.0) != 0.0;

@@ -40,7 +40,13 @@ class ControlNode {
   // One control step at now_ns (the caller keeps the 50 Hz): appends DBW_LONG_CMD and DBW_STEER_CMD.
   const control::ControlOutputs& Step(can::TimeNs now_ns, std::vector<can::TimedFrame>* out);
   const control::ControlLoop& loop() const { return loop_; }
-  void SetPath(control::Path path) { loop_.SetPath(std::move(path)); }
+  void SetPath(control::Path path) {
+    loop_.SetPath(std::move(path));
+    path_active_ = true;
+  }
+  // A path in WGS84 (lat_deg, lon_deg per point): followed once RIMODO_ORIGIN names rimodo's frame.
+  void SetGeodeticPath(std::vector<Eigen::Vector2d> lat_lon_deg) { geo_path_ = std::move(lat_lon_deg); }
+  bool has_path() const { return path_active_; }
   const ControlNodeCounters& counters() const { return counters_; }
   // The ids it reads, for kernel filters: (id, extended).
   std::vector<std::pair<uint32_t, bool>> InputIds() const;
@@ -57,6 +63,8 @@ class ControlNode {
   std::optional<std::pair<can::TimeNs, double>> last_speedo_;  // for its difference
   double speedo_accel_ = 0.0;
   bool speed_corrupt_ = false;  // a corrupt speed frame since the last step: the gate must see it
+  std::optional<std::vector<Eigen::Vector2d>> geo_path_;  // waiting for RIMODO_ORIGIN
+  bool path_active_ = false;
   ControlNodeCounters counters_;
 };
 

@@ -75,5 +75,32 @@ TEST_F(ControlNodeOnFrames, IgnoresACorruptSetPointAndCountsIt) {
   EXPECT_EQ(node.counters().bad_e2e, 1u);
 }
 
+TEST_F(ControlNodeOnFrames, FollowsAWgs84PathOnceRimodoOriginNamesTheFrame) {
+  ControlNodeOptions o;
+  o.loop.steering = true;
+  ControlNode geo(o, rdb, vdb, std::nullopt);
+  // A path due north-east of the origin, 100 m long.
+  geo.SetGeodeticPath({{48.0, 11.0}, {48.0006, 11.0009}});
+  EXPECT_FALSE(geo.has_path());
+  geo.OnFrame({0, "can0", *rtx.Encode("RIMODO_ORIGIN", {{"VALID", 0.0}})});
+  EXPECT_FALSE(geo.has_path());  // not valid yet
+  geo.OnFrame({0, "can0", *rtx.Encode("RIMODO_ORIGIN", {{"VALID", 1.0}, {"ZONE", 32.0}, {"NORTHP", 1.0},
+                                                        {"LAT_DEG", 48.0}, {"LON_DEG", 11.0}})});
+  EXPECT_TRUE(geo.has_path());
+  // Engaged at the origin facing east: the path goes north-east, so it steers left.
+  std::vector<can::TimedFrame> cmds;
+  control::ControlOutputs last;
+  for (can::TimeNs t = 0; t < 500 * kMs; t += 20 * kMs) {
+    geo.OnFrame({t, "can0", *rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", 2.0}, {"VALID", 1.0}})});
+    geo.OnFrame({t, "can0", *rtx.Encode("RIMODO_POSE", {{"X_M", 0.0}, {"Y_M", 0.0}, {"YAW_RAD", 0.0}, {"VALID", 1.0}})});
+    geo.OnFrame({t, "can0", *vtx.Encode("DBW_STATE", {{"ENGAGED", 1.0}})});
+    geo.OnFrame({t, "can0", *vtx.Encode("CRUISE_SETPOINT", {{"ENGAGE", 1.0}, {"SET_SPEED_MPS", 2.0}})});
+    cmds.clear();
+    last = geo.Step(t + kMs, &cmds);
+  }
+  EXPECT_TRUE(last.steer.enable);
+  EXPECT_GT(last.steer.steer_rad, 0.1);
+}
+
 }  // namespace
 }  // namespace rimodo::service
