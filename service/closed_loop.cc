@@ -7,7 +7,7 @@
 #include "can/candump_log.h"
 #include "can/message_codec.h"
 #include "dbc/e2e.h"
-#include "service/builtin_dbc.h"
+#include "service/databases.h"
 #include "service/pipeline.h"
 #include "sim/scenario.h"
 #include "sim/dbw_car.h"
@@ -42,9 +42,10 @@ std::vector<Eigen::Vector2d> LoopWaypoints(Eigen::Vector3d* start) {
 
 Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const ServiceConfig& config,
                                          const ControlNodeOptions& control) {
-  auto rdb = dbc::Database::LoadString(BuiltinRimodoDbc(), "builtin:rimodo.dbc");
-  auto vdb = dbc::Database::LoadString(BuiltinVehicleDbc(), "builtin:e2o_dbw.dbc");
-  if (!rdb || !vdb) return MakeError("built-in DBC: " + (!rdb ? rdb.error() : vdb.error()));
+  auto dbs = LoadDatabases(config);  // the config's DBCs (built-in by default), checked as for `rimodo run`
+  if (!dbs) return MakeError(dbs.error());
+  const dbc::Database* rdb = &(*dbs)->rimodo;
+  const dbc::Database* vdb = &(*dbs)->vehicle;
   const sim::Scenario car = *sim::FindScenario("e2o-urban");  // the e2o: radius, track, where on Earth
 
   // The path (ENU about the scenario's origin) and the start pose.

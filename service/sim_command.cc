@@ -5,7 +5,7 @@
 #include <cstdlib>
 
 #include "dbc/database.h"
-#include "service/builtin_dbc.h"
+#include "service/databases.h"
 #include "service/closed_loop.h"
 #include "service/commands.h"
 #include "service/config.h"
@@ -22,12 +22,13 @@ int RunSim(const std::string& scenario_name, const std::filesystem::path& out_di
     spdlog::error("{}", scenario.error());
     return 2;
   }
-  auto rimodo_dbc = dbc::Database::LoadString(BuiltinRimodoDbc(), "builtin:rimodo.dbc");
-  auto vehicle_dbc = dbc::Database::LoadString(BuiltinVehicleDbc(), "builtin:e2o_dbw.dbc");
-  if (!rimodo_dbc || !vehicle_dbc) {
-    spdlog::error("built-in DBC: {}", !rimodo_dbc ? rimodo_dbc.error() : vehicle_dbc.error());
+  auto dbs = LoadDatabases(ServiceConfig{});  // the built-in DBCs
+  if (!dbs) {
+    spdlog::error("{}", dbs.error());
     return 1;
   }
+  const dbc::Database* rimodo_dbc = &(*dbs)->rimodo;
+  const dbc::Database* vehicle_dbc = &(*dbs)->vehicle;
   sim::RecordingOptions options;
   options.seed = seed;
   options.iface = iface;
@@ -46,12 +47,13 @@ int RunSim(const std::string& scenario_name, const std::filesystem::path& out_di
 
 int RunSimFromWid(const std::filesystem::path& trial_dir, const std::filesystem::path& out_dir, uint64_t seed,
                   const std::string& iface) {
-  auto rimodo_dbc = dbc::Database::LoadString(BuiltinRimodoDbc(), "builtin:rimodo.dbc");
-  auto vehicle_dbc = dbc::Database::LoadString(BuiltinVehicleDbc(), "builtin:e2o_dbw.dbc");
-  if (!rimodo_dbc || !vehicle_dbc) {
-    spdlog::error("built-in DBC: {}", !rimodo_dbc ? rimodo_dbc.error() : vehicle_dbc.error());
+  auto dbs = LoadDatabases(ServiceConfig{});  // the built-in DBCs
+  if (!dbs) {
+    spdlog::error("{}", dbs.error());
     return 1;
   }
+  const dbc::Database* rimodo_dbc = &(*dbs)->rimodo;
+  const dbc::Database* vehicle_dbc = &(*dbs)->vehicle;
   sim::WidImportOptions options;
   options.seed = seed;
   options.iface = iface;

@@ -15,7 +15,7 @@
 #include <spdlog/spdlog.h>
 
 #include "can/socketcan_channel.h"
-#include "service/builtin_dbc.h"
+#include "service/databases.h"
 #include "service/commands.h"
 #include "sim/dbw_car.h"
 #include "sim/scenario.h"
@@ -23,12 +23,13 @@
 namespace rimodo::service {
 
 int RunSimLive(const SimLiveOptions& o) {
-  auto rdb = dbc::Database::LoadString(BuiltinRimodoDbc(), "builtin:rimodo.dbc");
-  auto vdb = dbc::Database::LoadString(BuiltinVehicleDbc(), "builtin:e2o_dbw.dbc");
-  if (!rdb || !vdb) {
-    spdlog::error("built-in DBC: {}", !rdb ? rdb.error() : vdb.error());
+  auto dbs = LoadDatabases(ServiceConfig{});  // the built-in DBCs
+  if (!dbs) {
+    spdlog::error("{}", dbs.error());
     return 1;
   }
+  const dbc::Database* rdb = &(*dbs)->rimodo;
+  const dbc::Database* vdb = &(*dbs)->vehicle;
   const sim::Scenario car = *sim::FindScenario("e2o-urban");
   sim::DbwCar::Options co;
   co.seed = o.seed;
