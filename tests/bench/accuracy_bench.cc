@@ -19,8 +19,8 @@
 #include "can/message_codec.h"
 #include "estimator/pseudo_measurement_bias_filter.h"
 #include "dbc/database.h"
-#include "service/config.h"
-#include "service/pipeline.h"
+#include "service/node/config.h"
+#include "service/node/pipeline.h"
 #include "sim/recording.h"
 #include "sim/scenario.h"
 

@@ -23,9 +23,9 @@
 #include "can/candump_log.h"
 #include "estimator/dead_reckoning.h"
 #include "estimator/localizer.h"
-#include "service/builtin_dbc.h"
-#include "service/config.h"
-#include "service/pipeline.h"
+#include "service/node/builtin_dbc.h"
+#include "service/node/config.h"
+#include "service/node/pipeline.h"
 #include "sim/recording.h"
 #include "sim/scenario.h"
 

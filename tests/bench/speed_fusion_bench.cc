@@ -24,9 +24,9 @@
 #include "can/candump_log.h"
 #include "can/message_codec.h"
 #include "dbc/database.h"
-#include "service/config.h"
-#include "service/pipeline.h"
-#include "service/truth.h"
+#include "service/node/config.h"
+#include "service/node/pipeline.h"
+#include "service/tools/truth.h"
 #include "sim/recording.h"
 #include "sim/scenario.h"
 

@@ -1,0 +1,183 @@
+// rimodo: wheel-rim IMU odometry daemon. See README.md.
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <vector>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "service/cli/daemon_cli.h"
+#include "service/simulation/sim_commands.h"
+#include "service/tools/tool_commands.h"
+#include "service/tools/dbc_commands.h"
+
+int main(int argc, char** argv) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("rimodo"));
+  spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %^%l%$ %v");
+
+  CLI::App app{"rimodo: wheel-rim IMU odometry. Bias-free, filtered wheel speeds merged with the car's speedometer,\n"
+               "dead-reckoned pose, published on CAN."};
+  app.set_version_flag("--version", std::string("rimodo ") + RIMODO_VERSION);
+  app.require_subcommand(1);
+
+  rimodo::service::DaemonCli daemons(app);
+  std::string config;
+
+  std::string in_log, out_log;
+  auto* replay = app.add_subcommand("replay", "Run the daemon's pipeline on a candump -L log, deterministically");
+  replay->add_option("--config,-c", config, "Config file (TOML)")->required()->check(CLI::ExistingFile);
+  replay->add_option("input", in_log, "Input candump -L log")->required()->check(CLI::ExistingFile);
+  replay->add_option("-o,--output", out_log, "Output candump -L log of what rimodo would have published")->required();
+  bool replay_batch = false;
+  replay->add_flag("--batch", replay_batch,
+                   "Localise with the whole log at once (batch factor graph); RIMODO_POSE is then the smoothed path");
+  bool replay_skip_bad_lines = false;
+  replay->add_flag("--skip-bad-lines", replay_skip_bad_lines,
+                   "Skip (and count) malformed frame lines instead of failing at the first one");
+
+  std::string scenario = "husky-loop", out_dir, iface = "can0";
+  uint64_t seed = 1;
+  double gyro_rate_hz = 0.0;
+  int accel_every = 1;
+  auto* sim = app.add_subcommand("sim", "Simulate a drive: DIR/input.log (candump -L) and DIR/truth.csv");
+  sim->add_option("--scenario,-s", scenario,
+                  "Scenario: husky-loop, husky-short, husky-straight, e2o-urban, standstill, reverse-parking, "
+                  "long-cruise, hour-drive")->capture_default_str();
+  std::string from_wid;
+  sim->add_option("--from-wid", from_wid,
+                  "A WID trial folder (wheels.csv, gnss.csv, truth.csv) instead of a scenario: its real wheel "
+                  "IMUs, a synthesised speedometer and consumer GNSS, the RTK reference as truth, and rimodo.toml")
+      ->check(CLI::ExistingDirectory);
+  sim->add_option("--gyro-rate-hz", gyro_rate_hz, "Wheel gyro frame rate, 100..1000 (default: the sensor model's 200)");
+  sim->add_option("--accel-every", accel_every, "One wheel accelerometer frame per this many gyro frames")
+      ->capture_default_str();
+  sim->add_option("-o,--output", out_dir, "Output directory (all but --live)");
+  sim->add_option("--seed", seed, "Random seed (same seed, same bytes)")->capture_default_str();
+  sim->add_option("--iface", iface, "Interface name written in the log")->capture_default_str();
+  bool closed_loop = false;
+  rimodo::service::ClosedLoopCliOptions cl;
+  sim->add_flag("--closed-loop", closed_loop,
+                "The car obeys rimodo control's commands: plant, sensors, rimodo and the controllers in one process "
+                "on simulated time; prints the control figures, writes DIR/bus.log");
+  sim->add_option("--config", cl.config, "rimodo's config for --closed-loop (default: the simulated e2o's)")
+      ->check(CLI::ExistingFile);
+  sim->add_option("--set-speed", cl.set_speed_mps, "--closed-loop: cruise set speed, m/s")->capture_default_str();
+  sim->add_option("--duration", cl.duration_s, "--closed-loop: seconds of driving after the standstill")
+      ->capture_default_str();
+  sim->add_option("--speed-source", cl.speed_source, "--closed-loop: what the cruise control reads: rimodo or speedometer")
+      ->check(CLI::IsMember({"rimodo", "speedometer"}))->capture_default_str();
+  sim->add_flag("--track-loop", cl.track_loop, "--closed-loop: follow the husky-style loop with RIMODO_POSE");
+  sim->add_option("--inject", cl.inject, "--closed-loop: a fault CAUSE@SECONDS after engaging: brake, stale, crc, nan");
+  sim->add_flag("--json", cl.json, "--closed-loop: print one JSON object");
+  bool live = false;
+  double fault_at = -1.0;
+  sim->add_flag("--live", live,
+                "The DBW car on the bus --iface in real time (sensors, DBW_STATE, CRUISE_SETPOINT out; DBW commands "
+                "in); prints what it did as JSON at the end (--set-speed, --duration, --inject brake@/nan@)");
+  sim->add_option("--fault-at", fault_at, "--live: a fault injected from outside at this time after engaging (the "
+                  "speed is scored before it)");
+
+  rimodo::service::EvalOptions eval_options;
+  std::string truth, eval_config, eval_log;
+  auto* eval = app.add_subcommand("eval", "Compare what rimodo published (a candump -L log) with truth.csv");
+  eval->add_option("--truth,-t", truth, "truth.csv from rimodo sim")->required()->check(CLI::ExistingFile);
+  eval->add_option("--config,-c", eval_config, "Config file naming the DBC (default: built-in)")->check(CLI::ExistingFile);
+  std::string eval_input;
+  eval->add_option("--input,-i", eval_input, "The input log played into the bus, to align its clock with the truth's")
+      ->check(CLI::ExistingFile);
+  eval->add_flag("--json", eval_options.json, "Print one JSON object of metrics");
+  eval->add_option("--align-start-m", eval_options.align_start_m,
+                   "For a pose in its start frame (no RIMODO_ORIGIN: dead reckoning without a compass), first turn "
+                   "and move it onto the truth by the chord of its first this many metres")
+      ->check(CLI::PositiveNumber);
+  std::string eval_gnss;
+  eval->add_option("--gnss", eval_gnss, "An input log whose GNSS_FIX fixes are scored too (the receiver alone)")
+      ->check(CLI::ExistingFile);
+  eval->add_option("log", eval_log, "candump -L log with rimodo's output")->required()->check(CLI::ExistingFile);
+
+  rimodo::service::PlotOptions plot_options;
+  std::string plot_truth, plot_gnss, plot_out;
+  auto* plot = app.add_subcommand("plot", "Plot truth, GNSS fixes and rimodo's pose and speed in one frame, as an SVG");
+  plot->add_option("--truth,-t", plot_truth, "truth.csv from rimodo sim")->check(CLI::ExistingFile);
+  plot->add_option("--gnss,-g", plot_gnss, "candump -L log with GNSS_FIX (the input log)")->check(CLI::ExistingFile);
+  plot->add_option("--track", plot_options.tracks, "LABEL=OUT.log: rimodo's output (repeatable)")->allow_extra_args(false);
+  plot->add_option("-o,--output", plot_out, "SVG file to write")->required();
+  plot->add_option("--title", plot_options.title, "Title (default: made from the inputs)");
+
+  rimodo::service::DecodeCommandOptions decode_options;
+  auto* decode = app.add_subcommand("decode", "Decode a candump -L log (or stdin) with DBC files, like cantools decode");
+  decode->add_option("--dbc", decode_options.dbcs, "DBC file (repeatable; the first that knows an id decodes it)")
+      ->required()->allow_extra_args(false)->check(CLI::ExistingFile);
+  decode->add_flag("--json", decode_options.json, "One JSON object a line");
+  decode->add_option("log", decode_options.input, "candump -L log, or - for stdin")->capture_default_str();
+
+  std::vector<std::filesystem::path> check_files;
+  bool check_strict = false;
+  auto* dbc_cmd = app.add_subcommand("dbc", "DBC file tools");
+  dbc_cmd->require_subcommand(1);
+  auto* dbc_check = dbc_cmd->add_subcommand("check", "Print a DBC file's warnings and a summary");
+  dbc_check->add_flag("--strict", check_strict, "Exit 1 if there are warnings");
+  dbc_check->add_option("file", check_files, "DBC file(s)")->required();
+
+  rimodo::service::EncodeCommandOptions encode_options;
+  auto* encode = app.add_subcommand("encode", "Encode a message from physical values; prints 123#0102... for cansend");
+  encode->add_option("--dbc", encode_options.dbcs, "DBC file (repeatable)")
+      ->required()->allow_extra_args(false)->check(CLI::ExistingFile);
+  encode->add_flag("--clamp", encode_options.clamp, "Clamp values outside [min, max] instead of failing");
+  encode->add_option("--counter", encode_options.counter, "COUNTER of an E2E-protected message")->capture_default_str();
+  encode->add_option("message", encode_options.message, "Message name")->required();
+  encode->add_option("values", encode_options.assignments, "SIGNAL=VALUE (a number or a choice name)");
+
+  CLI11_PARSE(app, argc, argv);
+
+  if (*decode) return rimodo::service::RunDecode(decode_options, std::cin, std::cout, std::cerr);
+  if (*dbc_check) return rimodo::service::RunDbcCheck(check_files, check_strict, std::cout, std::cerr);
+  if (*encode) return rimodo::service::RunEncode(encode_options, std::cout, std::cerr);
+
+  if (auto rc = daemons.Dispatch()) return *rc;
+  if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines);
+  if (*sim && live) {
+    rimodo::service::SimLiveOptions lo;
+    lo.iface = iface;
+    lo.seed = seed;
+    lo.set_speed_mps = cl.set_speed_mps;
+    lo.duration_s = cl.duration_s;
+    lo.fault_at_s = fault_at;
+    auto inj = rimodo::service::ParseInjections(cl.inject, {"brake", "nan"});
+    if (!inj) {
+      std::fprintf(stderr, "%s\n", inj.error().c_str());
+      return 2;
+    }
+    lo.brake_at_s = inj->brake_s;
+    lo.nan_setpoint_at_s = inj->nan_s;
+    return rimodo::service::RunSimLive(lo);
+  }
+  if (*sim && out_dir.empty()) {
+    std::fprintf(stderr, "sim: -o,--output DIR is required\n");
+    return 2;
+  }
+  if (*sim && closed_loop) {
+    cl.out_dir = out_dir;
+    cl.seed = seed;
+    return rimodo::service::RunSimClosedLoop(cl);
+  }
+  if (*sim && !from_wid.empty()) return rimodo::service::RunSimFromWid(from_wid, out_dir, seed, iface);
+  if (*sim) return rimodo::service::RunSim(scenario, out_dir, seed, iface, gyro_rate_hz, accel_every);
+  if (*eval) {
+    eval_options.truth_csv = truth;
+    eval_options.config = eval_config;
+    eval_options.output_log = eval_log;
+    eval_options.input_log = eval_input;
+    eval_options.gnss_log = eval_gnss;
+    return rimodo::service::RunEval(eval_options);
+  }
+  if (*plot) {
+    plot_options.truth_csv = plot_truth;
+    plot_options.gnss_log = plot_gnss;
+    plot_options.output_svg = plot_out;
+    return rimodo::service::RunPlot(plot_options);
+  }
+  return 2;
+}

@@ -1,0 +1,180 @@
+// `rimodo control --config FILE`: the controllers as their own daemon on CAN (in a car they run on
+// another ECU than the estimator). Same conventions as `rimodo run`: the config's [can] interfaces,
+// kernel filters on the ids it reads, its commands on the output interface, counters every 10 s,
+// SIGINT/SIGTERM stop it. Frames go to ControlNode as they come; a 50 Hz timer runs the loop on the
+// receive clock (CLOCK_REALTIME, as the kernel stamps frames) and sends DBW_LONG_CMD / DBW_STEER_CMD.
+#include <utility>  // before Boost 1.74's Asio in C++20
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+
+#include <spdlog/spdlog.h>
+
+#include "can/socketcan_channel.h"
+#include "service/daemon/daemon_commands.h"
+#include "service/node/config.h"
+#include "service/node/control_node.h"
+#include "service/node/databases.h"
+
+namespace rimodo::service {
+
+namespace {
+can::TimeNs RealtimeNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+}  // namespace
+
+// control.path_csv: "x_m,y_m" rows in rimodo's local frame, or "lat_deg,lon_deg" rows in WGS84 (the
+// node turns them into the frame RIMODO_ORIGIN names). Relative paths are beside the config.
+struct ControlPathFile {
+  std::optional<control::Path> local;
+  std::optional<std::vector<Eigen::Vector2d>> geodetic;
+};
+Expected<ControlPathFile> LoadControlPath(const ServiceConfig& config) {
+  ControlPathFile out;
+  if (config.control_path_csv.empty()) return out;
+  std::filesystem::path p = config.control_path_csv;
+  if (p.is_relative() && !config.source.empty()) p = config.source.parent_path() / p;
+  std::ifstream in(p);
+  if (!in) return MakeError("control.path_csv: cannot read " + p.string());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  if (text.find("lat_deg,lon_deg") != std::string::npos && text.find("x_m,y_m") == std::string::npos) {
+    auto rows = control::Path::ParseCsvRows(text, p.string(), "lat_deg,lon_deg");
+    if (!rows) return MakeError(rows.error());
+    if (rows->size() < 2) return MakeError(p.string() + ": needs at least two waypoints");
+    for (const Eigen::Vector2d& ll : *rows) {
+      if (std::abs(ll.x()) > 90.0 || std::abs(ll.y()) > 180.0) return MakeError(p.string() + ": a latitude or longitude is out of range");
+    }
+    out.geodetic = std::move(*rows);
+    return out;
+  }
+  auto path = control::Path::ParseCsv(text, p.string());
+  if (!path) return MakeError(path.error());
+  out.local = std::move(*path);
+  return out;
+}
+
+int RunControlDaemon(const std::filesystem::path& config_path) {
+  auto config = LoadConfig(config_path);
+  if (!config) {
+    spdlog::error("{}", config.error());
+    return 2;
+  }
+  spdlog::set_level(spdlog::level::from_str(config->log_level));
+  auto dbs = LoadDatabases(*config);
+  if (!dbs) {
+    spdlog::error("{}", dbs.error());
+    return 2;
+  }
+  auto path = LoadControlPath(*config);
+  if (!path) {
+    spdlog::error("{}", path.error());
+    return 2;
+  }
+  ControlNodeOptions options;
+  options.loop = config->control;
+  options.loop.steering = path->local.has_value() || path->geodetic.has_value();
+  options.speed_source = config->control_speed_source == "speedometer" ? ControlNodeOptions::SpeedSource::kSpeedometer
+                                                                        : ControlNodeOptions::SpeedSource::kRimodo;
+  options.speedometer_message = config->speedometer_message;
+  options.speedometer_signal = config->speedometer_signal;
+  options.rate_hz = config->control_rate_hz;
+  ControlNode node(options, (*dbs)->rimodo, (*dbs)->vehicle, std::move(path->local));
+  if (path->geodetic) node.SetGeodeticPath(std::move(*path->geodetic));
+
+  boost::asio::io_context io;
+  std::map<std::string, std::unique_ptr<can::SocketCanChannel>> channels;
+  std::set<std::string> ifaces(config->interfaces.begin(), config->interfaces.end());
+  ifaces.insert(config->output_interface);
+  for (const std::string& iface : ifaces) {
+    can::ChannelOptions co;
+    co.iface = iface;
+    co.send_queue_capacity = config->send_queue_capacity;
+    co.receive_buffer_bytes = config->receive_buffer_bytes;
+    co.accept_ids = node.InputIds();
+    co.link_check_ms = config->link_check_ms;
+    co.reopen_backoff_max_ms = config->reopen_backoff_max_ms;
+    auto on_link = [](const std::string& name, can::LinkState state, const std::string& why) {
+      if (state == can::LinkState::kUp) spdlog::info("{}: link up ({})", name, why);
+      else spdlog::warn("{}: link {} ({}); the commands on it are dropped", name, can::ToString(state), why);
+    };
+    auto channel = can::SocketCanChannel::Open(io, co, [&](const can::TimedFrame& f) { node.OnFrame(f); }, on_link);
+    if (!channel) {
+      spdlog::error("{}", channel.error());
+      return 1;
+    }
+    channels[iface] = std::move(channel).value();
+  }
+  can::SocketCanChannel* output = channels.at(config->output_interface).get();
+  for (auto& [name, ch] : channels) {
+    if (std::find(config->interfaces.begin(), config->interfaces.end(), name) != config->interfaces.end()) ch->Start();
+  }
+
+  std::vector<can::TimedFrame> cmds;
+  bool was_engaged = false;
+  const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / config->control_rate_hz));
+  boost::asio::steady_timer tick(io);
+  auto next = std::chrono::steady_clock::now();
+  std::function<void()> arm_tick = [&]() {
+    next += period;  // a fixed cadence, not drifting with the handler's own time
+    tick.expires_at(next);
+    tick.async_wait([&](const boost::system::error_code& ec) {
+      if (ec) return;
+      cmds.clear();
+      const control::ControlOutputs& out = node.Step(RealtimeNowNs(), &cmds);
+      for (const auto& f : cmds) output->Send(f.frame);
+      if (out.engaged && !was_engaged) spdlog::info("control: engaged");
+      if (out.disengaged != control::Disengagement::kNone) {
+        spdlog::warn("control: disengaged: {}", control::ToString(out.disengaged));
+      }
+      was_engaged = out.engaged;
+      arm_tick();
+    });
+  };
+  arm_tick();
+
+  boost::asio::steady_timer stats(io);
+  std::function<void()> arm_stats = [&]() {
+    stats.expires_after(std::chrono::seconds(10));
+    stats.async_wait([&](const boost::system::error_code& ec) {
+      if (ec) return;
+      const ControlNodeCounters& c = node.counters();
+      spdlog::info("control: frames in {} used {} bad E2E {}; commands out {}; engagements {}, rejected set points {}",
+                   c.frames_in, c.frames_used, c.bad_e2e, c.commands_out, node.loop().engagements(),
+                   node.loop().rejected_setpoints());
+      arm_stats();
+    });
+  };
+  arm_stats();
+
+  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+  signals.async_wait([&](const boost::system::error_code& ec, int signo) {
+    if (ec) return;
+    spdlog::info("signal {}: stopping", signo);
+    tick.cancel();
+    stats.cancel();
+    for (auto& [name, ch] : channels) ch->Close();
+    io.stop();
+  });
+  spdlog::info("rimodo control {} running: {} speed, set speed {:.2f} m/s, {}; commands on {}", RIMODO_VERSION,
+               config->control_speed_source, config->control.set_speed_mps,
+               options.loop.steering ? "following " + config->control_path_csv +
+                                           (node.has_path() ? "" : " once RIMODO_ORIGIN names rimodo's frame")
+                                     : std::string("no path (no steering)"),
+               config->output_interface);
+  io.run();
+  return 0;
+}
+
+}  // namespace rimodo::service

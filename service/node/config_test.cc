@@ -1,0 +1,74 @@
+#include "service/node/config.h"
+
+#include <gtest/gtest.h>
+
+namespace rimodo::service {
+namespace {
+
+TEST(Config, TheExampleConfigLoadsWithItsDocumentedDefaults) {
+  auto c = LoadConfig(RIMODO_SOURCE_DIR "/deploy/rimodo.toml");
+  ASSERT_TRUE(c) << c.error();
+  const ServiceConfig defaults;
+  EXPECT_EQ(c->interfaces, defaults.interfaces);
+  EXPECT_EQ(c->output_interface, defaults.output_interface);
+  EXPECT_EQ(c->estimator.left.radius_m, defaults.estimator.left.radius_m);
+  EXPECT_EQ(c->estimator.right.axle_sign, -1);
+  EXPECT_EQ(c->estimator.track_m, defaults.estimator.track_m);
+  EXPECT_EQ(c->speed_rate_hz, 100.0);
+}
+
+TEST(Config, TheExampleControlConfigLoadsWithItsDocumentedDefaults) {
+  auto c = LoadConfig(RIMODO_SOURCE_DIR "/deploy/rimodo-control.toml");
+  ASSERT_TRUE(c) << c.error();
+  const ServiceConfig d;
+  EXPECT_EQ(c->control_speed_source, "rimodo");
+  EXPECT_EQ(c->control_rate_hz, d.control_rate_hz);
+  EXPECT_EQ(c->control.cruise.kp, d.control.cruise.kp);
+  EXPECT_EQ(c->control.cruise.model.throttle.force_n, d.control.cruise.model.throttle.force_n);
+  EXPECT_EQ(c->control.gate.ramp_decel_mps2, d.control.gate.ramp_decel_mps2);
+  EXPECT_NEAR(c->control.trajectory.max_steer_rad, d.control.trajectory.max_steer_rad, 1e-3);  // written in degrees
+  EXPECT_EQ(c->control.trajectory.wheelbase_m, d.control.trajectory.wheelbase_m);
+}
+
+TEST(Config, ABadControllerSettingNamesItsField) {
+  auto gains = ParseConfig("[cruise]\nkp = [0.5, 0.4]\n", "c.toml");
+  ASSERT_FALSE(gains);
+  EXPECT_NE(gains.error().find("cruise.kp"), std::string::npos) << gains.error();
+  auto source = ParseConfig("[control]\nspeed_source = \"gps\"\n", "c.toml");
+  ASSERT_FALSE(source);
+  EXPECT_NE(source.error().find("control.speed_source"), std::string::npos) << source.error();
+  auto map = ParseConfig("[longitudinal]\nbrake_pct = [0.0, 50.0]\nbrake_force_n = [0.0, -1.0]\n", "c.toml");
+  ASSERT_FALSE(map);
+  EXPECT_NE(map.error().find("longitudinal.brake_map"), std::string::npos) << map.error();
+  auto numbers = ParseConfig("[cruise]\nki = [\"a\"]\n", "c.toml");
+  ASSERT_FALSE(numbers);
+  EXPECT_NE(numbers.error().find("an array of numbers"), std::string::npos) << numbers.error();
+}
+
+TEST(Config, AnUnknownKeyIsAnErrorWithItsLine) {
+  auto c = ParseConfig("[can]\ninterfaces = [\"vcan0\"]\n\n[wheels.left]\nradius = 0.3\n", "x.toml");
+  ASSERT_FALSE(c);
+  EXPECT_NE(c.error().find("x.toml:5"), std::string::npos) << c.error();
+  EXPECT_NE(c.error().find("unknown key wheels.left.radius"), std::string::npos) << c.error();
+}
+
+TEST(Config, AValueOfTheWrongTypeNamesTheKey) {
+  auto c = ParseConfig("[vehicle]\ntrack_m = \"wide\"\n", "x.toml");
+  ASSERT_FALSE(c);
+  EXPECT_NE(c.error().find("vehicle.track_m must be a number"), std::string::npos) << c.error();
+}
+
+TEST(Config, AnOutOfRangeValueNamesTheField) {
+  auto c = ParseConfig("[wheels.right]\naxle_sign = 2\n", "x.toml");
+  ASSERT_FALSE(c);
+  EXPECT_NE(c.error().find("wheels.right.axle_sign"), std::string::npos) << c.error();
+}
+
+TEST(Config, ATomlSyntaxErrorGivesFileLineAndColumn) {
+  auto c = ParseConfig("[can\n", "bad.toml");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.error().rfind("bad.toml:1:", 0), 0u) << c.error();
+}
+
+}  // namespace
+}  // namespace rimodo::service

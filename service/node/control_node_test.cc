@@ -1,0 +1,106 @@
+// The controllers' CAN side: what it reads, what it sends.
+#include "service/node/control_node.h"
+
+#include <gtest/gtest.h>
+
+#include "can/message_codec.h"
+#include "service/node/builtin_dbc.h"
+
+namespace rimodo::service {
+namespace {
+
+constexpr can::TimeNs kMs = 1'000'000;
+
+class ControlNodeOnFrames : public ::testing::Test {
+ protected:
+  dbc::Database rdb = *dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc");
+  dbc::Database vdb = *dbc::Database::LoadString(BuiltinVehicleDbc(), "e2o_dbw.dbc");
+  can::MessageCodec rtx{rdb}, vtx{vdb}, vrx{vdb};
+  ControlNode node{ControlNodeOptions{}, rdb, vdb, std::nullopt};
+  std::vector<can::TimedFrame> out;
+
+  void Feed(can::TimeNs t, double speed, bool engage) {
+    node.OnFrame({t, "can0", *rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", speed}, {"VALID", 1.0}, {"SOURCE", 3.0}})});
+    node.OnFrame({t, "can0", *vtx.Encode("DBW_STATE", {{"ENGAGED", 1.0}})});
+    node.OnFrame({t, "can0", *vtx.Encode("CRUISE_SETPOINT", {{"ENGAGE", engage ? 1.0 : 0.0}, {"SET_SPEED_MPS", 2.0}})});
+  }
+  // Runs until t_end, a step every 20 ms, rimodo's speed at `speed`.
+  void Run(can::TimeNs from, can::TimeNs to, double speed) {
+    for (can::TimeNs t = from; t < to; t += 20 * kMs) {
+      Feed(t, speed, true);
+      out.clear();
+      node.Step(t + kMs, &out);
+    }
+  }
+};
+
+TEST_F(ControlNodeOnFrames, SendsBothCommandsEveryStepWithValidE2e) {
+  Run(0, 200 * kMs, 0.0);
+  ASSERT_EQ(out.size(), 2u);
+  for (const auto& f : out) {
+    auto d = vrx.Decode(f.frame);
+    ASSERT_TRUE(d);
+    EXPECT_TRUE(d->e2e == can::E2eResult::kOk) << d->message->name;
+  }
+  auto lon = vrx.Decode(out[0].frame);
+  EXPECT_EQ(lon->message->name, "DBW_LONG_CMD");
+  EXPECT_EQ(lon->result.Get("ENABLE").value_or(0.0), 1.0);   // engaged on ENGAGE
+  auto steer = vrx.Decode(out[1].frame);
+  EXPECT_EQ(steer->result.Get("ENABLE").value_or(1.0), 0.0);  // no path: the wheel is not taken
+}
+
+TEST_F(ControlNodeOnFrames, SeesACorruptSpeedFrameEvenWhenAGoodOneFollowsBeforeTheStep) {
+  Run(0, 1000 * kMs, 1.0);
+  ASSERT_TRUE(node.loop().engaged());
+  auto bad = *rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", 1.0}, {"VALID", 1.0}});
+  bad.data[0] ^= 0xFF;  // its CRC
+  node.OnFrame({1000 * kMs, "can0", bad});
+  Feed(1005 * kMs, 1.0, true);  // a good one right after
+  out.clear();
+  const control::ControlOutputs& o = node.Step(1010 * kMs, &out);
+  EXPECT_TRUE(o.ramping);
+  // The corrupt frame, and the good one after it for its COUNTER jump (a bad COUNTER counts too).
+  EXPECT_EQ(node.counters().bad_e2e, 2u);
+}
+
+TEST_F(ControlNodeOnFrames, IgnoresACorruptSetPointAndCountsIt) {
+  auto sp = *vtx.Encode("CRUISE_SETPOINT", {{"ENGAGE", 1.0}, {"SET_SPEED_MPS", 2.0}});
+  sp.data[0] ^= 0x01;
+  node.OnFrame({0, "can0", sp});
+  node.OnFrame({0, "can0", *rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", 0.0}, {"VALID", 1.0}})});
+  node.OnFrame({0, "can0", *vtx.Encode("DBW_STATE", {{"ENGAGED", 0.0}})});
+  out.clear();
+  node.Step(kMs, &out);
+  EXPECT_FALSE(node.loop().engaged());  // a corrupt ENGAGE does not engage
+  EXPECT_EQ(node.counters().bad_e2e, 1u);
+}
+
+TEST_F(ControlNodeOnFrames, FollowsAWgs84PathOnceRimodoOriginNamesTheFrame) {
+  ControlNodeOptions o;
+  o.loop.steering = true;
+  ControlNode geo(o, rdb, vdb, std::nullopt);
+  // A path due north-east of the origin, 100 m long.
+  geo.SetGeodeticPath({{48.0, 11.0}, {48.0006, 11.0009}});
+  EXPECT_FALSE(geo.has_path());
+  geo.OnFrame({0, "can0", *rtx.Encode("RIMODO_ORIGIN", {{"VALID", 0.0}})});
+  EXPECT_FALSE(geo.has_path());  // not valid yet
+  geo.OnFrame({0, "can0", *rtx.Encode("RIMODO_ORIGIN", {{"VALID", 1.0}, {"ZONE", 32.0}, {"NORTHP", 1.0},
+                                                        {"LAT_DEG", 48.0}, {"LON_DEG", 11.0}})});
+  EXPECT_TRUE(geo.has_path());
+  // Engaged at the origin facing east: the path goes north-east, so it steers left.
+  std::vector<can::TimedFrame> cmds;
+  control::ControlOutputs last;
+  for (can::TimeNs t = 0; t < 500 * kMs; t += 20 * kMs) {
+    geo.OnFrame({t, "can0", *rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", 2.0}, {"VALID", 1.0}})});
+    geo.OnFrame({t, "can0", *rtx.Encode("RIMODO_POSE", {{"X_M", 0.0}, {"Y_M", 0.0}, {"YAW_RAD", 0.0}, {"VALID", 1.0}})});
+    geo.OnFrame({t, "can0", *vtx.Encode("DBW_STATE", {{"ENGAGED", 1.0}})});
+    geo.OnFrame({t, "can0", *vtx.Encode("CRUISE_SETPOINT", {{"ENGAGE", 1.0}, {"SET_SPEED_MPS", 2.0}})});
+    cmds.clear();
+    last = geo.Step(t + kMs, &cmds);
+  }
+  EXPECT_TRUE(last.steer.enable);
+  EXPECT_GT(last.steer.steer_rad, 0.1);
+}
+
+}  // namespace
+}  // namespace rimodo::service

@@ -1,0 +1,133 @@
+// The wiring CAN <-> DBC <-> estimator, shared by `rimodo run` (live) and `rimodo replay`: decodes
+// received frames into measurements, keeps the inputs' health, and produces the output frames due
+// on the measurement clock. No I/O here: the callers own sockets and files, so a replay goes through
+// exactly the code the daemon runs.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "can/bus_state.h"
+#include "can/frame.h"
+#include "can/message_codec.h"
+#include "dbc/database.h"
+#include "estimator/odometry_estimator.h"
+#include "service/node/config.h"
+
+namespace rimodo::service {
+
+enum class Input { kGyroLeft = 0, kGyroRight, kSpeedometer, kGnss, kHeading, kAccelLeft, kAccelRight, kCount };
+enum class Health { kAbsent = 0, kOk = 1, kStale = 2, kInvalid = 3 };  // RIMODO_STATUS HEALTH_*
+const char* ToString(Input input);
+const char* ToString(Health health);
+
+struct PipelineCounters {
+  uint64_t frames_in = 0;
+  uint64_t frames_used = 0;
+  uint64_t unknown_id = 0;           // id in no loaded DBC (kernel filters make this rare live)
+  uint64_t other_interface = 0;      // frame from an interface not in can.interfaces
+  uint64_t bad_crc = 0;              // dropped
+  uint64_t counter_jumps = 0;        // frames lost upstream (the frame itself is used)
+  uint64_t too_short = 0;            // dropped: fewer bytes than the DBC's length
+  uint64_t too_long = 0;             // dropped: more bytes than the DBC's length (a wrong DLC upstream)
+  uint64_t decode_problems = 0;      // e.g. unknown multiplexor value
+  uint64_t missing_signals = 0;      // a needed signal absent: dropped
+  uint64_t error_frames = 0;
+  uint64_t not_needed = 0;           // known messages rimodo does not use (accelerometers, its own outputs)
+  uint64_t frames_out = 0;
+  uint64_t encode_errors = 0;
+  uint64_t schedule_skips = 0;       // output instants skipped after a jump in time
+  uint64_t dropped() const { return bad_crc + too_short + too_long + missing_signals + unknown_id; }
+};
+
+// What the I/O side knows about the interfaces (the daemon sets it; a replay has none of it).
+struct IoStatus {
+  bool link_down = false;        // some interface is down or gone now
+  uint64_t link_outages = 0;     // times an interface went down or away
+  uint64_t kernel_dropped = 0;   // SO_RXQ_OVFL: frames the kernel dropped for a full receive buffer
+  uint64_t tx_dropped = 0;       // frames not sent: queue full, link down, write errors
+};
+
+class Pipeline {
+ public:
+  // The databases must outlive the pipeline.
+  Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc, const dbc::Database& vehicle_dbc);
+
+  // The (id, extended) pairs the inputs need, for the kernel filters.
+  std::vector<std::pair<uint32_t, bool>> InputIds() const;
+
+  // Feeds one received frame, then appends the outputs that came due by its time (OnFrame, then
+  // AdvanceTo(frame.t_ns)): an output goes out with the input that made it due, and includes it.
+  // `rimodo run` and `rimodo replay` both call this, so a replay takes the daemon's steps.
+  void Process(const can::TimedFrame& frame, std::vector<can::TimedFrame>* out);
+
+  // Feeds one received frame.
+  void OnFrame(const can::TimedFrame& frame);
+
+  // Appends the output frames due at instants <= now_ns. Each carries the estimate at now_ns and
+  // is stamped now_ns (RIMODO_SPEED is "stamped at the measurement time of the newest input"): the
+  // schedule decides how often, the newest input what. The daemon's timer calls it for the
+  // outputs no input frame came to carry.
+  void AdvanceTo(can::TimeNs now_ns, std::vector<can::TimedFrame>* out);
+
+  // The daemon's view of its sockets, published on RIMODO_STATUS page 4.
+  void SetIoStatus(const IoStatus& status) { io_ = status; }
+
+  const PipelineCounters& counters() const { return counters_; }
+  // Each interface's bus state, from the error frames received on it.
+  const std::map<std::string, can::BusStateTracker>& bus() const { return bus_; }
+  can::BusState WorstBusState() const;
+  Health InputHealth(Input input, can::TimeNs now_ns) const;
+  const estimator::OdometryEstimator& estimator() const { return estimator_; }
+  const dbc::Database& rimodo_dbc() const { return rimodo_dbc_; }
+  // The GNSS radius hook and benchmarks reach the estimator through this.
+  estimator::OdometryEstimator& mutable_estimator() { return estimator_; }
+
+ private:
+  struct InputState {
+    std::optional<can::TimeNs> last_ns;
+    double period_s = 0.1;
+    int bad = 0;  // +1 per bad frame, -1 per good one, floor 0
+  };
+  struct Schedule {
+    int64_t period_ns = 0;
+    std::optional<can::TimeNs> next_ns;
+  };
+  struct Route {
+    Input input;
+    const dbc::Message* message;
+    can::MessageCodec* codec;
+  };
+
+  void Emit(const char* message, const std::map<std::string, double>& values, can::TimeNs t_ns,
+            std::vector<can::TimedFrame>* out);
+  void EmitSpeed(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
+  void EmitPose(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
+  void EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
+  void EmitOrigin(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
+  void MarkGood(Input input, can::TimeNs t_ns, bool counter_jumped);
+  void MarkBad(Input input);
+  bool Due(Schedule& s, can::TimeNs now_ns);
+
+  ServiceConfig config_;
+  const dbc::Database& rimodo_dbc_;
+  const dbc::Database& vehicle_dbc_;
+  can::MessageCodec rx_rimodo_;
+  can::MessageCodec rx_vehicle_;
+  can::MessageCodec tx_;
+  estimator::OdometryEstimator estimator_;
+  std::map<std::pair<uint32_t, bool>, Route> routes_;
+  std::array<InputState, static_cast<size_t>(Input::kCount)> inputs_;
+  std::optional<int> gnss_fix_type_;
+  std::optional<double> gnss_h_acc_m_;
+  Schedule speed_, pose_, status_, origin_;
+  PipelineCounters counters_;
+  std::map<std::string, can::BusStateTracker> bus_;
+  IoStatus io_;
+};
+
+}  // namespace rimodo::service

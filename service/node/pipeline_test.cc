@@ -1,0 +1,258 @@
+#include "service/node/pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+
+#include "can/candump_log.h"
+#include "service/node/builtin_dbc.h"
+#include "sim/recording.h"
+
+namespace rimodo::service {
+namespace {
+
+class PipelineOnASimulatedDrive : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    auto r = dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc");
+    auto v = dbc::Database::LoadString(BuiltinVehicleDbc(), "e2o_dbw.dbc");
+    ASSERT_TRUE(r && v);
+    rimodo_ = new dbc::Database(std::move(r).value());
+    vehicle_ = new dbc::Database(std::move(v).value());
+    dir_ = new std::filesystem::path(std::filesystem::temp_directory_path() /
+                                     ("rimodo_pipeline_test_" + std::to_string(getpid())));
+    auto scenario = sim::FindScenario("husky-short");
+    ASSERT_TRUE(scenario);
+    sim::RecordingOptions options;
+    options.seed = 3;
+    auto summary = sim::WriteRecording(*scenario, options, *rimodo_, *vehicle_, *dir_);
+    ASSERT_TRUE(summary) << summary.error();
+    duration_s_ = summary->duration_s;
+  }
+  static void TearDownTestSuite() {
+    std::filesystem::remove_all(*dir_);
+    delete rimodo_;
+    delete vehicle_;
+    delete dir_;
+  }
+
+  // Runs the pipeline over the recorded log as `rimodo replay` does.
+  std::vector<can::TimedFrame> Replay(Pipeline& p) {
+    auto reader = can::CandumpReader::Open(*dir_ / "input.log");
+    EXPECT_TRUE(reader);
+    std::vector<can::TimedFrame> out;
+    can::TimeNs last = 0;
+    while (auto f = reader->Next()) {
+      p.Process(*f, &out);
+      last = f->t_ns;
+    }
+    EXPECT_FALSE(reader->failed()) << reader->status().message();
+    p.AdvanceTo(last, &out);
+    return out;
+  }
+
+  static dbc::Database* rimodo_;
+  static dbc::Database* vehicle_;
+  static std::filesystem::path* dir_;
+  static double duration_s_;
+};
+dbc::Database* PipelineOnASimulatedDrive::rimodo_ = nullptr;
+dbc::Database* PipelineOnASimulatedDrive::vehicle_ = nullptr;
+std::filesystem::path* PipelineOnASimulatedDrive::dir_ = nullptr;
+double PipelineOnASimulatedDrive::duration_s_ = 0.0;
+
+TEST_F(PipelineOnASimulatedDrive, PublishesEachOutputAtItsRateWithValidE2e) {
+  Pipeline p(ServiceConfig{}, *rimodo_, *vehicle_);
+  const auto out = Replay(p);
+  std::map<std::string, int> count;
+  can::MessageCodec check(*rimodo_);
+  for (const auto& f : out) {
+    auto d = check.Decode(f.frame);
+    ASSERT_TRUE(d) << d.error();
+    EXPECT_EQ(d->e2e == can::E2eResult::kOk || count[d->message->name] == 0, true) << d->message->name;
+    ++count[d->message->name];
+  }
+  EXPECT_NEAR(count["RIMODO_SPEED"], 100.0 * duration_s_, 3.0);
+  EXPECT_NEAR(count["RIMODO_WHEELS"], 100.0 * duration_s_, 3.0);
+  EXPECT_NEAR(count["RIMODO_POSE"], 50.0 * duration_s_, 2.0);
+  EXPECT_NEAR(count["RIMODO_POSE_STD"], 50.0 * duration_s_, 2.0);
+  EXPECT_NEAR(count["RIMODO_STATUS"], 5 * 10.0 * duration_s_, 5.0);  // five pages at 10 Hz
+  EXPECT_NEAR(count["RIMODO_ORIGIN"], 1.0 * duration_s_, 1.0);
+  EXPECT_EQ(p.counters().bad_crc, 0u);
+  EXPECT_EQ(p.counters().unknown_id, 0u);
+  // Every frame is either used or a known message rimodo does not need (the accelerometers).
+  EXPECT_EQ(p.counters().frames_used + p.counters().not_needed, p.counters().frames_in);
+  EXPECT_GT(p.counters().frames_used, p.counters().frames_in / 2);
+}
+
+TEST_F(PipelineOnASimulatedDrive, PublishesTheFusedSpeedWithItsSourceAndTheCalibrationPages) {
+  Pipeline p(ServiceConfig{}, *rimodo_, *vehicle_);
+  const auto out = Replay(p);
+  can::MessageCodec check(*rimodo_);
+  std::map<double, int> sources;
+  double last_scale = NAN, last_accel_std = NAN;
+  int page3 = 0;
+  for (const auto& f : out) {
+    auto d = check.Decode(f.frame);
+    ASSERT_TRUE(d) << d.error();
+    if (d->message->name == "RIMODO_SPEED" && *d->result.Get("VALID") == 1.0) ++sources[*d->result.Get("SOURCE")];
+    if (d->message->name != "RIMODO_STATUS") continue;
+    if (*d->result.Get("PAGE") == 0.0) last_accel_std = *d->result.Get("ACCEL_STD_MPS2");
+    if (*d->result.Get("PAGE") == 3.0) {
+      ++page3;
+      last_scale = *d->result.Get("SPEEDO_SCALE");
+      EXPECT_EQ(*d->result.Get("WHEELS_DISAGREE"), 0.0);
+    }
+  }
+  // Both wheels and the speedometer: "fused" (3) carries the drive once the gyros are calibrated.
+  EXPECT_GT(sources[3.0], 50 * duration_s_) << "fused frames";
+  EXPECT_GT(page3, 0);
+  EXPECT_GT(last_scale, 0.95);
+  EXPECT_LT(last_scale, 1.10);
+  EXPECT_GT(last_accel_std, 0.0);
+  EXPECT_LT(last_accel_std, 2.55);
+}
+
+TEST_F(PipelineOnASimulatedDrive, GivesTheSameFramesOnEveryRun) {
+  Pipeline a(ServiceConfig{}, *rimodo_, *vehicle_);
+  Pipeline b(ServiceConfig{}, *rimodo_, *vehicle_);
+  const auto out_a = Replay(a);
+  const auto out_b = Replay(b);
+  ASSERT_EQ(out_a.size(), out_b.size());
+  for (size_t i = 0; i < out_a.size(); ++i) {
+    ASSERT_EQ(out_a[i].t_ns, out_b[i].t_ns) << i;
+    ASSERT_EQ(out_a[i].frame, out_b[i].frame) << i;
+  }
+}
+
+TEST_F(PipelineOnASimulatedDrive, EndsRunningWithEveryInputHealthy) {
+  Pipeline p(ServiceConfig{}, *rimodo_, *vehicle_);
+  const auto out = Replay(p);
+  const can::TimeNs end = out.back().t_ns;
+  for (Input i : {Input::kGyroLeft, Input::kGyroRight, Input::kSpeedometer, Input::kGnss, Input::kHeading}) {
+    EXPECT_EQ(p.InputHealth(i, end), Health::kOk) << ToString(i);
+  }
+  EXPECT_EQ(p.estimator().State(end), estimator::EstimatorState::kRunning);
+  EXPECT_TRUE(p.estimator().first_fix().has_value());
+}
+
+class PipelineWithHandMadeFrames : public ::testing::Test {
+ protected:
+  PipelineWithHandMadeFrames()
+      : rimodo_(dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc").value()),
+        vehicle_(dbc::Database::LoadString(BuiltinVehicleDbc(), "e2o_dbw.dbc").value()),
+        codec_(rimodo_) {}
+  can::TimedFrame Gyro(can::TimeNs t, bool corrupt) {
+    auto f = codec_.Encode("WHEEL_GYRO_L", {{"GYRO_Z", 0.01}});
+    EXPECT_TRUE(f);
+    can::TimedFrame tf{t, "can0", *f};
+    if (corrupt) tf.frame.data[5] ^= 0x10;
+    return tf;
+  }
+  dbc::Database rimodo_, vehicle_;
+  can::MessageCodec codec_;
+};
+
+TEST_F(PipelineWithHandMadeFrames, DropsFramesWithABadCrcAndMarksTheInputInvalidAfterFive) {
+  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  can::TimeNs t = 1'000'000'000;
+  p.OnFrame(Gyro(t, false));
+  EXPECT_EQ(p.InputHealth(Input::kGyroLeft, t), Health::kOk);
+  for (int i = 0; i < 5; ++i) p.OnFrame(Gyro(t += 10'000'000, true));
+  EXPECT_EQ(p.counters().bad_crc, 5u);
+  EXPECT_EQ(p.counters().frames_used, 1u);
+  EXPECT_EQ(p.InputHealth(Input::kGyroLeft, t), Health::kInvalid);
+}
+
+TEST_F(PipelineWithHandMadeFrames, CallsAnInputStaleAfterTenCycleTimes) {
+  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  p.OnFrame(Gyro(1'000'000'000, false));
+  EXPECT_EQ(p.InputHealth(Input::kGyroLeft, 1'099'000'000), Health::kOk);    // 10 ms cycle: 99 ms
+  EXPECT_EQ(p.InputHealth(Input::kGyroLeft, 1'101'000'000), Health::kStale);  // 101 ms
+  EXPECT_EQ(p.InputHealth(Input::kGyroRight, 1'101'000'000), Health::kAbsent);
+}
+
+TEST_F(PipelineWithHandMadeFrames, CountsFramesOfUnknownIdsAndOtherInterfaces) {
+  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  can::TimedFrame unknown{1, "can0", {}};
+  unknown.frame.id = 0x7AB;
+  unknown.frame.len = 1;
+  p.OnFrame(unknown);
+  can::TimedFrame elsewhere = Gyro(2, false);
+  elsewhere.iface = "can7";
+  p.OnFrame(elsewhere);
+  EXPECT_EQ(p.counters().unknown_id, 1u);
+  EXPECT_EQ(p.counters().other_interface, 1u);
+  EXPECT_EQ(p.counters().frames_used, 0u);
+}
+
+TEST_F(PipelineWithHandMadeFrames, MarksAnInputInvalidAfterFiveCounterJumpsButUsesTheFrames) {
+  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  can::TimeNs t = 1'000'000'000;
+  p.OnFrame(Gyro(t, false));
+  for (int i = 0; i < 5; ++i) {
+    Gyro(t, false);  // encoded and never received: the next COUNTER jumps by two
+    p.OnFrame(Gyro(t += 10'000'000, false));
+  }
+  EXPECT_EQ(p.counters().counter_jumps, 5u);
+  EXPECT_EQ(p.counters().frames_used, 6u);
+  EXPECT_EQ(p.InputHealth(Input::kGyroLeft, t), Health::kInvalid);
+  // Good frames bring it back, one step per frame.
+  for (int i = 0; i < 5; ++i) p.OnFrame(Gyro(t += 10'000'000, false));
+  EXPECT_EQ(p.InputHealth(Input::kGyroLeft, t), Health::kOk);
+}
+
+TEST_F(PipelineWithHandMadeFrames, PublishesTheBusStateAndTheIoCountersOnStatusPageFour) {
+  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  can::TimedFrame bus_off{1'000'000'000, "can0", {}};
+  bus_off.frame.error = true;
+  bus_off.frame.id = 0x40;  // CAN_ERR_BUSOFF
+  bus_off.frame.len = 8;
+  p.OnFrame(bus_off);
+  EXPECT_EQ(p.counters().error_frames, 1u);
+  ASSERT_EQ(p.bus().count("can0"), 1u);
+  EXPECT_EQ(p.WorstBusState(), can::BusState::kBusOff);
+  IoStatus io;
+  io.link_down = true;
+  io.link_outages = 300;  // saturates at 255
+  io.kernel_dropped = 12;
+  io.tx_dropped = 7;
+  p.SetIoStatus(io);
+  std::vector<can::TimedFrame> out;
+  p.AdvanceTo(1'000'000'000, &out);
+  p.AdvanceTo(1'200'000'000, &out);
+  can::MessageCodec rx(rimodo_);
+  bool seen = false;
+  for (const auto& f : out) {
+    auto d = rx.Decode(f.frame);
+    if (!d || d->message->name != "RIMODO_STATUS") continue;
+    if (*d->result.Get("PAGE") != 4.0) continue;
+    seen = true;
+    EXPECT_EQ(*d->result.Get("BUS_STATE"), 3.0);
+    EXPECT_EQ(*d->result.Get("LINK_DOWN"), 1.0);
+    EXPECT_EQ(*d->result.Get("LINK_OUTAGES"), 255.0);
+    EXPECT_EQ(*d->result.Get("KERNEL_DROPPED"), 12.0);
+    EXPECT_EQ(*d->result.Get("TX_DROPPED"), 7.0);
+  }
+  EXPECT_TRUE(seen);
+}
+
+TEST_F(PipelineWithHandMadeFrames, DropsFramesShorterOrLongerThanTheDbcSaysAndCountsEach) {
+  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  can::TimedFrame short_frame = Gyro(1'000'000'000, false);
+  short_frame.frame.len = 6;
+  p.OnFrame(short_frame);
+  can::TimedFrame long_frame = Gyro(1'010'000'000, false);
+  long_frame.frame.fd = true;  // the same id as a 12-byte CAN FD frame
+  long_frame.frame.len = 12;
+  p.OnFrame(long_frame);
+  EXPECT_EQ(p.counters().too_short, 1u);
+  EXPECT_EQ(p.counters().too_long, 1u);
+  EXPECT_EQ(p.counters().frames_used, 0u);
+  EXPECT_EQ(p.counters().dropped(), 2u);
+}
+
+}  // namespace
+}  // namespace rimodo::service

@@ -1,0 +1,316 @@
+#include <Eigen/Geometry>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "can/candump_log.h"
+#include "can/message_codec.h"
+#include "estimator/dead_reckoning.h"
+#include "service/tools/tool_commands.h"
+#include "service/node/config.h"
+#include "service/node/databases.h"
+#include "service/tools/truth.h"
+
+namespace rimodo::service {
+
+namespace {
+
+// Offset (recorded clock - input clock) from the input log's first frame, found again in the
+// recorded log by its id and payload. A malformed line on the way sets *malformed_log.
+Expected<int64_t> ClockOffset(const std::filesystem::path& input_log, const std::filesystem::path& recorded_log,
+                              bool* malformed_log) {
+  auto in = can::CandumpReader::Open(input_log);
+  if (!in) return MakeError(in.error());
+  auto first = in->Next();
+  if (in->failed()) {
+    *malformed_log = true;
+    return MakeError(in->status().message());
+  }
+  if (!first) return MakeError(input_log.string() + ": no frame");
+  auto rec = can::CandumpReader::Open(recorded_log);
+  if (!rec) return MakeError(rec.error());
+  while (auto f = rec->Next()) {
+    if (f->frame == first->frame) return f->t_ns - first->t_ns;
+  }
+  if (rec->failed()) {
+    *malformed_log = true;
+    return MakeError(rec->status().message());
+  }
+  return MakeError("the first frame of " + input_log.string() + " (" + can::Describe(first->frame) +
+                   ") is not in " + recorded_log.string());
+}
+
+}  // namespace
+
+int RunEval(const EvalOptions& options) {
+  ServiceConfig config;
+  if (!options.config.empty()) {
+    auto c = LoadConfig(options.config);
+    if (!c) {
+      spdlog::error("{}", c.error());
+      return 2;
+    }
+    config = *c;
+  }
+  auto dbs = LoadDatabases(config);
+  if (!dbs) {
+    spdlog::error("{}", dbs.error());
+    return 2;
+  }
+  auto truth_file = ReadTruth(options.truth_csv);
+  if (!truth_file) {
+    spdlog::error("{}", truth_file.error());
+    return 2;
+  }
+  // With a valid RIMODO_ORIGIN the pose is in rimodo's local frame (UTM about the origin), not in
+  // the truth's ENU about the start: score it there.
+  // A malformed log line fails the evaluation with exit code 1 (other input errors: 2).
+  bool malformed_log = false;
+  auto origin = ReadOutputOrigin(options.output_log, (*dbs)->rimodo, &malformed_log);
+  if (!origin) {
+    spdlog::error("{}", origin.error());
+    return malformed_log ? 1 : 2;
+  }
+  std::string frame_text = "start point (no valid RIMODO_ORIGIN): the truth's x, y, yaw as written";
+  std::string frame_json = "start";
+  if (*origin) {
+    const estimator::LocalFrame& frame = (*origin)->frame;
+    if (Status s = ExpressInLocalFrame(frame, &*truth_file); !s.ok()) {
+      spdlog::error("eval: {}", s.message());
+      return 2;
+    }
+    char text[160];
+    std::snprintf(text, sizeof(text), "UTM %s about %.7f, %.7f (RIMODO_ORIGIN); the truth from its lat/lon",
+                  frame.ZoneName().c_str(), frame.lat0_deg(), frame.lon0_deg());
+    frame_text = text;
+    std::snprintf(text, sizeof(text), "utm %s %.7f %.7f", frame.ZoneName().c_str(), frame.lat0_deg(), frame.lon0_deg());
+    frame_json = text;
+    if ((*origin)->other_values > 0) {
+      spdlog::warn("eval: {} names {} other origins after the first; scoring in the first", options.output_log.string(),
+                   (*origin)->other_values);
+    }
+  }
+  const std::vector<TruthRow>* truth = &truth_file->rows;
+  auto reader = can::CandumpReader::Open(options.output_log);
+  if (!reader) {
+    spdlog::error("{}", reader.error());
+    return 2;
+  }
+  int64_t offset_ns = 0;
+  if (!options.input_log.empty()) {
+    auto offset = ClockOffset(options.input_log, options.output_log, &malformed_log);
+    if (!offset) {
+      spdlog::error("{}", offset.error());
+      return malformed_log ? 1 : 2;
+    }
+    offset_ns = *offset;
+  }
+  can::MessageCodec codec((*dbs)->rimodo);
+  const dbc::Message* speed_msg = (*dbs)->rimodo.FindMessage("RIMODO_SPEED");
+  const dbc::Message* pose_msg = (*dbs)->rimodo.FindMessage("RIMODO_POSE");
+  // --align-start-m: p -> R(a) (p - p0) + q0, yaw + a, where p0, q0 are the track's and the truth's
+  // first valid points and a turns the track's chord to the truth's over the first align_start_m.
+  double align_a = 0.0;
+  Eigen::Vector2d align_p0 = Eigen::Vector2d::Zero(), align_q0 = Eigen::Vector2d::Zero();
+  bool aligned = false;
+  if (options.align_start_m > 0.0 && !*origin) {
+    auto pre = can::CandumpReader::Open(options.output_log);
+    if (!pre) {
+      spdlog::error("{}", pre.error());
+      return 2;
+    }
+    can::MessageCodec pre_codec((*dbs)->rimodo);
+    std::optional<std::pair<Eigen::Vector2d, Eigen::Vector2d>> first;  // track, truth
+    while (auto f = pre->Next()) {
+      if (f->frame.id != pose_msg->id) continue;
+      auto d = pre_codec.Decode(f->frame);
+      if (!d || d->result.Get("VALID").value_or(0.0) == 0.0) continue;
+      const TruthRow tr = TruthAt(*truth, estimator::ToSeconds(f->t_ns - offset_ns));
+      const Eigen::Vector2d p(d->result.Get("X_M").value_or(0.0), d->result.Get("Y_M").value_or(0.0));
+      const Eigen::Vector2d q(tr.x_m, tr.y_m);
+      if (!first) first = std::pair{p, q};
+      if ((q - first->second).norm() >= options.align_start_m && (p - first->first).norm() > 0.5 * options.align_start_m) {
+        const Eigen::Vector2d dp = p - first->first, dq = q - first->second;
+        align_a = std::atan2(dq.y(), dq.x()) - std::atan2(dp.y(), dp.x());
+        align_p0 = first->first;
+        align_q0 = first->second;
+        aligned = true;
+        break;
+      }
+    }
+    if (!aligned) {
+      spdlog::error("eval: {}: the track never moved {} m, nothing to align it by", options.output_log.string(),
+                    options.align_start_m);
+      return 1;
+    }
+    char text[160];
+    std::snprintf(text, sizeof(text), "start point, turned by %.1f deg onto the truth by its first %.0f m (--align-start-m)",
+                  align_a * 180.0 / M_PI, options.align_start_m);
+    frame_text = text;
+    frame_json = "start aligned";
+  }
+  const Eigen::Rotation2Dd align_r(align_a);
+  const dbc::Message* status_msg = (*dbs)->rimodo.FindMessage("RIMODO_STATUS");
+  std::vector<double> speed_abs_err, speed_t, speed_est;
+  double yaw_se = 0.0, max_pos_err = 0.0, bias_err_sum = 0.0;
+  uint64_t bias_n = 0;
+  uint64_t speed_frames = 0, speed_valid = 0, pose_frames = 0, pose_valid = 0, bad_e2e = 0;
+  double speed_se = 0.0, pose_se = 0.0, dist_rimodo = 0.0;
+  std::optional<TruthRow> last_pose;
+  double first_t = 0.0, last_t = 0.0;
+  while (auto f = reader->Next()) {
+    const bool is_speed = f->frame.id == speed_msg->id;
+    const bool is_pose = f->frame.id == pose_msg->id;
+    const bool is_status = f->frame.id == status_msg->id;
+    if (!is_speed && !is_pose && !is_status) continue;
+    auto d = codec.Decode(f->frame);
+    if (!d) continue;
+    if (d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) {
+      ++bad_e2e;
+      continue;
+    }
+    const double t = estimator::ToSeconds(f->t_ns - offset_ns);
+    const TruthRow tr = TruthAt(*truth, t);
+    if (is_status) {
+      // Bias error against the simulator's true bias (pages 1 and 2), when the truth has it.
+      const double page = d->result.Get("PAGE").value_or(-1.0);
+      auto bl = d->result.Get("GYRO_BIAS_L_RADPS"), br = d->result.Get("GYRO_BIAS_R_RADPS");
+      if (page == 1.0 && bl && !std::isnan(tr.bias_l)) {
+        bias_err_sum += std::abs(*bl - tr.bias_l);
+        ++bias_n;
+      } else if (page == 2.0 && br && !std::isnan(tr.bias_r)) {
+        bias_err_sum += std::abs(*br - tr.bias_r);
+        ++bias_n;
+      }
+      continue;
+    }
+    if (is_speed) {
+      ++speed_frames;
+      if (d->result.Get("VALID").value_or(0.0) == 0.0) continue;
+      ++speed_valid;
+      const double v = d->result.Get("SPEED_MPS").value_or(0.0);
+      const double e = v - tr.speed_mps;
+      speed_se += e * e;
+      speed_abs_err.push_back(std::abs(e));
+      speed_t.push_back(t);
+      speed_est.push_back(v);
+    } else {
+      ++pose_frames;
+      if (d->result.Get("VALID").value_or(0.0) == 0.0) continue;
+      ++pose_valid;
+      TruthRow p;
+      p.t_s = t;
+      p.x_m = d->result.Get("X_M").value_or(0.0);
+      p.y_m = d->result.Get("Y_M").value_or(0.0);
+      p.yaw_rad = d->result.Get("YAW_RAD").value_or(0.0);
+      if (aligned) {
+        const Eigen::Vector2d q = align_r * (Eigen::Vector2d(p.x_m, p.y_m) - align_p0) + align_q0;
+        p.x_m = q.x();
+        p.y_m = q.y();
+        p.yaw_rad = estimator::WrapAngle(p.yaw_rad + align_a);
+      }
+      pose_se += std::pow(p.x_m - tr.x_m, 2) + std::pow(p.y_m - tr.y_m, 2);
+      max_pos_err = std::max(max_pos_err, std::hypot(p.x_m - tr.x_m, p.y_m - tr.y_m));
+      yaw_se += std::pow(estimator::WrapAngle(p.yaw_rad - tr.yaw_rad), 2);
+      if (last_pose) dist_rimodo += std::hypot(p.x_m - last_pose->x_m, p.y_m - last_pose->y_m);
+      else first_t = t;
+      last_pose = p;
+      last_t = t;
+    }
+  }
+  if (reader->failed()) {
+    spdlog::error("{}", reader->status().message());
+    return 1;
+  }
+  double dist_truth = 0.0;
+  for (size_t i = 1; i < truth->size(); ++i) {
+    dist_truth += std::hypot((*truth)[i].x_m - (*truth)[i - 1].x_m, (*truth)[i].y_m - (*truth)[i - 1].y_m);
+  }
+  if (speed_valid == 0 || pose_valid == 0) {
+    spdlog::error("eval: {} has no valid RIMODO_SPEED ({} frames) or RIMODO_POSE ({} frames)",
+                  options.output_log.string(), speed_frames, pose_frames);
+    return 1;
+  }
+  const TruthRow end = TruthAt(*truth, last_t);
+  const double final_err = std::hypot(last_pose->x_m - end.x_m, last_pose->y_m - end.y_m);
+  std::vector<double> sorted = speed_abs_err;
+  std::sort(sorted.begin(), sorted.end());
+  const double p95 = sorted[static_cast<size_t>(0.95 * static_cast<double>(sorted.size() - 1))];
+  // Speed lag: the delay of the truth (0..500 ms, 10 ms steps) that best matches the output.
+  double best = 1e18, lag_s = 0.0;
+  for (int k = 0; k <= 50; ++k) {
+    double se = 0.0;
+    for (size_t i = 0; i < speed_t.size(); ++i) se += std::pow(speed_est[i] - TruthAt(*truth, speed_t[i] - 0.01 * k).speed_mps, 2);
+    if (se < best) {
+      best = se;
+      lag_s = 0.01 * k;
+    }
+  }
+  // --gnss: the receiver's fixes against the truth, in the pose's frame.
+  std::optional<std::pair<double, size_t>> gnss_rmse;  // RMSE, fixes
+  if (!options.gnss_log.empty()) {
+    if (!*origin) {
+      spdlog::error("eval --gnss: {} has no valid RIMODO_ORIGIN to express the fixes in", options.output_log.string());
+      return 2;
+    }
+    auto fixes = ReadGnssFixes(options.gnss_log, (*dbs)->rimodo, &malformed_log);
+    if (!fixes) {
+      spdlog::error("eval --gnss: {}", fixes.error());
+      return malformed_log ? 1 : 2;
+    }
+    double se = 0.0;
+    size_t n = 0;
+    for (const GnssFixRecord& f : *fixes) {
+      if (f.t_s < truth->front().t_s || f.t_s > truth->back().t_s) continue;
+      auto p = (*origin)->frame.ToLocal(f.lat_deg, f.lon_deg);
+      if (!p) continue;
+      const TruthRow tr = TruthAt(*truth, f.t_s);
+      se += std::pow(p->x() - tr.x_m, 2) + std::pow(p->y() - tr.y_m, 2);
+      ++n;
+    }
+    if (n > 0) gnss_rmse = std::pair{std::sqrt(se / static_cast<double>(n)), n};
+  }
+  if (options.json) {
+    std::printf("{\"speed_rmse_mps\": %.6f, \"speed_p95_mps\": %.6f, \"speed_lag_s\": %.3f, \"yaw_rmse_rad\": %.6f, "
+                "\"position_rmse_m\": %.4f, \"dr_final_error_pct\": %.4f, \"dr_max_error_pct\": %.4f, "
+                "\"distance_m\": %.3f, \"bias_error_radps\": %s, \"speed_frames\": %llu, \"speed_valid\": %llu, "
+                "\"pose_valid\": %llu, \"gnss_rmse_m\": %s, \"frame\": \"%s\"}\n",
+                std::sqrt(speed_se / static_cast<double>(speed_valid)), p95, lag_s,
+                std::sqrt(yaw_se / static_cast<double>(pose_valid)), std::sqrt(pose_se / static_cast<double>(pose_valid)),
+                dist_truth > 0 ? 100.0 * final_err / dist_truth : 0.0, dist_truth > 0 ? 100.0 * max_pos_err / dist_truth : 0.0,
+                dist_truth, bias_n ? std::to_string(bias_err_sum / static_cast<double>(bias_n)).c_str() : "null",
+                static_cast<unsigned long long>(speed_frames), static_cast<unsigned long long>(speed_valid),
+                static_cast<unsigned long long>(pose_valid),
+                gnss_rmse ? std::to_string(gnss_rmse->first).c_str() : "null", frame_json.c_str());
+    return 0;
+  }
+  std::printf("rimodo eval: %s against %s\n", options.output_log.string().c_str(), options.truth_csv.string().c_str());
+  std::printf("  frame                %s\n", frame_text.c_str());
+  std::printf("  distance driven      %8.1f m (truth), %.1f m (rimodo pose)\n", dist_truth, dist_rimodo);
+  std::printf("  speed RMSE           %8.4f m/s over %llu valid RIMODO_SPEED frames (%llu in all)\n",
+              std::sqrt(speed_se / static_cast<double>(speed_valid)), static_cast<unsigned long long>(speed_valid),
+              static_cast<unsigned long long>(speed_frames));
+  std::printf("  position RMSE        %8.3f m over %llu valid RIMODO_POSE frames (%.1f s)\n",
+              std::sqrt(pose_se / static_cast<double>(pose_valid)), static_cast<unsigned long long>(pose_valid),
+              last_t - first_t);
+  std::printf("  final position error %8.3f m (%.2f %% of the distance)\n", final_err,
+              dist_truth > 0 ? 100.0 * final_err / dist_truth : 0.0);
+  std::printf("  final yaw error      %8.4f rad\n", std::abs(estimator::WrapAngle(last_pose->yaw_rad - end.yaw_rad)));
+  std::printf("  speed p95 error      %8.4f m/s, lag %.2f s; yaw RMSE %.4f rad; max position error %.2f %% of distance\n",
+              p95, lag_s, std::sqrt(yaw_se / static_cast<double>(pose_valid)),
+              dist_truth > 0 ? 100.0 * max_pos_err / dist_truth : 0.0);
+  if (gnss_rmse) {
+    std::printf("  GNSS alone RMSE      %8.3f m over %zu fixes (the receiver's fixes, %s)\n", gnss_rmse->first,
+                gnss_rmse->second, options.gnss_log.string().c_str());
+  }
+  if (bias_n) std::printf("  gyro bias error      %8.5f rad/s (mean over RIMODO_STATUS pages 1-2)\n", bias_err_sum / static_cast<double>(bias_n));
+  if (bad_e2e > 0) std::printf("  frames with bad CRC  %llu (ignored)\n", static_cast<unsigned long long>(bad_e2e));
+  return 0;
+}
+
+}  // namespace rimodo::service

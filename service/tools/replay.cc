@@ -1,0 +1,140 @@
+#include <spdlog/spdlog.h>
+
+#include <optional>
+
+#include "can/candump_log.h"
+#include "can/message_codec.h"
+#include "estimator/dead_reckoning.h"
+#include "service/tools/tool_commands.h"
+#include "service/node/config.h"
+#include "service/node/databases.h"
+#include "service/node/pipeline.h"
+
+namespace rimodo::service {
+
+namespace {
+
+// The batch path at t: the smoothed nodes interpolated linearly (the yaw along the shorter way).
+std::optional<Eigen::Vector3d> BatchPoseAt(const estimator::PoseGraph& g, can::TimeNs t_ns, size_t* hint) {
+  if (g.empty() || t_ns < g.node(0).t_ns) return std::nullopt;
+  size_t& i = *hint;
+  while (i + 1 < g.size() && g.node(i + 1).t_ns <= t_ns) ++i;
+  const auto& a = g.node(i);
+  if (i + 1 >= g.size()) return Eigen::Vector3d(a.pose[0], a.pose[1], estimator::WrapAngle(a.pose[2]));
+  const auto& b = g.node(i + 1);
+  const double f = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+  return Eigen::Vector3d(a.pose[0] + f * (b.pose[0] - a.pose[0]), a.pose[1] + f * (b.pose[1] - a.pose[1]),
+                         estimator::WrapAngle(a.pose[2] + f * estimator::WrapAngle(b.pose[2] - a.pose[2])));
+}
+
+}  // namespace
+
+int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
+              const std::filesystem::path& out_log, bool batch, bool skip_bad_lines) {
+  auto config = LoadConfig(config_path);
+  if (!config) {
+    spdlog::error("{}", config.error());
+    return 2;
+  }
+  auto dbs = LoadDatabases(*config);
+  if (!dbs) {
+    spdlog::error("{}", dbs.error());
+    return 2;
+  }
+  auto reader = can::CandumpReader::Open(in_log, {.skip_bad_lines = skip_bad_lines});
+  if (!reader) {
+    spdlog::error("{}", reader.error());
+    return 2;
+  }
+  auto writer = can::CandumpWriter::Create(out_log);
+  if (!writer) {
+    spdlog::error("{}", writer.error());
+    return 2;
+  }
+  if (batch) {
+    // The whole log at once: no window, no solve on the way; one solve at the end.
+    config->estimator.localization.graph.window_s = 0.0;
+    config->estimator.localization.solve_inline = false;
+    config->estimator.radius_scale_from_gnss = false;
+  }
+  Pipeline pipeline(*config, (*dbs)->rimodo, (*dbs)->vehicle);
+  std::vector<can::TimedFrame> out, held;  // batch: the output waits for the solve
+  can::TimeNs last_ns = 0;
+  uint64_t out_of_order = 0;
+  while (auto frame = reader->Next()) {
+    if (frame->t_ns < last_ns) ++out_of_order;  // fed as it comes; the schedule does not go back
+    last_ns = std::max(last_ns, frame->t_ns);
+    out.clear();
+    pipeline.Process(*frame, &out);
+    if (batch) held.insert(held.end(), out.begin(), out.end());
+    else for (const auto& f : out) writer->Write(f);
+  }
+  if (reader->failed()) {
+    (void)writer->Close();
+    spdlog::error("{}{}", reader->status().message(), skip_bad_lines ? "" : " (--skip-bad-lines skips malformed lines)");
+    return 1;
+  }
+  out.clear();
+  pipeline.AdvanceTo(last_ns, &out);
+  if (batch) held.insert(held.end(), out.begin(), out.end());
+  else for (const auto& f : out) writer->Write(f);
+  if (batch) {
+    auto& loc = pipeline.mutable_estimator().mutable_localizer();
+    loc.RunSolver();
+    const auto& g = loc.graph();
+    spdlog::info("batch: {} nodes solved at once; wheel scale {:.4f}", g.size(), g.scale());
+    // RIMODO_POSE again, from the smoothed path (RIMODO_POSE_STD stays the causal one).
+    can::MessageCodec codec(pipeline.rimodo_dbc());
+    const dbc::Message* pose_msg = pipeline.rimodo_dbc().FindMessage("RIMODO_POSE");
+    size_t hint = 0;
+    for (auto& f : held) {
+      if (pose_msg != nullptr && f.frame.id == pose_msg->id) {
+        if (auto p = BatchPoseAt(g, f.t_ns, &hint)) {
+          auto e = codec.Encode("RIMODO_POSE", {{"X_M", p->x()}, {"Y_M", p->y()}, {"YAW_RAD", p->z()}, {"VALID", 1.0}},
+                                {dbc::RangePolicy::kClamp});
+          if (e) f.frame = *e;
+        } else {
+          // Before the first fix: no smoothed pose (re-encoded, so the COUNTER sequence stays whole).
+          if (auto e = codec.Encode("RIMODO_POSE", {{"VALID", 0.0}})) f.frame = *e;
+        }
+      }
+      writer->Write(f);
+    }
+  }
+  if (Status s = writer->Close(); !s.ok()) {
+    spdlog::error("{}", s.message());
+    return 1;
+  }
+  const auto& c = pipeline.counters();
+  if (reader->bad_lines() > 0) {
+    spdlog::warn("{} malformed log lines skipped (last: {})", reader->bad_lines(), reader->last_error());
+  }
+  if (reader->skipped_lines() > 0) {
+    spdlog::info("{}: {} lines that are not frames skipped", in_log.string(), reader->skipped_lines());
+  }
+  spdlog::info("replay: {} frames in, {} used, {} out; dropped: {} bad CRC, {} too short, {} too long, {} unknown id, "
+               "{} missing signals; {} counter jumps, {} from other interfaces, {} out of order",
+               c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id, c.missing_signals,
+               c.counter_jumps, c.other_interface, out_of_order);
+  if (config->estimator.localization_enabled) {
+    const estimator::LocalizerCounters l = pipeline.estimator().localizer().counters();
+    const auto cal = pipeline.estimator().localizer().calibration();
+    spdlog::info("localizer: {} fixes, {} used, {} gated ({} taken again), {} while aligning the heading, {} late, "
+                 "{} bad, {} courses; {} nodes ({} without a fix), {} solves, {} solver failures; wheel scale {:.4f} +- {:.4f}",
+                 l.fixes, l.fixes_used, l.fixes_gated, l.fixes_reacquired, l.fixes_aligning, l.fixes_late, l.fixes_bad,
+                 l.courses_used,
+                 l.nodes, l.odometry_nodes, l.solves, l.solver_failures, cal.scale, cal.scale_std);
+  }
+  if (config->estimator.radius_scale_from_gnss_speed) {
+    const estimator::GnssSpeedScale& g = pipeline.estimator().gnss_speed_scale();
+    spdlog::info("gnss speed: {} used, {} left out (slow, accelerating, turning), {} rejected; radius scale {:.4f} +- {:.4f}",
+                 g.updates(), g.skipped(), g.rejected(), g.scale(), g.scale_std());
+  }
+  if (c.frames_in > 0 && c.other_interface == c.frames_in) {
+    spdlog::error("no frame of {} came from the configured interfaces (can.interfaces)", in_log.string());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace rimodo::service

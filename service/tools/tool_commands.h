@@ -1,0 +1,52 @@
+// The offline tools' subcommands (replay, eval, plot). Each returns the process exit code and prints its own errors.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "common/expected.h"
+
+namespace rimodo::service {
+// rimodo replay --config FILE IN.log -o OUT.log: the daemon's pipeline on a log's timestamps.
+// A malformed frame line in IN.log is an error (exit 1, "file:line: why") unless skip_bad_lines
+// (--skip-bad-lines), which skips and counts such lines.
+int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
+              const std::filesystem::path& out_log, bool batch = false, bool skip_bad_lines = false);
+
+struct EvalOptions {
+  std::filesystem::path config;  // for the DBC; empty = built-in
+  std::filesystem::path truth_csv;
+  std::filesystem::path output_log;
+  // The input log that was played into the bus (canplayer restamps frames with the time of play):
+  // when given, the output's clock is aligned to the truth's by finding the input's first frame in
+  // the recorded log.
+  std::filesystem::path input_log;
+  bool json = false;  // one JSON object of metrics instead of the text summary
+  // > 0, for a pose in its start frame only: the start frame's heading is unknown without a compass,
+  // so the track is first turned and moved onto the truth by the chord of its first align_start_m
+  // metres (the shape is scored, not the unobservable start heading).
+  double align_start_m = 0.0;
+  // An input log whose GNSS_FIX fixes are scored against the truth too, in the pose's frame: the
+  // receiver alone, for comparison with the fused pose.
+  std::filesystem::path gnss_log;
+};
+// rimodo eval --truth truth.csv OUT.log: accuracy of what rimodo published against the truth.
+int RunEval(const EvalOptions& options);
+
+struct PlotOptions {
+  std::filesystem::path truth_csv;  // optional: truth.csv from rimodo sim
+  std::filesystem::path gnss_log;   // optional: a candump -L log with GNSS_FIX (the input log)
+  std::vector<std::string> tracks;  // "LABEL=OUT.log": rimodo's output, each its own line
+  std::filesystem::path output_svg;
+  std::string title;                // empty: made from the inputs
+};
+// rimodo plot [--truth truth.csv] [--gnss input.log] [--track LABEL=OUT.log]... -o plot.svg: one
+// SVG with the path (x-y, equal scales) and the speed against time, in rimodo's local frame if a
+// track has a valid RIMODO_ORIGIN (tracks without one stay in the start frame, so marked).
+int RunPlot(const PlotOptions& options);
+// What RunPlot does, with the error returned instead of printed. A log with a malformed frame line
+// fails with "file:line: why" and sets *malformed_log (RunPlot then exits 1, else 2).
+Status WritePlot(const PlotOptions& options, bool* malformed_log = nullptr);
+
+}  // namespace rimodo::service

@@ -1,0 +1,203 @@
+#include "service/tools/truth.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <string_view>
+
+#include "can/candump_log.h"
+#include "can/message_codec.h"
+
+namespace rimodo::service {
+
+namespace {
+
+std::vector<std::string_view> SplitCommas(std::string_view line) {
+  std::vector<std::string_view> out;
+  size_t start = 0;
+  for (;;) {
+    const size_t comma = line.find(',', start);
+    out.push_back(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
+    if (comma == std::string_view::npos) return out;
+    start = comma + 1;
+  }
+}
+
+// A finite number filling the whole field (surrounding blanks allowed).
+bool ParseNumber(std::string_view field, double* out) {
+  while (!field.empty() && (field.front() == ' ' || field.front() == '\t')) field.remove_prefix(1);
+  while (!field.empty() && (field.back() == ' ' || field.back() == '\t')) field.remove_suffix(1);
+  if (field.empty()) return false;
+  const std::string s(field);
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size() || errno == ERANGE || !std::isfinite(v)) return false;
+  *out = v;
+  return true;
+}
+
+int ColumnIndex(const std::vector<std::string_view>& header, std::string_view name) {
+  const auto it = std::find(header.begin(), header.end(), name);
+  return it == header.end() ? -1 : static_cast<int>(it - header.begin());
+}
+
+}  // namespace
+
+Expected<Truth> ReadTruth(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) return MakeError("cannot read " + path.string());
+  const std::string where = path.string() + ":";
+  std::string line;
+  std::getline(in, line);
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  if (line.rfind("t_s,x_m,y_m,yaw_rad,speed_mps", 0) != 0) {
+    return MakeError(where + "1: not a truth.csv header (expected t_s,x_m,y_m,yaw_rad,speed_mps,...)");
+  }
+  const std::string header_text = line;
+  const std::vector<std::string_view> header = SplitCommas(header_text);
+  const int bias_l = ColumnIndex(header, "bias_l_radps"), bias_r = ColumnIndex(header, "bias_r_radps");
+  const int lat = ColumnIndex(header, "lat_deg"), lon = ColumnIndex(header, "lon_deg");
+  Truth truth;
+  truth.path = path;
+  truth.has_geodetic = lat >= 0 && lon >= 0;
+  std::vector<double> v(header.size());
+  int n = 1;
+  while (std::getline(in, line)) {
+    ++n;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    const std::vector<std::string_view> fields = SplitCommas(line);
+    if (fields.size() != header.size()) {
+      return MakeError(where + std::to_string(n) + ": " + std::to_string(fields.size()) + " columns, the header has " +
+                       std::to_string(header.size()));
+    }
+    for (size_t i = 0; i < fields.size(); ++i) {
+      if (!ParseNumber(fields[i], &v[i])) {
+        return MakeError(where + std::to_string(n) + ": " + std::string(header[i]) + " is not a finite number: '" +
+                         std::string(fields[i]) + "'");
+      }
+    }
+    TruthRow r;
+    r.t_s = v[0];
+    r.x_m = v[1];
+    r.y_m = v[2];
+    r.yaw_rad = v[3];
+    r.speed_mps = v[4];
+    if (bias_l >= 0 && bias_r >= 0) {
+      r.bias_l = v[bias_l];
+      r.bias_r = v[bias_r];
+    }
+    if (truth.has_geodetic) {
+      r.lat_deg = v[lat];
+      r.lon_deg = v[lon];
+      if (std::abs(r.lat_deg) > 90.0 || std::abs(r.lon_deg) > 540.0) {
+        return MakeError(where + std::to_string(n) + ": lat_deg, lon_deg out of range");
+      }
+    }
+    r.line = n;
+    if (!truth.rows.empty() && r.t_s <= truth.rows.back().t_s) {
+      return MakeError(where + std::to_string(n) + ": t_s " + std::string(fields[0]) +
+                       " is not after the row before's");
+    }
+    truth.rows.push_back(r);
+  }
+  if (in.bad()) return MakeError("read error on " + path.string());
+  if (truth.rows.size() < 2) return MakeError(where + " fewer than two rows");
+  return truth;
+}
+
+TruthRow TruthAt(const std::vector<TruthRow>& rows, double t_s) {
+  auto it = std::lower_bound(rows.begin(), rows.end(), t_s, [](const TruthRow& r, double t) { return r.t_s < t; });
+  if (it == rows.begin()) return rows.front();
+  if (it == rows.end()) return rows.back();
+  const TruthRow& b = *it;
+  const TruthRow& a = *(it - 1);
+  const double u = (t_s - a.t_s) / (b.t_s - a.t_s);
+  TruthRow r = a;
+  r.t_s = t_s;
+  r.x_m = a.x_m + u * (b.x_m - a.x_m);
+  r.y_m = a.y_m + u * (b.y_m - a.y_m);
+  r.yaw_rad = a.yaw_rad + u * std::remainder(b.yaw_rad - a.yaw_rad, 2.0 * M_PI);
+  r.speed_mps = a.speed_mps + u * (b.speed_mps - a.speed_mps);
+  return r;
+}
+
+Status ExpressInLocalFrame(const estimator::LocalFrame& frame, Truth* truth) {
+  if (!truth->has_geodetic) {
+    return MakeError(truth->path.string() + " has no lat_deg,lon_deg columns, needed to put the truth in the output's " +
+                     "frame (RIMODO_ORIGIN: UTM " + frame.ZoneName() + " about " + std::to_string(frame.lat0_deg()) +
+                     ", " + std::to_string(frame.lon0_deg()) + "); write it again with this rimodo's sim");
+  }
+  for (TruthRow& r : truth->rows) {
+    auto p = frame.ToLocal(r.lat_deg, r.lon_deg);
+    if (!p) return MakeError(truth->path.string() + ":" + std::to_string(r.line) + ": " + p.error());
+    auto gamma = frame.ConvergenceRad(r.lat_deg, r.lon_deg);
+    if (!gamma) return MakeError(truth->path.string() + ":" + std::to_string(r.line) + ": " + gamma.error());
+    r.x_m = p->x();
+    r.y_m = p->y();
+    r.yaw_rad = std::remainder(r.yaw_rad + *gamma, 2.0 * M_PI);
+    if (r.yaw_rad <= -M_PI) r.yaw_rad += 2.0 * M_PI;
+  }
+  return Status::Ok();
+}
+
+Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
+                                                       bool* malformed_log) {
+  const dbc::Message* origin_msg = rimodo_dbc.FindMessage("RIMODO_ORIGIN");
+  if (origin_msg == nullptr) return MakeError("the rimodo DBC has no message RIMODO_ORIGIN");
+  auto reader = can::CandumpReader::Open(log);
+  if (!reader) return MakeError(reader.error());
+  can::MessageCodec codec(rimodo_dbc);
+  std::optional<OutputOrigin> out;
+  double lat0 = 0.0, lon0 = 0.0;
+  while (auto f = reader->Next()) {
+    if (f->frame.id != origin_msg->id || f->frame.extended != origin_msg->is_extended) continue;
+    auto d = codec.Decode(f->frame);
+    if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
+    if (d->result.Get("VALID").value_or(0.0) != 1.0) continue;
+    const auto lat = d->result.Get("LAT_DEG"), lon = d->result.Get("LON_DEG");
+    if (!lat || !lon) continue;
+    if (out) {
+      out->other_values += *lat != lat0 || *lon != lon0;
+      continue;
+    }
+    auto frame = estimator::LocalFrame::At(*lat, *lon);
+    if (!frame) return MakeError(log.string() + ": RIMODO_ORIGIN at " + can::Describe(f->frame) + ": " + frame.error());
+    lat0 = *lat;
+    lon0 = *lon;
+    out = OutputOrigin{std::move(frame).value(), f->t_ns, 0};
+  }
+  if (reader->failed()) {
+    if (malformed_log != nullptr) *malformed_log = true;
+    return MakeError(reader->status().message());
+  }
+  return out;
+}
+
+Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const dbc::Database& db,
+                                                   bool* malformed_log) {
+  const dbc::Message* fix_msg = db.FindMessage("GNSS_FIX");
+  if (fix_msg == nullptr) return MakeError("the DBC has no GNSS_FIX");
+  auto reader = can::CandumpReader::Open(log);
+  if (!reader) return MakeError(reader.error());
+  can::MessageCodec codec(db);
+  std::vector<GnssFixRecord> fixes;
+  while (auto f = reader->Next()) {
+    if (f->frame.id != fix_msg->id || f->frame.extended != fix_msg->is_extended) continue;
+    auto d = codec.Decode(f->frame);
+    if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
+    const auto lat = d->result.Get("LAT_DEG"), lon = d->result.Get("LON_DEG");
+    if (lat && lon) fixes.push_back({static_cast<double>(f->t_ns) * 1e-9, *lat, *lon});
+  }
+  if (reader->failed()) {
+    if (malformed_log != nullptr) *malformed_log = true;
+    return MakeError(reader->status().message());
+  }
+  if (fixes.empty()) return MakeError(log.string() + ": no GNSS_FIX frame");
+  return fixes;
+}
+
+}  // namespace rimodo::service
