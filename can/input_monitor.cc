@@ -1,0 +1,116 @@
+#include "can/input_monitor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace rimodo::can {
+
+const char* ToString(InputHealth health) {
+  switch (health) {
+    case InputHealth::kAbsent: return "absent";
+    case InputHealth::kOk: return "ok";
+    case InputHealth::kStale: return "stale";
+    case InputHealth::kInvalid: return "invalid";
+  }
+  return "?";
+}
+
+const char* ToString(FrameVerdict verdict) {
+  switch (verdict) {
+    case FrameVerdict::kOk: return "ok";
+    case FrameVerdict::kCounterJump: return "counter jump";
+    case FrameVerdict::kBadCrc: return "bad CRC";
+    case FrameVerdict::kTooShort: return "too short";
+    case FrameVerdict::kTooLong: return "too long";
+  }
+  return "?";
+}
+
+std::optional<FrameVerdict> JudgeLength(const Frame& frame, const dbc::Message& message) {
+  if (frame.len == message.length) return std::nullopt;
+  return frame.len < message.length ? FrameVerdict::kTooShort : FrameVerdict::kTooLong;
+}
+
+FrameVerdict JudgeE2e(E2eResult e2e) {
+  switch (e2e) {
+    case E2eResult::kBadCrc: return FrameVerdict::kBadCrc;
+    case E2eResult::kTooShort: return FrameVerdict::kTooShort;
+    case E2eResult::kCounterJump: return FrameVerdict::kCounterJump;
+    case E2eResult::kOk:
+    case E2eResult::kUnprotected: break;
+  }
+  return FrameVerdict::kOk;
+}
+
+FrameVerdict Judge(const Frame& frame, const DecodedFrame& decoded) {
+  if (decoded.message != nullptr) {
+    if (auto v = JudgeLength(frame, *decoded.message)) return *v;
+  }
+  return JudgeE2e(decoded.e2e);
+}
+
+Status InputMonitorOptions::Check() const {
+  if (!(timeout_periods > 0.0) || !std::isfinite(timeout_periods)) {
+    return MakeError("health.timeout_periods: must be > 0, got " + std::to_string(timeout_periods));
+  }
+  if (max_bad_frames < 1) return MakeError("health.max_bad_frames: must be >= 1, got " + std::to_string(max_bad_frames));
+  return Status::Ok();
+}
+
+InputMonitor::InputMonitor(size_t inputs, const InputMonitorOptions& options) : options_(options), inputs_(inputs) {}
+
+void InputMonitor::SetPeriod(size_t input, double period_s) { inputs_[input].period_s = period_s; }
+
+void InputMonitor::SetPeriodFromDbc(size_t input, const dbc::Message& message) {
+  if (message.cycle_time_ms && *message.cycle_time_ms > 0.0) {
+    inputs_[input].period_s = std::max(*message.cycle_time_ms * 1e-3, 1e-3);
+  }
+}
+
+void InputMonitor::MarkBad(State& st) const { st.bad = std::min(st.bad + 1, 2 * options_.max_bad_frames); }
+
+void InputMonitor::OnFrame(size_t input, FrameVerdict verdict, TimeNs t_ns) {
+  State& st = inputs_[input];
+  switch (verdict) {
+    case FrameVerdict::kOk:
+      ++st.counts.good;
+      st.last_ns = t_ns;
+      st.bad = std::max(0, st.bad - 1);
+      return;
+    case FrameVerdict::kCounterJump:
+      // Frames were lost before this one: that counts against the input; this one is good, but
+      // it does not also pay its own jump back.
+      ++st.counts.counter_jumps;
+      ++st.counts.good;
+      MarkBad(st);
+      st.last_ns = t_ns;
+      return;
+    case FrameVerdict::kBadCrc: ++st.counts.bad_crc; break;
+    case FrameVerdict::kTooShort: ++st.counts.too_short; break;
+    case FrameVerdict::kTooLong: ++st.counts.too_long; break;
+  }
+  MarkBad(st);
+}
+
+void InputMonitor::OnMissingSignal(size_t input, FrameVerdict verdict) {
+  State& st = inputs_[input];
+  if (verdict == FrameVerdict::kCounterJump) {
+    ++st.counts.counter_jumps;
+    MarkBad(st);
+  }
+  ++st.counts.missing_signals;
+  MarkBad(st);
+}
+
+InputHealth InputMonitor::Health(size_t input, TimeNs now_ns) const {
+  const State& st = inputs_[input];
+  if (st.bad >= options_.max_bad_frames) return InputHealth::kInvalid;
+  if (!st.last_ns) return InputHealth::kAbsent;
+  if (static_cast<double>(now_ns - *st.last_ns) * 1e-9 > options_.timeout_periods * st.period_s) {
+    return InputHealth::kStale;
+  }
+  return InputHealth::kOk;
+}
+
+}  // namespace rimodo::can

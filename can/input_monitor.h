@@ -1,0 +1,80 @@
+// Input health, one rule set for every node that reads CAN (rimodo run's Pipeline, rimodo
+// control's ControlNode): what a received frame is worth (its length against the DBC, then its
+// E2E CRC and COUNTER), and per input whether it is absent, fresh, stale or invalid, with counts.
+//
+// The rules (opendbc's): a frame of another length than the DBC's, or with a bad CRC, is dropped
+// and counts against its input (+1); a COUNTER jump (frames lost or repeated upstream) counts
+// against it too, but the frame itself is intact; an intact frame counts for it (-1, floor 0,
+// except right after a jump: it does not pay its own jump back). An input is invalid while its
+// net count is >= max_bad_frames, stale when its newest good frame is older than timeout_periods
+// of its cycle time (the DBC's GenMsgCycleTime), absent before its first good frame.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "can/frame.h"
+#include "can/message_codec.h"
+#include "common/expected.h"
+#include "dbc/database.h"
+
+namespace rimodo::can {
+
+enum class InputHealth { kAbsent = 0, kOk = 1, kStale = 2, kInvalid = 3 };  // as RIMODO_STATUS HEALTH_*
+const char* ToString(InputHealth health);
+
+// What a received frame of a known message is worth.
+enum class FrameVerdict { kOk, kCounterJump, kBadCrc, kTooShort, kTooLong };
+const char* ToString(FrameVerdict verdict);
+// Before decoding: a frame whose length is not the DBC's cannot be trusted to mean its signals.
+std::optional<FrameVerdict> JudgeLength(const Frame& frame, const dbc::Message& message);
+// After decoding: the E2E verdict (an unprotected message is kOk).
+FrameVerdict JudgeE2e(E2eResult e2e);
+// Both: the whole verdict on a decoded frame.
+FrameVerdict Judge(const Frame& frame, const DecodedFrame& decoded);
+// The frame may be used: intact, even if frames were lost before it.
+inline bool Usable(FrameVerdict v) { return v == FrameVerdict::kOk || v == FrameVerdict::kCounterJump; }
+
+struct InputMonitorOptions {
+  double timeout_periods = 10.0;  // [health] timeout_periods
+  int max_bad_frames = 5;         // [health] max_bad_frames
+  Status Check() const;
+};
+
+struct InputCounts {
+  uint64_t good = 0, counter_jumps = 0, bad_crc = 0, too_short = 0, too_long = 0, missing_signals = 0;
+};
+
+class InputMonitor {
+ public:
+  // `inputs` inputs, numbered 0..inputs-1 by the caller; options must pass Check().
+  InputMonitor(size_t inputs, const InputMonitorOptions& options);
+
+  // The input's cycle time (default 100 ms), e.g. from the DBC's GenMsgCycleTime.
+  void SetPeriod(size_t input, double period_s);
+  void SetPeriodFromDbc(size_t input, const dbc::Message& message);
+  // A frame judged `verdict` that was used (Usable) or dropped (the rest) at t_ns.
+  void OnFrame(size_t input, FrameVerdict verdict, TimeNs t_ns);
+  // A frame judged `verdict` (Usable) that lacked a signal the node needs: dropped, counts against
+  // the input (and so does the jump before it, if there was one).
+  void OnMissingSignal(size_t input, FrameVerdict verdict);
+
+  InputHealth Health(size_t input, TimeNs now_ns) const;
+  const InputCounts& counts(size_t input) const { return inputs_[input].counts; }
+  size_t size() const { return inputs_.size(); }
+
+ private:
+  struct State {
+    std::optional<TimeNs> last_ns;
+    double period_s = 0.1;
+    int bad = 0;
+    InputCounts counts;
+  };
+  void MarkBad(State& st) const;
+  InputMonitorOptions options_;
+  std::vector<State> inputs_;
+};
+
+}  // namespace rimodo::can
