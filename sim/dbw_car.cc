@@ -28,20 +28,25 @@ DbwCar::DbwCar(const Scenario& car, const Options& options, const dbc::Database&
       }(), rimodo_dbc, vehicle_dbc),
       tx_(vehicle_dbc),
       rx_(vehicle_dbc) {
-  if (const dbc::Message* m = vehicle_dbc.FindMessage("CRUISE_SETPOINT")) setpoint_e2e_ = dbc::FindE2eLayout(*m);
+  auto catalog = messages::Catalog::Bind(rimodo_dbc, vehicle_dbc, {.require_dbw = true});
+  if (!catalog) {
+    catalog_status_ = MakeError(catalog.error());
+    return;
+  }
+  catalog_ = std::move(catalog).value();
+  setpoint_e2e_ = dbc::FindE2eLayout(*catalog_.message(messages::MessageId::kCruiseSetpoint));
 }
 
 void DbwCar::OnFrame(const can::Frame& frame, double t_s) {
   auto d = rx_.Decode(frame);
   if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) return;  // the ECU ignores those
-  const dbc::DecodeResult& r = d->result;
-  if (d->message->name == "DBW_LONG_CMD") {
-    long_enable_ = r.Get("ENABLE").value_or(0.0) != 0.0;
-    pedals_.throttle_pct = r.Get("THROTTLE_PCT").value_or(0.0);
-    pedals_.brake_pct = r.Get("BRAKE_PCT").value_or(0.0);
-  } else if (d->message->name == "DBW_STEER_CMD") {
-    steer_enable_ = r.Get("ENABLE").value_or(0.0) != 0.0;
-    steer_rad_ = r.Get("STEER_ANGLE_CMD_DEG").value_or(0.0) * M_PI / 180.0;
+  if (auto l = catalog_.Decode<messages::DbwLongCmd>(*d)) {
+    long_enable_ = l->enable;
+    pedals_.throttle_pct = l->throttle_pct;
+    pedals_.brake_pct = l->brake_pct;
+  } else if (auto st = catalog_.Decode<messages::DbwSteerCmd>(*d)) {
+    steer_enable_ = st->enable;
+    steer_rad_ = st->steer_angle_cmd_deg * M_PI / 180.0;
   } else {
     return;
   }
@@ -49,6 +54,7 @@ void DbwCar::OnFrame(const can::Frame& frame, double t_s) {
 }
 
 Status DbwCar::AdvanceTo(double t_s, const SensorSuite::Sink& sink) {
+  if (!catalog_status_.ok()) return catalog_status_;
   plant_.AdvanceTo(t_s);
   batch_.clear();
   auto collect = [&](double ts, const Expected<can::Frame>& f) -> Status {
@@ -63,19 +69,19 @@ Status DbwCar::AdvanceTo(double t_s, const SensorSuite::Sink& sink) {
   // The DBW ECU: engaged while enabled; the driver's pedals and steering.
   for (double t = (ecu_k_ + 1) * kEcuPeriod; t <= t_s; t = (++ecu_k_ + 1) * kEcuPeriod) {
     const bool brake = o.brake_at_s >= 0.0 && t >= o.brake_at_s && t < o.brake_at_s + 1.0;
-    if (Status s = collect(t, tx_.Encode("DBW_STATE", {{"ENGAGED", long_enable_ ? 1.0 : 0.0},
-                                                       {"BRAKE_PEDAL", brake ? 1.0 : 0.0}, {"ACCEL_PEDAL", 0.0},
-                                                       {"STEER_OVERRIDE", 0.0}, {"FAULT", 0.0}, {"FAULT_CODE", 0.0},
-                                                       {"STEER_ANGLE_DEG", plant_.steer_rad() * 180.0 / M_PI}},
-                                           {dbc::RangePolicy::kClamp}));
+    messages::DbwState state;
+    state.engaged = long_enable_;
+    state.brake_pedal = brake;
+    state.steer_angle_deg = plant_.steer_rad() * 180.0 / M_PI;
+    if (Status s = collect(t, catalog_.Encode(state, tx_));
         !s.ok()) {
       return s;
     }
   }
   // The driver's cruise set point; a NaN can only be put on the bus as float32 bytes.
   for (double t = (hmi_k_ + 1) * kHmiPeriod; t <= t_s; t = (++hmi_k_ + 1) * kHmiPeriod) {
-    auto f = tx_.Encode("CRUISE_SETPOINT", {{"ENGAGE", t >= o.engage_at_s ? 1.0 : 0.0}, {"CANCEL", 0.0},
-                                            {"SET_SPEED_MPS", o.set_speed_mps}});
+    auto f = catalog_.Encode(messages::CruiseSetpoint{t >= o.engage_at_s, false, o.set_speed_mps}, tx_,
+                             {dbc::RangePolicy::kError});
     if (!f) return MakeError(f.error());
     if (o.nan_setpoint_at_s >= 0.0 && t >= o.nan_setpoint_at_s && setpoint_e2e_) {
       const float nan = std::numeric_limits<float>::quiet_NaN();

@@ -10,6 +10,7 @@
 
 #include "can/frame.h"
 #include "can/message_codec.h"
+#include "can/messages/message_catalog.h"
 #include "common/expected.h"
 #include "dbc/database.h"
 #include "sim/scenario.h"
@@ -43,6 +44,8 @@ class DbwCar {
   Options options_;
   VehiclePlant plant_;
   SensorSuite sensors_;
+  messages::Catalog catalog_;  // the DBW messages are required
+  Status catalog_status_;
   can::MessageCodec tx_, rx_;
   std::optional<dbc::E2eLayout> setpoint_e2e_;
   double t_s_ = 0.0;

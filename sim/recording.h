@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <string>
 
+#include "can/messages/messages.h"
 #include "common/expected.h"
 #include "dbc/database.h"
 #include "sim/scenario.h"
@@ -23,8 +24,8 @@ struct RecordingOptions {
   int64_t epoch_s = 1'700'000'000;       // log clock at the scenario's t = 0
   SensorOptions sensors;
   // Names in the vehicle's DBC of the speedometer.
-  std::string speedometer_message = "VEHICLE_SPEED";
-  std::string speedometer_signal = "SPEED_KPH";
+  std::string speedometer_message = messages::kDefaultSpeedometerMessage;
+  std::string speedometer_signal = messages::kDefaultSpeedometerSignal;
 };
 
 struct RecordingSummary {

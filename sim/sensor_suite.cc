@@ -6,8 +6,7 @@
 namespace rimodo::sim {
 namespace {
 constexpr double kGravity = 9.80665;
-const char* const kGyroMsgs[2] = {"WHEEL_GYRO_L", "WHEEL_GYRO_R"};
-const char* const kAccelMsgs[2] = {"WHEEL_ACCEL_L", "WHEEL_ACCEL_R"};
+messages::Side SideOf(int w) { return w == 0 ? messages::Side::kLeft : messages::Side::kRight; }
 }  // namespace
 
 // The draws in the order the recorder always made them, per stream: a wheel's turn-on bias (x, y,
@@ -16,8 +15,7 @@ const char* const kAccelMsgs[2] = {"WHEEL_ACCEL_L", "WHEEL_ACCEL_R"};
 SensorSuite::SensorSuite(const Scenario& scenario, const Options& options, const dbc::Database& rimodo_dbc,
                          const dbc::Database& vehicle_dbc)
     : options_(options),
-      codec_(rimodo_dbc),
-      vehicle_codec_(vehicle_dbc),
+      frames_(rimodo_dbc, vehicle_dbc, options.speedometer_message, options.speedometer_signal),
       speedo_rng_(StreamSeed(options.seed, 40)),
       gnss_error_(options.sensors.gnss, options.seed),
       gnss_velocity_(options.sensors.gnss, options.seed),
@@ -83,10 +81,8 @@ Status SensorSuite::WheelSample(int w, const TruthState& st, double t, const Sin
     ++gyro_lost_;
     return Status::Ok();  // lost on the radio link: the gateway sends nothing, SAMPLE_COUNTER jumps
   }
-  const double counter = static_cast<double>(wh.sample % 8);
-  Status s = sink(t + jitter, codec_.Encode(kGyroMsgs[w], {{"GYRO_X", g[0]}, {"GYRO_Y", g[1]}, {"GYRO_Z", g[2]},
-                                                            {"SAMPLE_COUNTER", counter}, {"SATURATED", saturated ? 1.0 : 0.0}},
-                                             {dbc::RangePolicy::kClamp}));
+  const int counter = static_cast<int>(wh.sample % 8);
+  Status s = sink(t + jitter, frames_.Gyro({SideOf(w), g[0], g[1], g[2], counter, saturated}));
   if (!s.ok()) return s;
   if (wh.sample % static_cast<uint32_t>(so.gyro.accel_every) != 0) return Status::Ok();
   // Accelerometer at sensor_radius from the axle: centripetal and tangential terms plus gravity
@@ -98,9 +94,7 @@ Status SensorSuite::WheelSample(int w, const TruthState& st, double t, const Sin
   const double ay = clamp_fs(st.accel_mps2 / wh.radius_m * rs + kGravity * std::cos(wh.wheel_angle) +
                              so.gyro.accel_noise_mps2 * unit(wh.rng));
   const double az = clamp_fs(so.gyro.accel_noise_mps2 * unit(wh.rng));
-  return sink(t + jitter + 50e-6, codec_.Encode(kAccelMsgs[w], {{"ACC_X", ax}, {"ACC_Y", ay}, {"ACC_Z", az},
-                                                                {"SAMPLE_COUNTER", counter}},
-                                                 {dbc::RangePolicy::kClamp}));
+  return sink(t + jitter + 50e-6, frames_.Accel({SideOf(w), ax, ay, az, counter}));
 }
 
 Status SensorSuite::Advance(double t_until, const TruthAt& truth, const Sink& sink) {
@@ -117,10 +111,7 @@ Status SensorSuite::Advance(double t_until, const TruthAt& truth, const Sink& si
   const double speedo_period = 1.0 / m.rate_hz;
   for (double t = 0.003 + speedo_k_ * speedo_period; t <= t_until; t = 0.003 + (++speedo_k_) * speedo_period) {
     const double kph = SpeedometerKph(m, truth(std::max(0.0, t - speedo_delay_s_)).speed_mps, speedo_scale_);
-    if (Status s = sink(t, vehicle_codec_.Encode(options_.speedometer_message, {{options_.speedometer_signal, kph}}));
-        !s.ok()) {
-      return s;
-    }
+    if (Status s = sink(t, frames_.Speedometer(kph)); !s.ok()) return s;
   }
   // GNSS: truth plus a correlated error, multipath jumps and outages, as WGS84 about the scenario's
   // origin; GNSS_STATUS right after each fix, then its Doppler velocity (GNSS_VEL).
@@ -132,21 +123,9 @@ Status SensorSuite::Advance(double t_until, const TruthAt& truth, const Sink& si
     if (!e) continue;  // an outage: the receiver sends nothing
     double lat, lon, h;
     local_.Reverse(st.x_m + e->first, st.y_m + e->second, 0.0, lat, lon, h);
-    if (Status s = sink(t, codec_.Encode("GNSS_FIX", {{"LAT_DEG", lat}, {"LON_DEG", lon}})); !s.ok()) return s;
-    if (Status s = sink(t + 0.0005, codec_.Encode("GNSS_STATUS", {{"FIX_TYPE", 3.0},
-                                                                  {"NUM_SATS", static_cast<double>(g.num_sats)},
-                                                                  {"H_ACC_M", g.reported_h_acc_m}}));
-        !s.ok()) {
-      return s;
-    }
-    if (g.velocity) {
-      const auto [speed, course_deg] = gnss_velocity_.Step(st.speed_mps, st.yaw_rad);
-      if (Status s = sink(t + 0.001, codec_.Encode("GNSS_VEL", {{"SPEED_MPS", speed}, {"COURSE_DEG", course_deg},
-                                                               {"S_ACC_MPS", g.reported_speed_acc_mps}}));
-          !s.ok()) {
-        return s;
-      }
-    }
+    std::optional<std::pair<double, double>> velocity;
+    if (g.velocity) velocity = gnss_velocity_.Step(st.speed_mps, st.yaw_rad);
+    if (Status s = frames_.GnssEpoch(t, lat, lon, g, velocity, sink); !s.ok()) return s;
   }
   // Compass: heading clockwise from north, with a per-seed bias and white noise.
   const double cperiod = 1.0 / so.compass.rate_hz;
@@ -156,10 +135,7 @@ Status SensorSuite::Advance(double t_until, const TruthAt& truth, const Sink& si
     heading_deg = std::fmod(heading_deg, 360.0);
     if (heading_deg < 0.0) heading_deg += 360.0;
     heading_deg = std::min(heading_deg, 359.99);
-    if (Status s = sink(t, codec_.Encode("INS_HEADING", {{"YAW_DEG", heading_deg}, {"YAW_ACC_DEG", so.compass.reported_acc_deg}}));
-        !s.ok()) {
-      return s;
-    }
+    if (Status s = sink(t, frames_.Heading({heading_deg, so.compass.reported_acc_deg})); !s.ok()) return s;
   }
   return Status::Ok();
 }

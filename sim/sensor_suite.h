@@ -14,11 +14,13 @@
 #include <string>
 #include <vector>
 
+#include "can/messages/messages.h"
 #include "can/frame.h"
 #include "can/message_codec.h"
 #include "common/expected.h"
 #include "dbc/database.h"
 #include "sim/scenario.h"
+#include "sim/sensor_frames.h"
 #include "sim/sensor_models.h"
 #include "sim/vehicle_simulator.h"
 
@@ -29,8 +31,8 @@ class SensorSuite {
   struct Options {
     uint64_t seed = 1;
     SensorOptions sensors;
-    std::string speedometer_message = "VEHICLE_SPEED";
-    std::string speedometer_signal = "SPEED_KPH";
+    std::string speedometer_message = messages::kDefaultSpeedometerMessage;
+    std::string speedometer_signal = messages::kDefaultSpeedometerSignal;
     bool record_bias_trace = false;  // keep the gyro z bias at every sample (truth.csv)
   };
   // The truth at any instant up to the newest one handed to Advance (the speedometer looks back
@@ -70,7 +72,7 @@ class SensorSuite {
   Status WheelSample(int w, const TruthState& st, double t, const Sink& sink);
 
   Options options_;
-  can::MessageCodec codec_, vehicle_codec_;
+  SensorFrames frames_;
   std::array<Wheel, 2> wheels_;
   uint64_t gyro_lost_ = 0;
   // Speedometer.

@@ -15,6 +15,7 @@
 
 #include "can/candump_log.h"
 #include "sim/frame_log.h"
+#include "sim/sensor_frames.h"
 #include "can/message_codec.h"
 
 namespace rimodo::sim {
@@ -136,8 +137,8 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
   std::filesystem::create_directories(out_dir, ec);
   if (ec) return MakeError("cannot create " + out_dir.string() + ": " + ec.message());
 
-  can::MessageCodec codec(rimodo_dbc);
-  can::MessageCodec vehicle_codec(vehicle_dbc);
+  SensorFrames frames(rimodo_dbc, vehicle_dbc, options.speedometer_message, options.speedometer_signal);
+  if (!frames.status().ok()) return MakeError(frames.status().message());
   FrameLog log(options.epoch_s);
   auto stamp = [&](double t) { return log.Stamp(t); };
   auto push = [&](double t, const Expected<can::Frame>& f) { return log.Push(t, f); };
@@ -160,8 +161,7 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
     for (int c = 0; c < 6; ++c) cols[side].v[c] = w[std::string(prefix[side]) + value_names[c]];
     cols[side].flag = w[std::string(prefix[side]) + "flag"];
   }
-  const char* gyro_msg[2] = {"WHEEL_GYRO_L", "WHEEL_GYRO_R"};
-  const char* accel_msg[2] = {"WHEEL_ACCEL_L", "WHEEL_ACCEL_R"};
+  const messages::Side sides[2] = {messages::Side::kLeft, messages::Side::kRight};
   const size_t t_col = w["t_s"];
   for (size_t k = 0; k < wheels->rows.size(); ++k) {
     const auto& row = wheels->rows[k];
@@ -177,14 +177,10 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
         ++summary.samples_left_out;
         continue;
       }
-      const double counter = static_cast<double>(k % 8);
-      Status s = push(t, codec.Encode(gyro_msg[side], {{"GYRO_X", v[0]}, {"GYRO_Y", v[1]}, {"GYRO_Z", v[2]},
-                                                         {"SAMPLE_COUNTER", counter}, {"SATURATED", 0.0}},
-                                      {dbc::RangePolicy::kClamp}));
+      const int counter = static_cast<int>(k % 8);
+      Status s = push(t, frames.Gyro({sides[side], v[0], v[1], v[2], counter, false}));
       if (!s.ok()) return MakeError(s.message());
-      s = push(t + 50e-6, codec.Encode(accel_msg[side], {{"ACC_X", v[3]}, {"ACC_Y", v[4]}, {"ACC_Z", v[5]},
-                                                          {"SAMPLE_COUNTER", counter}},
-                                       {dbc::RangePolicy::kClamp}));
+      s = push(t + 50e-6, frames.Accel({sides[side], v[3], v[4], v[5], counter}));
       if (!s.ok()) return MakeError(s.message());
     }
   }
@@ -203,8 +199,7 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
       const double t = 0.003 + k / m.rate_hz;
       if (t > t_end) break;
       const double v = Interpolate(ref->rows, r["t_s"], r["speed_mps"], t - delay);
-      Status s = push(t, vehicle_codec.Encode(options.speedometer_message,
-                                              {{options.speedometer_signal, SpeedometerKph(m, v, scale)}}));
+      Status s = push(t, frames.Speedometer(SpeedometerKph(m, v, scale)));
       if (!s.ok()) return MakeError(s.message());
     }
   }
@@ -226,19 +221,14 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
       double x, y, z, lat, lon, h;
       local.Forward(row[g["lat_deg"]], row[g["lon_deg"]], 0.0, x, y, z);
       local.Reverse(x + e->first, y + e->second, 0.0, lat, lon, h);
-      Status s = push(t, codec.Encode("GNSS_FIX", {{"LAT_DEG", lat}, {"LON_DEG", lon}}));
-      if (!s.ok()) return MakeError(s.message());
-      s = push(t + 0.0005, codec.Encode("GNSS_STATUS", {{"FIX_TYPE", 3.0},
-                                                        {"NUM_SATS", static_cast<double>(options.gnss.num_sats)},
-                                                        {"H_ACC_M", options.gnss.reported_h_acc_m}}));
-      if (!s.ok()) return MakeError(s.message());
+      std::optional<std::pair<double, double>> speed_course;
       if (options.gnss.velocity) {
         // The Doppler velocity from the reference's speed and heading at the fix.
-        const auto [speed, course_deg] = velocity.Step(Interpolate(ref->rows, r["t_s"], r["speed_mps"], t),
-                                                       Interpolate(ref->rows, r["t_s"], r["yaw_rad"], t));
-        s = push(t + 0.001, codec.Encode("GNSS_VEL", {{"SPEED_MPS", speed}, {"COURSE_DEG", course_deg},
-                                                     {"S_ACC_MPS", options.gnss.reported_speed_acc_mps}}));
-        if (!s.ok()) return MakeError(s.message());
+        speed_course = velocity.Step(Interpolate(ref->rows, r["t_s"], r["speed_mps"], t),
+                                     Interpolate(ref->rows, r["t_s"], r["yaw_rad"], t));
+      }
+      if (Status s = frames.GnssEpoch(t, lat, lon, options.gnss, speed_course, push); !s.ok()) {
+        return MakeError(s.message());
       }
       ++summary.fixes;
     }

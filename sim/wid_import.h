@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <string>
 
+#include "can/messages/messages.h"
 #include "common/expected.h"
 #include "dbc/database.h"
 #include "sim/sensor_models.h"
@@ -32,8 +33,8 @@ struct WidImportOptions {
     return m;
   }();
   GnssModel gnss;
-  std::string speedometer_message = "VEHICLE_SPEED";
-  std::string speedometer_signal = "SPEED_KPH";
+  std::string speedometer_message = messages::kDefaultSpeedometerMessage;
+  std::string speedometer_signal = messages::kDefaultSpeedometerSignal;
   // The car, from its specification (not from the dataset's fit): 185/60 R15 tyres, rear track.
   double nominal_radius_m = 0.30;
   double nominal_track_m = 1.46;

@@ -2,6 +2,9 @@
 add_test(NAME layering_rules_hold
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
 set_tests_properties(layering_rules_hold PROPERTIES LABELS unit)
+add_test(NAME dbc_names_live_only_in_the_messages_layer
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/schema_names.cmake)
+set_tests_properties(dbc_names_live_only_in_the_messages_layer PROPERTIES LABELS unit)
 
 set(VCAN_RUN ${CMAKE_CURRENT_SOURCE_DIR}/vcan/vcan-run)
 

@@ -72,7 +72,7 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
     return 2;
   }
   spdlog::set_level(spdlog::level::from_str(config->log_level));
-  auto dbs = LoadDatabases(*config);
+  auto dbs = LoadDatabases(*config, {.require_dbw = true});
   if (!dbs) {
     spdlog::error("{}", dbs.error());
     return 2;
@@ -90,7 +90,12 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   options.speedometer_message = config->speedometer_message;
   options.speedometer_signal = config->speedometer_signal;
   options.rate_hz = config->control_rate_hz;
-  ControlNode node(options, (*dbs)->rimodo, (*dbs)->vehicle, std::move(path->local));
+  auto created = ControlNode::Create(options, (*dbs)->rimodo, (*dbs)->vehicle, std::move(path->local));
+  if (!created) {
+    spdlog::error("{}", created.error());
+    return 2;
+  }
+  ControlNode& node = **created;
   if (path->geodetic) node.SetGeodeticPath(std::move(*path->geodetic));
 
   boost::asio::io_context io;

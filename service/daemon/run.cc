@@ -87,7 +87,12 @@ int RunDaemon(const std::filesystem::path& config_path) {
   // solves and publishes; between solves the pose is the last solution composed with dead reckoning.
   const bool solver_thread = config->solver_thread && config->estimator.localization_enabled;
   if (solver_thread) config->estimator.localization.solve_inline = false;
-  Pipeline pipeline(*config, (*dbs)->rimodo, (*dbs)->vehicle);
+  auto created = Pipeline::Create(*config, (*dbs)->rimodo, (*dbs)->vehicle);
+  if (!created) {
+    spdlog::error("{}", created.error());
+    return 2;
+  }
+  Pipeline& pipeline = **created;
   std::atomic<bool> solver_stop{false};
   std::thread solver;
   std::mutex solver_mutex;

@@ -8,7 +8,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
 
 add_library(rimodo_node STATIC
   config.cc databases.cc pipeline.cc control_node.cc ${CMAKE_CURRENT_BINARY_DIR}/builtin_dbc.cc)
-target_link_libraries(rimodo_node PUBLIC rimodo_can rimodo_dbc rimodo_estimator rimodo_control
+target_link_libraries(rimodo_node PUBLIC rimodo_messages rimodo_can rimodo_dbc rimodo_estimator rimodo_control
   tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt)
 target_compile_definitions(rimodo_node PUBLIC RIMODO_VERSION="${PROJECT_VERSION}")
 

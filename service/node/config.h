@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "can/messages/messages.h"
 #include "common/expected.h"
 #include "control/control_loop.h"
 #include "estimator/odometry_estimator.h"
@@ -25,8 +26,8 @@ struct ServiceConfig {
   std::string rimodo_dbc;
   std::string vehicle_dbc;
   // [vehicle]
-  std::string speedometer_message = "VEHICLE_SPEED";
-  std::string speedometer_signal = "SPEED_KPH";
+  std::string speedometer_message = messages::kDefaultSpeedometerMessage;
+  std::string speedometer_signal = messages::kDefaultSpeedometerSignal;
   // [output]
   double speed_rate_hz = 100.0;
   double pose_rate_hz = 50.0;

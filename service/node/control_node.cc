@@ -7,62 +7,127 @@
 namespace rimodo::service {
 namespace {
 constexpr double kRadToDeg = 180.0 / M_PI;
-
-bool E2eOk(can::E2eResult r) { return r == can::E2eResult::kOk || r == can::E2eResult::kUnprotected; }
 }  // namespace
 
+const char* ToString(ControlInput input) {
+  switch (input) {
+    case ControlInput::kSpeed: return "speed";
+    case ControlInput::kPose: return "pose";
+    case ControlInput::kOrigin: return "origin";
+    case ControlInput::kDbwState: return "dbw_state";
+    case ControlInput::kSetpoint: return "setpoint";
+    case ControlInput::kSpeedometer: return "speedometer";
+    case ControlInput::kCount: break;
+  }
+  return "?";
+}
+
+Status ControlNodeOptions::Check() const {
+  if (Status s = loop.Check(); !s.ok()) return s;
+  if (Status s = health.Check(); !s.ok()) return s;
+  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) return MakeError("control.rate_hz: must be > 0, got " + std::to_string(rate_hz));
+  if (!(speedometer_accel_tau_s > 0.0) || !std::isfinite(speedometer_accel_tau_s)) {
+    return MakeError("control node: speedometer_accel_tau_s must be > 0, got " + std::to_string(speedometer_accel_tau_s));
+  }
+  return Status::Ok();
+}
+
+Expected<std::unique_ptr<ControlNode>> ControlNode::Create(const ControlNodeOptions& options,
+                                                           const dbc::Database& rimodo_dbc,
+                                                           const dbc::Database& vehicle_dbc,
+                                                           std::optional<control::Path> path) {
+  if (Status s = options.Check(); !s.ok()) return MakeError(s.message());
+  messages::CatalogOptions co;
+  co.speedometer_message = options.speedometer_message;
+  co.speedometer_signal = options.speedometer_signal;
+  co.require_dbw = true;
+  auto catalog = messages::Catalog::Bind(rimodo_dbc, vehicle_dbc, co);
+  if (!catalog) return MakeError(catalog.error());
+  return std::unique_ptr<ControlNode>(
+      new ControlNode(options, rimodo_dbc, vehicle_dbc, std::move(catalog).value(), std::move(path)));
+}
+
 ControlNode::ControlNode(const ControlNodeOptions& options, const dbc::Database& rimodo_dbc,
-                         const dbc::Database& vehicle_dbc, std::optional<control::Path> path)
+                         const dbc::Database& vehicle_dbc, messages::Catalog catalog, std::optional<control::Path> path)
     : options_(options),
       rimodo_dbc_(rimodo_dbc),
       vehicle_dbc_(vehicle_dbc),
+      catalog_(std::move(catalog)),
       rimodo_rx_(rimodo_dbc),
       vehicle_rx_(vehicle_dbc),
       tx_(vehicle_dbc),
+      inputs_(static_cast<size_t>(ControlInput::kCount), options.health),
       loop_(options.loop, path),
-      path_active_(path.has_value()) {}
+      path_active_(path.has_value()) {
+  using messages::MessageId;
+  const std::pair<MessageId, ControlInput> inputs[] = {
+      {MessageId::kRimodoSpeed, ControlInput::kSpeed},   {MessageId::kRimodoPose, ControlInput::kPose},
+      {MessageId::kRimodoOrigin, ControlInput::kOrigin}, {MessageId::kDbwState, ControlInput::kDbwState},
+      {MessageId::kCruiseSetpoint, ControlInput::kSetpoint}, {MessageId::kSpeedometer, ControlInput::kSpeedometer}};
+  for (const auto& [id, input] : inputs) inputs_.SetPeriodFromDbc(static_cast<size_t>(input), *catalog_.message(id));
+}
 
 std::vector<std::pair<uint32_t, bool>> ControlNode::InputIds() const {
+  using messages::MessageId;
   std::vector<std::pair<uint32_t, bool>> ids;
-  for (const char* name : {"RIMODO_SPEED", "RIMODO_POSE", "RIMODO_ORIGIN"}) {
-    if (const dbc::Message* m = rimodo_dbc_.FindMessage(name)) ids.emplace_back(m->id, m->is_extended);
-  }
-  for (const std::string& name : {std::string("DBW_STATE"), std::string("CRUISE_SETPOINT"), options_.speedometer_message}) {
-    if (const dbc::Message* m = vehicle_dbc_.FindMessage(name)) ids.emplace_back(m->id, m->is_extended);
+  for (MessageId id : {MessageId::kRimodoSpeed, MessageId::kRimodoPose, MessageId::kRimodoOrigin, MessageId::kDbwState,
+                       MessageId::kCruiseSetpoint, MessageId::kSpeedometer}) {
+    if (const dbc::Message* m = catalog_.message(id)) ids.emplace_back(m->id, m->is_extended);
   }
   return ids;
 }
 
 void ControlNode::OnFrame(const can::TimedFrame& tf) {
+  using messages::MessageId;
   ++counters_.frames_in;
   const dbc::Message* rm = rimodo_dbc_.FindMessage(tf.frame.id, tf.frame.extended);
   const dbc::Message* vm = rm ? nullptr : vehicle_dbc_.FindMessage(tf.frame.id, tf.frame.extended);
-  if (rm == nullptr && vm == nullptr) return;
-  const std::string& name = rm ? rm->name : vm->name;
-  const bool wanted = name == "RIMODO_SPEED" || name == "RIMODO_POSE" || name == "DBW_STATE" || name == "CRUISE_SETPOINT" ||
-                      name == options_.speedometer_message || (name == "RIMODO_ORIGIN" && geo_path_);
-  if (!wanted) return;
+  const std::optional<MessageId> id = catalog_.Identify(rm ? rm : vm);
+  if (!id) return;
+  std::optional<ControlInput> input;
+  switch (*id) {
+    case MessageId::kRimodoSpeed: input = ControlInput::kSpeed; break;
+    case MessageId::kRimodoPose: input = ControlInput::kPose; break;
+    case MessageId::kRimodoOrigin:
+      if (geo_path_) input = ControlInput::kOrigin;
+      break;
+    case MessageId::kDbwState: input = ControlInput::kDbwState; break;
+    case MessageId::kCruiseSetpoint: input = ControlInput::kSetpoint; break;
+    case MessageId::kSpeedometer: input = ControlInput::kSpeedometer; break;
+    default: break;
+  }
+  if (!input) return;  // not wanted
   auto d = rm ? rimodo_rx_.Decode(tf.frame) : vehicle_rx_.Decode(tf.frame);
   if (!d) return;
-  const bool ok = E2eOk(d->e2e) && tf.frame.len == d->message->length;
+  // The estimator's rules judge the frame; for a controller, any frame that is not intact and in
+  // sequence is corrupt (the gate ramps down on one), and its values are not taken.
+  const can::FrameVerdict verdict = can::Judge(tf.frame, *d);
+  inputs_.OnFrame(static_cast<size_t>(*input), verdict, tf.t_ns);
+  const bool ok = verdict == can::FrameVerdict::kOk;
   if (!ok) ++counters_.bad_e2e;
-  const dbc::DecodeResult& r = d->result;
-  const control::TimeNs t = tf.t_ns;
   ++counters_.frames_used;
-  if (name == "RIMODO_SPEED" && options_.speed_source == ControlNodeOptions::SpeedSource::kRimodo) {
+  Use(*id, *d, ok, tf.t_ns);
+}
+
+void ControlNode::Use(messages::MessageId id, const can::DecodedFrame& d, bool ok, control::TimeNs t) {
+  using messages::MessageId;
+  const bool rimodo_speed = options_.speed_source == ControlNodeOptions::SpeedSource::kRimodo;
+  if (id == MessageId::kRimodoSpeed && rimodo_speed) {
     // A corrupt frame marks the input corrupt (the gate ramps down); its values are not taken.
     in_.speed.t_ns = t;
     in_.speed.e2e_ok = ok;
     speed_corrupt_ |= !ok;
     if (ok) {
-      in_.speed.speed_mps = r.Get("SPEED_MPS").value_or(NAN);
-      in_.speed.valid = r.Get("VALID").value_or(0.0) != 0.0;
-      in_.accel_mps2 = r.Get("ACCEL_MPS2").value_or(0.0);
+      const auto s = catalog_.Decode<messages::RimodoSpeed>(d);
+      in_.speed.speed_mps = s ? s->speed_mps : NAN;
+      in_.speed.valid = s && s->valid;
+      in_.accel_mps2 = s ? s->accel_mps2 : 0.0;
     }
-  } else if (name == "RIMODO_ORIGIN") {
+  } else if (id == MessageId::kRimodoOrigin) {
     // rimodo's frame, once: the WGS84 path in it (the origin never moves while rimodo runs).
-    if (!ok || r.Get("VALID").value_or(0.0) == 0.0) return;
-    auto frame = estimator::LocalFrame::At(r.Get("LAT_DEG").value_or(NAN), r.Get("LON_DEG").value_or(NAN));
+    const auto o = ok ? catalog_.Decode<messages::RimodoOrigin>(d) : Expected<messages::RimodoOrigin>(MakeError("corrupt"));
+    if (!o || !o->valid) return;
+    auto frame = estimator::LocalFrame::At(o->lat_deg, o->lon_deg);
     if (!frame) return;
     std::vector<Eigen::Vector2d> local;
     for (const Eigen::Vector2d& ll : *geo_path_) {
@@ -73,35 +138,38 @@ void ControlNode::OnFrame(const can::TimedFrame& tf) {
     if (!path) return;
     loop_.SetPath(std::move(*path));
     path_active_ = true;
-  } else if (name == "RIMODO_POSE") {
+  } else if (id == MessageId::kRimodoPose) {
+    const auto p = ok ? catalog_.Decode<messages::RimodoPose>(d) : Expected<messages::RimodoPose>(MakeError("corrupt"));
     in_.pose.t_ns = t;
-    in_.pose.valid = ok && r.Get("VALID").value_or(0.0) != 0.0;
-    if (ok) in_.pose.pose = Eigen::Vector3d(r.Get("X_M").value_or(NAN), r.Get("Y_M").value_or(NAN), r.Get("YAW_RAD").value_or(NAN));
-  } else if (name == "DBW_STATE") {
+    in_.pose.valid = ok && p && p->valid;
+    if (ok) in_.pose.pose = p ? Eigen::Vector3d(p->x_m, p->y_m, p->yaw_rad) : Eigen::Vector3d::Constant(NAN);
+  } else if (id == MessageId::kDbwState) {
     in_.dbw.t_ns = t;
     in_.dbw.e2e_ok = ok;
-    if (ok) {
-      in_.dbw.engaged = r.Get("ENGAGED").value_or(0.0) != 0.0;
-      in_.dbw.brake_pedal = r.Get("BRAKE_PEDAL").value_or(0.0) != 0.0;
-      in_.dbw.accel_pedal = r.Get("ACCEL_PEDAL").value_or(0.0) != 0.0;
-      in_.dbw.steer_override = r.Get("STEER_OVERRIDE").value_or(0.0) != 0.0;
-      in_.dbw.fault = r.Get("FAULT").value_or(0.0) != 0.0;
-    }
-  } else if (name == "CRUISE_SETPOINT") {
+    if (!ok) return;
+    const auto st = catalog_.Decode<messages::DbwState>(d);
+    if (!st) return;
+    in_.dbw.engaged = st->engaged;
+    in_.dbw.brake_pedal = st->brake_pedal;
+    in_.dbw.accel_pedal = st->accel_pedal;
+    in_.dbw.steer_override = st->steer_override;
+    in_.dbw.fault = st->fault;
+  } else if (id == MessageId::kCruiseSetpoint) {
     if (!ok) return;  // a corrupt set point is not a set point (counted)
+    const auto sp = catalog_.Decode<messages::CruiseSetpoint>(d);
     in_.setpoint.present = true;
     in_.setpoint.t_ns = t;
-    in_.setpoint.set_speed_mps = r.Get("SET_SPEED_MPS").value_or(NAN);
-    in_.setpoint.engage = r.Get("ENGAGE").value_or(0.0) != 0.0;
-    in_.setpoint.cancel = r.Get("CANCEL").value_or(0.0) != 0.0;
-  } else if (name == options_.speedometer_message && options_.speed_source == ControlNodeOptions::SpeedSource::kSpeedometer) {
-    const auto kph = r.Get(options_.speedometer_signal);
+    in_.setpoint.set_speed_mps = sp ? sp->set_speed_mps : NAN;
+    in_.setpoint.engage = sp && sp->engage;
+    in_.setpoint.cancel = sp && sp->cancel;
+  } else if (id == MessageId::kSpeedometer && !rimodo_speed) {
+    const auto kph = ok ? catalog_.Decode<messages::Speedometer>(d) : Expected<messages::Speedometer>(MakeError("corrupt"));
     in_.speed.t_ns = t;
     in_.speed.e2e_ok = ok;
-    if (!ok || !kph) return;
+    if (!kph) return;
     // The middle of the 1 km/h interval (0 below 1 km/h), and a low-passed difference for the
     // acceleration.
-    const double v = *kph < 1.0 ? 0.0 : (*kph + 0.5) / 3.6;
+    const double v = kph->speed_kph < 1.0 ? 0.0 : (kph->speed_kph + 0.5) / 3.6;
     if (last_speedo_) {
       const double dt = static_cast<double>(t - last_speedo_->first) * 1e-9;
       if (dt > 0.0) {
@@ -116,6 +184,17 @@ void ControlNode::OnFrame(const can::TimedFrame& tf) {
   }
 }
 
+template <typename T>
+void ControlNode::Emit(const T& message, can::TimeNs now_ns, std::vector<can::TimedFrame>* out) {
+  auto f = catalog_.Encode(message, tx_);
+  if (!f) {
+    ++counters_.encode_errors;
+    return;
+  }
+  out->push_back(can::TimedFrame{now_ns, "", *f});
+  ++counters_.commands_out;
+}
+
 const control::ControlOutputs& ControlNode::Step(can::TimeNs now_ns, std::vector<can::TimedFrame>* out) {
   const double dt = last_step_ns_ && now_ns > *last_step_ns_ ? static_cast<double>(now_ns - *last_step_ns_) * 1e-9
                                                                : 1.0 / options_.rate_hz;
@@ -128,24 +207,11 @@ const control::ControlOutputs& ControlNode::Step(can::TimeNs now_ns, std::vector
   last_ = loop_.Step(in_, dt);
   in_.speed.e2e_ok = e2e_ok;
   const control::LongCommand& l = last_.longitudinal;
-  auto emit = [&](const char* message, const std::map<std::string, double>& values) {
-    auto f = tx_.Encode(message, values, {dbc::RangePolicy::kClamp});
-    if (!f) {
-      ++counters_.encode_errors;
-      return;
-    }
-    out->push_back(can::TimedFrame{now_ns, "", *f});
-    ++counters_.commands_out;
-  };
-  emit("DBW_LONG_CMD", {{"ENABLE", l.enable ? 1.0 : 0.0},
-                        {"STATE", static_cast<double>(l.state)},
-                        {"ACCEL_CMD_MPS2", l.accel_mps2},
-                        {"THROTTLE_PCT", l.enable ? l.pedals.throttle_pct : 0.0},
-                        {"BRAKE_PCT", l.enable ? l.pedals.brake_pct : 0.0}});
-  const control::SteerCommand& s = last_.steer;
-  emit("DBW_STEER_CMD", {{"ENABLE", s.enable ? 1.0 : 0.0},
-                         {"STEER_ANGLE_CMD_DEG", s.steer_rad * kRadToDeg},
-                         {"CURVATURE_CMD_1PM", s.curvature_1pm}});
+  Emit(messages::DbwLongCmd{l.enable, static_cast<int>(l.state), l.accel_mps2, l.enable ? l.pedals.throttle_pct : 0.0,
+                            l.enable ? l.pedals.brake_pct : 0.0},
+       now_ns, out);
+  const control::SteerCommand& st = last_.steer;
+  Emit(messages::DbwSteerCmd{st.enable, st.steer_rad * kRadToDeg, st.curvature_1pm}, now_ns, out);
   return last_;
 }
 

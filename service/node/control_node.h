@@ -4,12 +4,17 @@
 // No I/O: `rimodo control` owns the sockets, the closed-loop simulation feeds it frames directly.
 #pragma once
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "can/messages/messages.h"
 #include "can/frame.h"
+#include "can/input_monitor.h"
 #include "can/message_codec.h"
+#include "can/messages/message_catalog.h"
+#include "common/expected.h"
 #include "control/control_loop.h"
 #include "dbc/database.h"
 
@@ -21,21 +26,31 @@ struct ControlNodeOptions {
   // for comparison, the car's 1 km/h speedometer (the middle of its interval, the acceleration a
   // low-passed difference of it, as a controller without rimodo would have to do).
   enum class SpeedSource { kRimodo, kSpeedometer } speed_source = SpeedSource::kRimodo;
-  std::string speedometer_message = "VEHICLE_SPEED";
-  std::string speedometer_signal = "SPEED_KPH";
+  std::string speedometer_message = messages::kDefaultSpeedometerMessage;
+  std::string speedometer_signal = messages::kDefaultSpeedometerSignal;
   double speedometer_accel_tau_s = 0.3;
   double rate_hz = 50.0;
+  // The input rules the estimator's pipeline uses too (can/input_monitor.h).
+  can::InputMonitorOptions health;
+  Status Check() const;
 };
 
 struct ControlNodeCounters {
   uint64_t frames_in = 0, frames_used = 0, bad_e2e = 0, commands_out = 0, encode_errors = 0;
 };
 
+// The inputs the node watches (can::InputMonitor's numbering).
+enum class ControlInput { kSpeed = 0, kPose, kOrigin, kDbwState, kSetpoint, kSpeedometer, kCount };
+const char* ToString(ControlInput input);
+
 class ControlNode {
  public:
-  // The databases must outlive the node.
-  ControlNode(const ControlNodeOptions& options, const dbc::Database& rimodo_dbc, const dbc::Database& vehicle_dbc,
-              std::optional<control::Path> path);
+  // Checks the options (every field named by its config key) and binds the message schema with
+  // the DBW messages required; the databases must outlive the node. The only way to make one.
+  static Expected<std::unique_ptr<ControlNode>> Create(const ControlNodeOptions& options,
+                                                       const dbc::Database& rimodo_dbc,
+                                                       const dbc::Database& vehicle_dbc,
+                                                       std::optional<control::Path> path);
   void OnFrame(const can::TimedFrame& frame);
   // One control step at now_ns (the caller keeps the 50 Hz): appends DBW_LONG_CMD and DBW_STEER_CMD.
   const control::ControlOutputs& Step(can::TimeNs now_ns, std::vector<can::TimedFrame>* out);
@@ -48,14 +63,24 @@ class ControlNode {
   void SetGeodeticPath(std::vector<Eigen::Vector2d> lat_lon_deg) { geo_path_ = std::move(lat_lon_deg); }
   bool has_path() const { return path_active_; }
   const ControlNodeCounters& counters() const { return counters_; }
+  // Each input's health and counts, by the rules the estimator's pipeline uses.
+  const can::InputMonitor& inputs() const { return inputs_; }
   // The ids it reads, for kernel filters: (id, extended).
   std::vector<std::pair<uint32_t, bool>> InputIds() const;
 
  private:
+  ControlNode(const ControlNodeOptions& options, const dbc::Database& rimodo_dbc, const dbc::Database& vehicle_dbc,
+              messages::Catalog catalog, std::optional<control::Path> path);
+  void Use(messages::MessageId id, const can::DecodedFrame& d, bool ok, control::TimeNs t);
+  template <typename T>
+  void Emit(const T& message, can::TimeNs now_ns, std::vector<can::TimedFrame>* out);
+
   ControlNodeOptions options_;
   const dbc::Database& rimodo_dbc_;
   const dbc::Database& vehicle_dbc_;
+  messages::Catalog catalog_;
   can::MessageCodec rimodo_rx_, vehicle_rx_, tx_;
+  can::InputMonitor inputs_;
   control::ControlLoop loop_;
   control::ControlInputs in_;
   control::ControlOutputs last_;

@@ -16,7 +16,8 @@ class ControlNodeOnFrames : public ::testing::Test {
   dbc::Database rdb = *dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc");
   dbc::Database vdb = *dbc::Database::LoadString(BuiltinVehicleDbc(), "e2o_dbw.dbc");
   can::MessageCodec rtx{rdb}, vtx{vdb}, vrx{vdb};
-  ControlNode node{ControlNodeOptions{}, rdb, vdb, std::nullopt};
+  std::unique_ptr<ControlNode> made = std::move(ControlNode::Create(ControlNodeOptions{}, rdb, vdb, std::nullopt)).value();
+  ControlNode& node = *made;
   std::vector<can::TimedFrame> out;
 
   void Feed(can::TimeNs t, double speed, bool engage) {
@@ -78,7 +79,9 @@ TEST_F(ControlNodeOnFrames, IgnoresACorruptSetPointAndCountsIt) {
 TEST_F(ControlNodeOnFrames, FollowsAWgs84PathOnceRimodoOriginNamesTheFrame) {
   ControlNodeOptions o;
   o.loop.steering = true;
-  ControlNode geo(o, rdb, vdb, std::nullopt);
+  auto geo_made = ControlNode::Create(o, rdb, vdb, std::nullopt);
+  ASSERT_TRUE(geo_made) << geo_made.error();
+  ControlNode& geo = **geo_made;
   // A path due north-east of the origin, 100 m long.
   geo.SetGeodeticPath({{48.0, 11.0}, {48.0006, 11.0009}});
   EXPECT_FALSE(geo.has_path());
@@ -100,6 +103,34 @@ TEST_F(ControlNodeOnFrames, FollowsAWgs84PathOnceRimodoOriginNamesTheFrame) {
   }
   EXPECT_TRUE(last.steer.enable);
   EXPECT_GT(last.steer.steer_rad, 0.1);
+}
+
+TEST_F(ControlNodeOnFrames, CannotBeMadeWithoutTheDbwMessagesOrWithInvalidOptions) {
+  auto speed_only = dbc::Database::LoadString(
+      "VERSION \"\"\nBU_: CAR\nBO_ 512 VEHICLE_SPEED: 8 CAR\n SG_ SPEED_KPH : 16|8@1+ (1,0) [0|255] \"km/h\" CAR\n",
+      "speed_only.dbc");
+  ASSERT_TRUE(speed_only) << speed_only.error();
+  auto no_dbw = ControlNode::Create(ControlNodeOptions{}, rdb, *speed_only, std::nullopt);
+  ASSERT_FALSE(no_dbw);
+  EXPECT_NE(no_dbw.error().find("has no message DBW_STATE"), std::string::npos) << no_dbw.error();
+  ControlNodeOptions o;
+  o.rate_hz = 0.0;
+  auto bad = ControlNode::Create(o, rdb, vdb, std::nullopt);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().find("control.rate_hz"), std::string::npos) << bad.error();
+}
+
+TEST_F(ControlNodeOnFrames, JudgesItsInputsByTheEstimatorsRulesAndCountsThem) {
+  Run(0, 200 * kMs, 0.0);
+  auto bad = *rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", 1.0}, {"VALID", 1.0}});
+  bad.data[0] ^= 0xFF;  // its CRC
+  node.OnFrame({200 * kMs, "can0", bad});
+  const auto& speed = node.inputs().counts(static_cast<size_t>(ControlInput::kSpeed));
+  EXPECT_EQ(speed.good, 10u);
+  EXPECT_EQ(speed.bad_crc, 1u);
+  EXPECT_EQ(node.inputs().Health(static_cast<size_t>(ControlInput::kSpeed), 200 * kMs), can::InputHealth::kOk);
+  EXPECT_EQ(node.inputs().Health(static_cast<size_t>(ControlInput::kPose), 200 * kMs), can::InputHealth::kAbsent);
+  EXPECT_EQ(node.counters().bad_e2e, 1u);
 }
 
 }  // namespace

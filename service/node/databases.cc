@@ -15,19 +15,18 @@ Expected<dbc::Database> Load(const std::string& path, std::string_view builtin, 
   return db;
 }
 
-Status Require(const dbc::Database& db, const std::string& db_name, const std::string& message,
-               std::initializer_list<const char*> signals) {
-  const dbc::Message* m = db.FindMessage(message);
-  if (m == nullptr) return MakeError(db_name + ": has no message " + message);
-  for (const char* s : signals) {
-    if (m->FindSignal(s) == nullptr) return MakeError(db_name + ": message " + message + " has no signal " + s);
-  }
-  return Status::Ok();
-}
-
 }  // namespace
 
-Expected<std::unique_ptr<Databases>> LoadDatabases(const ServiceConfig& config) {
+messages::CatalogOptions CatalogOptionsFor(const ServiceConfig& config) {
+  messages::CatalogOptions co;
+  co.speedometer_message = config.speedometer_message;
+  co.speedometer_signal = config.speedometer_signal;
+  co.rimodo_dbc_name = config.rimodo_dbc.empty() ? "builtin rimodo.dbc" : config.rimodo_dbc;
+  co.vehicle_dbc_name = config.vehicle_dbc.empty() ? "builtin e2o_dbw.dbc" : config.vehicle_dbc;
+  return co;
+}
+
+Expected<std::unique_ptr<Databases>> LoadDatabases(const ServiceConfig& config, const LoadOptions& options) {
   auto out = std::make_unique<Databases>();
   auto rimodo = Load(config.rimodo_dbc, BuiltinRimodoDbc(), "builtin:rimodo.dbc");
   if (!rimodo) return MakeError(rimodo.error());
@@ -35,32 +34,11 @@ Expected<std::unique_ptr<Databases>> LoadDatabases(const ServiceConfig& config) 
   if (!vehicle) return MakeError(vehicle.error());
   out->rimodo = std::move(rimodo).value();
   out->vehicle = std::move(vehicle).value();
-  const std::string rname = config.rimodo_dbc.empty() ? "builtin rimodo.dbc" : config.rimodo_dbc;
-  const std::string vname = config.vehicle_dbc.empty() ? "builtin e2o_dbw.dbc" : config.vehicle_dbc;
-  for (const char* gyro : {"WHEEL_GYRO_L", "WHEEL_GYRO_R"}) {
-    if (Status s = Require(out->rimodo, rname, gyro, {"GYRO_X", "GYRO_Y", "GYRO_Z"}); !s.ok()) return MakeError(s.message());
-  }
-  struct Need {
-    const char* message;
-    std::initializer_list<const char*> signals;
-  };
-  for (const Need& n : {Need{"GNSS_FIX", {"LAT_DEG", "LON_DEG"}}, Need{"GNSS_STATUS", {"FIX_TYPE", "H_ACC_M"}},
-                        Need{"INS_HEADING", {"YAW_DEG"}},
-                        Need{"RIMODO_SPEED", {"SPEED_MPS", "ACCEL_MPS2", "SPEED_STD_MPS", "SOURCE", "VALID"}},
-                        Need{"RIMODO_POSE", {"X_M", "Y_M", "YAW_RAD"}},
-                        Need{"RIMODO_POSE_STD", {"X_STD_M", "Y_STD_M", "YAW_STD_RAD"}},
-                        Need{"RIMODO_WHEELS", {"LEFT_MPS", "RIGHT_MPS", "YAW_RATE_RADPS"}},
-                        Need{"RIMODO_STATUS", {"PAGE", "STATE"}}}) {
-    if (Status s = Require(out->rimodo, rname, n.message, n.signals); !s.ok()) return MakeError(s.message());
-  }
-  const dbc::Message* speedo = out->vehicle.FindMessage(config.speedometer_message);
-  if (speedo == nullptr) {
-    return MakeError("vehicle.speedometer_message: " + vname + " has no message " + config.speedometer_message);
-  }
-  if (speedo->FindSignal(config.speedometer_signal) == nullptr) {
-    return MakeError("vehicle.speedometer_signal: message " + config.speedometer_message + " in " + vname +
-                     " has no signal " + config.speedometer_signal);
-  }
+  messages::CatalogOptions co = CatalogOptionsFor(config);
+  co.require_dbw = options.require_dbw;
+  auto catalog = messages::Catalog::Bind(out->rimodo, out->vehicle, co);
+  if (!catalog) return MakeError(catalog.error());
+  out->catalog = std::move(catalog).value();
   return out;
 }
 

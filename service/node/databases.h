@@ -4,6 +4,7 @@
 
 #include <memory>
 
+#include "can/messages/message_catalog.h"
 #include "common/expected.h"
 #include "dbc/database.h"
 #include "service/node/config.h"
@@ -13,9 +14,18 @@ namespace rimodo::service {
 struct Databases {
   dbc::Database rimodo;
   dbc::Database vehicle;
+  messages::Catalog catalog;  // the message schema bound to the two (they never move: held by pointer)
 };
 
-// Loads both databases, logs their warnings, and checks the messages and signals rimodo uses.
-Expected<std::unique_ptr<Databases>> LoadDatabases(const ServiceConfig& config);
+struct LoadOptions {
+  bool require_dbw = false;  // the controllers' messages too (rimodo control, the simulated DBW car)
+};
+
+// The message schema's options from the config (the speedometer's names, the DBCs' names for errors).
+messages::CatalogOptions CatalogOptionsFor(const ServiceConfig& config);
+
+// Loads both databases, logs their warnings, and binds the message schema to them (a message or
+// signal rimodo uses that is missing is an error naming it).
+Expected<std::unique_ptr<Databases>> LoadDatabases(const ServiceConfig& config, const LoadOptions& options = {});
 
 }  // namespace rimodo::service

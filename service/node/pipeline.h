@@ -7,13 +7,17 @@
 #include <array>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "can/bus_state.h"
 #include "can/frame.h"
+#include "can/input_monitor.h"
 #include "can/message_codec.h"
+#include "can/messages/message_catalog.h"
+#include "common/expected.h"
 #include "dbc/database.h"
 #include "estimator/odometry_estimator.h"
 #include "service/node/config.h"
@@ -21,9 +25,9 @@
 namespace rimodo::service {
 
 enum class Input { kGyroLeft = 0, kGyroRight, kSpeedometer, kGnss, kHeading, kAccelLeft, kAccelRight, kCount };
-enum class Health { kAbsent = 0, kOk = 1, kStale = 2, kInvalid = 3 };  // RIMODO_STATUS HEALTH_*
+using Health = can::InputHealth;  // RIMODO_STATUS HEALTH_*
+using can::ToString;
 const char* ToString(Input input);
-const char* ToString(Health health);
 
 struct PipelineCounters {
   uint64_t frames_in = 0;
@@ -54,8 +58,11 @@ struct IoStatus {
 
 class Pipeline {
  public:
-  // The databases must outlive the pipeline.
-  Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc, const dbc::Database& vehicle_dbc);
+  // Checks the config (ServiceConfig::Check, every option named by its key) and binds the message
+  // schema to the databases (a missing message or signal is named); the databases must outlive
+  // the pipeline. The only way to make one: no path skips the checks.
+  static Expected<std::unique_ptr<Pipeline>> Create(const ServiceConfig& config, const dbc::Database& rimodo_dbc,
+                                                    const dbc::Database& vehicle_dbc);
 
   // The (id, extended) pairs the inputs need, for the kernel filters.
   std::vector<std::pair<uint32_t, bool>> InputIds() const;
@@ -84,44 +91,45 @@ class Pipeline {
   Health InputHealth(Input input, can::TimeNs now_ns) const;
   const estimator::OdometryEstimator& estimator() const { return estimator_; }
   const dbc::Database& rimodo_dbc() const { return rimodo_dbc_; }
+  const messages::Catalog& catalog() const { return catalog_; }
   // The GNSS radius hook and benchmarks reach the estimator through this.
   estimator::OdometryEstimator& mutable_estimator() { return estimator_; }
 
  private:
-  struct InputState {
-    std::optional<can::TimeNs> last_ns;
-    double period_s = 0.1;
-    int bad = 0;  // +1 per bad frame, -1 per good one, floor 0
-  };
   struct Schedule {
     int64_t period_ns = 0;
     std::optional<can::TimeNs> next_ns;
   };
   struct Route {
     Input input;
+    messages::MessageId id;
     const dbc::Message* message;
     can::MessageCodec* codec;
   };
 
-  void Emit(const char* message, const std::map<std::string, double>& values, can::TimeNs t_ns,
-            std::vector<can::TimedFrame>* out);
+  Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc, const dbc::Database& vehicle_dbc,
+           messages::Catalog catalog);
+  // Feeds a typed input; false if the frame lacked a signal.
+  bool Use(const Route& route, const can::DecodedFrame& decoded, can::TimeNs t_ns);
+  template <typename T>
+  void Emit(const T& message, can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitSpeed(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitPose(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitOrigin(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
-  void MarkGood(Input input, can::TimeNs t_ns, bool counter_jumped);
-  void MarkBad(Input input);
+  void Judged(Input input, can::FrameVerdict verdict, can::TimeNs t_ns);
   bool Due(Schedule& s, can::TimeNs now_ns);
 
   ServiceConfig config_;
   const dbc::Database& rimodo_dbc_;
   const dbc::Database& vehicle_dbc_;
+  messages::Catalog catalog_;
   can::MessageCodec rx_rimodo_;
   can::MessageCodec rx_vehicle_;
   can::MessageCodec tx_;
   estimator::OdometryEstimator estimator_;
   std::map<std::pair<uint32_t, bool>, Route> routes_;
-  std::array<InputState, static_cast<size_t>(Input::kCount)> inputs_;
+  can::InputMonitor inputs_;
   std::optional<int> gnss_fix_type_;
   std::optional<double> gnss_h_acc_m_;
   Schedule speed_, pose_, status_, origin_;

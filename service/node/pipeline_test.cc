@@ -64,7 +64,9 @@ std::filesystem::path* PipelineOnASimulatedDrive::dir_ = nullptr;
 double PipelineOnASimulatedDrive::duration_s_ = 0.0;
 
 TEST_F(PipelineOnASimulatedDrive, PublishesEachOutputAtItsRateWithValidE2e) {
-  Pipeline p(ServiceConfig{}, *rimodo_, *vehicle_);
+  auto p_made = Pipeline::Create(ServiceConfig{}, *rimodo_, *vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
   const auto out = Replay(p);
   std::map<std::string, int> count;
   can::MessageCodec check(*rimodo_);
@@ -88,7 +90,9 @@ TEST_F(PipelineOnASimulatedDrive, PublishesEachOutputAtItsRateWithValidE2e) {
 }
 
 TEST_F(PipelineOnASimulatedDrive, PublishesTheFusedSpeedWithItsSourceAndTheCalibrationPages) {
-  Pipeline p(ServiceConfig{}, *rimodo_, *vehicle_);
+  auto p_made = Pipeline::Create(ServiceConfig{}, *rimodo_, *vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
   const auto out = Replay(p);
   can::MessageCodec check(*rimodo_);
   std::map<double, int> sources;
@@ -116,8 +120,12 @@ TEST_F(PipelineOnASimulatedDrive, PublishesTheFusedSpeedWithItsSourceAndTheCalib
 }
 
 TEST_F(PipelineOnASimulatedDrive, GivesTheSameFramesOnEveryRun) {
-  Pipeline a(ServiceConfig{}, *rimodo_, *vehicle_);
-  Pipeline b(ServiceConfig{}, *rimodo_, *vehicle_);
+  auto a_made = Pipeline::Create(ServiceConfig{}, *rimodo_, *vehicle_);
+  ASSERT_TRUE(a_made) << a_made.error();
+  Pipeline& a = **a_made;
+  auto b_made = Pipeline::Create(ServiceConfig{}, *rimodo_, *vehicle_);
+  ASSERT_TRUE(b_made) << b_made.error();
+  Pipeline& b = **b_made;
   const auto out_a = Replay(a);
   const auto out_b = Replay(b);
   ASSERT_EQ(out_a.size(), out_b.size());
@@ -128,7 +136,9 @@ TEST_F(PipelineOnASimulatedDrive, GivesTheSameFramesOnEveryRun) {
 }
 
 TEST_F(PipelineOnASimulatedDrive, EndsRunningWithEveryInputHealthy) {
-  Pipeline p(ServiceConfig{}, *rimodo_, *vehicle_);
+  auto p_made = Pipeline::Create(ServiceConfig{}, *rimodo_, *vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
   const auto out = Replay(p);
   const can::TimeNs end = out.back().t_ns;
   for (Input i : {Input::kGyroLeft, Input::kGyroRight, Input::kSpeedometer, Input::kGnss, Input::kHeading}) {
@@ -156,7 +166,9 @@ class PipelineWithHandMadeFrames : public ::testing::Test {
 };
 
 TEST_F(PipelineWithHandMadeFrames, DropsFramesWithABadCrcAndMarksTheInputInvalidAfterFive) {
-  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
   can::TimeNs t = 1'000'000'000;
   p.OnFrame(Gyro(t, false));
   EXPECT_EQ(p.InputHealth(Input::kGyroLeft, t), Health::kOk);
@@ -167,7 +179,9 @@ TEST_F(PipelineWithHandMadeFrames, DropsFramesWithABadCrcAndMarksTheInputInvalid
 }
 
 TEST_F(PipelineWithHandMadeFrames, CallsAnInputStaleAfterTenCycleTimes) {
-  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
   p.OnFrame(Gyro(1'000'000'000, false));
   EXPECT_EQ(p.InputHealth(Input::kGyroLeft, 1'099'000'000), Health::kOk);    // 10 ms cycle: 99 ms
   EXPECT_EQ(p.InputHealth(Input::kGyroLeft, 1'101'000'000), Health::kStale);  // 101 ms
@@ -175,7 +189,9 @@ TEST_F(PipelineWithHandMadeFrames, CallsAnInputStaleAfterTenCycleTimes) {
 }
 
 TEST_F(PipelineWithHandMadeFrames, CountsFramesOfUnknownIdsAndOtherInterfaces) {
-  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
   can::TimedFrame unknown{1, "can0", {}};
   unknown.frame.id = 0x7AB;
   unknown.frame.len = 1;
@@ -189,7 +205,9 @@ TEST_F(PipelineWithHandMadeFrames, CountsFramesOfUnknownIdsAndOtherInterfaces) {
 }
 
 TEST_F(PipelineWithHandMadeFrames, MarksAnInputInvalidAfterFiveCounterJumpsButUsesTheFrames) {
-  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
   can::TimeNs t = 1'000'000'000;
   p.OnFrame(Gyro(t, false));
   for (int i = 0; i < 5; ++i) {
@@ -205,7 +223,9 @@ TEST_F(PipelineWithHandMadeFrames, MarksAnInputInvalidAfterFiveCounterJumpsButUs
 }
 
 TEST_F(PipelineWithHandMadeFrames, PublishesTheBusStateAndTheIoCountersOnStatusPageFour) {
-  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
   can::TimedFrame bus_off{1'000'000'000, "can0", {}};
   bus_off.frame.error = true;
   bus_off.frame.id = 0x40;  // CAN_ERR_BUSOFF
@@ -240,7 +260,9 @@ TEST_F(PipelineWithHandMadeFrames, PublishesTheBusStateAndTheIoCountersOnStatusP
 }
 
 TEST_F(PipelineWithHandMadeFrames, DropsFramesShorterOrLongerThanTheDbcSaysAndCountsEach) {
-  Pipeline p(ServiceConfig{}, rimodo_, vehicle_);
+  auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
   can::TimedFrame short_frame = Gyro(1'000'000'000, false);
   short_frame.frame.len = 6;
   p.OnFrame(short_frame);
@@ -252,6 +274,33 @@ TEST_F(PipelineWithHandMadeFrames, DropsFramesShorterOrLongerThanTheDbcSaysAndCo
   EXPECT_EQ(p.counters().too_long, 1u);
   EXPECT_EQ(p.counters().frames_used, 0u);
   EXPECT_EQ(p.counters().dropped(), 2u);
+}
+
+TEST_F(PipelineWithHandMadeFrames, CannotBeMadeFromAnInvalidConfigAndNamesTheKey) {
+  ServiceConfig c;
+  c.speed_rate_hz = -1.0;  // e.g. a config assembled in code, never parsed: Create still checks it
+  auto p = Pipeline::Create(c, rimodo_, vehicle_);
+  ASSERT_FALSE(p);
+  EXPECT_NE(p.error().find("output.speed_rate_hz"), std::string::npos) << p.error();
+}
+
+TEST_F(PipelineWithHandMadeFrames, CannotBeMadeFromADbcLackingASignalItUsesAndNamesIt) {
+  std::string text(BuiltinRimodoDbc());
+  const auto at = text.find("SG_ GYRO_Z");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 10, "SG_ GYRO_W");
+  auto db = dbc::Database::LoadString(text, "mine.dbc");
+  ASSERT_TRUE(db) << db.error();
+  ServiceConfig c;
+  c.rimodo_dbc = "mine.dbc";
+  auto p = Pipeline::Create(c, *db, vehicle_);
+  ASSERT_FALSE(p);
+  EXPECT_EQ(p.error(), "mine.dbc: message WHEEL_GYRO_L has no signal GYRO_Z");
+  c.rimodo_dbc.clear();
+  c.speedometer_signal = "KPH";
+  auto q = Pipeline::Create(c, rimodo_, vehicle_);
+  ASSERT_FALSE(q);
+  EXPECT_NE(q.error().find("vehicle.speedometer_signal"), std::string::npos) << q.error();
 }
 
 }  // namespace

@@ -42,7 +42,7 @@ std::vector<Eigen::Vector2d> LoopWaypoints(Eigen::Vector3d* start) {
 
 Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const ServiceConfig& config,
                                          const ControlNodeOptions& control) {
-  auto dbs = LoadDatabases(config);  // the config's DBCs (built-in by default), checked as for `rimodo run`
+  auto dbs = LoadDatabases(config, {.require_dbw = true});  // the config's DBCs (built-in by default), checked as for `rimodo run`
   if (!dbs) return MakeError(dbs.error());
   const dbc::Database* rdb = &(*dbs)->rimodo;
   const dbc::Database* vdb = &(*dbs)->vehicle;
@@ -65,13 +65,17 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   caro.nan_setpoint_at_s = o.nan_setpoint_at_s >= 0.0 ? t_engage + o.nan_setpoint_at_s : -1.0;
   sim::DbwCar dbw_car(car, caro, *rdb, *vdb);
   const sim::VehiclePlant& plant = dbw_car.plant();
-  Pipeline pipeline(config, *rdb, *vdb);
+  auto created = Pipeline::Create(config, *rdb, *vdb);
+  if (!created) return MakeError(created.error());
+  Pipeline& pipeline = **created;
   ControlNodeOptions co = control;
   co.speed_source = o.speed_source;
   co.loop.set_speed_mps = o.set_speed_mps;
   co.loop.auto_engage = false;
   co.loop.steering = o.track_loop;
-  ControlNode node(co, *rdb, *vdb, std::nullopt);
+  auto created_node = ControlNode::Create(co, *rdb, *vdb, std::nullopt);
+  if (!created_node) return MakeError(created_node.error());
+  ControlNode& node = **created_node;
   if (o.track_loop) {
     // The loop in WGS84, as a planner would give it: the node puts it in rimodo's frame when
     // RIMODO_ORIGIN comes.
@@ -90,7 +94,7 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
     if (!w) return MakeError(w.error());
     bus.emplace(std::move(*w));
   }
-  const dbc::Message* speed_msg = rdb->FindMessage("RIMODO_SPEED");
+  const dbc::Message* speed_msg = pipeline.catalog().message(messages::MessageId::kRimodoSpeed);
 
   ClosedLoopResult res;
   std::vector<can::TimedFrame> outs, cmds;

@@ -23,7 +23,7 @@
 namespace rimodo::service {
 
 int RunSimLive(const SimLiveOptions& o) {
-  auto dbs = LoadDatabases(ServiceConfig{});  // the built-in DBCs
+  auto dbs = LoadDatabases(ServiceConfig{}, {.require_dbw = true});  // the built-in DBCs
   if (!dbs) {
     spdlog::error("{}", dbs.error());
     return 1;
@@ -43,8 +43,8 @@ int RunSimLive(const SimLiveOptions& o) {
   can::ChannelOptions opts;
   opts.iface = o.iface;
   opts.send_queue_capacity = 4096;
-  for (const char* name : {"DBW_LONG_CMD", "DBW_STEER_CMD"}) {
-    const dbc::Message* m = vdb->FindMessage(name);
+  for (messages::MessageId id : {messages::MessageId::kDbwLongCmd, messages::MessageId::kDbwSteerCmd}) {
+    const dbc::Message* m = (*dbs)->catalog.message(id);
     opts.accept_ids.emplace_back(m->id, m->is_extended);
   }
   const auto t0 = std::chrono::steady_clock::now();

@@ -274,8 +274,8 @@ int RunEncode(const EncodeCommandOptions& options, std::ostream& out, std::ostre
     err << "rimodo encode: " << payload.error() << "\n";
     return 1;
   }
-  if (const std::optional<dbc::E2eLayout> e2e = dbc::FindE2eLayout(*m); e2e && values.count("CRC") == 0) {
-    const auto given = values.find("COUNTER");
+  if (const std::optional<dbc::E2eLayout> e2e = dbc::FindE2eLayout(*m); e2e && values.count(e2e->crc->name) == 0) {
+    const auto given = values.find(e2e->counter->name);
     const unsigned counter = given != values.end() ? static_cast<unsigned>(given->second) : options.counter;
     dbc::E2eProtect(*e2e, *payload, static_cast<uint8_t>(counter & 0xF));
   }

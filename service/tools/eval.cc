@@ -71,7 +71,7 @@ int RunEval(const EvalOptions& options) {
   // the truth's ENU about the start: score it there.
   // A malformed log line fails the evaluation with exit code 1 (other input errors: 2).
   bool malformed_log = false;
-  auto origin = ReadOutputOrigin(options.output_log, (*dbs)->rimodo, &malformed_log);
+  auto origin = ReadOutputOrigin(options.output_log, (*dbs)->catalog, &malformed_log);
   if (!origin) {
     spdlog::error("{}", origin.error());
     return malformed_log ? 1 : 2;
@@ -111,8 +111,9 @@ int RunEval(const EvalOptions& options) {
     offset_ns = *offset;
   }
   can::MessageCodec codec((*dbs)->rimodo);
-  const dbc::Message* speed_msg = (*dbs)->rimodo.FindMessage("RIMODO_SPEED");
-  const dbc::Message* pose_msg = (*dbs)->rimodo.FindMessage("RIMODO_POSE");
+  const messages::Catalog& catalog = (*dbs)->catalog;
+  const dbc::Message* speed_msg = catalog.message(messages::MessageId::kRimodoSpeed);
+  const dbc::Message* pose_msg = catalog.message(messages::MessageId::kRimodoPose);
   // --align-start-m: p -> R(a) (p - p0) + q0, yaw + a, where p0, q0 are the track's and the truth's
   // first valid points and a turns the track's chord to the truth's over the first align_start_m.
   double align_a = 0.0;
@@ -129,9 +130,11 @@ int RunEval(const EvalOptions& options) {
     while (auto f = pre->Next()) {
       if (f->frame.id != pose_msg->id) continue;
       auto d = pre_codec.Decode(f->frame);
-      if (!d || d->result.Get("VALID").value_or(0.0) == 0.0) continue;
+      if (!d) continue;
+      const auto pose = catalog.Decode<messages::RimodoPose>(*d);
+      if (!pose || !pose->valid) continue;
       const TruthRow tr = TruthAt(*truth, estimator::ToSeconds(f->t_ns - offset_ns));
-      const Eigen::Vector2d p(d->result.Get("X_M").value_or(0.0), d->result.Get("Y_M").value_or(0.0));
+      const Eigen::Vector2d p(pose->x_m, pose->y_m);
       const Eigen::Vector2d q(tr.x_m, tr.y_m);
       if (!first) first = std::pair{p, q};
       if ((q - first->second).norm() >= options.align_start_m && (p - first->first).norm() > 0.5 * options.align_start_m) {
@@ -155,7 +158,7 @@ int RunEval(const EvalOptions& options) {
     frame_json = "start aligned";
   }
   const Eigen::Rotation2Dd align_r(align_a);
-  const dbc::Message* status_msg = (*dbs)->rimodo.FindMessage("RIMODO_STATUS");
+  const dbc::Message* status_msg = catalog.message(messages::MessageId::kRimodoStatus);
   std::vector<double> speed_abs_err, speed_t, speed_est;
   double yaw_se = 0.0, max_pos_err = 0.0, bias_err_sum = 0.0;
   uint64_t bias_n = 0;
@@ -178,22 +181,21 @@ int RunEval(const EvalOptions& options) {
     const TruthRow tr = TruthAt(*truth, t);
     if (is_status) {
       // Bias error against the simulator's true bias (pages 1 and 2), when the truth has it.
-      const double page = d->result.Get("PAGE").value_or(-1.0);
-      auto bl = d->result.Get("GYRO_BIAS_L_RADPS"), br = d->result.Get("GYRO_BIAS_R_RADPS");
-      if (page == 1.0 && bl && !std::isnan(tr.bias_l)) {
-        bias_err_sum += std::abs(*bl - tr.bias_l);
-        ++bias_n;
-      } else if (page == 2.0 && br && !std::isnan(tr.bias_r)) {
-        bias_err_sum += std::abs(*br - tr.bias_r);
+      const auto wheel = catalog.Decode<messages::RimodoStatusWheel>(*d);
+      if (!wheel) continue;  // another page
+      const double true_bias = wheel->side == messages::Side::kLeft ? tr.bias_l : tr.bias_r;
+      if (!std::isnan(true_bias)) {
+        bias_err_sum += std::abs(wheel->gyro_bias_radps - true_bias);
         ++bias_n;
       }
       continue;
     }
     if (is_speed) {
       ++speed_frames;
-      if (d->result.Get("VALID").value_or(0.0) == 0.0) continue;
+      const auto speed = catalog.Decode<messages::RimodoSpeed>(*d);
+      if (!speed || !speed->valid) continue;
       ++speed_valid;
-      const double v = d->result.Get("SPEED_MPS").value_or(0.0);
+      const double v = speed->speed_mps;
       const double e = v - tr.speed_mps;
       speed_se += e * e;
       speed_abs_err.push_back(std::abs(e));
@@ -201,13 +203,14 @@ int RunEval(const EvalOptions& options) {
       speed_est.push_back(v);
     } else {
       ++pose_frames;
-      if (d->result.Get("VALID").value_or(0.0) == 0.0) continue;
+      const auto pose = catalog.Decode<messages::RimodoPose>(*d);
+      if (!pose || !pose->valid) continue;
       ++pose_valid;
       TruthRow p;
       p.t_s = t;
-      p.x_m = d->result.Get("X_M").value_or(0.0);
-      p.y_m = d->result.Get("Y_M").value_or(0.0);
-      p.yaw_rad = d->result.Get("YAW_RAD").value_or(0.0);
+      p.x_m = pose->x_m;
+      p.y_m = pose->y_m;
+      p.yaw_rad = pose->yaw_rad;
       if (aligned) {
         const Eigen::Vector2d q = align_r * (Eigen::Vector2d(p.x_m, p.y_m) - align_p0) + align_q0;
         p.x_m = q.x();
@@ -258,7 +261,7 @@ int RunEval(const EvalOptions& options) {
       spdlog::error("eval --gnss: {} has no valid RIMODO_ORIGIN to express the fixes in", options.output_log.string());
       return 2;
     }
-    auto fixes = ReadGnssFixes(options.gnss_log, (*dbs)->rimodo, &malformed_log);
+    auto fixes = ReadGnssFixes(options.gnss_log, (*dbs)->catalog, &malformed_log);
     if (!fixes) {
       spdlog::error("eval --gnss: {}", fixes.error());
       return malformed_log ? 1 : 2;

@@ -92,7 +92,7 @@ void Decimate(std::vector<Line>* lines, size_t max) {
   }
 }
 
-Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool* malformed_log) {
+Expected<Track> ReadTrack(const std::string& spec, const messages::Catalog& catalog, bool* malformed_log) {
   const size_t eq = spec.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) {
     return MakeError("--track '" + spec + "': expected LABEL=OUT.log");
@@ -100,7 +100,7 @@ Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool
   Track track;
   track.label = spec.substr(0, eq);
   track.log = spec.substr(eq + 1);
-  auto origin = ReadOutputOrigin(track.log, db, malformed_log);
+  auto origin = ReadOutputOrigin(track.log, catalog, malformed_log);
   if (!origin) return MakeError(origin.error());
   track.origin = *origin;
   if (track.origin && track.origin->other_values > 0) {
@@ -109,9 +109,9 @@ Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool
   }
   auto reader = can::CandumpReader::Open(track.log);
   if (!reader) return MakeError(reader.error());
-  can::MessageCodec codec(db);
-  const dbc::Message* speed_msg = db.FindMessage("RIMODO_SPEED");
-  const dbc::Message* pose_msg = db.FindMessage("RIMODO_POSE");
+  can::MessageCodec codec(catalog.database(messages::Bus::kRimodo));
+  const dbc::Message* speed_msg = catalog.message(messages::MessageId::kRimodoSpeed);
+  const dbc::Message* pose_msg = catalog.message(messages::MessageId::kRimodoPose);
   uint64_t speed_frames = 0, pose_frames = 0;
   while (auto f = reader->Next()) {
     const bool is_speed = f->frame.id == speed_msg->id && f->frame.extended == speed_msg->is_extended;
@@ -121,13 +121,16 @@ Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool
     if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
     const double t = static_cast<double>(f->t_ns) * 1e-9;
     (is_speed ? speed_frames : pose_frames) += 1;
-    if (d->result.Get("VALID").value_or(0.0) != 1.0) continue;
     if (is_speed) {
+      const auto s = catalog.Decode<messages::RimodoSpeed>(*d);
+      if (!s || !s->valid) continue;
       track.speed_t.push_back(t);
-      track.speed.push_back(d->result.Get("SPEED_MPS").value_or(0.0));
+      track.speed.push_back(s->speed_mps);
     } else {
+      const auto p = catalog.Decode<messages::RimodoPose>(*d);
+      if (!p || !p->valid) continue;
       track.pose_t.push_back(t);
-      track.pose.push_back({d->result.Get("X_M").value_or(0.0), d->result.Get("Y_M").value_or(0.0)});
+      track.pose.push_back({p->x_m, p->y_m});
     }
   }
   if (reader->failed()) {
@@ -335,8 +338,7 @@ Status WritePlot(const PlotOptions& options, bool* malformed_log) {
   }
   auto dbs = LoadDatabases(ServiceConfig{});
   if (!dbs) return MakeError(dbs.error());
-  const dbc::Database& db = (*dbs)->rimodo;
-  if (db.FindMessage("RIMODO_ORIGIN") == nullptr) return MakeError("the rimodo DBC has no message RIMODO_ORIGIN");
+  const messages::Catalog& catalog = (*dbs)->catalog;
 
   std::optional<Truth> truth;
   if (!options.truth_csv.empty()) {
@@ -346,13 +348,13 @@ Status WritePlot(const PlotOptions& options, bool* malformed_log) {
   }
   std::vector<Track> tracks;
   for (const std::string& spec : options.tracks) {
-    auto t = ReadTrack(spec, db, malformed_log);
+    auto t = ReadTrack(spec, catalog, malformed_log);
     if (!t) return MakeError(t.error());
     tracks.push_back(std::move(t).value());
   }
   std::vector<GnssFixRecord> fixes;
   if (!options.gnss_log.empty()) {
-    auto f = ReadGnssFixes(options.gnss_log, db, malformed_log);
+    auto f = ReadGnssFixes(options.gnss_log, catalog, malformed_log);
     if (!f) return MakeError(f.error());
     fixes = std::move(f).value();
   }

@@ -54,7 +54,9 @@ class PlotOfASimulatedDrive : public ::testing::Test {
     ASSERT_TRUE(scenario);
     ASSERT_TRUE(sim::WriteRecording(*scenario, sim::RecordingOptions{}, *r, *v, *dir_));
     // Replayed as `rimodo replay` does; a second copy of the output without RIMODO_ORIGIN.
-    Pipeline p(ServiceConfig{}, *r, *v);
+    auto made = Pipeline::Create(ServiceConfig{}, *r, *v);
+    ASSERT_TRUE(made) << made.error();
+    Pipeline& p = **made;
     auto reader = can::CandumpReader::Open(*dir_ / "input.log");
     ASSERT_TRUE(reader);
     std::vector<can::TimedFrame> out;

@@ -57,7 +57,12 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     config->estimator.localization.solve_inline = false;
     config->estimator.radius_scale_from_gnss = false;
   }
-  Pipeline pipeline(*config, (*dbs)->rimodo, (*dbs)->vehicle);
+  auto created = Pipeline::Create(*config, (*dbs)->rimodo, (*dbs)->vehicle);
+  if (!created) {
+    spdlog::error("{}", created.error());
+    return 2;
+  }
+  Pipeline& pipeline = **created;
   std::vector<can::TimedFrame> out, held;  // batch: the output waits for the solve
   can::TimeNs last_ns = 0;
   uint64_t out_of_order = 0;
@@ -85,17 +90,15 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     spdlog::info("batch: {} nodes solved at once; wheel scale {:.4f}", g.size(), g.scale());
     // RIMODO_POSE again, from the smoothed path (RIMODO_POSE_STD stays the causal one).
     can::MessageCodec codec(pipeline.rimodo_dbc());
-    const dbc::Message* pose_msg = pipeline.rimodo_dbc().FindMessage("RIMODO_POSE");
+    const dbc::Message* pose_msg = pipeline.catalog().message(messages::MessageId::kRimodoPose);
     size_t hint = 0;
     for (auto& f : held) {
       if (pose_msg != nullptr && f.frame.id == pose_msg->id) {
         if (auto p = BatchPoseAt(g, f.t_ns, &hint)) {
-          auto e = codec.Encode("RIMODO_POSE", {{"X_M", p->x()}, {"Y_M", p->y()}, {"YAW_RAD", p->z()}, {"VALID", 1.0}},
-                                {dbc::RangePolicy::kClamp});
-          if (e) f.frame = *e;
+          if (auto e = pipeline.catalog().Encode(messages::RimodoPose{p->x(), p->y(), p->z(), true}, codec)) f.frame = *e;
         } else {
           // Before the first fix: no smoothed pose (re-encoded, so the COUNTER sequence stays whole).
-          if (auto e = codec.Encode("RIMODO_POSE", {{"VALID", 0.0}})) f.frame = *e;
+          if (auto e = pipeline.catalog().Encode(messages::RimodoPose{}, codec)) f.frame = *e;
         }
       }
       writer->Write(f);

@@ -144,30 +144,30 @@ Status ExpressInLocalFrame(const estimator::LocalFrame& frame, Truth* truth) {
   return Status::Ok();
 }
 
-Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
+Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const messages::Catalog& catalog,
                                                        bool* malformed_log) {
-  const dbc::Message* origin_msg = rimodo_dbc.FindMessage("RIMODO_ORIGIN");
+  const dbc::Message* origin_msg = catalog.message(messages::MessageId::kRimodoOrigin);
   if (origin_msg == nullptr) return MakeError("the rimodo DBC has no message RIMODO_ORIGIN");
   auto reader = can::CandumpReader::Open(log);
   if (!reader) return MakeError(reader.error());
-  can::MessageCodec codec(rimodo_dbc);
+  can::MessageCodec codec(catalog.database(messages::Bus::kRimodo));
   std::optional<OutputOrigin> out;
   double lat0 = 0.0, lon0 = 0.0;
   while (auto f = reader->Next()) {
     if (f->frame.id != origin_msg->id || f->frame.extended != origin_msg->is_extended) continue;
     auto d = codec.Decode(f->frame);
     if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
-    if (d->result.Get("VALID").value_or(0.0) != 1.0) continue;
-    const auto lat = d->result.Get("LAT_DEG"), lon = d->result.Get("LON_DEG");
-    if (!lat || !lon) continue;
+    const auto origin = catalog.Decode<messages::RimodoOrigin>(*d);
+    if (!origin || !origin->valid) continue;
+    const double lat = origin->lat_deg, lon = origin->lon_deg;
     if (out) {
-      out->other_values += *lat != lat0 || *lon != lon0;
+      out->other_values += lat != lat0 || lon != lon0;
       continue;
     }
-    auto frame = estimator::LocalFrame::At(*lat, *lon);
+    auto frame = estimator::LocalFrame::At(lat, lon);
     if (!frame) return MakeError(log.string() + ": RIMODO_ORIGIN at " + can::Describe(f->frame) + ": " + frame.error());
-    lat0 = *lat;
-    lon0 = *lon;
+    lat0 = lat;
+    lon0 = lon;
     out = OutputOrigin{std::move(frame).value(), f->t_ns, 0};
   }
   if (reader->failed()) {
@@ -177,20 +177,21 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
   return out;
 }
 
-Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const dbc::Database& db,
+Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog,
                                                    bool* malformed_log) {
-  const dbc::Message* fix_msg = db.FindMessage("GNSS_FIX");
+  const dbc::Message* fix_msg = catalog.message(messages::MessageId::kGnssFix);
   if (fix_msg == nullptr) return MakeError("the DBC has no GNSS_FIX");
   auto reader = can::CandumpReader::Open(log);
   if (!reader) return MakeError(reader.error());
-  can::MessageCodec codec(db);
+  can::MessageCodec codec(catalog.database(messages::Bus::kRimodo));
   std::vector<GnssFixRecord> fixes;
   while (auto f = reader->Next()) {
     if (f->frame.id != fix_msg->id || f->frame.extended != fix_msg->is_extended) continue;
     auto d = codec.Decode(f->frame);
     if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
-    const auto lat = d->result.Get("LAT_DEG"), lon = d->result.Get("LON_DEG");
-    if (lat && lon) fixes.push_back({static_cast<double>(f->t_ns) * 1e-9, *lat, *lon});
+    if (const auto fix = catalog.Decode<messages::GnssFix>(*d)) {
+      fixes.push_back({static_cast<double>(f->t_ns) * 1e-9, fix->lat_deg, fix->lon_deg});
+    }
   }
   if (reader->failed()) {
     if (malformed_log != nullptr) *malformed_log = true;

@@ -13,6 +13,7 @@
 #include <optional>
 #include <vector>
 
+#include "can/messages/message_catalog.h"
 #include "common/expected.h"
 #include "dbc/database.h"
 #include "estimator/local_frame.h"
@@ -51,7 +52,7 @@ struct OutputOrigin {
 };
 // nullopt if the log has none with VALID=1. Fails if the log cannot be read, has a malformed frame
 // line ("file:line: why"; then *malformed_log is set, if given) or the origin is not a valid position.
-Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
+Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const messages::Catalog& catalog,
                                                        bool* malformed_log = nullptr);
 
 // The GNSS_FIX positions of a candump -L log (an input log), in order; frames with a bad CRC are
@@ -60,7 +61,7 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
 struct GnssFixRecord {
   double t_s, lat_deg, lon_deg;
 };
-Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
+Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog,
                                                    bool* malformed_log = nullptr);
 
 }  // namespace rimodo::service

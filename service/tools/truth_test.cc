@@ -139,6 +139,10 @@ TEST_F(TruthFile, WithoutLatLonCannotBePutInTheLocalFrameAndTheErrorNamesTheFile
 TEST_F(OutputOrigin, IsTheFirstValidRimodoOriginInTheLog) {
   auto db = dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc");
   ASSERT_TRUE(db);
+  auto vdb = dbc::Database::LoadString(BuiltinVehicleDbc(), "e2o_dbw.dbc");
+  ASSERT_TRUE(vdb);
+  auto catalog = messages::Catalog::Bind(*db, *vdb);
+  ASSERT_TRUE(catalog) << catalog.error();
   can::MessageCodec codec(*db);
   auto writer = can::CandumpWriter::Create(dir_ / "out.log");
   ASSERT_TRUE(writer);
@@ -153,7 +157,7 @@ TEST_F(OutputOrigin, IsTheFirstValidRimodoOriginInTheLog) {
   origin(1.0, kLat0, kLon0);
   origin(1.0, kLat0 + 0.001, kLon0);
   ASSERT_TRUE(writer->Close().ok());
-  auto o = ReadOutputOrigin(dir_ / "out.log", *db);
+  auto o = ReadOutputOrigin(dir_ / "out.log", *catalog);
   ASSERT_TRUE(o) << o.error();
   ASSERT_TRUE(o->has_value());
   EXPECT_NEAR((*o)->frame.lat0_deg(), kLat0, 1e-7);
@@ -166,30 +170,38 @@ TEST_F(OutputOrigin, IsTheFirstValidRimodoOriginInTheLog) {
 TEST_F(OutputOrigin, IsNoneWhenTheLogHasNoValidOne) {
   auto db = dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc");
   ASSERT_TRUE(db);
+  auto vdb = dbc::Database::LoadString(BuiltinVehicleDbc(), "e2o_dbw.dbc");
+  ASSERT_TRUE(vdb);
+  auto catalog = messages::Catalog::Bind(*db, *vdb);
+  ASSERT_TRUE(catalog) << catalog.error();
   can::MessageCodec codec(*db);
   auto writer = can::CandumpWriter::Create(dir_ / "out.log");
   ASSERT_TRUE(writer);
   writer->Write({1'700'000'000'000'000'000LL, "can0", codec.Encode("RIMODO_ORIGIN", {{"VALID", 0.0}}).value()});
   ASSERT_TRUE(writer->Close().ok());
-  auto o = ReadOutputOrigin(dir_ / "out.log", *db);
+  auto o = ReadOutputOrigin(dir_ / "out.log", *catalog);
   ASSERT_TRUE(o) << o.error();
   EXPECT_FALSE(o->has_value());
-  EXPECT_FALSE(ReadOutputOrigin(dir_ / "missing.log", *db));
+  EXPECT_FALSE(ReadOutputOrigin(dir_ / "missing.log", *catalog));
 }
 
 TEST_F(OutputOrigin, FailsOnAMalformedLineNamingFileAndLineAndSaysSo) {
   auto db = dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc");
   ASSERT_TRUE(db);
+  auto vdb = dbc::Database::LoadString(BuiltinVehicleDbc(), "e2o_dbw.dbc");
+  ASSERT_TRUE(vdb);
+  auto catalog = messages::Catalog::Bind(*db, *vdb);
+  ASSERT_TRUE(catalog) << catalog.error();
   std::ofstream(dir_ / "bad.log") << "DROPCOUNT: dropped 1 CAN frame on 'can0' socket (total drops 1)\n"
                                   << "(1700000000.000000) can0 123#01\n"
                                   << "(1700000000.000100) can0 123#0\n";
   bool malformed = false;
-  auto o = ReadOutputOrigin(dir_ / "bad.log", *db, &malformed);
+  auto o = ReadOutputOrigin(dir_ / "bad.log", *catalog, &malformed);
   ASSERT_FALSE(o);
   EXPECT_NE(o.error().find("bad.log:3: odd number of hex digits"), std::string::npos) << o.error();
   EXPECT_TRUE(malformed);
   malformed = false;
-  EXPECT_FALSE(ReadOutputOrigin(dir_ / "missing.log", *db, &malformed));
+  EXPECT_FALSE(ReadOutputOrigin(dir_ / "missing.log", *catalog, &malformed));
   EXPECT_FALSE(malformed) << "a missing file is not a malformed one";
 }
 

@@ -81,7 +81,12 @@ Metrics Run(const std::filesystem::path& dir, const std::vector<Truth>& truth, c
   c.estimator.track_m = scenario.track_m;
   if (!variant.radius_known) c.estimator.left.radius_m = c.estimator.right.radius_m = scenario.wheel_radius_m;
   if (scenario.wheel_radius_m > 0.2) c.estimator.wheel_accel_std_radps2 = 6.0;  // a car's wheels, not a Husky's
-  service::Pipeline p(c, rdb, vdb);
+  auto made = service::Pipeline::Create(c, rdb, vdb);
+  if (!made) {
+    std::fprintf(stderr, "%s\n", made.error().c_str());
+    std::abort();
+  }
+  service::Pipeline& p = **made;
   auto reader = can::CandumpReader::Open(dir / "input.log");
   std::vector<can::TimedFrame> sink;
   size_t ti = 0;

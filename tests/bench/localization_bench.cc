@@ -78,7 +78,12 @@ RunOutput Run(const std::filesystem::path& log, const sim::Scenario& sc, const d
     c.estimator.radius_scale_from_gnss = false;
   }
   configure(&c);
-  service::Pipeline p(c, rdb, vdb);
+  auto made = service::Pipeline::Create(c, rdb, vdb);
+  if (!made) {
+    std::fprintf(stderr, "%s\n", made.error().c_str());
+    std::abort();
+  }
+  service::Pipeline& p = **made;
   can::MessageCodec codec(rdb);
   const dbc::Message* fix_msg = rdb.FindMessage("GNSS_FIX");
   auto reader = can::CandumpReader::Open(log);

@@ -153,7 +153,12 @@ void BM_BatchLoop(benchmark::State& state) {
     c.estimator.localization.graph.window_s = 0.0;
     c.estimator.localization.solve_inline = false;
     c.estimator.radius_scale_from_gnss = false;
-    service::Pipeline p(c, *rdb, *vdb);
+    auto made = service::Pipeline::Create(c, *rdb, *vdb);
+    if (!made) {
+      std::fprintf(stderr, "%s\n", made.error().c_str());
+      std::abort();
+    }
+    service::Pipeline& p = **made;
     auto reader = can::CandumpReader::Open(dir / "input.log");
     while (auto f = reader->Next()) p.OnFrame(*f);
     if (reader->failed()) {  // the simulated log is malformed: the figures would be of part of it

@@ -87,7 +87,12 @@ std::vector<Sample> Run(const std::filesystem::path& dir, const std::vector<serv
   c.estimator.wheel_accel_std_radps2 = 6.0;
   c.estimator.radius_scale_from_gnss = mode == RadiusMode::kGnss;
   c.estimator.radius_scale_from_gnss_speed = mode == RadiusMode::kGnss;  // Doppler speed too
-  service::Pipeline p(c, rdb, vdb);
+  auto made = service::Pipeline::Create(c, rdb, vdb);
+  if (!made) {
+    std::fprintf(stderr, "%s\n", made.error().c_str());
+    std::abort();
+  }
+  service::Pipeline& p = **made;
   // Per wheel, true speed = configured speed * c_w, c_w = true radius / (gyro scale * configured radius).
   const double cl = rec.true_radius_left_m / (rec.gyro_scale_left * sc.wheel_radius_m);
   const double cr = rec.true_radius_right_m / (rec.gyro_scale_right * sc.wheel_radius_m);
