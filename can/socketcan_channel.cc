@@ -111,12 +111,18 @@ const char* ToString(LinkState state) {
 }
 
 Status ChannelOptions::Check() const {
-  if (iface.empty() || iface.size() >= IFNAMSIZ) return MakeError("can.iface: must be 1.." + std::to_string(IFNAMSIZ - 1) + " characters");
-  if (send_queue_capacity == 0) return MakeError("send_queue_capacity: must be at least 1");
-  if (receive_buffer_bytes < 4096) return MakeError("receive_buffer_bytes: must be at least 4096");
-  if (link_check_ms < 1) return MakeError("link_check_ms: must be at least 1");
-  if (reopen_backoff_min_ms < 1) return MakeError("reopen_backoff_min_ms: must be at least 1");
-  if (reopen_backoff_max_ms < reopen_backoff_min_ms) return MakeError("reopen_backoff_max_ms: must be >= reopen_backoff_min_ms");
+  // Named by the config keys that set the fields ([can] in deploy/rimodo.toml).
+  if (iface.empty() || iface.size() >= IFNAMSIZ) {
+    return MakeError("can.interfaces: '" + iface + "' must be 1.." + std::to_string(IFNAMSIZ - 1) + " characters");
+  }
+  if (send_queue_capacity == 0) return MakeError("can.send_queue_capacity: must be at least 1");
+  if (receive_buffer_bytes < 4096) return MakeError("can.receive_buffer_bytes: must be at least 4096");
+  if (link_check_ms < 1) return MakeError("can.link_check_ms: must be at least 1");
+  if (reopen_backoff_min_ms < 1) return MakeError("ChannelOptions::reopen_backoff_min_ms (not a config key): must be at least 1");
+  if (reopen_backoff_max_ms < reopen_backoff_min_ms) {
+    return MakeError("can.reopen_backoff_max_ms: must be >= ChannelOptions::reopen_backoff_min_ms (" +
+                     std::to_string(reopen_backoff_min_ms) + ")");
+  }
   return Status::Ok();
 }
 

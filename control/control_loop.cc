@@ -1,7 +1,6 @@
 #include "control/control_loop.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 
 namespace rimodo::control {
@@ -11,14 +10,15 @@ Status ControlLoop::Options::Check() const {
   if (Status s = gate.Check(); !s.ok()) return s;
   if (Status s = trajectory.Check(); !s.ok()) return s;
   if (!(set_speed_mps >= 0.0) || !std::isfinite(set_speed_mps)) return MakeError("control.set_speed_mps: must be >= 0");
-  if (!(ramp_hold_s >= 0.0)) return MakeError("control.ramp_hold_s: must be >= 0");
-  if (!(ramp_margin_s >= 0.0)) return MakeError("control.ramp_margin_s: must be >= 0");
+  if (!(ramp_hold_s >= 0.0) || !std::isfinite(ramp_hold_s)) return MakeError("control.ramp_hold_s: must be >= 0");
+  if (!(ramp_margin_s >= 0.0) || !std::isfinite(ramp_margin_s)) {
+    return MakeError("ControlLoop::Options::ramp_margin_s (not a config key): must be >= 0");
+  }
   return Status::Ok();
 }
 
 ControlLoop::ControlLoop(const Options& options, std::optional<Path> path)
     : options_(options), gate_(options.gate), cruise_(options.cruise), set_speed_mps_(options.set_speed_mps) {
-  assert(options_.Check().ok());
   if (path) pursuit_.emplace(options.trajectory, std::move(*path));
 }
 

@@ -72,6 +72,8 @@ class ControlLoop {
     double ramp_margin_s = 0.5;
     Status Check() const;
   };
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (the service's config (ServiceConfig::Check) or the closed loop) checks them once at start-up.
   ControlLoop(const Options& options, std::optional<Path> path);
 
   ControlOutputs Step(const ControlInputs& in, double dt_s);

@@ -20,19 +20,23 @@ const char* ToString(CruiseState s) {
 Status CruiseController::Options::Check() const {
   if (Status s = planner.Check(); !s.ok()) return s;
   if (Status s = model.Check(); !s.ok()) return s;
-  if (gain_speeds_mps.empty() || kp.size() != gain_speeds_mps.size() || ki.size() != gain_speeds_mps.size()) {
-    return MakeError("cruise.kp, cruise.ki: one gain per entry of cruise.gain_speeds_mps");
-  }
-  for (size_t i = 1; i < gain_speeds_mps.size(); ++i) {
-    if (!(gain_speeds_mps[i] > gain_speeds_mps[i - 1])) return MakeError("cruise.gain_speeds_mps: must be increasing");
+  if (gain_speeds_mps.empty()) return MakeError("cruise.gain_speeds_mps: needs at least one speed");
+  if (kp.size() != gain_speeds_mps.size()) return MakeError("cruise.kp: one gain per entry of cruise.gain_speeds_mps");
+  if (ki.size() != gain_speeds_mps.size()) return MakeError("cruise.ki: one gain per entry of cruise.gain_speeds_mps");
+  for (size_t i = 0; i < gain_speeds_mps.size(); ++i) {
+    if (!std::isfinite(gain_speeds_mps[i])) return MakeError("cruise.gain_speeds_mps: must be finite");
+    if (i > 0 && !(gain_speeds_mps[i] > gain_speeds_mps[i - 1])) return MakeError("cruise.gain_speeds_mps: must be increasing");
   }
   for (size_t i = 0; i < kp.size(); ++i) {
-    if (!(kp[i] >= 0.0) || !(ki[i] >= 0.0)) return MakeError("cruise.kp, cruise.ki: gains must be >= 0");
+    if (!(kp[i] >= 0.0) || !std::isfinite(kp[i])) return MakeError("cruise.kp: gains must be >= 0");
+    if (!(ki[i] >= 0.0) || !std::isfinite(ki[i])) return MakeError("cruise.ki: gains must be >= 0");
   }
   for (auto [v, name] : {std::pair{speed_gain_per_s, "cruise.speed_gain_per_s"},
                          {integrator_limit_mps2, "cruise.integrator_limit_mps2"},
-                         {stop_speed_mps, "cruise.stop_speed_mps"}, {standstill_speed_mps, "cruise.standstill_speed_mps"},
-                         {hold_brake_pct, "cruise.hold_brake_pct"}, {start_speed_mps, "cruise.start_speed_mps"}}) {
+                         {stop_speed_mps, "CruiseController::Options::stop_speed_mps (not a config key)"},
+                         {standstill_speed_mps, "CruiseController::Options::standstill_speed_mps (not a config key)"},
+                         {hold_brake_pct, "cruise.hold_brake_pct"},
+                         {start_speed_mps, "CruiseController::Options::start_speed_mps (not a config key)"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
   if (hold_brake_pct > 100.0) return MakeError("cruise.hold_brake_pct: must be <= 100");
@@ -41,7 +45,6 @@ Status CruiseController::Options::Check() const {
 
 CruiseController::CruiseController(const Options& options)
     : options_(options), planner_(options.planner), model_(options.model) {
-  assert(options_.Check().ok());
 }
 
 double CruiseController::Gain(const std::vector<double>& table, double v) const {

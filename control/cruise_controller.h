@@ -48,6 +48,8 @@ class CruiseController {
     double start_speed_mps = 0.3;       // starting ends above this
     Status Check() const;
   };
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (ControlLoop::Options::Check) checks them once at start-up.
   explicit CruiseController(const Options& options);
 
   // Engages from the car's present speed and acceleration (the plan starts there).

@@ -1,7 +1,6 @@
 #include "control/longitudinal_model.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <string>
 
@@ -21,16 +20,19 @@ double Interpolate(const std::vector<double>& x, const std::vector<double>& y, d
 double PedalMap::Force(double p) const { return Interpolate(pct, force_n, p); }
 double PedalMap::Pedal(double f) const { return Interpolate(force_n, pct, f); }
 
-Status PedalMap::Check(const char* name) const {
-  const std::string n(name);
-  if (pct.size() < 2 || pct.size() != force_n.size()) {
-    return MakeError(n + ": pct and force_n need the same length, at least 2");
-  }
-  if (pct.front() != 0.0) return MakeError(n + ": must start at 0 %");
-  if (pct.back() > 100.0) return MakeError(n + ": pct must end at most at 100");
-  for (size_t i = 1; i < pct.size(); ++i) {
-    if (!(pct[i] > pct[i - 1]) || !(force_n[i] > force_n[i - 1])) {
-      return MakeError(n + ": pct and force_n must be strictly increasing (entry " + std::to_string(i) + ")");
+Status PedalMap::Check(const char* pct_key, const char* force_key) const {
+  const std::string p(pct_key), f(force_key);
+  if (pct.size() < 2) return MakeError(p + ": needs at least 2 entries");
+  if (force_n.size() != pct.size()) return MakeError(f + ": needs one force per entry of " + p);
+  if (pct.front() != 0.0) return MakeError(p + ": must start at 0 %");
+  for (size_t i = 0; i < pct.size(); ++i) {
+    if (!(pct[i] >= 0.0 && pct[i] <= 100.0)) return MakeError(p + ": must be 0..100 %");
+    if (!std::isfinite(force_n[i])) return MakeError(f + ": must be finite");
+    if (i > 0 && !(pct[i] > pct[i - 1])) {
+      return MakeError(p + ": must be strictly increasing (entry " + std::to_string(i) + ")");
+    }
+    if (i > 0 && !(force_n[i] > force_n[i - 1])) {
+      return MakeError(f + ": must be strictly increasing (entry " + std::to_string(i) + ")");
     }
   }
   return Status::Ok();
@@ -38,21 +40,21 @@ Status PedalMap::Check(const char* name) const {
 
 Status LongitudinalModel::Options::Check() const {
   for (auto [v, name] : {std::pair{mass_kg, "longitudinal.mass_kg"}, {cda_m2, "longitudinal.cda_m2"},
-                         {air_density_kgpm3, "longitudinal.air_density_kgpm3"},
+                         {air_density_kgpm3, "LongitudinalModel::Options::air_density_kgpm3 (not a config key)"},
                          {motor_power_w, "longitudinal.motor_power_w"}, {regen_fade_mps, "longitudinal.regen_fade_mps"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
   if (!(rolling_coefficient >= 0.0) || !std::isfinite(rolling_coefficient)) {
     return MakeError("longitudinal.rolling_coefficient: must be >= 0, got " + std::to_string(rolling_coefficient));
   }
-  if (Status s = throttle.Check("longitudinal.throttle_map"); !s.ok()) return s;
-  if (!(throttle.force_n.back() > 0.0)) return MakeError("longitudinal.throttle_map: its last force must be > 0");
-  if (Status s = brake.Check("longitudinal.brake_map"); !s.ok()) return s;
-  if (brake.force_n.front() != 0.0) return MakeError("longitudinal.brake_map: must start at (0 %, 0 N)");
+  if (Status s = throttle.Check("longitudinal.throttle_pct", "longitudinal.throttle_force_n"); !s.ok()) return s;
+  if (!(throttle.force_n.back() > 0.0)) return MakeError("longitudinal.throttle_force_n: its last force must be > 0");
+  if (Status s = brake.Check("longitudinal.brake_pct", "longitudinal.brake_force_n"); !s.ok()) return s;
+  if (brake.force_n.front() != 0.0) return MakeError("longitudinal.brake_force_n: must start at 0 N (at 0 %)");
   return Status::Ok();
 }
 
-LongitudinalModel::LongitudinalModel(const Options& options) : options_(options) { assert(options_.Check().ok()); }
+LongitudinalModel::LongitudinalModel(const Options& options) : options_(options) {}
 
 double LongitudinalModel::ResistanceN(double v) const {
   const Options& o = options_;

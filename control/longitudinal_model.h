@@ -20,7 +20,8 @@ struct PedalMap {
   std::vector<double> force_n;  // at each pct, strictly increasing (the throttle's may start below 0: regen)
   double Force(double pct) const;    // interpolated, clamped to the map
   double Pedal(double force) const;  // the inverse, clamped to the map
-  Status Check(const char* name) const;
+  // Named by the keys of the two arrays (longitudinal.throttle_pct, longitudinal.throttle_force_n).
+  Status Check(const char* pct_key, const char* force_key) const;
 };
 
 struct Pedals {
@@ -41,6 +42,8 @@ class LongitudinalModel {
     PedalMap brake{{0.0, 20.0, 100.0}, {0.0, 2500.0, 9000.0}};
     Status Check() const;
   };
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (CruiseController::Options::Check, or sim::VehiclePlant::Options::Check for the simulated car) checks them once at start-up.
   explicit LongitudinalModel(const Options& options);
 
   // Resistance to motion at v (drag, rolling), N, signed with the motion.

@@ -44,7 +44,7 @@ TEST(LongitudinalModel, OptionsNameTheBadField) {
   EXPECT_NE(o.Check().message().find("longitudinal.mass_kg"), std::string::npos);
   o = {};
   o.brake = {{0.0, 50.0, 40.0}, {0.0, 10.0, 20.0}};
-  EXPECT_NE(o.Check().message().find("longitudinal.brake_map"), std::string::npos);
+  EXPECT_NE(o.Check().message().find("longitudinal.brake_pct"), std::string::npos);
   o = {};
   o.throttle = {{5.0, 100.0}, {0.0, 2000.0}};
   EXPECT_NE(o.Check().message().find("must start at 0 %"), std::string::npos);

@@ -1,7 +1,6 @@
 #include "control/pure_pursuit.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <string>
 
@@ -9,18 +8,17 @@ namespace rimodo::control {
 
 Status PurePursuit::Options::Check() const {
   for (auto [v, name] : {std::pair{wheelbase_m, "trajectory.wheelbase_m"}, {lookahead_min_m, "trajectory.lookahead_min_m"},
-                         {lookahead_max_m, "trajectory.lookahead_max_m"}, {max_steer_rad, "trajectory.max_steer_rad"},
-                         {max_steer_rate_radps, "trajectory.max_steer_rate_radps"},
-                         {goal_tolerance_m, "trajectory.goal_tolerance_m"}}) {
+                         {lookahead_max_m, "trajectory.lookahead_max_m"}, {max_steer_rad, "trajectory.max_steer_deg"},
+                         {max_steer_rate_radps, "trajectory.max_steer_rate_degps"},
+                         {goal_tolerance_m, "PurePursuit::Options::goal_tolerance_m (not a config key)"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
-  if (!(lookahead_time_s >= 0.0)) return MakeError("trajectory.lookahead_time_s: must be >= 0");
-  if (lookahead_max_m < lookahead_min_m) return MakeError("trajectory.lookahead_max_m: must be >= lookahead_min_m");
+  if (!(lookahead_time_s >= 0.0) || !std::isfinite(lookahead_time_s)) return MakeError("trajectory.lookahead_time_s: must be >= 0");
+  if (lookahead_max_m < lookahead_min_m) return MakeError("trajectory.lookahead_max_m: must be >= trajectory.lookahead_min_m");
   return Status::Ok();
 }
 
 PurePursuit::PurePursuit(const Options& options, Path path) : options_(options), path_(std::move(path)) {
-  assert(options_.Check().ok());
 }
 
 void PurePursuit::Reset() {

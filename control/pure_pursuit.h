@@ -35,6 +35,8 @@ class PurePursuit {
     bool done = false;          // at the path's end
   };
 
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (ControlLoop::Options::Check) checks them once at start-up.
   PurePursuit(const Options& options, Path path);
   // pose: x_m, y_m, yaw_rad (rimodo's local frame, rear axle); v the speed; dt since the last step.
   Output Step(const Eigen::Vector3d& pose, double speed_mps, double dt_s);

@@ -1,7 +1,6 @@
 #include "control/safety_gate.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 
 namespace rimodo::control {
@@ -24,17 +23,18 @@ const char* ToString(Disengagement d) {
 }
 
 Status SafetyGate::Options::Check() const {
+  // The command limits are the planner's and the steering's: named by the keys that set them.
   for (auto [v, name] : {std::pair{max_input_age_s, "control.max_input_age_s"}, {max_dbw_age_s, "control.max_dbw_age_s"},
-                         {ramp_decel_mps2, "control.ramp_decel_mps2"}, {max_accel_mps2, "control.max_accel_mps2"},
-                         {max_decel_mps2, "control.max_decel_mps2"}, {max_steer_rad, "control.max_steer_rad"},
-                         {max_steer_rate_radps, "control.max_steer_rate_radps"}}) {
+                         {ramp_decel_mps2, "control.ramp_decel_mps2"}, {max_accel_mps2, "cruise.max_accel_mps2"},
+                         {max_decel_mps2, "cruise.max_decel_mps2"}, {max_steer_rad, "trajectory.max_steer_deg"},
+                         {max_steer_rate_radps, "trajectory.max_steer_rate_degps"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
-  if (ramp_decel_mps2 > max_decel_mps2) return MakeError("control.ramp_decel_mps2: must be <= control.max_decel_mps2");
+  if (ramp_decel_mps2 > max_decel_mps2) return MakeError("control.ramp_decel_mps2: must be <= cruise.max_decel_mps2");
   return Status::Ok();
 }
 
-SafetyGate::SafetyGate(const Options& options) : options_(options) { assert(options_.Check().ok()); }
+SafetyGate::SafetyGate(const Options& options) : options_(options) {}
 
 SafetyGate::Verdict SafetyGate::Check(const SpeedInput& input, TimeNs now_ns) const {
   if (!input.e2e_ok) return Verdict::kCorrupt;

@@ -64,6 +64,8 @@ class SafetyGate {
     Disengagement reason = Disengagement::kNone;
   };
 
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (ControlLoop::Options::Check) checks them once at start-up.
   explicit SafetyGate(const Options& options);
   // rimodo's speed input at now_ns.
   Verdict Check(const SpeedInput& input, TimeNs now_ns) const;

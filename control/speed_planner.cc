@@ -16,7 +16,7 @@ Status SpeedPlanner::Options::Check() const {
   return Status::Ok();
 }
 
-SpeedPlanner::SpeedPlanner(const Options& options) : options_(options) { assert(options_.Check().ok()); }
+SpeedPlanner::SpeedPlanner(const Options& options) : options_(options) {}
 
 double SpeedPlanner::JerkLimit(double v) const {
   const double f = std::clamp(std::abs(v) / options_.jerk_full_speed_mps, 0.0, 1.0);

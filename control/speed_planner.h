@@ -26,6 +26,8 @@ class SpeedPlanner {
     double speed_mps = 0.0;
     double accel_mps2 = 0.0;
   };
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (CruiseController::Options::Check) checks them once at start-up.
   explicit SpeedPlanner(const Options& options);
 
   // Starts the plan where the car is (engagement): its speed, its acceleration within the limits.

@@ -10,6 +10,9 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <string>
+
+#include "common/expected.h"
 
 namespace rimodo::estimator {
 
@@ -74,8 +77,17 @@ class DeadReckoning {
     double track_m = 0.555;
     // Wheel distance noise: sigma = distance_noise_ratio * |ds| per step (slip, radius error).
     double distance_noise_ratio = 0.01;
+    // Named by the keys OdometryEstimator::Options takes them from.
+    Status Check() const {
+      if (!(track_m > 0.0) || !std::isfinite(track_m)) return MakeError("vehicle.track_m: must be > 0, got " + std::to_string(track_m));
+      if (!(distance_noise_ratio > 0.0) || !std::isfinite(distance_noise_ratio)) {
+        return MakeError("estimator.distance_noise_ratio: must be > 0, got " + std::to_string(distance_noise_ratio));
+      }
+      return Status::Ok();
+    }
   };
 
+  // The options must pass Check(); the owner (OdometryEstimator::Options::Check) checks them once at start-up.
   explicit DeadReckoning(const Options& options) : options_(options) {}
 
   void Reset(const Eigen::Vector3d& pose, const Eigen::Matrix3d& covariance) {

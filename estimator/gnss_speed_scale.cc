@@ -1,17 +1,16 @@
 #include "estimator/gnss_speed_scale.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <string>
 
 namespace rimodo::estimator {
 
 Status GnssSpeedScale::Options::Check() const {
-  for (auto [v, name] : {std::pair{prior_std, "gnss_speed.prior_std"}, {walk_per_sqrt_s, "gnss_speed.walk_per_sqrt_s"},
+  for (auto [v, name] : {std::pair{prior_std, "wheels.radius_rel_std"}, {walk_per_sqrt_s, "gnss_speed.walk_per_sqrt_s"},
                          {min_speed_mps, "gnss_speed.min_speed_mps"}, {max_accel_mps2, "gnss_speed.max_accel_mps2"},
                          {max_yaw_rate_radps, "gnss_speed.max_yaw_rate_radps"},
-                         {min_speed_acc_mps, "gnss_speed.min_speed_acc_mps"}, {gate_sigma, "gnss_speed.gate_sigma"}}) {
+                         {min_speed_acc_mps, "GnssSpeedScale::Options::min_speed_acc_mps (not a config key)"}, {gate_sigma, "gnss_speed.gate_sigma"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
   if (!(latency_s >= 0.0 && latency_s < 1.0)) {
@@ -21,7 +20,6 @@ Status GnssSpeedScale::Options::Check() const {
 }
 
 GnssSpeedScale::GnssSpeedScale(const Options& options) : options_(options), p_(options.prior_std * options.prior_std) {
-  assert(options_.Check().ok());
 }
 
 double GnssSpeedScale::scale_std() const { return std::sqrt(p_); }

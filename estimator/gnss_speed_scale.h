@@ -36,6 +36,8 @@ class GnssSpeedScale {
     double gate_sigma = 4.0;            // residual beyond this many sigmas: rejected
     Status Check() const;
   };
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (OdometryEstimator::Options::Check) checks them once at start-up.
   explicit GnssSpeedScale(const Options& options);
 
   // The mean wheel speed at the configured radii (left/right corrected) and the yaw rate, as the

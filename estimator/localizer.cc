@@ -9,19 +9,22 @@
 namespace rimodo::estimator {
 
 Status Localizer::Options::Check() const {
+  // Named by the config key that sets the field; "(not a config key)" for those set in code only.
   if (Status s = graph.Check(); !s.ok()) return s;
   if (Status s = odometry.Check(); !s.ok()) return s;
   for (auto [v, name] : {std::pair{gnss_white_std_m, "localization.gnss_white_std_m"},
                          {gate_chi2, "localization.gate_chi2"},
-                         {gate_max_prediction_s, "localization.gate_max_prediction_s"},
+                         {gate_max_prediction_s, "Localizer::Options::gate_max_prediction_s (not a config key)"},
                          {min_node_spacing_s, "localization.min_node_spacing_s"},
-                         {compass_std_floor_rad, "localization.compass_std_floor_rad"},
-                         {heading_max_age_s, "localization.heading_max_age_s"},
-                         {initial_yaw_std_rad, "localization.initial_yaw_std_rad"},
+                         {heading_max_age_s, "Localizer::Options::heading_max_age_s (not a config key)"},
+                         {initial_yaw_std_rad, "Localizer::Options::initial_yaw_std_rad (not a config key)"},
                          {covariance_period_s, "localization.covariance_period_s"},
                          {course_min_speed_mps, "localization.course_min_speed_mps"},
-                         {course_std_floor_rad, "localization.course_std_floor_rad"}}) {
+                         {course_std_floor_rad, "Localizer::Options::course_std_floor_rad (not a config key)"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
+  }
+  if (!(compass_std_floor_rad > 0.0) || !std::isfinite(compass_std_floor_rad)) {
+    return MakeError("localization.compass_std_floor_deg: must be > 0, got " + std::to_string(compass_std_floor_rad * 180.0 / M_PI));
   }
   if (!(course_lever_arm_m >= 0.0) || !std::isfinite(course_lever_arm_m)) {
     return MakeError("localization.course_lever_arm_m: must be >= 0, got " + std::to_string(course_lever_arm_m));
@@ -32,15 +35,17 @@ Status Localizer::Options::Check() const {
   if (!(solve_period_s >= 0.0) || !std::isfinite(solve_period_s)) {
     return MakeError("localization.solve_period_s: must be >= 0, got " + std::to_string(solve_period_s));
   }
-  if (!(max_node_gap_s > min_node_spacing_s)) return MakeError("localization.max_node_gap_s: must be > min_node_spacing_s");
+  if (!(max_node_gap_s > min_node_spacing_s) || !std::isfinite(max_node_gap_s)) {
+    return MakeError("localization.min_node_spacing_s: must be < Localizer::Options::max_node_gap_s (" +
+                     std::to_string(max_node_gap_s) + " s), got " + std::to_string(min_node_spacing_s));
+  }
   if (gate_reacquire_fixes < 1) return MakeError("localization.gate_reacquire_fixes: must be >= 1");
-  if (!std::isfinite(compass_declination_rad)) return MakeError("localization.compass_declination_deg: must be finite");
+  if (!std::isfinite(compass_declination_rad)) return MakeError("heading.compass_declination_deg: must be finite");
   return Status::Ok();
 }
 
 Localizer::Localizer(const Options& options)
     : options_(options), preintegrator_(options.odometry), graph_(options.graph) {
-  assert(options_.Check().ok());
 }
 
 namespace {

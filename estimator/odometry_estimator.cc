@@ -19,6 +19,8 @@ RateKalmanFilter::Options OdometryEstimator::Options::RateFilterOptions() const 
 }
 
 Status OdometryEstimator::Options::Check() const {
+  // Every sub-options struct of the estimator, and every field, each named by the config key that
+  // sets it (service/node/config_keys.cc); "(not a config key)" for fields set in code only.
   if (Status s = bias.Check(); !s.ok()) return s;
   if (Status s = left.Check("wheels.left"); !s.ok()) return s;
   if (Status s = right.Check("wheels.right"); !s.ok()) return s;
@@ -37,17 +39,27 @@ Status OdometryEstimator::Options::Check() const {
                          {radius_rel_std, "wheels.radius_rel_std"}, {distance_noise_ratio, "estimator.distance_noise_ratio"},
                          {wheel_timeout_s, "estimator.wheel_timeout_s"}, {speedometer_timeout_s, "estimator.speedometer_timeout_s"},
                          {max_sample_gap_s, "estimator.max_sample_gap_s"},
-                         {initial_yaw_std_rad, "estimator.initial_yaw_std_rad"}}) {
+                         {initial_yaw_std_rad, "OdometryEstimator::Options::initial_yaw_std_rad (not a config key)"},
+                         {gyro_full_scale_radps, "sensor.gyro_full_scale_radps"}}) {
     if (Status s = positive(v, name); !s.ok()) return s;
   }
-  if (Status s = RateFilterOptions().Check(); !s.ok()) return s;
-  if (Status s = fusion.Check(); !s.ok()) return s;
-  if (Status s = wheel_ratio.Check(); !s.ok()) return s;
-  if (Status s = gnss_speed.Check(); !s.ok()) return s;
-  if (!(gyro_full_scale_radps > 0.0)) return MakeError("sensor.gyro_full_scale_radps: must be > 0");
   if (!(saturation_margin > 0.5 && saturation_margin <= 1.0)) {
     return MakeError("sensor.saturation_margin: must be in (0.5, 1], got " + std::to_string(saturation_margin));
   }
+  if (!std::isfinite(compass_declination_rad)) return MakeError("heading.compass_declination_deg: must be finite");
+  if (!(radius_scale_from_gnss_max_std >= 0.0) || !std::isfinite(radius_scale_from_gnss_max_std)) {
+    return MakeError("localization.radius_scale_max_std: must be >= 0, got " + std::to_string(radius_scale_from_gnss_max_std));
+  }
+  // The sub-options the constructor derives from the fields above.
+  if (Status s = PseudoMeasurementBiasFilter::Options{gyro_noise_std_radps(), gyro_zero_rate_level_radps}.Check(); !s.ok()) {
+    return s;
+  }
+  if (Status s = RateFilterOptions().Check(); !s.ok()) return s;
+  if (Status s = DeadReckoning::Options{track_m, distance_noise_ratio}.Check(); !s.ok()) return s;
+  if (Status s = SpinAxisLeak::Options{}.Check(); !s.ok()) return s;
+  if (Status s = fusion.Check(); !s.ok()) return s;
+  if (Status s = wheel_ratio.Check(); !s.ok()) return s;
+  if (Status s = gnss_speed.Check(); !s.ok()) return s;
   return Status::Ok();
 }
 
@@ -79,7 +91,6 @@ OdometryEstimator::OdometryEstimator(const Options& options)
         return o;
       }()),
       localizer_(LocalizerOptions(options)) {
-  assert(options_.Check().ok());
   fusion_.SetRadiusScale(radius_scale_, radius_scale_std_);
 }
 

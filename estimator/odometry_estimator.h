@@ -137,6 +137,8 @@ class OdometryEstimator {
     bool radius_scale_from_gnss = true;
     bool radius_scale_from_gnss_speed = true;
     GnssSpeedScale::Options gnss_speed;  // its prior_std is radius_rel_std
+    // Names the failing field by its config key. Covers every sub-options struct; the owner (the
+    // service's config, the Pipeline) calls it once at start-up.
     Status Check() const;
     double gyro_noise_std_radps() const;      // per sample: density * sqrt(rate / 2)
     RateKalmanFilter::Options RateFilterOptions() const;

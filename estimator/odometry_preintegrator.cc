@@ -7,9 +7,15 @@
 namespace rimodo::estimator {
 
 Status OdometryPreintegrator::Options::Check() const {
-  if (!(paper_ratio > 0.0)) return MakeError("localization.paper_ratio: must be > 0, got " + std::to_string(paper_ratio));
-  if (!(min_std_m > 0.0)) return MakeError("localization.min_odometry_std_m: must be > 0, got " + std::to_string(min_std_m));
-  if (!(min_std_rad > 0.0)) return MakeError("localization.min_odometry_std_rad: must be > 0, got " + std::to_string(min_std_rad));
+  if (!(paper_ratio > 0.0) || !std::isfinite(paper_ratio)) {
+    return MakeError("OdometryPreintegrator::Options::paper_ratio (not a config key): must be > 0, got " + std::to_string(paper_ratio));
+  }
+  if (!(min_std_m > 0.0) || !std::isfinite(min_std_m)) {
+    return MakeError("OdometryPreintegrator::Options::min_std_m (not a config key): must be > 0, got " + std::to_string(min_std_m));
+  }
+  if (!(min_std_rad > 0.0) || !std::isfinite(min_std_rad)) {
+    return MakeError("OdometryPreintegrator::Options::min_std_rad (not a config key): must be > 0, got " + std::to_string(min_std_rad));
+  }
   return Status::Ok();
 }
 
@@ -18,7 +24,6 @@ DeadReckoning::Options IncrementOptions() { return {}; }  // StepUnicycle only: 
 }  // namespace
 
 OdometryPreintegrator::OdometryPreintegrator(const Options& options) : options_(options), dr_(IncrementOptions()) {
-  assert(options_.Check().ok());
 }
 
 void OdometryPreintegrator::Start(TimeNs t_ns) {

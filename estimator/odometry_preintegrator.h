@@ -39,6 +39,8 @@ class OdometryPreintegrator {
     double min_std_rad = 0.0005;
     Status Check() const;
   };
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (Localizer::Options::Check (from OdometryEstimator::Options::Check)) checks them once at start-up.
   explicit OdometryPreintegrator(const Options& options);
 
   // Starts the increment at t_ns (the first node).

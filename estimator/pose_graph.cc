@@ -13,18 +13,21 @@ namespace rimodo::estimator {
 
 Status PoseGraph::Options::Check() const {
   for (auto [v, name] : {std::pair{gnss_loss_scale, "localization.gnss_loss_scale"},
-                         {heading_loss_scale, "localization.heading_loss_scale"},
-                         {scale_prior, "localization.scale_prior"},
+                         {heading_loss_scale, "PoseGraph::Options::heading_loss_scale (not a config key)"},
+                         {scale_prior, "PoseGraph::Options::scale_prior (not a config key)"},
                          {scale_prior_std, "localization.scale_prior_std"},
-                         {compass_bias_prior_std_rad, "localization.compass_bias_prior_std_rad"},
-                         {gnss_bias_std_m, "localization.gnss_bias_std_m"},
+                                                  {gnss_bias_std_m, "localization.gnss_bias_std_m"},
                          {gnss_bias_time_s, "localization.gnss_bias_time_s"},
-                         {function_tolerance, "localization.function_tolerance"}}) {
+                         {function_tolerance, "PoseGraph::Options::function_tolerance (not a config key)"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
   for (auto [v, name] : {std::pair{scale_walk_per_sqrt_s, "localization.scale_walk_per_sqrt_s"},
-                         {compass_bias_walk_per_sqrt_s, "localization.compass_bias_walk_per_sqrt_s"}}) {
+                         {compass_bias_walk_per_sqrt_s, "PoseGraph::Options::compass_bias_walk_per_sqrt_s (not a config key)"}}) {
     if (!(v >= 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be >= 0, got " + std::to_string(v));
+  }
+  if (!(compass_bias_prior_std_rad > 0.0) || !std::isfinite(compass_bias_prior_std_rad)) {
+    return MakeError("localization.compass_bias_prior_std_deg: must be > 0, got " +
+                     std::to_string(compass_bias_prior_std_rad * 180.0 / M_PI));
   }
   if (!std::isfinite(window_s)) return MakeError("localization.window_s: must be finite (<= 0 for batch)");
   if (batch_max_iterations < 1) return MakeError("localization.batch_max_iterations: must be >= 1");
@@ -124,7 +127,6 @@ ceres::Problem::Options ProblemOptions() {
 
 PoseGraph::PoseGraph(const Options& options)
     : options_(options), problem_(std::make_unique<ceres::Problem>(ProblemOptions())) {
-  assert(options_.Check().ok());
   scale_ = options_.scale_prior;
   gnss_loss_.reset(Loss(options_.gnss_loss, options_.gnss_loss_scale));
   heading_loss_.reset(Loss(options_.heading_loss, options_.heading_loss_scale));

@@ -66,6 +66,8 @@ class PoseGraph {
     double final_cost = 0.0;
   };
 
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (Localizer::Options::Check (from OdometryEstimator::Options::Check)) checks them once at start-up.
   explicit PoseGraph(const Options& options);
   PoseGraph(const PoseGraph&) = delete;
   PoseGraph& operator=(const PoseGraph&) = delete;

@@ -1,18 +1,21 @@
 #include "estimator/pseudo_measurement_bias_filter.h"
 
-#include <cassert>
 #include <string>
 
 namespace rimodo::estimator {
 
 Status PseudoMeasurementBiasFilter::Options::Check() const {
-  if (!(noise_std_radps > 0.0)) return MakeError("sensor.gyro_noise_std_radps: must be > 0");
-  if (!(initial_bias_std_radps > 0.0)) return MakeError("bias.initial_std_radps: must be > 0");
+  if (!(noise_std_radps > 0.0) || !std::isfinite(noise_std_radps)) {
+    return MakeError("PseudoMeasurementBiasFilter::Options::noise_std_radps (from sensor.gyro_noise_density_radps_sqrt_hz and "
+                     "sensor.gyro_rate_hz): must be > 0");
+  }
+  if (!(initial_bias_std_radps > 0.0) || !std::isfinite(initial_bias_std_radps)) {
+    return MakeError("sensor.gyro_zero_rate_level_radps: must be > 0 (the bias filter's prior)");
+  }
   return Status::Ok();
 }
 
 PseudoMeasurementBiasFilter::PseudoMeasurementBiasFilter(const Options& options) : options_(options) {
-  assert(options_.Check().ok());
   sigma_ = Eigen::Matrix3d::Identity() * options_.noise_std_radps * options_.noise_std_radps;
   covariance_ = Eigen::Matrix3d::Identity() * options_.initial_bias_std_radps * options_.initial_bias_std_radps;
 }

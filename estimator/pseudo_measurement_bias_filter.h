@@ -41,6 +41,8 @@ class PseudoMeasurementBiasFilter {
     Status Check() const;
   };
 
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (OdometryEstimator::Options::Check) checks them once at start-up.
   explicit PseudoMeasurementBiasFilter(const Options& options);
 
   // One standstill sample G_k.

@@ -1,18 +1,24 @@
 #include "estimator/rate_kalman_filter.h"
 
 #include <Eigen/Dense>
-#include <cassert>
 #include <cmath>
 
 namespace rimodo::estimator {
 
 Status RateKalmanFilter::Options::Check() const {
-  if (!(nominal_period_s > 0.0)) return MakeError("sensor.gyro_rate_hz: must be > 0");
-  if (!(q_w > 0.0)) return MakeError("filter.q_w: must be > 0");
-  if (!(q_b > 0.0)) return MakeError("filter.q_b: must be > 0");
-  if (!(q_n > 0.0)) return MakeError("filter.q_n: must be > 0");
-  if (!(standstill_time_constant_s > 0.0)) return MakeError("filter.standstill_time_constant_s: must be > 0");
-  if (!(max_period_s > nominal_period_s)) return MakeError("estimator.max_sample_gap_s: must exceed the sample period");
+  // Built by OdometryEstimator::Options::RateFilterOptions from the config: each field is named by
+  // the key it comes from.
+  auto positive = [](double v) { return v > 0.0 && std::isfinite(v); };
+  if (!positive(nominal_period_s)) return MakeError("sensor.gyro_rate_hz: must be > 0 (the filter's sample period)");
+  if (!positive(q_w)) return MakeError("filter.wheel_accel_std_radps2: must be > 0 (the filter's q_w)");
+  if (!positive(q_b)) return MakeError("sensor.gyro_bias_walk_radps_sqrt_s: must be > 0 (the filter's q_b)");
+  if (!positive(q_n)) return MakeError("sensor.gyro_noise_density_radps_sqrt_hz: must be > 0 (the filter's q_n)");
+  if (!positive(standstill_time_constant_s)) {
+    return MakeError("RateKalmanFilter::Options::standstill_time_constant_s (not a config key): must be > 0");
+  }
+  if (!(max_period_s > nominal_period_s) || !std::isfinite(max_period_s)) {
+    return MakeError("estimator.max_sample_gap_s: must exceed the sample period 1 / sensor.gyro_rate_hz");
+  }
   return Status::Ok();
 }
 
@@ -49,7 +55,6 @@ Eigen::Vector2d RateKalmanFilter::SteadyStateGain(double q_w, double q_b, double
 
 RateKalmanFilter::RateKalmanFilter(const Options& options)
     : options_(options), gain_(SteadyStateGain(options.q_w, options.q_b, options.q_n)) {
-  assert(options_.Check().ok());
 }
 
 void RateKalmanFilter::Reset(double omega_radps, double bias_radps) { x_ = Eigen::Vector2d(omega_radps, bias_radps); }

@@ -49,6 +49,8 @@ class RateKalmanFilter {
                                  double wheel_accel_std_radps2, double rate_hz);
   };
 
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (OdometryEstimator::Options::Check) checks them once at start-up.
   explicit RateKalmanFilter(const Options& options);
 
   // Steady-state gain of eqs. (6)-(8), iterated to convergence.

@@ -100,7 +100,7 @@ TEST(RateKalmanFilter, ReducesTheWhiteNoiseOfAConstantRate) {
 TEST(RateKalmanFilterOptions, NameTheFieldThatIsWrong) {
   auto o = Paper();
   o.q_n = 0.0;
-  EXPECT_NE(o.Check().message().find("filter.q_n"), std::string::npos);
+  EXPECT_NE(o.Check().message().find("sensor.gyro_noise_density_radps_sqrt_hz"), std::string::npos);
 }
 
 }  // namespace

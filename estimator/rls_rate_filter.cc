@@ -1,17 +1,17 @@
 #include "estimator/rls_rate_filter.h"
 
-#include <cassert>
 
 namespace rimodo::estimator {
 
 Status RlsRateFilter::Options::Check() const {
   if (!(forgetting_factor > 0.0 && forgetting_factor < 1.0)) return MakeError("filter.rls_forgetting_factor: must be in (0, 1)");
-  if (!(initial_covariance > 0.0)) return MakeError("filter.rls_initial_covariance: must be > 0");
+  if (!(initial_covariance > 0.0) || !std::isfinite(initial_covariance)) {
+    return MakeError("RlsRateFilter::Options::initial_covariance (not a config key): must be > 0");
+  }
   return Status::Ok();
 }
 
 RlsRateFilter::RlsRateFilter(const Options& options) : options_(options) {
-  assert(options_.Check().ok());
   Reset(0.0);
 }
 

@@ -30,6 +30,8 @@ class RlsRateFilter {
     Status Check() const;
   };
 
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (OdometryEstimator::Options::Check) checks them once at start-up.
   explicit RlsRateFilter(const Options& options);
 
   void Reset(double static_bias_radps);

@@ -12,22 +12,21 @@ namespace rimodo::estimator {
 Status SpeedFusion::Options::Check() const {
   if (Status s = calibration.Check(); !s.ok()) return s;
   for (auto [v, name] : {std::pair{jerk_std_mps3, "fusion.jerk_std_mps3"},
-                         {initial_accel_std_mps2, "fusion.initial_accel_std_mps2"},
+                         {initial_accel_std_mps2, "SpeedFusion::Options::initial_accel_std_mps2 (not a config key)"},
                          {zero_velocity_std_mps, "fusion.zero_velocity_std_mps"},
-                         {reentry_outage_s, "fusion.reentry_outage_s"},
+                         {reentry_outage_s, "SpeedFusion::Options::reentry_outage_s (not a config key)"},
                          {reentry_time_constant_s, "fusion.reentry_time_constant_s"},
                          {disagree_margin_kph, "fusion.disagree_margin_kph"}, {disagree_time_s, "fusion.disagree_time_s"},
                          {speedometer_timeout_s, "estimator.speedometer_timeout_s"},
-                         {output_max_step_mps, "fusion.output_max_step_mps"}, {output_blend_time_s, "fusion.output_blend_time_s"},
-                         {max_scale_error, "fusion.max_scale_error"},
-                         {max_extrapolation_s, "fusion.max_extrapolation_s"}}) {
+                         {output_max_step_mps, "SpeedFusion::Options::output_max_step_mps (not a config key)"}, {output_blend_time_s, "SpeedFusion::Options::output_blend_time_s (not a config key)"},
+                         {max_scale_error, "SpeedFusion::Options::max_scale_error (not a config key)"},
+                         {max_extrapolation_s, "SpeedFusion::Options::max_extrapolation_s (not a config key)"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
   return Status::Ok();
 }
 
 SpeedFusion::SpeedFusion(const Options& options) : options_(options), calibration_(options.calibration) {
-  assert(options_.Check().ok());
 }
 
 void SpeedFusion::SetRadiusScale(double scale, double scale_std) {

@@ -63,6 +63,8 @@ class SpeedFusion {
   };
   enum class Wheels { kNone = 0, kOne = 1, kBoth = 2 };
 
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (OdometryEstimator::Options::Check) checks them once at start-up.
   explicit SpeedFusion(const Options& options);
 
   // (W): the wheels' speed at the rear axle's centre, its noise variance and how many wheels made it.

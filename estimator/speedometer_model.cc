@@ -1,6 +1,5 @@
 #include "estimator/speedometer_model.h"
 
-#include <cassert>
 #include <cmath>
 #include <string>
 
@@ -14,18 +13,17 @@ Status SpeedometerCalibration::Options::Check() const {
   for (auto [v, name] : {std::pair{scale_prior, "speedometer.scale_prior"}, {scale_prior_std, "speedometer.scale_prior_std"},
                          {delay_prior_std_s, "speedometer.delay_prior_std_s"},
                          {scale_walk_per_sqrt_s, "speedometer.scale_walk_per_sqrt_s"},
-                         {reading_period_s, "speedometer.reading_period_s"}, {min_speed_mps, "speedometer.min_speed_mps"},
-                         {max_edge_sigma, "speedometer.max_edge_sigma"}}) {
+                         {reading_period_s, "speedometer.reading_period_s"}, {min_speed_mps, "SpeedometerCalibration::Options::min_speed_mps (not a config key)"},
+                         {max_edge_sigma, "SpeedometerCalibration::Options::max_edge_sigma (not a config key)"}}) {
     if (Status s = positive(v, name); !s.ok()) return s;
   }
-  if (!(delay_prior_s >= 0.0) || delay_prior_s > 1.0) {
+  if (!(delay_prior_s >= 0.0 && delay_prior_s <= 1.0)) {
     return MakeError("speedometer.delay_prior_s: must be in [0, 1] s, got " + std::to_string(delay_prior_s));
   }
   return Status::Ok();
 }
 
 SpeedometerCalibration::SpeedometerCalibration(const Options& options) : options_(options) {
-  assert(options_.Check().ok());
   theta_ << options_.scale_prior, options_.scale_prior * options_.delay_prior_s;
   P_.setZero();
   P_(0, 0) = options_.scale_prior_std * options_.scale_prior_std;

@@ -60,6 +60,8 @@ class SpeedometerCalibration {
     double max_edge_sigma = 5.0;           // an edge further out than this is an outlier (counted)
     Status Check() const;
   };
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (SpeedFusion::Options::Check (from OdometryEstimator::Options::Check)) checks them once at start-up.
   explicit SpeedometerCalibration(const Options& options);
 
   // One step edge at t_ns: the reading changed across edge_kph while the wheel IMUs' speed was

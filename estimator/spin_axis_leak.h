@@ -8,6 +8,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
+
+#include "common/expected.h"
 
 namespace rimodo::estimator {
 
@@ -16,8 +19,18 @@ class SpinAxisLeak {
   struct Options {
     double time_constant_s = 20.0;   // the fit's memory
     double min_spin_radps2 = 100.0;  // sum of omega^2 (forgotten) before m is used: ~10 rad/s for 1 s
+    Status Check() const {  // set in code only: no config key
+      if (!(time_constant_s > 0.0) || !std::isfinite(time_constant_s)) {
+        return MakeError("SpinAxisLeak::Options::time_constant_s (not a config key): must be > 0");
+      }
+      if (!(min_spin_radps2 > 0.0) || !std::isfinite(min_spin_radps2)) {
+        return MakeError("SpinAxisLeak::Options::min_spin_radps2 (not a config key): must be > 0");
+      }
+      return Status::Ok();
+    }
   };
   SpinAxisLeak() = default;
+  // The options must pass Check(); the owner checks them once at start-up.
   explicit SpinAxisLeak(const Options& options) : options_(options) {}
 
   // One sample: the bias-removed x/y rates and spin rate, dt_s since the previous one.

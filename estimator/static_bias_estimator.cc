@@ -1,20 +1,18 @@
 #include "estimator/static_bias_estimator.h"
 
-#include <cassert>
 #include <cmath>
 
 namespace rimodo::estimator {
 
 Status StaticBiasEstimator::Options::Check() const {
-  if (!(window_s > 0.0)) return MakeError("bias.window_s: must be > 0 s, got " + std::to_string(window_s));
-  if (!(max_still_std_radps > 0.0)) {
+  if (!(window_s > 0.0) || !std::isfinite(window_s)) return MakeError("bias.window_s: must be > 0 s, got " + std::to_string(window_s));
+  if (!(max_still_std_radps > 0.0) || !std::isfinite(max_still_std_radps)) {
     return MakeError("bias.max_still_std_radps: must be > 0, got " + std::to_string(max_still_std_radps));
   }
   return Status::Ok();
 }
 
 StaticBiasEstimator::StaticBiasEstimator(const Options& options) : options_(options) {
-  assert(options_.Check().ok());
 }
 
 void StaticBiasEstimator::Restart(TimeNs t_ns) {

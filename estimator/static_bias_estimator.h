@@ -23,6 +23,8 @@ class StaticBiasEstimator {
     Status Check() const;
   };
 
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (OdometryEstimator::Options::Check) checks them once at start-up.
   explicit StaticBiasEstimator(const Options& options);
 
   void Add(TimeNs t_ns, const Eigen::Vector3d& rate_radps);

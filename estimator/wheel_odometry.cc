@@ -1,6 +1,5 @@
 #include "estimator/wheel_odometry.h"
 
-#include <cassert>
 #include <string>
 
 namespace rimodo::estimator {
@@ -16,7 +15,6 @@ Status WheelOptions::Check(const char* name) const {
 }
 
 VehicleMotion MotionFromWheels(double left_mps, double right_mps, double track_m) {
-  assert(track_m > 0.0);
   return VehicleMotion{0.5 * (left_mps + right_mps), (right_mps - left_mps) / track_m};
 }
 

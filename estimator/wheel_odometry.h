@@ -13,7 +13,7 @@ namespace rimodo::estimator {
 struct WheelOptions {
   double radius_m = 0.165;  // rolling radius
   int axle_sign = 1;        // +1: gyro z positive when rolling forward; -1: negative
-  Status Check(const char* name) const;
+  Status Check(const char* name) const;  // name: the key prefix, "wheels.left" or "wheels.right"
 };
 
 // v = r * s * (g_z - b_z)
@@ -26,6 +26,7 @@ struct VehicleMotion {
   double yaw_rate_radps = 0.0;
 };
 
+// track_m > 0 (vehicle.track_m, checked by OdometryEstimator::Options::Check at start-up).
 VehicleMotion MotionFromWheels(double left_mps, double right_mps, double track_m);
 
 }  // namespace rimodo::estimator

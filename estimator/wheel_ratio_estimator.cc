@@ -1,14 +1,13 @@
 #include "estimator/wheel_ratio_estimator.h"
 
-#include <cassert>
 #include <cmath>
 #include <string>
 
 namespace rimodo::estimator {
 
 Status WheelRatioEstimator::Options::Check() const {
-  for (auto [v, name] : {std::pair{prior_std, "wheels.ratio_prior_std"}, {walk_per_sqrt_s, "wheels.ratio_walk_per_sqrt_s"},
-                         {min_speed_mps, "wheels.ratio_min_speed_mps"}, {slip_ratio_std, "wheels.slip_ratio_std"},
+  for (auto [v, name] : {std::pair{prior_std, "wheels.ratio_prior_std"}, {walk_per_sqrt_s, "WheelRatioEstimator::Options::walk_per_sqrt_s (not a config key)"},
+                         {min_speed_mps, "WheelRatioEstimator::Options::min_speed_mps (not a config key)"}, {slip_ratio_std, "WheelRatioEstimator::Options::slip_ratio_std (not a config key)"},
                          {disagree_sigma, "wheels.disagree_sigma"}, {disagree_time_s, "wheels.disagree_time_s"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
@@ -17,7 +16,6 @@ Status WheelRatioEstimator::Options::Check() const {
 
 WheelRatioEstimator::WheelRatioEstimator(const Options& options)
     : options_(options), p_(options.prior_std * options.prior_std) {
-  assert(options_.Check().ok());
 }
 
 void WheelRatioEstimator::Add(TimeNs t_ns, double left_mps, double right_mps, double yaw_rate_radps,

@@ -29,6 +29,8 @@ class WheelRatioEstimator {
     double disagree_time_s = 0.5;        // ... for this long
     Status Check() const;
   };
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (OdometryEstimator::Options::Check) checks them once at start-up.
   explicit WheelRatioEstimator(const Options& options);
 
   // Both wheels' speeds (configured radii) and the independent yaw rate with its std.

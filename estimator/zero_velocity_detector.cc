@@ -5,9 +5,9 @@
 namespace rimodo::estimator {
 
 Status ZeroVelocityDetector::Options::Check() const {
-  if (!(window_s > 0.0)) return MakeError("zero_velocity.window_s: must be > 0");
-  if (!(max_accel_std_mps2 > 0.0)) return MakeError("zero_velocity.max_accel_std_mps2: must be > 0");
-  if (!(max_gyro_std_radps > 0.0)) return MakeError("zero_velocity.max_gyro_std_radps: must be > 0");
+  if (!(window_s > 0.0) || !std::isfinite(window_s)) return MakeError("zero_velocity.window_s: must be > 0");
+  if (!(max_accel_std_mps2 > 0.0) || !std::isfinite(max_accel_std_mps2)) return MakeError("zero_velocity.max_accel_std_mps2: must be > 0");
+  if (!(max_gyro_std_radps > 0.0) || !std::isfinite(max_gyro_std_radps)) return MakeError("zero_velocity.max_gyro_std_radps: must be > 0");
   return Status::Ok();
 }
 

@@ -24,6 +24,8 @@ class ZeroVelocityDetector {
     double max_gyro_std_radps = 0.01;   // axle-rate spread at standstill (noise ~0.0012)
     Status Check() const;
   };
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (OdometryEstimator::Options::Check) checks them once at start-up.
   explicit ZeroVelocityDetector(const Options& options) : options_(options) {}
 
   void AddGyro(TimeNs t_ns, double rate_z_radps);

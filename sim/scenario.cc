@@ -54,15 +54,39 @@ double Scenario::PathLength() const {
 }
 
 Status Scenario::Check() const {
-  if (path.empty()) return MakeError("scenario " + name + ": empty path");
+  // Scenarios are built in (no config file): the fields are named as in Scenario.
+  const std::string at = "scenario " + name + ": ";
+  if (path.empty()) return MakeError(at + "path: empty");
   for (const auto& seg : path) {
-    if (!(seg.length_m > 0.0)) return MakeError("scenario " + name + ": a path segment has length <= 0");
+    if (!(seg.length_m > 0.0) || !std::isfinite(seg.length_m)) return MakeError(at + "path: a segment's length_m must be > 0");
+    if (!std::isfinite(seg.curvature_1pm)) return MakeError(at + "path: a segment's curvature_1pm must be finite");
   }
-  if (!(cruise_speed_mps > 0.0) || !(accel_mps2 > 0.0) || !(decel_mps2 > 0.0)) {
-    return MakeError("scenario " + name + ": speed and accelerations must be > 0");
+  for (auto [v, field] : {std::pair{cruise_speed_mps, "cruise_speed_mps"}, {accel_mps2, "accel_mps2"}, {decel_mps2, "decel_mps2"},
+                          {wheel_radius_m, "wheel_radius_m"}, {track_m, "track_m"},
+                          {hold_ripple_period_s, "hold_ripple_period_s"}}) {
+    if (!(v > 0.0) || !std::isfinite(v)) return MakeError(at + field + ": must be > 0, got " + std::to_string(v));
   }
-  if (!(wheel_radius_m > 0.0) || !(track_m > 0.0)) return MakeError("scenario " + name + ": radius and track must be > 0");
-  if (profile == Profile::kTimeline && timeline.empty()) return MakeError("scenario " + name + ": empty timeline");
+  for (auto [v, field] : {std::pair{hold_ripple_mps, "hold_ripple_mps"}, {still_start_s, "still_start_s"},
+                          {still_end_s, "still_end_s"}}) {
+    if (!(v >= 0.0) || !std::isfinite(v)) return MakeError(at + field + ": must be >= 0, got " + std::to_string(v));
+  }
+  if (!std::isfinite(initial_yaw_rad)) return MakeError(at + "initial_yaw_rad: must be finite");
+  if (!(origin_lat_deg >= -90.0 && origin_lat_deg <= 90.0)) return MakeError(at + "origin_lat_deg: must be -90..90");
+  if (!(origin_lon_deg >= -180.0 && origin_lon_deg <= 180.0)) return MakeError(at + "origin_lon_deg: must be -180..180");
+  // The simulator integrates at most 10 h (vehicle_simulator.cc).
+  double duration_s = 0.0;
+  if (profile == Profile::kTimeline) {
+    if (timeline.empty()) return MakeError(at + "timeline: empty");
+    for (const SpeedLeg& leg : timeline) {
+      if (!(leg.duration_s > 0.0) || !std::isfinite(leg.duration_s)) return MakeError(at + "timeline: a leg's duration_s must be > 0");
+      if (!std::isfinite(leg.target_mps)) return MakeError(at + "timeline: a leg's target_mps must be finite");
+      duration_s += leg.duration_s;
+    }
+  } else {
+    duration_s = still_start_s + PathLength() / cruise_speed_mps + cruise_speed_mps / accel_mps2 +
+                 cruise_speed_mps / decel_mps2 + still_end_s;
+  }
+  if (!(duration_s < 30000.0)) return MakeError(at + "lasts " + std::to_string(duration_s) + " s: at most 30000 s");
   return Status::Ok();
 }
 

@@ -1,18 +1,26 @@
 #include "sim/sensor_models.h"
 
 #include <cmath>
+#include <string>
 
 namespace rimodo::sim {
 
 Status SensorOptions::Check() const {
-  if (!(gyro.rate_hz >= 100.0 && gyro.rate_hz <= 1000.0)) return MakeError("gyro.rate_hz: must be 100..1000");
-  if (gyro.accel_every < 1) return MakeError("gyro.accel_every: must be >= 1");
-  if (!(speedometer.scale_min <= speedometer.scale_max)) return MakeError("speedometer.scale_min: must be <= scale_max");
-  if (!(speedometer.delay_min_s <= speedometer.delay_max_s)) return MakeError("speedometer.delay_min_s: must be <= delay_max_s");
-  if (!(speedometer.rate_hz > 0.0)) return MakeError("speedometer.rate_hz: must be > 0");
-  if (!(gnss.rate_hz > 0.0)) return MakeError("gnss.rate_hz: must be > 0");
-  if (!(compass.rate_hz > 0.0)) return MakeError("compass.rate_hz: must be > 0");
+  // Two fields come from `rimodo sim`'s options; the rest are set in code, named as in the models.
+  if (!(gyro.rate_hz >= 100.0 && gyro.rate_hz <= 1000.0)) return MakeError("--gyro-rate-hz (gyro.rate_hz): must be 100..1000");
+  if (gyro.accel_every < 1) return MakeError("--accel-every (gyro.accel_every): must be >= 1");
   if (!(gyro.loss_probability >= 0.0 && gyro.loss_probability < 0.5)) return MakeError("gyro.loss_probability: must be in [0, 0.5)");
+  for (auto [v, field] : {std::pair{gyro.noise_density_radps_sqrt_hz, "gyro.noise_density_radps_sqrt_hz"},
+                          {gyro.lsb_radps, "gyro.lsb_radps"}, {gyro.full_scale_radps, "gyro.full_scale_radps"},
+                          {gyro.accel_full_scale_mps2, "gyro.accel_full_scale_mps2"},
+                          {speedometer.rate_hz, "speedometer.rate_hz"}, {speedometer.max_kph, "speedometer.max_kph"},
+                          {gnss.rate_hz, "gnss.rate_hz"}, {compass.rate_hz, "compass.rate_hz"}}) {
+    if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(field) + ": must be > 0, got " + std::to_string(v));
+  }
+  if (!(speedometer.scale_min <= speedometer.scale_max)) return MakeError("speedometer.scale_min: must be <= speedometer.scale_max");
+  if (!(speedometer.delay_min_s <= speedometer.delay_max_s)) return MakeError("speedometer.delay_min_s: must be <= speedometer.delay_max_s");
+  if (!(gnss.sigma_min_m <= gnss.sigma_max_m)) return MakeError("gnss.sigma_min_m: must be <= gnss.sigma_max_m");
+  if (!(gnss.tau_min_s > 0.0 && gnss.tau_min_s <= gnss.tau_max_s)) return MakeError("gnss.tau_min_s: must be > 0 and <= gnss.tau_max_s");
   return Status::Ok();
 }
 

@@ -1,27 +1,28 @@
 #include "sim/vehicle_plant.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <string>
 
 namespace rimodo::sim {
 
 Status VehiclePlant::Options::Check() const {
-  if (Status s = car.Check(); !s.ok()) return s;
-  for (auto [v, name] : {std::pair{wheelbase_m, "plant.wheelbase_m"}, {track_m, "plant.track_m"},
-                         {steer_lag_s, "plant.steer_lag_s"}, {max_steer_rad, "plant.max_steer_rad"},
-                         {max_steer_rate_radps, "plant.max_steer_rate_radps"}, {step_s, "plant.step_s"},
-                         {history_s, "plant.history_s"}}) {
+  // The simulated car has no config file: its fields are named as in the code.
+  if (Status s = car.Check(); !s.ok()) return MakeError("VehiclePlant::Options::car: " + s.message());
+  for (auto [v, name] : {std::pair{wheelbase_m, "VehiclePlant::Options::wheelbase_m"}, {track_m, "VehiclePlant::Options::track_m"},
+                         {steer_lag_s, "VehiclePlant::Options::steer_lag_s"}, {max_steer_rad, "VehiclePlant::Options::max_steer_rad"},
+                         {max_steer_rate_radps, "VehiclePlant::Options::max_steer_rate_radps"},
+                         {step_s, "VehiclePlant::Options::step_s"}, {history_s, "VehiclePlant::Options::history_s"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
-  if (!(actuator_delay_s >= 0.0)) return MakeError("plant.actuator_delay_s: must be >= 0");
+  if (!(actuator_delay_s >= 0.0) || !std::isfinite(actuator_delay_s)) {
+    return MakeError("VehiclePlant::Options::actuator_delay_s: must be >= 0");
+  }
   return Status::Ok();
 }
 
 VehiclePlant::VehiclePlant(const Options& options, double x_m, double y_m, double yaw_rad)
     : options_(options), car_(options.car) {
-  assert(options_.Check().ok());
   TruthState s;
   s.x_m = x_m;
   s.y_m = y_m;

@@ -33,6 +33,8 @@ class VehiclePlant {
     double history_s = 2.0;
     Status Check() const;
   };
+  // The options must pass Check(); the constructor does not check them: the owner
+  // (the simulation entry points: sim --closed-loop, sim --live) checks them once at start-up.
   VehiclePlant(const Options& options, double x_m, double y_m, double yaw_rad);
 
   // A command from t_s on (it acts actuator_delay_s later); enable false releases the pedals and

@@ -19,7 +19,6 @@ double Approach(double v, double target, double accel, double decel, double dt) 
 }  // namespace
 
 VehicleSimulator::VehicleSimulator(const Scenario& scenario, double step_s) : scenario_(scenario), step_s_(step_s) {
-  assert(scenario_.Check().ok());
   const double length = scenario_.PathLength();
   const double b = scenario_.track_m;
   double timeline_s = 0.0;

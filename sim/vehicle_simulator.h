@@ -24,6 +24,8 @@ struct TruthState {
 
 class VehicleSimulator {
  public:
+  // The scenario must pass Check(); the constructor does not check it: the caller (WriteRecording,
+  // the simulation entry points) checks it once at start-up.
   explicit VehicleSimulator(const Scenario& scenario, double step_s = 0.001);
   // The whole drive, one state per step.
   const std::vector<TruthState>& states() const { return states_; }

@@ -39,7 +39,7 @@ TEST(Config, ABadControllerSettingNamesItsField) {
   EXPECT_NE(source.error().find("control.speed_source"), std::string::npos) << source.error();
   auto map = ParseConfig("[longitudinal]\nbrake_pct = [0.0, 50.0]\nbrake_force_n = [0.0, -1.0]\n", "c.toml");
   ASSERT_FALSE(map);
-  EXPECT_NE(map.error().find("longitudinal.brake_map"), std::string::npos) << map.error();
+  EXPECT_NE(map.error().find("longitudinal.brake_force_n"), std::string::npos) << map.error();
   auto numbers = ParseConfig("[cruise]\nki = [\"a\"]\n", "c.toml");
   ASSERT_FALSE(numbers);
   EXPECT_NE(numbers.error().find("an array of numbers"), std::string::npos) << numbers.error();
