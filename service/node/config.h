@@ -1,5 +1,6 @@
 // rimodo's configuration: one TOML file (see deploy/rimodo.toml, every key commented). Loaded and
-// checked once at start-up; an error names the file and the key.
+// checked once at start-up; an error names the file and the key. The keys, the fields they set,
+// their units and ranges are one table: config_keys.h.
 #pragma once
 
 #include <filesystem>
@@ -62,6 +63,8 @@ struct ServiceConfig {
 
   std::filesystem::path source;  // the file it was loaded from ("" = defaults)
 
+  // Every field, the estimator's and the controllers' options included; the error names the
+  // config key (config_keys.h). ParseConfig calls it; so must anyone who fills one in code.
   Status Check() const;
 };
 
