@@ -16,7 +16,7 @@ Status PoseGraph::Options::Check() const {
                          {heading_loss_scale, "PoseGraph::Options::heading_loss_scale (not a config key)"},
                          {scale_prior, "PoseGraph::Options::scale_prior (not a config key)"},
                          {scale_prior_std, "localization.scale_prior_std"},
-                                                  {gnss_bias_std_m, "localization.gnss_bias_std_m"},
+                         {gnss_bias_std_m, "localization.gnss_bias_std_m"},
                          {gnss_bias_time_s, "localization.gnss_bias_time_s"},
                          {function_tolerance, "PoseGraph::Options::function_tolerance (not a config key)"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));

@@ -63,14 +63,18 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   caro.engage_at_s = t_engage;
   caro.brake_at_s = o.brake_at_s >= 0.0 ? t_engage + o.brake_at_s : -1.0;
   caro.nan_setpoint_at_s = o.nan_setpoint_at_s >= 0.0 ? t_engage + o.nan_setpoint_at_s : -1.0;
-  sim::DbwCar dbw_car(car, caro, *rdb, *vdb);
-  const sim::VehiclePlant& plant = dbw_car.plant();
-  Pipeline pipeline(config, *rdb, *vdb);
+  // The options are checked once here; the constructors below trust them.
   ControlNodeOptions co = control;
   co.speed_source = o.speed_source;
   co.loop.set_speed_mps = o.set_speed_mps;
   co.loop.auto_engage = false;
   co.loop.steering = o.track_loop;
+  for (Status s : {car.Check(), caro.plant.Check(), config.Check(), co.loop.Check()}) {
+    if (!s.ok()) return MakeError("sim --closed-loop: " + s.message());
+  }
+  sim::DbwCar dbw_car(car, caro, *rdb, *vdb);
+  const sim::VehiclePlant& plant = dbw_car.plant();
+  Pipeline pipeline(config, *rdb, *vdb);
   ControlNode node(co, *rdb, *vdb, std::nullopt);
   if (o.track_loop) {
     // The loop in WGS84, as a planner would give it: the node puts it in rimodo's frame when

@@ -34,6 +34,12 @@ int RunSim(const std::string& scenario_name, const std::filesystem::path& out_di
   options.iface = iface;
   if (gyro_rate_hz > 0.0) options.sensors.gyro.rate_hz = gyro_rate_hz;
   options.sensors.gyro.accel_every = accel_every;
+  for (Status s : {scenario->Check(), options.sensors.Check()}) {
+    if (!s.ok()) {
+      spdlog::error("sim: {}", s.message());
+      return 1;
+    }
+  }
   auto summary = sim::WriteRecording(*scenario, options, *rimodo_dbc, *vehicle_dbc, out_dir);
   if (!summary) {
     spdlog::error("{}", summary.error());
