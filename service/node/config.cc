@@ -131,8 +131,10 @@ class Reader {
     if (k.range.Contains(v)) return true;
     std::ostringstream os;
     os.precision(15);
-    os << k.key << ": " << (element ? "each value " : "") << "must be " << k.range.ToString()
-       << (k.unit.empty() ? "" : " ") << k.unit << ", got " << v;
+    os << k.key << ": " << (element ? "each value " : "") << "must be " << k.range.ToString();
+    const bool bounded = k.range.sign || std::isfinite(k.range.min) || std::isfinite(k.range.max);
+    if (bounded && !k.unit.empty()) os << " " << k.unit;
+    os << ", got " << v;
     Error(node, os.str());
     return false;
   }
