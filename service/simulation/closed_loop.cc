@@ -63,16 +63,20 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   caro.engage_at_s = t_engage;
   caro.brake_at_s = o.brake_at_s >= 0.0 ? t_engage + o.brake_at_s : -1.0;
   caro.nan_setpoint_at_s = o.nan_setpoint_at_s >= 0.0 ? t_engage + o.nan_setpoint_at_s : -1.0;
-  sim::DbwCar dbw_car(car, caro, *rdb, *vdb);
-  const sim::VehiclePlant& plant = dbw_car.plant();
-  auto created = Pipeline::Create(config, *rdb, *vdb);
-  if (!created) return MakeError(created.error());
-  Pipeline& pipeline = **created;
+  // The options are checked once here (Pipeline and ControlNode::Create check theirs too).
   ControlNodeOptions co = control;
   co.speed_source = o.speed_source;
   co.loop.set_speed_mps = o.set_speed_mps;
   co.loop.auto_engage = false;
   co.loop.steering = o.track_loop;
+  for (Status s : {car.Check(), caro.plant.Check(), config.Check(), co.loop.Check()}) {
+    if (!s.ok()) return MakeError("sim --closed-loop: " + s.message());
+  }
+  sim::DbwCar dbw_car(car, caro, *rdb, *vdb);
+  const sim::VehiclePlant& plant = dbw_car.plant();
+  auto created = Pipeline::Create(config, *rdb, *vdb);
+  if (!created) return MakeError(created.error());
+  Pipeline& pipeline = **created;
   auto created_node = ControlNode::Create(co, *rdb, *vdb, std::nullopt);
   if (!created_node) return MakeError(created_node.error());
   ControlNode& node = **created_node;
