@@ -15,6 +15,7 @@ add_library(rimodo_estimator
   local_frame.cc
   odometry_preintegrator.cc
   pose_graph.cc
+  localizer_solver.cc
   localizer.cc
   odometry_estimator.cc)
 target_link_libraries(rimodo_estimator PUBLIC rimodo_common Eigen3::Eigen Ceres::ceres ${GeographicLib_LIBRARIES})

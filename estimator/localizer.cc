@@ -39,7 +39,7 @@ Status Localizer::Options::Check() const {
 }
 
 Localizer::Localizer(const Options& options)
-    : options_(options), preintegrator_(options.odometry), graph_(options.graph) {
+    : options_(options), preintegrator_(options.odometry), solver_(solver_options()) {
   assert(options_.Check().ok());
 }
 
@@ -117,7 +117,6 @@ void Localizer::AddGnssVelocity(const GnssVelocity& v) {
   cmd.id = next_id_ - 1;  // the newest node's
   cmd.t_ns = *last_node_t_ns_;
   cmd.heading = std::pair{WrapAngle(yaw_enu + *gamma), std_rad};
-  std::lock_guard<std::mutex> lock(mutex_);
   queue_.push_back(std::move(cmd));
   ++counters_.courses_used;
 }
@@ -155,40 +154,29 @@ void Localizer::AddOdometryNode() {
   cmd.t_ns = cmd.odometry.t1_ns;
   last_node_t_ns_ = cmd.t_ns;
   const TimeNs cmd_t_ns = cmd.t_ns;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    increments_[cmd.id] = cmd.odometry;
-    if (frame_ && solution_) {
-      const Eigen::Vector2d p = Compose(*solution_, nullptr).pose.head<2>();
-      if (auto ll = frame_->ToGeodetic(p)) cmd.heading = HeadingFactorAt(cmd.t_ns, (*ll)[0], (*ll)[1]);
-    }
-    if (cmd.heading) ++counters_.headings_used;
-    queue_.push_back(std::move(cmd));
-    ++counters_.nodes;
-    ++counters_.odometry_nodes;
+  increments_[cmd.id] = cmd.odometry;
+  if (frame_ && solution_) {
+    const Eigen::Vector2d p = Compose(*solution_, nullptr).pose.head<2>();
+    if (auto ll = frame_->ToGeodetic(p)) cmd.heading = HeadingFactorAt(cmd.t_ns, (*ll)[0], (*ll)[1]);
   }
+  if (cmd.heading) ++counters_.headings_used;
+  queue_.push_back(std::move(cmd));
+  ++counters_.nodes;
+  ++counters_.odometry_nodes;
   MaybeSolveInline(cmd_t_ns);
 }
 
 void Localizer::MaybeSolveInline(TimeNs t_ns) {
-  if (!options_.solve_inline) {
-    if (notify_) notify_();
-    return;
-  }
+  if (!options_.solve_inline) return;  // the owner takes the work (TakeWork)
   if (last_inline_solve_t_ns_ && ToSeconds(t_ns - *last_inline_solve_t_ns_) < options_.solve_period_s) return;
   last_inline_solve_t_ns_ = t_ns;
-  RunSolver();
+  const LocalizerWork work = TakeWork();
+  if (!work.empty()) ApplySolution(solver_.Solve(work));
 }
 
 void Localizer::AddGnss(const GnssFix& fix) {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++counters_.fixes;
-  }
-  auto bad = [&] {
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++counters_.fixes_bad;
-  };
+  ++counters_.fixes;
+  auto bad = [&] { ++counters_.fixes_bad; };
   if (fix.fix_type < 2 || !std::isfinite(fix.lat_deg) || !std::isfinite(fix.lon_deg)) return bad();
   if (!frame_) {
     auto f = LocalFrame::At(fix.lat_deg, fix.lon_deg);
@@ -201,10 +189,7 @@ void Localizer::AddGnss(const GnssFix& fix) {
     // The odometry never reached the pending fix's time (wheels lost): take it where it is.
     auto [old, q] = *pending_fix_;
     pending_fix_.reset();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++counters_.fixes_late;
-    }
+    ++counters_.fixes_late;
     ProcessFix(old, q);  // the cut clamps to the odometry's end
     if (pending_velocity_) {
       const GnssVelocity v = *pending_velocity_;
@@ -243,7 +228,6 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
       if (!align_anchor_) {
         align_anchor_ = std::pair{fix.t_ns, p_local};
         preintegrator_.Start(fix.t_ns);
-        std::lock_guard<std::mutex> lock(mutex_);
         ++counters_.fixes_aligning;
         return;
       }
@@ -251,7 +235,6 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
       const Eigen::Vector2d d_gnss = p_local - align_anchor_->second;
       const Eigen::Vector2d d_dr(dr.delta[0], dr.delta[1]);
       if (d_gnss.norm() < options_.align_distance_m || d_dr.norm() < 0.5 * options_.align_distance_m) {
-        std::lock_guard<std::mutex> lock(mutex_);
         ++counters_.fixes_aligning;
         return;
       }
@@ -271,7 +254,6 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     cmd.first_covariance = Eigen::Vector3d(sigma * sigma, sigma * sigma, yaw_std * yaw_std).asDiagonal();
     cmd.heading.reset();  // already in the prior
     last_node_t_ns_ = t0;
-    std::lock_guard<std::mutex> lock(mutex_);
     Solution s;
     s.id = cmd.id;
     s.t_ns = cmd.t_ns;
@@ -286,12 +268,10 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     if (aligned_now) --counters_.fixes_aligning;  // the anchor was counted while it waited
   } else {
     if (ToSeconds(fix.t_ns - *last_node_t_ns_) < options_.min_node_spacing_s) {
-      std::lock_guard<std::mutex> lock(mutex_);
       ++counters_.fixes_decimated;
       return;
     }
     if (fix.t_ns < preintegrator_.t_ns() - 5'000'000) {
-      std::lock_guard<std::mutex> lock(mutex_);
       ++counters_.fixes_late;  // stamped before the odometry's last step: placed inside it
     }
     cmd.kind = Command::kNode;
@@ -299,7 +279,6 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     cmd.odometry = preintegrator_.Cut(fix.t_ns);
     cmd.t_ns = cmd.odometry.t1_ns;
     last_node_t_ns_ = cmd.t_ns;
-    std::lock_guard<std::mutex> lock(mutex_);
     increments_[cmd.id] = cmd.odometry;
     // Prune what the solution has passed.
     if (solution_) increments_.erase(increments_.begin(), increments_.upper_bound(solution_->id));
@@ -332,87 +311,36 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
   MaybeSolveInline(fix.t_ns);
 }
 
-bool Localizer::work_pending() const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return !queue_.empty();
+LocalizerSolver::Options Localizer::solver_options() const {
+  return LocalizerSolver::Options{options_.graph, options_.covariance_period_s};
 }
 
-bool Localizer::RunSolver() {
-  std::vector<Command> work;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    work.swap(queue_);
-  }
-  if (work.empty()) return false;
-  for (const Command& c : work) {
-    if (c.kind == Command::kCourse) {
-      // Its node is the newest unless it was never added (cannot happen: it is queued after it).
-      if (!graph_.empty() && graph_.newest().id == c.id) graph_.AddCourse(c.heading->first, c.heading->second);
-      continue;
-    }
-    if (c.kind == Command::kFirstNode) {
-      graph_.AddFirstNode(c.t_ns, c.id, c.first_pose, c.first_covariance);
-    } else {
-      if (graph_.empty()) continue;  // cannot happen: the first node is queued first
-      graph_.AddNode(c.id, c.odometry);
-    }
-    if (c.gnss) graph_.AddGnss(c.gnss->first, c.gnss->second);
-    if (c.heading) graph_.AddHeading(c.heading->first, c.heading->second);
-  }
-  // A solver that fell behind (several nodes at once) starts further from the optimum: more iterations.
-  const int behind = static_cast<int>(std::min<size_t>(work.size(), 10));
-  const PoseGraph::Summary summary =
-      graph_.Solve(options_.graph.window_s > 0.0 ? options_.graph.max_iterations * behind : 0);
-  const PoseGraph::Node& newest = graph_.newest();
-  bool covariance_ok = true;
-  if (!last_covariance_t_ns_ || ToSeconds(newest.t_ns - *last_covariance_t_ns_) >= options_.covariance_period_s) {
-    if (auto m = graph_.NewestMarginals()) {
-      last_marginals_ = *m;
-      last_covariance_t_ns_ = newest.t_ns;
-    } else {
-      covariance_ok = false;
-    }
-  }
-  Solution s;
-  s.id = newest.id;
-  s.t_ns = newest.t_ns;
-  s.pose = Eigen::Vector3d(newest.pose[0], newest.pose[1], newest.pose[2]);
-  s.gnss_bias = Eigen::Vector2d(newest.gnss_bias[0], newest.gnss_bias[1]);
-  s.covariance = last_marginals_.pose_covariance;
-  s.calibration.scale = graph_.scale();
-  s.calibration.scale_std = last_marginals_.scale_std;
-  s.calibration.compass_bias_rad = graph_.compass_bias_rad();
-  s.calibration.compass_bias_std_rad = last_marginals_.compass_bias_std;
-  s.calibration.valid = last_covariance_t_ns_.has_value();
-  std::lock_guard<std::mutex> lock(mutex_);
+LocalizerWork Localizer::TakeWork() {
+  LocalizerWork work;
+  work.swap(queue_);
+  return work;
+}
+
+void Localizer::ApplySolution(const LocalizerSolution& s) {
   ++counters_.solves;
-  if (!summary.usable) ++counters_.solver_failures;
-  if (!covariance_ok) ++counters_.covariance_failures;
-  if (summary.usable) solution_ = s;
-  return true;
+  if (!s.usable) ++counters_.solver_failures;
+  if (!s.covariance_ok) ++counters_.covariance_failures;
+  if (s.usable) solution_ = s;
 }
 
 LocalizedPose Localizer::Pose(TimeNs now_ns) const {
-  std::optional<Solution> s;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    s = solution_;
-  }
-  if (!s) return LocalizedPose{now_ns};
+  if (!solution_) return LocalizedPose{now_ns};
   const OdometryIncrement open = preintegrator_.Current();
-  std::lock_guard<std::mutex> lock(mutex_);  // increments_ is pruned under the lock
-  LocalizedPose p = Compose(*s, &open);
+  LocalizedPose p = Compose(*solution_, &open);
   p.pose[2] = WrapAngle(p.pose[2]);
   return p;
 }
 
 Localizer::Calibration Localizer::calibration() const {
-  std::lock_guard<std::mutex> lock(mutex_);
   return solution_ ? solution_->calibration : Calibration{};
 }
 
 LocalizerCounters Localizer::counters() const {
-  std::lock_guard<std::mutex> lock(mutex_);
   return counters_;
 }
 

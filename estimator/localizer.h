@@ -14,24 +14,24 @@
 //   - Pose(now): the newest solved pose composed with the dead reckoning since it (its nodes'
 //     increments and the open one), the translation scaled by the solved wheel scale s, the
 //     covariance propagated to first order through ComposePose's Jacobians.
-// Solver side (RunSolver): applies the front end's queued nodes and factors to the PoseGraph,
-// solves, computes the newest pose's marginal covariance (every covariance_period_s), and publishes
-// the solution. With solve_inline the front end calls it itself after each node (replay:
-// deterministic); otherwise the service calls it from its own thread. The two sides share only the
-// queue and the published solution, each under a short lock.
+// Solver side (localizer_solver.h): the queued nodes and factors go to a LocalizerSolver, which
+// solves and returns an immutable LocalizerSolution that the front end takes (ApplySolution).
+// With solve_inline the front end runs its own solver after each node (replay: deterministic);
+// otherwise the owner takes the queued work (TakeWork), solves it wherever it likes (a service on a
+// thread of its own, a batch replay once at the end) and hands the solution back. Nothing here
+// locks: the Localizer is used from one thread, and so is a solver.
 #pragma once
 
 #include <Eigen/Core>
 #include <deque>
 #include <map>
-#include <functional>
-#include <mutex>
 #include <optional>
 #include <vector>
 
 #include "common/expected.h"
 #include "estimator/local_frame.h"
 #include "estimator/measurements.h"
+#include "estimator/localizer_solver.h"
 #include "estimator/odometry_preintegrator.h"
 #include "estimator/pose_graph.h"
 
@@ -103,42 +103,23 @@ class Localizer {
   bool aligning() const { return align_anchor_.has_value(); }
   LocalizerCounters counters() const;
 
-  // Solver side: applies what the front end queued, solves, publishes. Returns false if nothing to do.
-  bool RunSolver();
-  bool work_pending() const;
-  // Called (on the front end's thread, outside the lock) whenever work is queued for a solver that
-  // does not run inline, so that its thread can sleep until then instead of polling.
-  void SetWorkNotifier(std::function<void()> notify) { notify_ = std::move(notify); }
+  // Solver side. The nodes and factors queued since the last call (empty if none), oldest first:
+  // for a solver that does not run inline (solve_inline false).
+  LocalizerWork TakeWork();
+  bool work_pending() const { return !queue_.empty(); }
+  // A solve's result: counted; if usable, the newest solution Pose() composes from.
+  void ApplySolution(const LocalizerSolution& solution);
+  // How to make a solver like the inline one (a solver off the front end's thread, a batch solve).
+  LocalizerSolver::Options solver_options() const;
 
-  // The newest solution's slow variables.
-  struct Calibration {
-    double scale = 1.0, scale_std = 0.0;
-    double compass_bias_rad = 0.0, compass_bias_std_rad = 0.0;
-    bool valid = false;
-  };
+  using Calibration = LocalizerCalibration;
   Calibration calibration() const;
-  // Solver-side view for benchmarks and batch output (call from the solver side only).
-  const PoseGraph& graph() const { return graph_; }
+  // The inline solver's graph, for tests and benchmarks (empty without solve_inline).
+  const PoseGraph& graph() const { return solver_.graph(); }
 
  private:
-  struct Command {
-    enum Kind { kFirstNode, kNode, kCourse } kind = kNode;  // kCourse: `heading` on node `id`
-    uint64_t id = 0;
-    TimeNs t_ns = 0;
-    OdometryIncrement odometry;
-    Eigen::Vector3d first_pose = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d first_covariance = Eigen::Matrix3d::Zero();
-    std::optional<std::pair<Eigen::Vector2d, Eigen::Matrix2d>> gnss;
-    std::optional<std::pair<double, double>> heading;  // yaw_grid, std
-  };
-  struct Solution {
-    uint64_t id = 0;
-    TimeNs t_ns = 0;
-    Eigen::Vector3d pose = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    Eigen::Vector2d gnss_bias = Eigen::Vector2d::Zero();
-    Calibration calibration;
-  };
+  using Command = LocalizerCommand;
+  using Solution = LocalizerSolution;
   void ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local);
   void AddOdometryNode();
   void MaybeSolveInline(TimeNs t_ns);
@@ -162,18 +143,12 @@ class Localizer {
   std::map<uint64_t, OdometryIncrement> increments_;  // node id -> increment from the previous node
   std::optional<HeadingMeasurement> heading_;
   int consecutive_gated_ = 0;
-  // Shared.
-  mutable std::mutex mutex_;
-  std::function<void()> notify_;
   std::vector<Command> queue_;
   std::optional<Solution> solution_;
   LocalizerCounters counters_;
-  // Solver side.
-  PoseGraph graph_;
-  std::optional<TimeNs> last_covariance_t_ns_;
+  // The inline solver (solve_inline).
+  LocalizerSolver solver_;
   std::optional<TimeNs> last_inline_solve_t_ns_;
-  Eigen::Matrix3d last_covariance_ = Eigen::Matrix3d::Identity();
-  PoseGraph::Marginals last_marginals_;
 };
 
 }  // namespace rimodo::estimator

@@ -2,11 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <chrono>
 #include <functional>
 #include <random>
-#include <thread>
 
 #include "estimator/dead_reckoning.h"
 
@@ -151,39 +148,72 @@ TEST(Localizer, AgreesWithTheBatchSolutionAtTheNewestPose) {
   Localizer batch(bo);
   d1.Run(fixed, 80.0);
   d2.Run(batch, 80.0);
-  batch.RunSolver();
+  EXPECT_EQ(batch.counters().solves, 0u);  // not inline: the queue waits for its owner
+  EXPECT_TRUE(batch.work_pending());
+  LocalizerSolver solver(batch.solver_options());
+  const LocalizerWork work = batch.TakeWork();
+  EXPECT_FALSE(batch.work_pending());
+  batch.ApplySolution(solver.Solve(work));
   const Eigen::Vector3d a = fixed.graph().newest().pose[0] * Eigen::Vector3d::UnitX() +
                             fixed.graph().newest().pose[1] * Eigen::Vector3d::UnitY();
-  const Eigen::Vector3d b = batch.graph().newest().pose[0] * Eigen::Vector3d::UnitX() +
-                            batch.graph().newest().pose[1] * Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d b = solver.graph().newest().pose[0] * Eigen::Vector3d::UnitX() +
+                            solver.graph().newest().pose[1] * Eigen::Vector3d::UnitY();
   EXPECT_LT((a - b).norm(), 1.0);  // the marginal priors carry what left the window (2 m GNSS noise)
-  EXPECT_EQ(batch.graph().size(), batch.counters().nodes);
+  EXPECT_EQ(solver.graph().size(), batch.counters().nodes);
+  EXPECT_TRUE(batch.graph().empty());  // the inline solver never ran
+  EXPECT_EQ(batch.counters().solves, 1u);
 }
 
-TEST(Localizer, SolvesOnAnotherThreadWhileTheFrontEndGoesOn) {
+// What a service's solver thread does, on one thread: the owner takes the queued work after each
+// step, solves it with a solver of its own and hands the solution back. Done as often as the
+// inline solver, it solves what the inline solver solves. (Not to the bit: two graphs in one process
+// differ in the last bits, inline ones too, as Ceres visits residual blocks in address order.)
+TEST(Localizer, GivesTheInlinePoseWhenItsOwnerSolvesTheQueuedWorkAsOften) {
+  Drive d1, d2;
+  Localizer inline_solved(WhiteGnss(2.0));
+  Localizer::Options o = WhiteGnss(2.0);
+  o.solve_inline = false;
+  Localizer owner_solved(o);
+  LocalizerSolver solver(owner_solved.solver_options());
+  d1.Run(inline_solved, 60.0);
+  d2.Run(owner_solved, 60.0, [&](TimeNs, const Eigen::Vector3d&) {
+    const LocalizerWork work = owner_solved.TakeWork();
+    if (!work.empty()) owner_solved.ApplySolution(solver.Solve(work));
+  });
+  const LocalizedPose a = inline_solved.Pose(60'000 * kMs), b = owner_solved.Pose(60'000 * kMs);
+  ASSERT_TRUE(a.valid && b.valid);
+  EXPECT_LT((a.pose - b.pose).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((a.covariance - b.covariance).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_NEAR(inline_solved.calibration().scale, owner_solved.calibration().scale, 1e-9);
+  EXPECT_EQ(inline_solved.counters().solves, owner_solved.counters().solves);
+  EXPECT_EQ(inline_solved.counters().fixes_used, owner_solved.counters().fixes_used);
+  EXPECT_GT(owner_solved.counters().solves, 250u);  // a solve per node
+  EXPECT_TRUE(owner_solved.graph().empty());        // all of it in the owner's solver
+}
+
+// A solver on its own thread falls behind: it solves several nodes at once, and the front end
+// composes the newest solution it has with the dead reckoning since.
+TEST(Localizer, KeepsAPoseWhileItsSolverFallsBehindAndCatchesUp) {
   Localizer::Options o = WhiteGnss(2.0);
   o.solve_inline = false;
   Localizer l(o);
+  LocalizerSolver solver(l.solver_options());
   Drive d;
-  std::atomic<bool> stop{false};
-  std::thread solver([&] {
-    while (!stop) {
-      if (!l.RunSolver()) std::this_thread::sleep_for(std::chrono::microseconds(200));
-    }
+  d.Run(l, 60.0, [&](TimeNs t, const Eigen::Vector3d&) {
+    EXPECT_TRUE(l.Pose(t).pose.allFinite());
+    if (t % (3'000 * kMs) != 0) return;  // a solve every 3 s: 15 nodes at once
+    const LocalizerWork work = l.TakeWork();
+    if (!work.empty()) l.ApplySolution(solver.Solve(work));
   });
-  d.Run(l, 60.0, [&](TimeNs t, const Eigen::Vector3d&) { (void)l.Pose(t); });
-  stop = true;
-  solver.join();
-  while (l.RunSolver()) {
-  }
+  if (const LocalizerWork work = l.TakeWork(); !work.empty()) l.ApplySolution(solver.Solve(work));
   const auto p = l.Pose(60'000 * kMs);
   EXPECT_TRUE(p.valid);
   EXPECT_TRUE(p.pose.allFinite() && p.covariance.allFinite());
-  // A solver far behind (60 s of data arrive in milliseconds here) solves big batches with few
-  // iterations: a sanity bound, the accuracy is the inline tests' business.
+  // Big batches with few iterations: a sanity bound, the accuracy is the inline tests' business.
   EXPECT_LT((p.pose.head<2>() - d.truth.head<2>()).norm(), 10.0);
-  EXPECT_GE(l.counters().solves, 1u);
-  EXPECT_EQ(l.graph().newest().id + 1, l.counters().nodes);  // every queued node reached the graph
+  EXPECT_GE(l.counters().solves, 19u);
+  EXPECT_LE(l.counters().solves, 21u);
+  EXPECT_EQ(solver.graph().newest().id + 1, l.counters().nodes);  // every queued node reached the graph
 }
 
 TEST(Localizer, StartsItsFrameAtTheFirstFixAndIgnoresFixesWithoutAPosition) {

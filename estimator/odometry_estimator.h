@@ -167,7 +167,11 @@ class OdometryEstimator {
   const std::optional<LocalFrame>& frame() const { return localizer_.frame(); }
   const Localizer& localizer() const { return localizer_; }
   const GnssSpeedScale& gnss_speed_scale() const { return gnss_speed_; }
-  Localizer& mutable_localizer() { return localizer_; }  // the service's solver thread
+  // The localizer's solver off this thread (localization.solve_inline false): the queued work, the
+  // options of a solver like the inline one, and the solution back (localizer.h).
+  LocalizerWork TakeLocalizerWork() { return localizer_.TakeWork(); }
+  LocalizerSolver::Options localizer_solver_options() const { return localizer_.solver_options(); }
+  void ApplyLocalizerSolution(const LocalizerSolution& solution) { localizer_.ApplySolution(solution); }
   // The yaw rate seen by the wheel gyros' x/y axes (mean of the fresh wheels), if any.
   std::optional<double> wheel_gyro_yaw_rate_radps() const { return gyro_yaw_rate_; }
 

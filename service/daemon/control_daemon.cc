@@ -1,25 +1,18 @@
 // `rimodo control --config FILE`: the controllers as their own daemon on CAN (in a car they run on
-// another ECU than the estimator). Same conventions as `rimodo run`: the config's [can] interfaces,
-// kernel filters on the ids it reads, its commands on the output interface, counters every 10 s,
-// SIGINT/SIGTERM stop it. Frames go to ControlNode as they come; a 50 Hz timer runs the loop on the
-// receive clock (CLOCK_REALTIME, as the kernel stamps frames) and sends DBW_LONG_CMD / DBW_STEER_CMD.
-#include <utility>  // before Boost 1.74's Asio in C++20
-
-#include <boost/asio/io_context.hpp>
-#include <boost/asio/signal_set.hpp>
-#include <boost/asio/steady_timer.hpp>
+// another ECU than the estimator). The same daemon shell as `rimodo run` (daemon_shell.h): the
+// config's [can] interfaces, kernel filters on the ids it reads, its commands on the output
+// interface, counters every 10 s, SIGINT/SIGTERM stop it. Frames go to ControlNode as they come; a
+// 50 Hz tick runs the loop on the receive clock (CLOCK_REALTIME, as the kernel stamps frames) and
+// sends DBW_LONG_CMD / DBW_STEER_CMD.
 #include <chrono>
 #include <cmath>
 #include <fstream>
-#include <map>
-#include <memory>
-#include <set>
 #include <sstream>
 
 #include <spdlog/spdlog.h>
 
-#include "can/socketcan_channel.h"
 #include "service/daemon/daemon_commands.h"
+#include "service/daemon/daemon_shell.h"
 #include "service/node/config.h"
 #include "service/node/control_node.h"
 #include "service/node/databases.h"
@@ -93,87 +86,54 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   ControlNode node(options, (*dbs)->rimodo, (*dbs)->vehicle, std::move(path->local));
   if (path->geodetic) node.SetGeodeticPath(std::move(*path->geodetic));
 
-  boost::asio::io_context io;
-  std::map<std::string, std::unique_ptr<can::SocketCanChannel>> channels;
-  std::set<std::string> ifaces(config->interfaces.begin(), config->interfaces.end());
-  ifaces.insert(config->output_interface);
-  for (const std::string& iface : ifaces) {
-    can::ChannelOptions co;
-    co.iface = iface;
-    co.send_queue_capacity = config->send_queue_capacity;
-    co.receive_buffer_bytes = config->receive_buffer_bytes;
-    co.accept_ids = node.InputIds();
-    co.link_check_ms = config->link_check_ms;
-    co.reopen_backoff_max_ms = config->reopen_backoff_max_ms;
-    auto on_link = [](const std::string& name, can::LinkState state, const std::string& why) {
-      if (state == can::LinkState::kUp) spdlog::info("{}: link up ({})", name, why);
-      else spdlog::warn("{}: link {} ({}); the commands on it are dropped", name, can::ToString(state), why);
-    };
-    auto channel = can::SocketCanChannel::Open(io, co, [&](const can::TimedFrame& f) { node.OnFrame(f); }, on_link);
-    if (!channel) {
-      spdlog::error("{}", channel.error());
-      return 1;
-    }
-    channels[iface] = std::move(channel).value();
-  }
-  can::SocketCanChannel* output = channels.at(config->output_interface).get();
-  for (auto& [name, ch] : channels) {
-    if (std::find(config->interfaces.begin(), config->interfaces.end(), name) != config->interfaces.end()) ch->Start();
+  DaemonShellOptions so;
+  so.receive_on = config->interfaces;
+  so.output_interface = config->output_interface;
+  so.channel.send_queue_capacity = config->send_queue_capacity;
+  so.channel.receive_buffer_bytes = config->receive_buffer_bytes;
+  so.channel.accept_ids = node.InputIds();
+  so.channel.link_check_ms = config->link_check_ms;
+  so.channel.reopen_backoff_max_ms = config->reopen_backoff_max_ms;
+  so.link_down_note = "the commands on it are dropped";
+  DaemonShell shell(std::move(so));
+  if (Status s = shell.Open(); !s.ok()) {
+    spdlog::error("{}", s.message());
+    return 1;
   }
 
+  DaemonShellHooks hooks;
+  hooks.on_frame = [&](const can::TimedFrame& f) { node.OnFrame(f); };
   std::vector<can::TimedFrame> cmds;
   bool was_engaged = false;
-  const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / config->control_rate_hz));
-  boost::asio::steady_timer tick(io);
-  auto next = std::chrono::steady_clock::now();
-  std::function<void()> arm_tick = [&]() {
-    next += period;  // a fixed cadence, not drifting with the handler's own time
-    tick.expires_at(next);
-    tick.async_wait([&](const boost::system::error_code& ec) {
-      if (ec) return;
-      cmds.clear();
-      const control::ControlOutputs& out = node.Step(RealtimeNowNs(), &cmds);
-      for (const auto& f : cmds) output->Send(f.frame);
-      if (out.engaged && !was_engaged) spdlog::info("control: engaged");
-      if (out.disengaged != control::Disengagement::kNone) {
-        spdlog::warn("control: disengaged: {}", control::ToString(out.disengaged));
-      }
-      was_engaged = out.engaged;
-      arm_tick();
-    });
+  // The loop at a fixed cadence, not drifting with the handler's own time.
+  hooks.tick_period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / config->control_rate_hz));
+  hooks.tick_cadence = DaemonShellHooks::Cadence::kFixedRate;
+  hooks.on_tick = [&] {
+    cmds.clear();
+    const control::ControlOutputs& out = node.Step(RealtimeNowNs(), &cmds);
+    for (const auto& f : cmds) shell.Send(f.frame);
+    if (out.engaged && !was_engaged) spdlog::info("control: engaged");
+    if (out.disengaged != control::Disengagement::kNone) {
+      spdlog::warn("control: disengaged: {}", control::ToString(out.disengaged));
+    }
+    was_engaged = out.engaged;
   };
-  arm_tick();
-
-  boost::asio::steady_timer stats(io);
-  std::function<void()> arm_stats = [&]() {
-    stats.expires_after(std::chrono::seconds(10));
-    stats.async_wait([&](const boost::system::error_code& ec) {
-      if (ec) return;
-      const ControlNodeCounters& c = node.counters();
-      spdlog::info("control: frames in {} used {} bad E2E {}; commands out {}; engagements {}, rejected set points {}",
-                   c.frames_in, c.frames_used, c.bad_e2e, c.commands_out, node.loop().engagements(),
-                   node.loop().rejected_setpoints());
-      arm_stats();
-    });
+  hooks.on_stats = [&] {
+    const ControlNodeCounters& c = node.counters();
+    spdlog::info("control: frames in {} used {} bad E2E {}; commands out {}; engagements {}, rejected set points {}",
+                 c.frames_in, c.frames_used, c.bad_e2e, c.commands_out, node.loop().engagements(),
+                 node.loop().rejected_setpoints());
   };
-  arm_stats();
-
-  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
-  signals.async_wait([&](const boost::system::error_code& ec, int signo) {
-    if (ec) return;
-    spdlog::info("signal {}: stopping", signo);
-    tick.cancel();
-    stats.cancel();
-    for (auto& [name, ch] : channels) ch->Close();
-    io.stop();
-  });
   spdlog::info("rimodo control {} running: {} speed, set speed {:.2f} m/s, {}; commands on {}", RIMODO_VERSION,
                config->control_speed_source, config->control.set_speed_mps,
                options.loop.steering ? "following " + config->control_path_csv +
                                            (node.has_path() ? "" : " once RIMODO_ORIGIN names rimodo's frame")
                                      : std::string("no path (no steering)"),
                config->output_interface);
-  io.run();
+  if (Status s = shell.Run(std::move(hooks)); !s.ok()) {
+    spdlog::error("{}", s.message());
+    return 1;
+  }
   return 0;
 }
 

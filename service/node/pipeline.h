@@ -86,6 +86,16 @@ class Pipeline {
   const dbc::Database& rimodo_dbc() const { return rimodo_dbc_; }
   // The GNSS radius hook and benchmarks reach the estimator through this.
   estimator::OdometryEstimator& mutable_estimator() { return estimator_; }
+  // The localizer's solver elsewhere (localization.solve_inline false: the daemon's solver thread,
+  // the batch replay): the work queued since the last call (none if nothing), the options of a
+  // solver like the inline one, and its solution back (estimator/localizer_solver.h).
+  std::optional<estimator::LocalizerWork> TakeSolverWork() {
+    estimator::LocalizerWork work = estimator_.TakeLocalizerWork();
+    if (work.empty()) return std::nullopt;
+    return work;
+  }
+  estimator::LocalizerSolver::Options SolverOptions() const { return estimator_.localizer_solver_options(); }
+  void ApplySolution(const estimator::LocalizerSolution& solution) { estimator_.ApplyLocalizerSolution(solution); }
 
  private:
   struct InputState {

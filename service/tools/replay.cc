@@ -79,9 +79,10 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   if (batch) held.insert(held.end(), out.begin(), out.end());
   else for (const auto& f : out) writer->Write(f);
   if (batch) {
-    auto& loc = pipeline.mutable_estimator().mutable_localizer();
-    loc.RunSolver();
-    const auto& g = loc.graph();
+    // The localizer queued every node and factor (no inline solve): one solver takes them all.
+    estimator::LocalizerSolver solver(pipeline.SolverOptions());
+    if (auto work = pipeline.TakeSolverWork()) pipeline.ApplySolution(solver.Solve(*work));
+    const estimator::PoseGraph& g = solver.graph();
     spdlog::info("batch: {} nodes solved at once; wheel scale {:.4f}", g.size(), g.scale());
     // RIMODO_POSE again, from the smoothed path (RIMODO_POSE_STD stays the causal one).
     can::MessageCodec codec(pipeline.rimodo_dbc());

@@ -105,17 +105,17 @@ RunOutput Run(const std::filesystem::path& log, const sim::Scenario& sc, const d
     std::fprintf(stderr, "%s\n", reader->status().message().c_str());
     std::exit(1);
   }
-  auto& loc = p.mutable_estimator().mutable_localizer();
   if (batch) {
-    loc.RunSolver();
-    for (size_t i = 0; i < loc.graph().size(); ++i) {
-      const auto& n = loc.graph().node(i);
+    estimator::LocalizerSolver solver(p.SolverOptions());
+    if (auto work = p.TakeSolverWork()) p.ApplySolution(solver.Solve(*work));
+    for (size_t i = 0; i < solver.graph().size(); ++i) {
+      const auto& n = solver.graph().node(i);
       out.batch.push_back({n.t_ns * 1e-9, Eigen::Vector3d(n.pose[0], n.pose[1], n.pose[2])});
     }
   }
   out.frame = p.estimator().frame();
-  out.calibration = loc.calibration();
-  out.counters = loc.counters();
+  out.calibration = p.estimator().localizer().calibration();
+  out.counters = p.estimator().localizer().counters();
   return out;
 }
 

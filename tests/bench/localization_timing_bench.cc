@@ -160,9 +160,11 @@ void BM_BatchLoop(benchmark::State& state) {
       std::fprintf(stderr, "%s\n", reader->status().message().c_str());
       std::exit(1);
     }
+    auto work = p.TakeSolverWork();
+    estimator::LocalizerSolver solver(p.SolverOptions());
     state.ResumeTiming();
-    p.mutable_estimator().mutable_localizer().RunSolver();  // the whole loop at once
-    nodes = p.estimator().localizer().graph().size();
+    if (work) p.ApplySolution(solver.Solve(*work));  // the whole loop at once
+    nodes = solver.graph().size();
   }
   state.counters["nodes"] = static_cast<double>(nodes);
   std::filesystem::remove_all(dir);
