@@ -3,18 +3,14 @@
 // as the simulated time reaches them (5 ms steps on the steady clock), and it obeys the
 // DBW_LONG_CMD / DBW_STEER_CMD frames it receives. At the end it prints what the car did against
 // the truth, one JSON object, for the three-process vcan test (simulator, rimodo run, rimodo control).
-#include <utility>  // before Boost 1.74's Asio in C++20
-
-#include <boost/asio/io_context.hpp>
-#include <boost/asio/signal_set.hpp>
-#include <boost/asio/steady_timer.hpp>
+// It runs in the daemons' shell (service/daemon/daemon_shell.h): one channel, the 5 ms tick, SIGINT/SIGTERM.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 
 #include <spdlog/spdlog.h>
 
-#include "can/socketcan_channel.h"
+#include "service/daemon/daemon_shell.h"
 #include "service/node/databases.h"
 #include "service/simulation/sim_commands.h"
 #include "sim/dbw_car.h"
@@ -39,86 +35,63 @@ int RunSimLive(const SimLiveOptions& o) {
   co.nan_setpoint_at_s = o.nan_setpoint_at_s >= 0.0 ? o.standstill_s + o.nan_setpoint_at_s : -1.0;
   sim::DbwCar dbw(car, co, *rdb, *vdb);
 
-  boost::asio::io_context io;
-  can::ChannelOptions opts;
-  opts.iface = o.iface;
-  opts.send_queue_capacity = 4096;
+  DaemonShellOptions so;
+  so.receive_on = {o.iface};
+  so.output_interface = o.iface;
+  so.channel.send_queue_capacity = 4096;
   for (const char* name : {"DBW_LONG_CMD", "DBW_STEER_CMD"}) {
     const dbc::Message* m = vdb->FindMessage(name);
-    opts.accept_ids.emplace_back(m->id, m->is_extended);
+    so.channel.accept_ids.emplace_back(m->id, m->is_extended);
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  auto sim_now = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  so.link_down_note = "the car's frames on it are dropped";
+  so.stats_period = std::chrono::nanoseconds(0);  // the JSON at the end says what happened
+  DaemonShell shell(std::move(so));
+  if (Status s = shell.Open(); !s.ok()) {
+    spdlog::error("{}", s.message());
+    return 1;
+  }
+  // The simulated time: the steady clock since the shell started (its 5 ms ticks count from there).
+  auto sim_now = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - shell.started()).count(); };
   // What the car did, from the commands' point of view and the truth's.
   double released_at = -1.0, last_engaged_at = -1.0, stopped_at = -1.0, se = 0.0, peak = 0.0;
   uint64_t n = 0, commands = 0, sent = 0;
-  auto channel = can::SocketCanChannel::Open(
-      io, opts,
-      [&](const can::TimedFrame& f) {
-        const bool before = dbw.commanded();
-        dbw.OnFrame(f.frame, sim_now());
-        ++commands;
-        if (before && !dbw.commanded()) released_at = sim_now() - o.standstill_s;
-        if (dbw.commanded()) last_engaged_at = sim_now() - o.standstill_s;
-      },
-      [](const std::string& name, can::LinkState state, const std::string& why) {
-        spdlog::warn("{}: link {} ({})", name, can::ToString(state), why);
-      });
-  if (!channel) {
-    spdlog::error("{}", channel.error());
-    return 1;
-  }
-  (*channel)->Start();
   const double t_end = o.standstill_s + o.duration_s;
   double first_fault = 1e18;
   for (double at : {o.brake_at_s, o.nan_setpoint_at_s, o.fault_at_s}) {
     if (at >= 0.0) first_fault = std::min(first_fault, o.standstill_s + at);
   }
-  boost::asio::steady_timer tick(io);
-  int k = 0;
-  Status failure = Status::Ok();
-  std::function<void()> arm = [&]() {
-    tick.expires_at(t0 + std::chrono::microseconds(5000 * (++k)));
-    tick.async_wait([&](const boost::system::error_code& ec) {
-      if (ec) return;
-      const double t = std::min(sim_now(), t_end);
-      Status s = dbw.AdvanceTo(t, [&](double, const Expected<can::Frame>& f) -> Status {
-        if (!f) return MakeError(f.error());
-        (*channel)->Send(*f);
-        ++sent;
-        return Status::Ok();
-      });
-      if (!s.ok()) {
-        failure = s;
-        io.stop();
-        return;
-      }
-      const sim::TruthState& st = dbw.plant().state();
-      if (t >= o.standstill_s + 15.0 && t < first_fault) {
-        const double e = st.speed_mps - o.set_speed_mps;
-        se += e * e;
-        peak = std::max(peak, std::abs(e));
-        ++n;
-      }
-      if (stopped_at < 0.0 && t >= first_fault && st.speed_mps <= 0.0) stopped_at = t - first_fault;
-      if (t >= t_end) {
-        (*channel)->Close();
-        io.stop();
-        return;
-      }
-      arm();
-    });
+  DaemonShellHooks hooks;
+  hooks.on_frame = [&](const can::TimedFrame& f) {
+    const bool before = dbw.commanded();
+    dbw.OnFrame(f.frame, sim_now());
+    ++commands;
+    if (before && !dbw.commanded()) released_at = sim_now() - o.standstill_s;
+    if (dbw.commanded()) last_engaged_at = sim_now() - o.standstill_s;
   };
-  arm();
-  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
-  signals.async_wait([&](const boost::system::error_code& ec, int) {
-    if (ec) return;
-    io.stop();
-  });
+  hooks.tick_period = std::chrono::microseconds(5000);
+  hooks.tick_cadence = DaemonShellHooks::Cadence::kFixedRate;
+  hooks.on_tick = [&] {
+    const double t = std::min(sim_now(), t_end);
+    Status s = dbw.AdvanceTo(t, [&](double, const Expected<can::Frame>& f) -> Status {
+      if (!f) return MakeError(f.error());
+      shell.Send(*f);
+      ++sent;
+      return Status::Ok();
+    });
+    if (!s.ok()) return shell.Stop(std::move(s));
+    const sim::TruthState& st = dbw.plant().state();
+    if (t >= o.standstill_s + 15.0 && t < first_fault) {
+      const double e = st.speed_mps - o.set_speed_mps;
+      se += e * e;
+      peak = std::max(peak, std::abs(e));
+      ++n;
+    }
+    if (stopped_at < 0.0 && t >= first_fault && st.speed_mps <= 0.0) stopped_at = t - first_fault;
+    if (t >= t_end) shell.Stop();
+  };
   spdlog::info("rimodo sim --live on {}: the e2o at set speed {:.2f} m/s, engaging at {:.1f} s, for {:.0f} s", o.iface,
                o.set_speed_mps, o.standstill_s, o.duration_s);
-  io.run();
-  if (!failure.ok()) {
+  if (Status failure = shell.Run(std::move(hooks)); !failure.ok()) {
     spdlog::error("{}", failure.message());
     return 1;
   }
