@@ -3,6 +3,44 @@ add_test(NAME layering_rules_hold
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
 set_tests_properties(layering_rules_hold PROPERTIES LABELS unit)
 
+# The targets `target` links, transitively through rimodo's own libraries (imported ones are listed,
+# not followed): what the daemon link test checks CMake's side of.
+function(rimodo_link_closure target out)
+  set(seen "")
+  set(todo ${target})
+  while(todo)
+    list(POP_FRONT todo t)
+    if(t IN_LIST seen)
+      continue()
+    endif()
+    list(APPEND seen ${t})
+    if(NOT TARGET ${t} OR NOT t MATCHES "^rimodo")
+      continue()
+    endif()
+    get_target_property(libs ${t} LINK_LIBRARIES)
+    get_target_property(ilibs ${t} INTERFACE_LINK_LIBRARIES)
+    foreach(l IN LISTS libs ilibs)
+      string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" l "${l}")
+      if(l AND NOT l MATCHES "-NOTFOUND$" AND NOT l MATCHES "^\\$<")
+        list(APPEND todo ${l})
+      endif()
+    endforeach()
+  endwhile()
+  list(REMOVE_ITEM seen ${target})
+  set(${out} ${seen} PARENT_SCOPE)
+endfunction()
+
+# rimodod, the binary deploy/ starts, carries only the daemons: not sim/, the plotter, eval or the
+# simulation drivers, neither in its CMake link nor among its symbols.
+if(TARGET rimodod)
+  rimodo_link_closure(rimodod rimodod_links)
+  string(REPLACE ";" "," rimodod_links "${rimodod_links}")
+  add_test(NAME daemon_link_carries_only_the_daemons
+    COMMAND ${CMAKE_COMMAND} -DBINARY=$<TARGET_FILE:rimodod> -DNM=${CMAKE_NM} "-DLINKED=${rimodod_links}"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/daemon_link.cmake)
+  set_tests_properties(daemon_link_carries_only_the_daemons PROPERTIES LABELS integration)
+endif()
+
 set(VCAN_RUN ${CMAKE_CURRENT_SOURCE_DIR}/vcan/vcan-run)
 
 # vcan tests: each boots its own vcan (natively or in user-mode Linux), so they run one at a time.
