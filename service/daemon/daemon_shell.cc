@@ -1,6 +1,7 @@
 #include "service/daemon/daemon_shell.h"
 
 #include <algorithm>
+#include <cassert>
 #include <csignal>
 #include <set>
 
