@@ -260,7 +260,7 @@ std::optional<TimedFrame> CandumpReader::Next() {
     ++bad_lines_;
     last_error_ = path_.string() + ":" + std::to_string(line_number_) + ": " + parsed.error();
     if (!options_.skip_bad_lines) {
-      status_ = MakeError(last_error_);
+      status_ = MakeError(ErrorKind::kInput, last_error_);
       return std::nullopt;
     }
   }

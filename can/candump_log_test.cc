@@ -272,6 +272,7 @@ TEST(CandumpLog, MalformedLinesSayWhatIsWrong) {
     EXPECT_FALSE(reader->Next()) << line;
     ASSERT_TRUE(reader->failed()) << line;
     EXPECT_EQ(reader->status().message(), log.path().string() + ":2: " + r.error());
+    EXPECT_EQ(reader->status().kind(), ErrorKind::kInput) << line << ": the input data's fault (exit code 4)";
   }
 }
 

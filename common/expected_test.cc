@@ -29,5 +29,19 @@ TEST(Status, IsOkByDefaultAndCarriesAnErrorMessageOtherwise) {
   EXPECT_EQ(s.message(), "bad");
 }
 
+TEST(Expected, CarriesTheKindTheErrorWasMadeWith) {
+  Expected<int> r = MakeError(ErrorKind::kInput, "log:3: bad line");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.kind(), ErrorKind::kInput);
+  EXPECT_EQ(r.error(), "log:3: bad line");
+}
+
+TEST(Status, KeepsTheKindOfTheErrorAndDefaultsToRuntime) {
+  Status config = MakeError(ErrorKind::kConfig, "can.interfaces: empty");
+  EXPECT_EQ(config.kind(), ErrorKind::kConfig);
+  Status plain = MakeError("write failed");
+  EXPECT_EQ(plain.kind(), ErrorKind::kRuntime);
+}
+
 }  // namespace
 }  // namespace rimodo

@@ -19,6 +19,10 @@ if(TARGET rimodo)
   add_test(NAME real_wid_drives_replay_end_to_end
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/wid_test.sh $<TARGET_FILE:rimodo> ${CMAKE_CURRENT_BINARY_DIR}/wid_test)
   set_tests_properties(real_wid_drives_replay_end_to_end PROPERTIES LABELS integration SKIP_RETURN_CODE 77)
+  add_test(NAME every_subcommand_exits_with_the_code_of_its_error_kind
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/exit_code_test.sh $<TARGET_FILE:rimodo> $<TARGET_FILE:rimodod>
+            ${CMAKE_CURRENT_BINARY_DIR}/exit_code_test)
+  set_tests_properties(every_subcommand_exits_with_the_code_of_its_error_kind PROPERTIES LABELS integration TIMEOUT 60)
   add_test(NAME vcan_daemon_end_to_end
     COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/daemon_e2e_test.sh $<TARGET_FILE:rimodo>
             ${CMAKE_CURRENT_BINARY_DIR}/daemon_e2e)

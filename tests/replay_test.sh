@@ -25,17 +25,17 @@ awk -v s="$speed_rmse" -v e="$final_err" 'BEGIN {
   print "PASS: speed RMSE " s " m/s, final position error " e " m"
 }'
 
-# A bad config is refused with the key named; a corrupt log line fails the replay (exit 1) with
-# file:line, unless --skip-bad-lines, which skips it.
+# A bad config is refused with the key named (exit 3, config); a corrupt log line fails the replay
+# (exit 4, input data) with file:line, unless --skip-bad-lines, which skips it.
 printf '[vehicle]\ntrack_m = -1\n' > "$work/bad.toml"
-if "$rimodo" replay --config "$work/bad.toml" "$work/sim/input.log" -o "$work/x.log" 2> "$work/bad.err"; then
-  echo "FAIL: a negative track was accepted"; exit 1
-fi
+rc=0
+"$rimodo" replay --config "$work/bad.toml" "$work/sim/input.log" -o "$work/x.log" 2> "$work/bad.err" || rc=$?
+[ "$rc" = 3 ] || { echo "FAIL: replay with a negative track exited $rc, want 3"; cat "$work/bad.err"; exit 1; }
 grep -q "vehicle.track_m" "$work/bad.err" || { echo "FAIL: error does not name vehicle.track_m:"; cat "$work/bad.err"; exit 1; }
 { head -n 1000 "$work/sim/input.log"; echo "(garbage) can0 12#"; tail -n +1001 "$work/sim/input.log"; } > "$work/corrupt.log"
 rc=0
 "$rimodo" replay --config "$root/deploy/rimodo.toml" "$work/corrupt.log" -o "$work/out3.log" 2> "$work/corrupt.err" || rc=$?
-[ "$rc" = 1 ] || { echo "FAIL: replay of a corrupt log exited $rc, want 1"; cat "$work/corrupt.err"; exit 1; }
+[ "$rc" = 4 ] || { echo "FAIL: replay of a corrupt log exited $rc, want 4"; cat "$work/corrupt.err"; exit 1; }
 grep -q "corrupt.log:1001" "$work/corrupt.err" || { echo "FAIL: the bad line was not reported with file:line"; cat "$work/corrupt.err"; exit 1; }
 "$rimodo" replay --config "$root/deploy/rimodo.toml" --skip-bad-lines "$work/corrupt.log" -o "$work/out3.log" 2> "$work/corrupt.err"
 grep -q "1 malformed log lines skipped (last: .*corrupt.log:1001" "$work/corrupt.err" ||

@@ -4,7 +4,9 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "common/exit_code.h"
 #include "service/cli/daemon_cli.h"
+#include "service/cli/parse_command_line.h"
 
 int main(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("rimodo"));
@@ -13,6 +15,6 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("rimodod ") + RIMODO_VERSION);
   app.require_subcommand(1);
   rimodo::service::DaemonCli daemons(app);
-  CLI11_PARSE(app, argc, argv);
-  return daemons.Dispatch().value_or(2);
+  if (auto rc = rimodo::service::ParseCommandLine(app, argc, argv)) return *rc;
+  return daemons.Dispatch().value_or(rimodo::ExitCode(rimodo::ErrorKind::kUsage));
 }

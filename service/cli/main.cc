@@ -8,7 +8,9 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "common/exit_code.h"
 #include "service/cli/daemon_cli.h"
+#include "service/cli/parse_command_line.h"
 #include "service/simulation/sim_commands.h"
 #include "service/tools/tool_commands.h"
 #include "service/tools/dbc_commands.h"
@@ -118,7 +120,7 @@ int main(int argc, char** argv) {
   auto* dbc_cmd = app.add_subcommand("dbc", "DBC file tools");
   dbc_cmd->require_subcommand(1);
   auto* dbc_check = dbc_cmd->add_subcommand("check", "Print a DBC file's warnings and a summary");
-  dbc_check->add_flag("--strict", check_strict, "Exit 1 if there are warnings");
+  dbc_check->add_flag("--strict", check_strict, "Fail (exit 4, input data) if there are warnings");
   dbc_check->add_option("file", check_files, "DBC file(s)")->required();
 
   rimodo::service::EncodeCommandOptions encode_options;
@@ -130,7 +132,7 @@ int main(int argc, char** argv) {
   encode->add_option("message", encode_options.message, "Message name")->required();
   encode->add_option("values", encode_options.assignments, "SIGNAL=VALUE (a number or a choice name)");
 
-  CLI11_PARSE(app, argc, argv);
+  if (auto rc = rimodo::service::ParseCommandLine(app, argc, argv)) return *rc;
 
   if (*decode) return rimodo::service::RunDecode(decode_options, std::cin, std::cout, std::cerr);
   if (*dbc_check) return rimodo::service::RunDbcCheck(check_files, check_strict, std::cout, std::cerr);
@@ -148,7 +150,7 @@ int main(int argc, char** argv) {
     auto inj = rimodo::service::ParseInjections(cl.inject, {"brake", "nan"});
     if (!inj) {
       std::fprintf(stderr, "%s\n", inj.error().c_str());
-      return 2;
+      return rimodo::ExitCode(inj.kind());
     }
     lo.brake_at_s = inj->brake_s;
     lo.nan_setpoint_at_s = inj->nan_s;
@@ -156,7 +158,7 @@ int main(int argc, char** argv) {
   }
   if (*sim && out_dir.empty()) {
     std::fprintf(stderr, "sim: -o,--output DIR is required\n");
-    return 2;
+    return rimodo::ExitCode(rimodo::ErrorKind::kUsage);
   }
   if (*sim && closed_loop) {
     cl.out_dir = out_dir;
@@ -179,5 +181,5 @@ int main(int argc, char** argv) {
     plot_options.output_svg = plot_out;
     return rimodo::service::RunPlot(plot_options);
   }
-  return 2;
+  return rimodo::ExitCode(rimodo::ErrorKind::kUsage);  // not reached: CLI11 requires a subcommand
 }

@@ -128,7 +128,8 @@ Status ServiceConfig::Check() const {
   return estimator.Check();
 }
 
-Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::string& source_name) {
+// ParseConfig without the error's kind: every error it returns is the config's (ParseConfig says so).
+static Expected<ServiceConfig> ParseConfigText(std::string_view toml_text, const std::string& source_name) {
   // Debian's toml++ is built with exceptions: the parse error is caught here and returned.
   toml::table root;
   try {
@@ -330,6 +331,12 @@ Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::strin
     if (!st.ok()) return MakeError(st.message());
   }
   if (Status s = c.Check(); !s.ok()) return MakeError(source_name + ": " + s.message());
+  return c;
+}
+
+Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::string& source_name) {
+  auto c = ParseConfigText(toml_text, source_name);
+  if (!c) return MakeError(ErrorKind::kConfig, c.error());
   return c;
 }
 

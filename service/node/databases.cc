@@ -6,11 +6,13 @@
 
 namespace rimodo::service {
 
+// Every error here is ErrorKind::kConfig: the DBCs the config names (or the built-in ones) do not
+// load or lack what the config and the pipeline need.
 namespace {
 
 Expected<dbc::Database> Load(const std::string& path, std::string_view builtin, const char* builtin_name) {
   auto db = path.empty() ? dbc::Database::LoadString(builtin, builtin_name) : dbc::Database::LoadFile(path);
-  if (!db) return MakeError(db.error());
+  if (!db) return MakeError(ErrorKind::kConfig, db.error());
   for (const auto& w : db->warnings()) spdlog::warn("{}", w.ToString());
   return db;
 }
@@ -18,9 +20,11 @@ Expected<dbc::Database> Load(const std::string& path, std::string_view builtin, 
 Status Require(const dbc::Database& db, const std::string& db_name, const std::string& message,
                std::initializer_list<const char*> signals) {
   const dbc::Message* m = db.FindMessage(message);
-  if (m == nullptr) return MakeError(db_name + ": has no message " + message);
+  if (m == nullptr) return MakeError(ErrorKind::kConfig, db_name + ": has no message " + message);
   for (const char* s : signals) {
-    if (m->FindSignal(s) == nullptr) return MakeError(db_name + ": message " + message + " has no signal " + s);
+    if (m->FindSignal(s) == nullptr) {
+      return MakeError(ErrorKind::kConfig, db_name + ": message " + message + " has no signal " + s);
+    }
   }
   return Status::Ok();
 }
@@ -30,15 +34,17 @@ Status Require(const dbc::Database& db, const std::string& db_name, const std::s
 Expected<std::unique_ptr<Databases>> LoadDatabases(const ServiceConfig& config) {
   auto out = std::make_unique<Databases>();
   auto rimodo = Load(config.rimodo_dbc, BuiltinRimodoDbc(), "builtin:rimodo.dbc");
-  if (!rimodo) return MakeError(rimodo.error());
+  if (!rimodo) return MakeError(rimodo.kind(), rimodo.error());
   auto vehicle = Load(config.vehicle_dbc, BuiltinVehicleDbc(), "builtin:e2o_dbw.dbc");
-  if (!vehicle) return MakeError(vehicle.error());
+  if (!vehicle) return MakeError(vehicle.kind(), vehicle.error());
   out->rimodo = std::move(rimodo).value();
   out->vehicle = std::move(vehicle).value();
   const std::string rname = config.rimodo_dbc.empty() ? "builtin rimodo.dbc" : config.rimodo_dbc;
   const std::string vname = config.vehicle_dbc.empty() ? "builtin e2o_dbw.dbc" : config.vehicle_dbc;
   for (const char* gyro : {"WHEEL_GYRO_L", "WHEEL_GYRO_R"}) {
-    if (Status s = Require(out->rimodo, rname, gyro, {"GYRO_X", "GYRO_Y", "GYRO_Z"}); !s.ok()) return MakeError(s.message());
+    if (Status s = Require(out->rimodo, rname, gyro, {"GYRO_X", "GYRO_Y", "GYRO_Z"}); !s.ok()) {
+      return MakeError(s.kind(), s.message());
+    }
   }
   struct Need {
     const char* message;
@@ -51,15 +57,16 @@ Expected<std::unique_ptr<Databases>> LoadDatabases(const ServiceConfig& config) 
                         Need{"RIMODO_POSE_STD", {"X_STD_M", "Y_STD_M", "YAW_STD_RAD"}},
                         Need{"RIMODO_WHEELS", {"LEFT_MPS", "RIGHT_MPS", "YAW_RATE_RADPS"}},
                         Need{"RIMODO_STATUS", {"PAGE", "STATE"}}}) {
-    if (Status s = Require(out->rimodo, rname, n.message, n.signals); !s.ok()) return MakeError(s.message());
+    if (Status s = Require(out->rimodo, rname, n.message, n.signals); !s.ok()) return MakeError(s.kind(), s.message());
   }
   const dbc::Message* speedo = out->vehicle.FindMessage(config.speedometer_message);
   if (speedo == nullptr) {
-    return MakeError("vehicle.speedometer_message: " + vname + " has no message " + config.speedometer_message);
+    return MakeError(ErrorKind::kConfig,
+                     "vehicle.speedometer_message: " + vname + " has no message " + config.speedometer_message);
   }
   if (speedo->FindSignal(config.speedometer_signal) == nullptr) {
-    return MakeError("vehicle.speedometer_signal: message " + config.speedometer_message + " in " + vname +
-                     " has no signal " + config.speedometer_signal);
+    return MakeError(ErrorKind::kConfig, "vehicle.speedometer_signal: message " + config.speedometer_message + " in " +
+                                             vname + " has no signal " + config.speedometer_signal);
   }
   return out;
 }

@@ -43,7 +43,7 @@ std::vector<Eigen::Vector2d> LoopWaypoints(Eigen::Vector3d* start) {
 Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const ServiceConfig& config,
                                          const ControlNodeOptions& control) {
   auto dbs = LoadDatabases(config);  // the config's DBCs (built-in by default), checked as for `rimodo run`
-  if (!dbs) return MakeError(dbs.error());
+  if (!dbs) return MakeError(dbs.kind(), dbs.error());
   const dbc::Database* rdb = &(*dbs)->rimodo;
   const dbc::Database* vdb = &(*dbs)->vehicle;
   const sim::Scenario car = *sim::FindScenario("e2o-urban");  // the e2o: radius, track, where on Earth
@@ -87,7 +87,7 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   std::optional<can::CandumpWriter> bus;
   if (!o.bus_log.empty()) {
     auto w = can::CandumpWriter::Create(o.bus_log);
-    if (!w) return MakeError(w.error());
+    if (!w) return MakeError(w.kind(), w.error());
     bus.emplace(std::move(*w));
   }
   const dbc::Message* speed_msg = rdb->FindMessage("RIMODO_SPEED");
@@ -122,7 +122,7 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
     // rimodo's outputs to the controller, with the injected faults; the controller also sees the
     // car's own frames (DBW_STATE, CRUISE_SETPOINT, the speedometer for the comparison run).
     Status s = dbw_car.AdvanceTo(t, [&](double ts, const Expected<can::Frame>& f) -> Status {
-      if (!f) return MakeError(f.error());
+      if (!f) return MakeError(f.kind(), f.error());
       const can::TimedFrame tf{Stamp(ts), "can0", *f};
       deliver(tf);
       node.OnFrame(tf);
@@ -141,7 +141,7 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
       }
       return Status::Ok();
     });
-    if (!s.ok()) return MakeError(s.message());
+    if (!s.ok()) return MakeError(s.kind(), s.message());
     if (k % kControlEvery == 0) {
       // The controller, and its commands to the plant through their frames.
       cmds.clear();
@@ -192,7 +192,7 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
     if (t >= first_fault) res.min_accel_after_fault_mps2 = std::min(res.min_accel_after_fault_mps2, st.accel_mps2);
   }
   if (bus) {
-    if (Status s = bus->Close(); !s.ok()) return MakeError(s.message());
+    if (Status s = bus->Close(); !s.ok()) return MakeError(s.kind(), s.message());
   }
   if (n > 0) {
     res.speed_rms_error_mps = std::sqrt(se / static_cast<double>(n));

@@ -121,7 +121,9 @@ TEST(ClosedLoopCli, ParsesTheInjectedFaultsAndRefusesWhatTheModeCannotInject) {
   EXPECT_DOUBLE_EQ(all->crc_s, 3.5);
   EXPECT_LT(all->stale_s, 0.0);
   for (const char* bad : {"brake", "brake@", "brake@x", "brake@-1", "slip@2"}) {
-    EXPECT_FALSE(ParseInjections({bad}, {"brake", "stale", "crc", "nan"})) << bad;
+    auto r = ParseInjections({bad}, {"brake", "stale", "crc", "nan"});
+    ASSERT_FALSE(r) << bad;
+    EXPECT_EQ(r.kind(), ErrorKind::kUsage) << bad << ": a bad command line";
   }
   auto live = ParseInjections({"stale@3"}, {"brake", "nan"});
   ASSERT_FALSE(live);

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "common/exit_code.h"
 #include "dbc/database.h"
 #include "service/node/databases.h"
 #include "service/simulation/closed_loop.h"
@@ -20,12 +21,12 @@ int RunSim(const std::string& scenario_name, const std::filesystem::path& out_di
   auto scenario = sim::FindScenario(scenario_name);
   if (!scenario) {
     spdlog::error("{}", scenario.error());
-    return 2;
+    return ExitCode(ErrorKind::kUsage);  // --scenario names none
   }
   auto dbs = LoadDatabases(ServiceConfig{});  // the built-in DBCs
   if (!dbs) {
     spdlog::error("{}", dbs.error());
-    return 1;
+    return ExitCode(ErrorKind::kRuntime);  // the built-in DBCs: not the user's config
   }
   const dbc::Database* rimodo_dbc = &(*dbs)->rimodo;
   const dbc::Database* vehicle_dbc = &(*dbs)->vehicle;
@@ -34,10 +35,14 @@ int RunSim(const std::string& scenario_name, const std::filesystem::path& out_di
   options.iface = iface;
   if (gyro_rate_hz > 0.0) options.sensors.gyro.rate_hz = gyro_rate_hz;
   options.sensors.gyro.accel_every = accel_every;
+  if (Status s = options.sensors.Check(); !s.ok()) {  // what --gyro-rate-hz and --accel-every set
+    spdlog::error("{}", s.message());
+    return ExitCode(ErrorKind::kUsage);
+  }
   auto summary = sim::WriteRecording(*scenario, options, *rimodo_dbc, *vehicle_dbc, out_dir);
   if (!summary) {
     spdlog::error("{}", summary.error());
-    return 1;
+    return ExitCode(summary.kind());
   }
   spdlog::info("sim {}: {} (seed {}): {:.1f} s, {:.1f} m, {} frames ({} gyro samples lost) -> {}/input.log, {}/truth.csv",
                scenario->name, scenario->description, seed, summary->duration_s, summary->distance_m, summary->frames,
@@ -50,7 +55,7 @@ int RunSimFromWid(const std::filesystem::path& trial_dir, const std::filesystem:
   auto dbs = LoadDatabases(ServiceConfig{});  // the built-in DBCs
   if (!dbs) {
     spdlog::error("{}", dbs.error());
-    return 1;
+    return ExitCode(ErrorKind::kRuntime);  // the built-in DBCs: not the user's config
   }
   const dbc::Database* rimodo_dbc = &(*dbs)->rimodo;
   const dbc::Database* vehicle_dbc = &(*dbs)->vehicle;
@@ -60,7 +65,7 @@ int RunSimFromWid(const std::filesystem::path& trial_dir, const std::filesystem:
   auto summary = sim::ImportWid(trial_dir, options, *rimodo_dbc, *vehicle_dbc, out_dir);
   if (!summary) {
     spdlog::error("{}", summary.error());
-    return 1;
+    return ExitCode(summary.kind());
   }
   spdlog::info("sim --from-wid {} (seed {}): {:.1f} s, {:.1f} m (RTK), {} frames; {} wheel samples, {} left out "
                "(corrupt or lost); speedometer x{:.4f} {:.0f} ms late; {} GNSS fixes ({} multipath, {} outages) -> "
@@ -88,7 +93,7 @@ Expected<Injections> ParseInjections(const std::vector<std::string>& args, const
                  : cause == "nan" ? &out.nan_s : nullptr;
     const bool known = std::find(allowed.begin(), allowed.end(), cause) != allowed.end();
     if (slot == nullptr || !known || at == std::string::npos || end == f.c_str() + at + 1 || *end != '\0' || !(t >= 0.0)) {
-      return MakeError("--inject " + f + ": expected CAUSE@SECONDS with CAUSE one of " + names);
+      return MakeError(ErrorKind::kUsage, "--inject " + f + ": expected CAUSE@SECONDS with CAUSE one of " + names);
     }
     *slot = t;
   }
@@ -101,7 +106,7 @@ int RunSimClosedLoop(const ClosedLoopCliOptions& cli) {
     auto c = LoadConfig(cli.config);
     if (!c) {
       spdlog::error("{}", c.error());
-      return 2;
+      return ExitCode(c.kind());
     }
     config = *c;
   } else {
@@ -121,7 +126,7 @@ int RunSimClosedLoop(const ClosedLoopCliOptions& cli) {
   auto inj = ParseInjections(cli.inject, {"brake", "stale", "crc", "nan"});
   if (!inj) {
     spdlog::error("{}", inj.error());
-    return 2;
+    return ExitCode(inj.kind());
   }
   o.brake_at_s = inj->brake_s;
   o.stale_speed_at_s = inj->stale_s;
@@ -131,14 +136,14 @@ int RunSimClosedLoop(const ClosedLoopCliOptions& cli) {
   std::filesystem::create_directories(cli.out_dir, ec);
   if (ec) {
     spdlog::error("cannot create {}: {}", cli.out_dir.string(), ec.message());
-    return 2;
+    return ExitCode(ErrorKind::kRuntime);
   }
   o.bus_log = cli.out_dir / "bus.log";
   ControlNodeOptions control;
   auto r = RunClosedLoop(o, config, control);
   if (!r) {
     spdlog::error("{}", r.error());
-    return 1;
+    return ExitCode(r.kind());
   }
   std::string events;
   for (const ClosedLoopEvent& e : r->disengagements) {

@@ -90,9 +90,9 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
   std::vector<LoadedDbc> dbcs;
   if (options.dbcs.empty()) {
     err << "rimodo decode: give at least one --dbc FILE\n";
-    return 2;
+    return ExitCode(ErrorKind::kUsage);
   }
-  if (!LoadAll(options.dbcs, &dbcs, err)) return 1;
+  if (!LoadAll(options.dbcs, &dbcs, err)) return ExitCode(ErrorKind::kInput);
   size_t max_signals = 1;
   for (const LoadedDbc& l : dbcs) max_signals = std::max(max_signals, l.decoder->max_signal_count());
   std::vector<dbc::DecodedSignal> decoded(max_signals);
@@ -104,7 +104,7 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
     file.open(options.input, std::ios::binary);
     if (!file) {
       err << "rimodo decode: cannot open '" << options.input << "'\n";
-      return 1;
+      return ExitCode(ErrorKind::kRuntime);
     }
     in = &file;
   }
@@ -202,12 +202,12 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
 }
 
 int RunDbcCheck(const std::vector<std::filesystem::path>& files, bool strict, std::ostream& out, std::ostream& err) {
-  int status = 0;
+  int status = kExitSuccess;  // a file that does not load, or warnings in strict mode: the input data's code
   for (const std::filesystem::path& file : files) {
     Expected<dbc::Database> db = dbc::Database::LoadFile(file);
     if (!db) {
       err << "rimodo dbc check: " << db.error() << "\n";
-      status = 1;
+      status = ExitCode(ErrorKind::kInput);
       continue;
     }
     size_t signals = 0;
@@ -215,7 +215,7 @@ int RunDbcCheck(const std::vector<std::filesystem::path>& files, bool strict, st
     for (const dbc::Diagnostic& d : db->warnings()) out << d.ToString() << "\n";
     out << file.string() << ": " << db->messages().size() << " messages, " << signals << " signals, "
         << db->warnings().size() << " warnings\n";
-    if (strict && !db->warnings().empty()) status = 1;
+    if (strict && !db->warnings().empty()) status = ExitCode(ErrorKind::kInput);
   }
   return status;
 }
@@ -224,30 +224,30 @@ int RunEncode(const EncodeCommandOptions& options, std::ostream& out, std::ostre
   std::vector<LoadedDbc> dbcs;
   if (options.dbcs.empty()) {
     err << "rimodo encode: give at least one --dbc FILE\n";
-    return 2;
+    return ExitCode(ErrorKind::kUsage);
   }
-  if (!LoadAll(options.dbcs, &dbcs, err)) return 1;
+  if (!LoadAll(options.dbcs, &dbcs, err)) return ExitCode(ErrorKind::kInput);
   const dbc::Message* m = nullptr;
   for (const LoadedDbc& l : dbcs) {
     if ((m = l.db.FindMessage(options.message)) != nullptr) break;
   }
   if (m == nullptr) {
     err << "rimodo encode: no message " << options.message << " in the DBC\n";
-    return 1;
+    return ExitCode(ErrorKind::kUsage);  // the command line names what the DBC does not have
   }
   std::map<std::string, double> values;
   for (const std::string& assignment : options.assignments) {
     const size_t eq = assignment.find('=');
     if (eq == std::string::npos || eq == 0) {
       err << "rimodo encode: expected SIGNAL=VALUE, found '" << assignment << "'\n";
-      return 2;
+      return ExitCode(ErrorKind::kUsage);
     }
     const std::string name = assignment.substr(0, eq);
     const std::string text = assignment.substr(eq + 1);
     const dbc::Signal* s = m->FindSignal(name);
     if (s == nullptr) {
       err << "rimodo encode: " << m->name << " has no signal " << name << "\n";
-      return 1;
+      return ExitCode(ErrorKind::kUsage);
     }
     double value = 0.0;
     const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
@@ -262,7 +262,7 @@ int RunEncode(const EncodeCommandOptions& options, std::ostream& out, std::ostre
       }
       if (!found) {
         err << "rimodo encode: '" << text << "' is neither a number nor a choice of " << m->name << "." << name << "\n";
-        return 1;
+        return ExitCode(ErrorKind::kUsage);
       }
     }
     values[name] = value;
@@ -272,7 +272,7 @@ int RunEncode(const EncodeCommandOptions& options, std::ostream& out, std::ostre
   Expected<std::vector<uint8_t>> payload = dbc::Encode(*m, values, encode_options);
   if (!payload) {
     err << "rimodo encode: " << payload.error() << "\n";
-    return 1;
+    return ExitCode(ErrorKind::kUsage);  // a value the signal cannot carry (out of range: --clamp clamps it)
   }
   if (const std::optional<dbc::E2eLayout> e2e = dbc::FindE2eLayout(*m); e2e && values.count("CRC") == 0) {
     const auto given = values.find("COUNTER");
@@ -283,7 +283,7 @@ int RunEncode(const EncodeCommandOptions& options, std::ostream& out, std::ostre
   const bool fd = m->is_fd || payload->size() > 8;
   if (!can::MakeFrame(m->id, m->is_extended, fd, *payload, &f)) {
     err << "rimodo encode: message " << m->name << ": id or length " << payload->size() << " cannot be sent\n";
-    return 1;
+    return ExitCode(ErrorKind::kInput);  // the DBC's message
   }
   f.fd_flags = fd ? can::Frame::kFdBrs : 0;
   out << can::Describe(f) << "\n";

@@ -1,5 +1,6 @@
 // DBC diagnostics subcommands, candump-based: rimodo decode, rimodo dbc check, rimodo encode.
-// Each returns the process exit code; output goes to `out`, problems to `err`.
+// Each returns the process exit code of its error's kind (common/exit_code.h; 0 on success); output goes
+// to `out`, problems to `err`.
 #pragma once
 
 #include <filesystem>
@@ -7,6 +8,8 @@
 #include <ostream>
 #include <string>
 #include <vector>
+
+#include "common/exit_code.h"
 
 namespace rimodo::service {
 
@@ -19,8 +22,8 @@ struct DecodeCommandOptions {
 // Bad lines are reported on `err` with their line number, counted, and skipped.
 int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, std::ostream& out, std::ostream& err);
 
-// rimodo dbc check [--strict] FILE...: the warnings and a one-line summary per file. Exit 1 if a
-// file cannot be read, or in strict mode if there are warnings.
+// rimodo dbc check [--strict] FILE...: the warnings and a one-line summary per file. Fails with the
+// input data's code (4) if a file cannot be loaded, or in strict mode if there are warnings.
 int RunDbcCheck(const std::vector<std::filesystem::path>& files, bool strict, std::ostream& out, std::ostream& err);
 
 struct EncodeCommandOptions {

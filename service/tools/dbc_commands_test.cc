@@ -101,7 +101,7 @@ TEST_F(DbcCommands, DecodeReadsALogFile) {
   ASSERT_EQ(RunDecode(o, unused, out_, err_), 0);
   EXPECT_THAT(out_.str(), HasSubstr("\"iface\": \"can1\""));
   o.input = (dir_ / "missing.log").string();
-  EXPECT_EQ(RunDecode(o, unused, out_, err_), 1);
+  EXPECT_EQ(RunDecode(o, unused, out_, err_), ExitCode(ErrorKind::kRuntime));
 }
 
 TEST_F(DbcCommands, CheckPrintsWarningsAndASummary) {
@@ -111,11 +111,11 @@ TEST_F(DbcCommands, CheckPrintsWarningsAndASummary) {
   EXPECT_EQ(RunDbcCheck({bad}, false, out, err), 0);
   EXPECT_THAT(out.str(), HasSubstr("does not fit"));
   EXPECT_THAT(out.str(), HasSubstr(bad.string() + ": 1 messages, 1 signals, 2 warnings"));
-  EXPECT_EQ(RunDbcCheck({bad}, true, out, err), 1);
+  EXPECT_EQ(RunDbcCheck({bad}, true, out, err), ExitCode(ErrorKind::kInput));
   std::ostringstream out2;
   EXPECT_EQ(RunDbcCheck({dbc_}, true, out2, err), 0);
   EXPECT_THAT(out2.str(), HasSubstr(": 3 messages, 5 signals, 0 warnings"));
-  EXPECT_EQ(RunDbcCheck({dir_ / "missing.dbc"}, false, out, err), 1);
+  EXPECT_EQ(RunDbcCheck({dir_ / "missing.dbc"}, false, out, err), ExitCode(ErrorKind::kInput));
 }
 
 TEST_F(DbcCommands, EncodePrintsTheFrameForCansend) {
@@ -146,15 +146,15 @@ TEST_F(DbcCommands, EncodeChecksRangesUnlessAskedToClamp) {
   o.message = "MSG";
   o.assignments = {"SIG=2000"};
   std::ostringstream out, err;
-  EXPECT_EQ(RunEncode(o, out, err), 1);
+  EXPECT_EQ(RunEncode(o, out, err), ExitCode(ErrorKind::kUsage));
   EXPECT_THAT(err.str(), HasSubstr("outside [0, 1000]"));
   o.clamp = true;
   ASSERT_EQ(RunEncode(o, out, err), 0);
   EXPECT_EQ(out.str(), "109#D007000000000000\n");
   o.assignments = {"NOPE=1"};
-  EXPECT_EQ(RunEncode(o, out, err), 1);
+  EXPECT_EQ(RunEncode(o, out, err), ExitCode(ErrorKind::kUsage));
   o.assignments = {"GEAR=X"};
-  EXPECT_EQ(RunEncode(o, out, err), 1);
+  EXPECT_EQ(RunEncode(o, out, err), ExitCode(ErrorKind::kUsage));
 }
 
 // The real Kona EV log (opendbc's hyundai_kona_ev DBCs): every line parses and every frame the

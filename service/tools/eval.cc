@@ -25,24 +25,24 @@ namespace {
 Expected<int64_t> ClockOffset(const std::filesystem::path& input_log, const std::filesystem::path& recorded_log,
                               bool* malformed_log) {
   auto in = can::CandumpReader::Open(input_log);
-  if (!in) return MakeError(in.error());
+  if (!in) return MakeError(in.kind(), in.error());
   auto first = in->Next();
   if (in->failed()) {
     *malformed_log = true;
-    return MakeError(in->status().message());
+    return MakeError(in->status().kind(), in->status().message());
   }
-  if (!first) return MakeError(input_log.string() + ": no frame");
+  if (!first) return MakeError(ErrorKind::kInput, input_log.string() + ": no frame");
   auto rec = can::CandumpReader::Open(recorded_log);
-  if (!rec) return MakeError(rec.error());
+  if (!rec) return MakeError(rec.kind(), rec.error());
   while (auto f = rec->Next()) {
     if (f->frame == first->frame) return f->t_ns - first->t_ns;
   }
   if (rec->failed()) {
     *malformed_log = true;
-    return MakeError(rec->status().message());
+    return MakeError(rec->status().kind(), rec->status().message());
   }
-  return MakeError("the first frame of " + input_log.string() + " (" + can::Describe(first->frame) +
-                   ") is not in " + recorded_log.string());
+  return MakeError(ErrorKind::kInput, "the first frame of " + input_log.string() + " (" + can::Describe(first->frame) +
+                                          ") is not in " + recorded_log.string());
 }
 
 }  // namespace
@@ -53,28 +53,27 @@ int RunEval(const EvalOptions& options) {
     auto c = LoadConfig(options.config);
     if (!c) {
       spdlog::error("{}", c.error());
-      return 2;
+      return ExitCode(c.kind());
     }
     config = *c;
   }
   auto dbs = LoadDatabases(config);
   if (!dbs) {
     spdlog::error("{}", dbs.error());
-    return 2;
+    return ExitCode(dbs.kind());
   }
   auto truth_file = ReadTruth(options.truth_csv);
   if (!truth_file) {
     spdlog::error("{}", truth_file.error());
-    return 2;
+    return ExitCode(truth_file.kind());
   }
   // With a valid RIMODO_ORIGIN the pose is in rimodo's local frame (UTM about the origin), not in
   // the truth's ENU about the start: score it there.
-  // A malformed log line fails the evaluation with exit code 1 (other input errors: 2).
   bool malformed_log = false;
   auto origin = ReadOutputOrigin(options.output_log, (*dbs)->rimodo, &malformed_log);
   if (!origin) {
     spdlog::error("{}", origin.error());
-    return malformed_log ? 1 : 2;
+    return ExitCode(origin.kind());
   }
   std::string frame_text = "start point (no valid RIMODO_ORIGIN): the truth's x, y, yaw as written";
   std::string frame_json = "start";
@@ -82,7 +81,7 @@ int RunEval(const EvalOptions& options) {
     const estimator::LocalFrame& frame = (*origin)->frame;
     if (Status s = ExpressInLocalFrame(frame, &*truth_file); !s.ok()) {
       spdlog::error("eval: {}", s.message());
-      return 2;
+      return ExitCode(s);
     }
     char text[160];
     std::snprintf(text, sizeof(text), "UTM %s about %.7f, %.7f (RIMODO_ORIGIN); the truth from its lat/lon",
@@ -99,14 +98,14 @@ int RunEval(const EvalOptions& options) {
   auto reader = can::CandumpReader::Open(options.output_log);
   if (!reader) {
     spdlog::error("{}", reader.error());
-    return 2;
+    return ExitCode(reader.kind());
   }
   int64_t offset_ns = 0;
   if (!options.input_log.empty()) {
     auto offset = ClockOffset(options.input_log, options.output_log, &malformed_log);
     if (!offset) {
       spdlog::error("{}", offset.error());
-      return malformed_log ? 1 : 2;
+      return ExitCode(offset.kind());
     }
     offset_ns = *offset;
   }
@@ -122,7 +121,7 @@ int RunEval(const EvalOptions& options) {
     auto pre = can::CandumpReader::Open(options.output_log);
     if (!pre) {
       spdlog::error("{}", pre.error());
-      return 2;
+      return ExitCode(pre.kind());
     }
     can::MessageCodec pre_codec((*dbs)->rimodo);
     std::optional<std::pair<Eigen::Vector2d, Eigen::Vector2d>> first;  // track, truth
@@ -146,7 +145,7 @@ int RunEval(const EvalOptions& options) {
     if (!aligned) {
       spdlog::error("eval: {}: the track never moved {} m, nothing to align it by", options.output_log.string(),
                     options.align_start_m);
-      return 1;
+      return ExitCode(ErrorKind::kInput);
     }
     char text[160];
     std::snprintf(text, sizeof(text), "start point, turned by %.1f deg onto the truth by its first %.0f m (--align-start-m)",
@@ -225,7 +224,7 @@ int RunEval(const EvalOptions& options) {
   }
   if (reader->failed()) {
     spdlog::error("{}", reader->status().message());
-    return 1;
+    return ExitCode(reader->status());
   }
   double dist_truth = 0.0;
   for (size_t i = 1; i < truth->size(); ++i) {
@@ -234,7 +233,7 @@ int RunEval(const EvalOptions& options) {
   if (speed_valid == 0 || pose_valid == 0) {
     spdlog::error("eval: {} has no valid RIMODO_SPEED ({} frames) or RIMODO_POSE ({} frames)",
                   options.output_log.string(), speed_frames, pose_frames);
-    return 1;
+    return ExitCode(ErrorKind::kInput);
   }
   const TruthRow end = TruthAt(*truth, last_t);
   const double final_err = std::hypot(last_pose->x_m - end.x_m, last_pose->y_m - end.y_m);
@@ -256,12 +255,12 @@ int RunEval(const EvalOptions& options) {
   if (!options.gnss_log.empty()) {
     if (!*origin) {
       spdlog::error("eval --gnss: {} has no valid RIMODO_ORIGIN to express the fixes in", options.output_log.string());
-      return 2;
+      return ExitCode(ErrorKind::kInput);
     }
     auto fixes = ReadGnssFixes(options.gnss_log, (*dbs)->rimodo, &malformed_log);
     if (!fixes) {
       spdlog::error("eval --gnss: {}", fixes.error());
-      return malformed_log ? 1 : 2;
+      return ExitCode(fixes.kind());
     }
     double se = 0.0;
     size_t n = 0;

@@ -142,7 +142,7 @@ TEST_F(EvalOfAHandMadeLog, ScoresAPoseInTheOriginsFrameAgainstTheTruthPutInThatF
   EXPECT_THAT(out, HasSubstr("\"frame\": \"utm 45n 22.3156000 87.3109000\""));
 }
 
-TEST_F(EvalOfAHandMadeLog, FailsWithExitCodeOneOnAMalformedLogLine) {
+TEST_F(EvalOfAHandMadeLog, FailsWithTheInputDataCodeOnAMalformedLogLine) {
   const estimator::LocalFrame frame = OriginFrame();
   const std::filesystem::path good = WriteOutput("out.log", &frame, true);
   std::ifstream in(good);
@@ -150,7 +150,7 @@ TEST_F(EvalOfAHandMadeLog, FailsWithExitCodeOneOnAMalformedLogLine) {
   std::string line;
   for (int n = 1; std::getline(in, line); ++n) bad << (n == 5 ? "(1700000000.000000) can0 1234#00" : line) << '\n';
   bad.close();
-  EXPECT_EQ(Eval(dir_ / "truth.csv", dir_ / "bad.log", true).first, 1);
+  EXPECT_EQ(Eval(dir_ / "truth.csv", dir_ / "bad.log", true).first, ExitCode(ErrorKind::kInput));
   EXPECT_EQ(Eval(dir_ / "truth.csv", good, true).first, 0);
 }
 
@@ -180,7 +180,8 @@ TEST_F(EvalOfAHandMadeLog, ScoresTheReceiversFixesAloneInThePosesFrameWhenGivenT
   const auto [rc2, text] = Eval(dir_ / "truth.csv", out_log, false, 0.0, dir_ / "in.log");
   EXPECT_THAT(text, HasSubstr("GNSS alone RMSE         2.99"));
   // Without the origin's frame the fixes cannot be put next to the pose.
-  EXPECT_EQ(Eval(dir_ / "truth.csv", WriteOutput("start.log", nullptr, false), true, 0.0, dir_ / "in.log").first, 2);
+  EXPECT_EQ(Eval(dir_ / "truth.csv", WriteOutput("start.log", nullptr, false), true, 0.0, dir_ / "in.log").first,
+            ExitCode(ErrorKind::kInput));
 }
 
 TEST_F(EvalOfAHandMadeLog, PrintsTheFrameItScoredIn) {
@@ -216,7 +217,7 @@ TEST_F(EvalOfAHandMadeLog, ScoringTheOriginsFrameAsTheStartFrameWouldBeMetresOff
 TEST_F(EvalOfAHandMadeLog, FailsWhenTheOriginIsValidButTheTruthHasNoLatLon) {
   const estimator::LocalFrame frame = OriginFrame();
   const auto [rc, out] = Eval(dir_ / "old_truth.csv", WriteOutput("out.log", &frame, true), true);
-  EXPECT_EQ(rc, 2) << out;
+  EXPECT_EQ(rc, ExitCode(ErrorKind::kInput)) << out;
   EXPECT_THAT(out, HasSubstr("old_truth.csv has no lat_deg,lon_deg columns"));  // the logger writes to stdout here
 }
 
@@ -232,7 +233,7 @@ TEST_F(EvalOfAHandMadeLog, TurnsAStartFrameTrackOntoTheTruthByItsFirstMetresWhen
   EXPECT_LT(JsonNumber(out2, "yaw_rmse_rad"), 1e-3) << out2;
   EXPECT_THAT(out2, HasSubstr("\"frame\": \"start aligned\""));
   // A track that never moves that far cannot be aligned: an error, not a silent score.
-  EXPECT_EQ(Eval(dir_ / "truth.csv", log, true, 500.0).first, 1);
+  EXPECT_EQ(Eval(dir_ / "truth.csv", log, true, 500.0).first, ExitCode(ErrorKind::kInput));
 }
 
 }  // namespace

@@ -95,20 +95,20 @@ void Decimate(std::vector<Line>* lines, size_t max) {
 Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool* malformed_log) {
   const size_t eq = spec.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) {
-    return MakeError("--track '" + spec + "': expected LABEL=OUT.log");
+    return MakeError(ErrorKind::kUsage, "--track '" + spec + "': expected LABEL=OUT.log");
   }
   Track track;
   track.label = spec.substr(0, eq);
   track.log = spec.substr(eq + 1);
   auto origin = ReadOutputOrigin(track.log, db, malformed_log);
-  if (!origin) return MakeError(origin.error());
+  if (!origin) return MakeError(origin.kind(), origin.error());
   track.origin = *origin;
   if (track.origin && track.origin->other_values > 0) {
     spdlog::warn("plot: {} names {} other origins after the first; plotting in the first", track.log.string(),
                  track.origin->other_values);
   }
   auto reader = can::CandumpReader::Open(track.log);
-  if (!reader) return MakeError(reader.error());
+  if (!reader) return MakeError(reader.kind(), reader.error());
   can::MessageCodec codec(db);
   const dbc::Message* speed_msg = db.FindMessage("RIMODO_SPEED");
   const dbc::Message* pose_msg = db.FindMessage("RIMODO_POSE");
@@ -132,10 +132,11 @@ Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool
   }
   if (reader->failed()) {
     *malformed_log = true;
-    return MakeError(reader->status().message());
+    return MakeError(reader->status().kind(), reader->status().message());
   }
   if (speed_frames == 0 && pose_frames == 0) {
-    return MakeError(track.log.string() + ": no RIMODO_SPEED or RIMODO_POSE frame: not a log of rimodo's output");
+    return MakeError(ErrorKind::kInput,
+                     track.log.string() + ": no RIMODO_SPEED or RIMODO_POSE frame: not a log of rimodo's output");
   }
   if (track.pose.empty() && track.speed.empty()) {
     spdlog::warn("plot: {}: no valid RIMODO_POSE ({} frames) or RIMODO_SPEED ({} frames)", track.log.string(),
@@ -329,31 +330,33 @@ std::string RenderSvg(const std::string& title, const std::string& frame_text, c
 Status WritePlot(const PlotOptions& options, bool* malformed_log) {
   bool malformed_ignored = false;
   if (malformed_log == nullptr) malformed_log = &malformed_ignored;
-  if (options.output_svg.empty()) return MakeError("plot: no output file (-o plot.svg)");
+  if (options.output_svg.empty()) return MakeError(ErrorKind::kUsage, "plot: no output file (-o plot.svg)");
   if (options.truth_csv.empty() && options.gnss_log.empty() && options.tracks.empty()) {
-    return MakeError("plot: nothing to plot: give --truth, --gnss or --track");
+    return MakeError(ErrorKind::kUsage, "plot: nothing to plot: give --truth, --gnss or --track");
   }
   auto dbs = LoadDatabases(ServiceConfig{});
-  if (!dbs) return MakeError(dbs.error());
+  if (!dbs) return MakeError(dbs.kind(), dbs.error());
   const dbc::Database& db = (*dbs)->rimodo;
-  if (db.FindMessage("RIMODO_ORIGIN") == nullptr) return MakeError("the rimodo DBC has no message RIMODO_ORIGIN");
+  if (db.FindMessage("RIMODO_ORIGIN") == nullptr) {
+    return MakeError(ErrorKind::kConfig, "the rimodo DBC has no message RIMODO_ORIGIN");
+  }
 
   std::optional<Truth> truth;
   if (!options.truth_csv.empty()) {
     auto t = ReadTruth(options.truth_csv);
-    if (!t) return MakeError(t.error());
+    if (!t) return MakeError(t.kind(), t.error());
     truth = std::move(t).value();
   }
   std::vector<Track> tracks;
   for (const std::string& spec : options.tracks) {
     auto t = ReadTrack(spec, db, malformed_log);
-    if (!t) return MakeError(t.error());
+    if (!t) return MakeError(t.kind(), t.error());
     tracks.push_back(std::move(t).value());
   }
   std::vector<GnssFixRecord> fixes;
   if (!options.gnss_log.empty()) {
     auto f = ReadGnssFixes(options.gnss_log, db, malformed_log);
-    if (!f) return MakeError(f.error());
+    if (!f) return MakeError(f.kind(), f.error());
     fixes = std::move(f).value();
   }
 
@@ -393,7 +396,7 @@ Status WritePlot(const PlotOptions& options, bool* malformed_log) {
     Series s{"truth", "truth", "#000000", {}, {}, false};
     if (frame) {
       if (truth->has_geodetic) {
-        if (Status st = ExpressInLocalFrame(*frame, &*truth); !st.ok()) return MakeError(st.message());
+        if (Status st = ExpressInLocalFrame(*frame, &*truth); !st.ok()) return st;
       } else {
         spdlog::warn("plot: {} has no lat_deg,lon_deg columns: the truth is plotted in the start frame",
                      truth->path.string());
@@ -496,13 +499,12 @@ Status WritePlot(const PlotOptions& options, bool* malformed_log) {
 }
 
 int RunPlot(const PlotOptions& options) {
-  bool malformed_log = false;
-  if (Status s = WritePlot(options, &malformed_log); !s.ok()) {
+  if (Status s = WritePlot(options); !s.ok()) {
     spdlog::error("{}", s.message());
-    return malformed_log ? 1 : 2;  // a malformed log line: 1, as replay and eval
+    return ExitCode(s);
   }
   std::printf("rimodo plot: wrote %s\n", options.output_svg.string().c_str());
-  return 0;
+  return kExitSuccess;
 }
 
 }  // namespace rimodo::service

@@ -207,12 +207,14 @@ TEST_F(PlotOfASimulatedDrive, RefusesALogWithAMalformedLineNamingFileAndLine) {
     ASSERT_FALSE(s.ok()) << name;
     EXPECT_THAT(s.message(), HasSubstr(bad_name + ":3: timestamp"));
     EXPECT_TRUE(malformed) << name;
-    EXPECT_EQ(RunPlot(o), 1) << name;
+    EXPECT_EQ(s.kind(), ErrorKind::kInput) << name;
+    EXPECT_EQ(RunPlot(o), ExitCode(ErrorKind::kInput)) << name;
   }
   bool malformed = false;
   EXPECT_FALSE(WritePlot(Options({"x=" + (*dir_ / "missing.log").string()}), &malformed).ok());
   EXPECT_FALSE(malformed);
-  EXPECT_EQ(RunPlot(Options({"x=" + (*dir_ / "missing.log").string()})), 2);
+  // A log that cannot be opened is the run's failure, not the input data's.
+  EXPECT_EQ(RunPlot(Options({"x=" + (*dir_ / "missing.log").string()})), ExitCode(ErrorKind::kRuntime));
 }
 
 TEST_F(PlotOfASimulatedDrive, RefusesATrackWithoutALabelOrThatIsNotRimodosOutput) {

@@ -34,22 +34,22 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   auto config = LoadConfig(config_path);
   if (!config) {
     spdlog::error("{}", config.error());
-    return 2;
+    return ExitCode(config.kind());
   }
   auto dbs = LoadDatabases(*config);
   if (!dbs) {
     spdlog::error("{}", dbs.error());
-    return 2;
+    return ExitCode(dbs.kind());
   }
   auto reader = can::CandumpReader::Open(in_log, {.skip_bad_lines = skip_bad_lines});
   if (!reader) {
     spdlog::error("{}", reader.error());
-    return 2;
+    return ExitCode(reader.kind());
   }
   auto writer = can::CandumpWriter::Create(out_log);
   if (!writer) {
     spdlog::error("{}", writer.error());
-    return 2;
+    return ExitCode(writer.kind());
   }
   if (batch) {
     // The whole log at once: no window, no solve on the way; one solve at the end.
@@ -72,7 +72,7 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   if (reader->failed()) {
     (void)writer->Close();
     spdlog::error("{}{}", reader->status().message(), skip_bad_lines ? "" : " (--skip-bad-lines skips malformed lines)");
-    return 1;
+    return ExitCode(reader->status());
   }
   out.clear();
   pipeline.AdvanceTo(last_ns, &out);
@@ -103,7 +103,7 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   }
   if (Status s = writer->Close(); !s.ok()) {
     spdlog::error("{}", s.message());
-    return 1;
+    return ExitCode(s);
   }
   const auto& c = pipeline.counters();
   if (reader->bad_lines() > 0) {
@@ -132,9 +132,9 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   }
   if (c.frames_in > 0 && c.other_interface == c.frames_in) {
     spdlog::error("no frame of {} came from the configured interfaces (can.interfaces)", in_log.string());
-    return 1;
+    return ExitCode(ErrorKind::kInput);
   }
-  return 0;
+  return kExitSuccess;
 }
 
 }  // namespace rimodo::service

@@ -1,15 +1,16 @@
-// The offline tools' subcommands (replay, eval, plot). Each returns the process exit code and prints its own errors.
+// The offline tools' subcommands (replay, eval, plot). Each returns the process exit code of its error's kind
+// (common/exit_code.h; 0 on success) and prints its own errors.
 #pragma once
 
 #include <filesystem>
 #include <string>
 #include <vector>
 
-#include "common/expected.h"
+#include "common/exit_code.h"
 
 namespace rimodo::service {
 // rimodo replay --config FILE IN.log -o OUT.log: the daemon's pipeline on a log's timestamps.
-// A malformed frame line in IN.log is an error (exit 1, "file:line: why") unless skip_bad_lines
+// A malformed frame line in IN.log is an input error (exit 4, "file:line: why") unless skip_bad_lines
 // (--skip-bad-lines), which skips and counts such lines.
 int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
               const std::filesystem::path& out_log, bool batch = false, bool skip_bad_lines = false);
@@ -45,8 +46,8 @@ struct PlotOptions {
 // SVG with the path (x-y, equal scales) and the speed against time, in rimodo's local frame if a
 // track has a valid RIMODO_ORIGIN (tracks without one stay in the start frame, so marked).
 int RunPlot(const PlotOptions& options);
-// What RunPlot does, with the error returned instead of printed. A log with a malformed frame line
-// fails with "file:line: why" and sets *malformed_log (RunPlot then exits 1, else 2).
+// What RunPlot does, with the error returned instead of printed (RunPlot exits with its kind's code).
+// A log with a malformed frame line fails with "file:line: why" (ErrorKind::kInput) and sets *malformed_log.
 Status WritePlot(const PlotOptions& options, bool* malformed_log = nullptr);
 
 }  // namespace rimodo::service

@@ -54,7 +54,7 @@ Expected<Truth> ReadTruth(const std::filesystem::path& path) {
   std::getline(in, line);
   if (!line.empty() && line.back() == '\r') line.pop_back();
   if (line.rfind("t_s,x_m,y_m,yaw_rad,speed_mps", 0) != 0) {
-    return MakeError(where + "1: not a truth.csv header (expected t_s,x_m,y_m,yaw_rad,speed_mps,...)");
+    return MakeError(ErrorKind::kInput, where + "1: not a truth.csv header (expected t_s,x_m,y_m,yaw_rad,speed_mps,...)");
   }
   const std::string header_text = line;
   const std::vector<std::string_view> header = SplitCommas(header_text);
@@ -71,13 +71,13 @@ Expected<Truth> ReadTruth(const std::filesystem::path& path) {
     if (line.empty()) continue;
     const std::vector<std::string_view> fields = SplitCommas(line);
     if (fields.size() != header.size()) {
-      return MakeError(where + std::to_string(n) + ": " + std::to_string(fields.size()) + " columns, the header has " +
-                       std::to_string(header.size()));
+      return MakeError(ErrorKind::kInput, where + std::to_string(n) + ": " + std::to_string(fields.size()) +
+                                              " columns, the header has " + std::to_string(header.size()));
     }
     for (size_t i = 0; i < fields.size(); ++i) {
       if (!ParseNumber(fields[i], &v[i])) {
-        return MakeError(where + std::to_string(n) + ": " + std::string(header[i]) + " is not a finite number: '" +
-                         std::string(fields[i]) + "'");
+        return MakeError(ErrorKind::kInput, where + std::to_string(n) + ": " + std::string(header[i]) +
+                                                " is not a finite number: '" + std::string(fields[i]) + "'");
       }
     }
     TruthRow r;
@@ -94,18 +94,18 @@ Expected<Truth> ReadTruth(const std::filesystem::path& path) {
       r.lat_deg = v[lat];
       r.lon_deg = v[lon];
       if (std::abs(r.lat_deg) > 90.0 || std::abs(r.lon_deg) > 540.0) {
-        return MakeError(where + std::to_string(n) + ": lat_deg, lon_deg out of range");
+        return MakeError(ErrorKind::kInput, where + std::to_string(n) + ": lat_deg, lon_deg out of range");
       }
     }
     r.line = n;
     if (!truth.rows.empty() && r.t_s <= truth.rows.back().t_s) {
-      return MakeError(where + std::to_string(n) + ": t_s " + std::string(fields[0]) +
-                       " is not after the row before's");
+      return MakeError(ErrorKind::kInput,
+                       where + std::to_string(n) + ": t_s " + std::string(fields[0]) + " is not after the row before's");
     }
     truth.rows.push_back(r);
   }
   if (in.bad()) return MakeError("read error on " + path.string());
-  if (truth.rows.size() < 2) return MakeError(where + " fewer than two rows");
+  if (truth.rows.size() < 2) return MakeError(ErrorKind::kInput, where + " fewer than two rows");
   return truth;
 }
 
@@ -127,15 +127,18 @@ TruthRow TruthAt(const std::vector<TruthRow>& rows, double t_s) {
 
 Status ExpressInLocalFrame(const estimator::LocalFrame& frame, Truth* truth) {
   if (!truth->has_geodetic) {
-    return MakeError(truth->path.string() + " has no lat_deg,lon_deg columns, needed to put the truth in the output's " +
+    return MakeError(ErrorKind::kInput,
+                     truth->path.string() + " has no lat_deg,lon_deg columns, needed to put the truth in the output's " +
                      "frame (RIMODO_ORIGIN: UTM " + frame.ZoneName() + " about " + std::to_string(frame.lat0_deg()) +
                      ", " + std::to_string(frame.lon0_deg()) + "); write it again with this rimodo's sim");
   }
   for (TruthRow& r : truth->rows) {
     auto p = frame.ToLocal(r.lat_deg, r.lon_deg);
-    if (!p) return MakeError(truth->path.string() + ":" + std::to_string(r.line) + ": " + p.error());
+    if (!p) return MakeError(ErrorKind::kInput, truth->path.string() + ":" + std::to_string(r.line) + ": " + p.error());
     auto gamma = frame.ConvergenceRad(r.lat_deg, r.lon_deg);
-    if (!gamma) return MakeError(truth->path.string() + ":" + std::to_string(r.line) + ": " + gamma.error());
+    if (!gamma) {
+      return MakeError(ErrorKind::kInput, truth->path.string() + ":" + std::to_string(r.line) + ": " + gamma.error());
+    }
     r.x_m = p->x();
     r.y_m = p->y();
     r.yaw_rad = std::remainder(r.yaw_rad + *gamma, 2.0 * M_PI);
@@ -147,9 +150,9 @@ Status ExpressInLocalFrame(const estimator::LocalFrame& frame, Truth* truth) {
 Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
                                                        bool* malformed_log) {
   const dbc::Message* origin_msg = rimodo_dbc.FindMessage("RIMODO_ORIGIN");
-  if (origin_msg == nullptr) return MakeError("the rimodo DBC has no message RIMODO_ORIGIN");
+  if (origin_msg == nullptr) return MakeError(ErrorKind::kConfig, "the rimodo DBC has no message RIMODO_ORIGIN");
   auto reader = can::CandumpReader::Open(log);
-  if (!reader) return MakeError(reader.error());
+  if (!reader) return MakeError(reader.kind(), reader.error());
   can::MessageCodec codec(rimodo_dbc);
   std::optional<OutputOrigin> out;
   double lat0 = 0.0, lon0 = 0.0;
@@ -165,14 +168,17 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
       continue;
     }
     auto frame = estimator::LocalFrame::At(*lat, *lon);
-    if (!frame) return MakeError(log.string() + ": RIMODO_ORIGIN at " + can::Describe(f->frame) + ": " + frame.error());
+    if (!frame) {
+      return MakeError(ErrorKind::kInput,
+                       log.string() + ": RIMODO_ORIGIN at " + can::Describe(f->frame) + ": " + frame.error());
+    }
     lat0 = *lat;
     lon0 = *lon;
     out = OutputOrigin{std::move(frame).value(), f->t_ns, 0};
   }
   if (reader->failed()) {
     if (malformed_log != nullptr) *malformed_log = true;
-    return MakeError(reader->status().message());
+    return MakeError(reader->status().kind(), reader->status().message());
   }
   return out;
 }
@@ -180,9 +186,9 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
 Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const dbc::Database& db,
                                                    bool* malformed_log) {
   const dbc::Message* fix_msg = db.FindMessage("GNSS_FIX");
-  if (fix_msg == nullptr) return MakeError("the DBC has no GNSS_FIX");
+  if (fix_msg == nullptr) return MakeError(ErrorKind::kConfig, "the DBC has no GNSS_FIX");
   auto reader = can::CandumpReader::Open(log);
-  if (!reader) return MakeError(reader.error());
+  if (!reader) return MakeError(reader.kind(), reader.error());
   can::MessageCodec codec(db);
   std::vector<GnssFixRecord> fixes;
   while (auto f = reader->Next()) {
@@ -194,9 +200,9 @@ Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& 
   }
   if (reader->failed()) {
     if (malformed_log != nullptr) *malformed_log = true;
-    return MakeError(reader->status().message());
+    return MakeError(reader->status().kind(), reader->status().message());
   }
-  if (fixes.empty()) return MakeError(log.string() + ": no GNSS_FIX frame");
+  if (fixes.empty()) return MakeError(ErrorKind::kInput, log.string() + ": no GNSS_FIX frame");
   return fixes;
 }
 

@@ -73,6 +73,7 @@ TEST_F(TruthFile, WithABadNumberIsRefusedNamingFileLineAndColumn) {
   auto t = ReadTruth(Write("truth.csv", "t_s,x_m,y_m,yaw_rad,speed_mps\n1,0,0,0,0\n2,1,zz,0,1\n"));
   ASSERT_FALSE(t);
   EXPECT_THAT(t.error(), HasSubstr("truth.csv:3: y_m is not a finite number: 'zz'"));
+  EXPECT_EQ(t.kind(), ErrorKind::kInput);
   t = ReadTruth(Write("nan.csv", "t_s,x_m,y_m,yaw_rad,speed_mps\n1,0,0,0,0\n2,1,nan,0,1\n"));
   ASSERT_FALSE(t);
   EXPECT_THAT(t.error(), HasSubstr("nan.csv:3: y_m"));
@@ -94,6 +95,7 @@ TEST_F(TruthFile, WithoutAHeaderIsRefused) {
   auto t = ReadTruth(Write("truth.csv", "1,0,0,0,0\n2,1,0,0,1\n"));
   ASSERT_FALSE(t);
   EXPECT_THAT(t.error(), HasSubstr("truth.csv:1: not a truth.csv header"));
+  EXPECT_EQ(t.kind(), ErrorKind::kInput);
 }
 
 TEST_F(TruthFile, IsPutInTheLocalFrameFromItsLatLonWithTheConvergenceAddedToYaw) {
@@ -188,9 +190,12 @@ TEST_F(OutputOrigin, FailsOnAMalformedLineNamingFileAndLineAndSaysSo) {
   ASSERT_FALSE(o);
   EXPECT_NE(o.error().find("bad.log:3: odd number of hex digits"), std::string::npos) << o.error();
   EXPECT_TRUE(malformed);
+  EXPECT_EQ(o.kind(), ErrorKind::kInput);
   malformed = false;
-  EXPECT_FALSE(ReadOutputOrigin(dir_ / "missing.log", *db, &malformed));
+  auto missing = ReadOutputOrigin(dir_ / "missing.log", *db, &malformed);
+  ASSERT_FALSE(missing);
   EXPECT_FALSE(malformed) << "a missing file is not a malformed one";
+  EXPECT_EQ(missing.kind(), ErrorKind::kRuntime) << "a missing file is not a malformed one";
 }
 
 }  // namespace

@@ -228,10 +228,10 @@ if start_candump "$work/cansend.log" 2 vcan0,0:0,#FFFFFFFF "$other"; then
     tail -n +4 "$work/cansend.log"; } >"$work/bad.log"
   "$rimodo" replay -c "$work/rimodo.toml" "$work/bad.log" -o "$work/bad.out" 2>"$work/bad.err"
   brc=$?
-  if [ $brc = 1 ] && grep -q "bad.log:5: id '1234'" "$work/bad.err"; then
-    ok "rimodo replay of a malformed log: exit 1, $(grep -o 'bad.log:5:[^(]*' "$work/bad.err")"
+  if [ $brc = 4 ] && grep -q "bad.log:5: id '1234'" "$work/bad.err"; then
+    ok "rimodo replay of a malformed log: exit 4 (input data), $(grep -o 'bad.log:5:[^(]*' "$work/bad.err")"
   else
-    fail "rimodo replay of a malformed log: exit $brc (want 1), want 'bad.log:5: id ...':"
+    fail "rimodo replay of a malformed log: exit $brc (want 4), want 'bad.log:5: id ...':"
     cat "$work/bad.err" >&2
   fi
   if "$rimodo" replay -c "$work/rimodo.toml" --skip-bad-lines "$work/bad.log" -o "$work/bad.out" 2>"$work/skip.err" &&
