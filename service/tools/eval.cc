@@ -21,26 +21,19 @@ namespace rimodo::service {
 namespace {
 
 // Offset (recorded clock - input clock) from the input log's first frame, found again in the
-// recorded log by its id and payload. A malformed line on the way sets *malformed_log.
-Expected<int64_t> ClockOffset(const std::filesystem::path& input_log, const std::filesystem::path& recorded_log,
-                              bool* malformed_log) {
+// recorded log by its id and payload.
+Expected<int64_t> ClockOffset(const std::filesystem::path& input_log, const std::filesystem::path& recorded_log) {
   auto in = can::CandumpReader::Open(input_log);
   if (!in) return MakeError(in.kind(), in.error());
   auto first = in->Next();
-  if (in->failed()) {
-    *malformed_log = true;
-    return MakeError(in->status().kind(), in->status().message());
-  }
+  if (in->failed()) return MakeError(in->status().kind(), in->status().message());
   if (!first) return MakeError(ErrorKind::kInput, input_log.string() + ": no frame");
   auto rec = can::CandumpReader::Open(recorded_log);
   if (!rec) return MakeError(rec.kind(), rec.error());
   while (auto f = rec->Next()) {
     if (f->frame == first->frame) return f->t_ns - first->t_ns;
   }
-  if (rec->failed()) {
-    *malformed_log = true;
-    return MakeError(rec->status().kind(), rec->status().message());
-  }
+  if (rec->failed()) return MakeError(rec->status().kind(), rec->status().message());
   return MakeError(ErrorKind::kInput, "the first frame of " + input_log.string() + " (" + can::Describe(first->frame) +
                                           ") is not in " + recorded_log.string());
 }
@@ -69,8 +62,7 @@ int RunEval(const EvalOptions& options) {
   }
   // With a valid RIMODO_ORIGIN the pose is in rimodo's local frame (UTM about the origin), not in
   // the truth's ENU about the start: score it there.
-  bool malformed_log = false;
-  auto origin = ReadOutputOrigin(options.output_log, (*dbs)->rimodo, &malformed_log);
+  auto origin = ReadOutputOrigin(options.output_log, (*dbs)->rimodo);
   if (!origin) {
     spdlog::error("{}", origin.error());
     return ExitCode(origin.kind());
@@ -102,7 +94,7 @@ int RunEval(const EvalOptions& options) {
   }
   int64_t offset_ns = 0;
   if (!options.input_log.empty()) {
-    auto offset = ClockOffset(options.input_log, options.output_log, &malformed_log);
+    auto offset = ClockOffset(options.input_log, options.output_log);
     if (!offset) {
       spdlog::error("{}", offset.error());
       return ExitCode(offset.kind());
@@ -257,7 +249,7 @@ int RunEval(const EvalOptions& options) {
       spdlog::error("eval --gnss: {} has no valid RIMODO_ORIGIN to express the fixes in", options.output_log.string());
       return ExitCode(ErrorKind::kInput);
     }
-    auto fixes = ReadGnssFixes(options.gnss_log, (*dbs)->rimodo, &malformed_log);
+    auto fixes = ReadGnssFixes(options.gnss_log, (*dbs)->rimodo);
     if (!fixes) {
       spdlog::error("eval --gnss: {}", fixes.error());
       return ExitCode(fixes.kind());

@@ -92,7 +92,7 @@ void Decimate(std::vector<Line>* lines, size_t max) {
   }
 }
 
-Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool* malformed_log) {
+Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db) {
   const size_t eq = spec.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) {
     return MakeError(ErrorKind::kUsage, "--track '" + spec + "': expected LABEL=OUT.log");
@@ -100,7 +100,7 @@ Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool
   Track track;
   track.label = spec.substr(0, eq);
   track.log = spec.substr(eq + 1);
-  auto origin = ReadOutputOrigin(track.log, db, malformed_log);
+  auto origin = ReadOutputOrigin(track.log, db);
   if (!origin) return MakeError(origin.kind(), origin.error());
   track.origin = *origin;
   if (track.origin && track.origin->other_values > 0) {
@@ -130,10 +130,7 @@ Expected<Track> ReadTrack(const std::string& spec, const dbc::Database& db, bool
       track.pose.push_back({d->result.Get("X_M").value_or(0.0), d->result.Get("Y_M").value_or(0.0)});
     }
   }
-  if (reader->failed()) {
-    *malformed_log = true;
-    return MakeError(reader->status().kind(), reader->status().message());
-  }
+  if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
   if (speed_frames == 0 && pose_frames == 0) {
     return MakeError(ErrorKind::kInput,
                      track.log.string() + ": no RIMODO_SPEED or RIMODO_POSE frame: not a log of rimodo's output");
@@ -327,9 +324,7 @@ std::string RenderSvg(const std::string& title, const std::string& frame_text, c
 
 }  // namespace
 
-Status WritePlot(const PlotOptions& options, bool* malformed_log) {
-  bool malformed_ignored = false;
-  if (malformed_log == nullptr) malformed_log = &malformed_ignored;
+Status WritePlot(const PlotOptions& options) {
   if (options.output_svg.empty()) return MakeError(ErrorKind::kUsage, "plot: no output file (-o plot.svg)");
   if (options.truth_csv.empty() && options.gnss_log.empty() && options.tracks.empty()) {
     return MakeError(ErrorKind::kUsage, "plot: nothing to plot: give --truth, --gnss or --track");
@@ -349,13 +344,13 @@ Status WritePlot(const PlotOptions& options, bool* malformed_log) {
   }
   std::vector<Track> tracks;
   for (const std::string& spec : options.tracks) {
-    auto t = ReadTrack(spec, db, malformed_log);
+    auto t = ReadTrack(spec, db);
     if (!t) return MakeError(t.kind(), t.error());
     tracks.push_back(std::move(t).value());
   }
   std::vector<GnssFixRecord> fixes;
   if (!options.gnss_log.empty()) {
-    auto f = ReadGnssFixes(options.gnss_log, db, malformed_log);
+    auto f = ReadGnssFixes(options.gnss_log, db);
     if (!f) return MakeError(f.kind(), f.error());
     fixes = std::move(f).value();
   }

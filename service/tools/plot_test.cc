@@ -202,17 +202,15 @@ TEST_F(PlotOfASimulatedDrive, RefusesALogWithAMalformedLineNamingFileAndLine) {
     PlotOptions o = Options({});
     if (std::string(name) == "out.log") o.tracks = {"replay=" + (*dir_ / bad_name).string()};
     else o.gnss_log = *dir_ / bad_name;
-    bool malformed = false;
-    const Status s = WritePlot(o, &malformed);
+    const Status s = WritePlot(o);
     ASSERT_FALSE(s.ok()) << name;
     EXPECT_THAT(s.message(), HasSubstr(bad_name + ":3: timestamp"));
-    EXPECT_TRUE(malformed) << name;
     EXPECT_EQ(s.kind(), ErrorKind::kInput) << name;
     EXPECT_EQ(RunPlot(o), ExitCode(ErrorKind::kInput)) << name;
   }
-  bool malformed = false;
-  EXPECT_FALSE(WritePlot(Options({"x=" + (*dir_ / "missing.log").string()}), &malformed).ok());
-  EXPECT_FALSE(malformed);
+  const Status missing = WritePlot(Options({"x=" + (*dir_ / "missing.log").string()}));
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.kind(), ErrorKind::kRuntime) << "a missing file is not a malformed one";
   // A log that cannot be opened is the run's failure, not the input data's.
   EXPECT_EQ(RunPlot(Options({"x=" + (*dir_ / "missing.log").string()})), ExitCode(ErrorKind::kRuntime));
 }

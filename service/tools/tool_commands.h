@@ -47,7 +47,7 @@ struct PlotOptions {
 // track has a valid RIMODO_ORIGIN (tracks without one stay in the start frame, so marked).
 int RunPlot(const PlotOptions& options);
 // What RunPlot does, with the error returned instead of printed (RunPlot exits with its kind's code).
-// A log with a malformed frame line fails with "file:line: why" (ErrorKind::kInput) and sets *malformed_log.
-Status WritePlot(const PlotOptions& options, bool* malformed_log = nullptr);
+// A log with a malformed frame line fails with "file:line: why" (ErrorKind::kInput).
+Status WritePlot(const PlotOptions& options);
 
 }  // namespace rimodo::service

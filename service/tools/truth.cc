@@ -147,8 +147,8 @@ Status ExpressInLocalFrame(const estimator::LocalFrame& frame, Truth* truth) {
   return Status::Ok();
 }
 
-Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
-                                                       bool* malformed_log) {
+Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log,
+                                                       const dbc::Database& rimodo_dbc) {
   const dbc::Message* origin_msg = rimodo_dbc.FindMessage("RIMODO_ORIGIN");
   if (origin_msg == nullptr) return MakeError(ErrorKind::kConfig, "the rimodo DBC has no message RIMODO_ORIGIN");
   auto reader = can::CandumpReader::Open(log);
@@ -176,15 +176,11 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
     lon0 = *lon;
     out = OutputOrigin{std::move(frame).value(), f->t_ns, 0};
   }
-  if (reader->failed()) {
-    if (malformed_log != nullptr) *malformed_log = true;
-    return MakeError(reader->status().kind(), reader->status().message());
-  }
+  if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
   return out;
 }
 
-Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const dbc::Database& db,
-                                                   bool* malformed_log) {
+Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const dbc::Database& db) {
   const dbc::Message* fix_msg = db.FindMessage("GNSS_FIX");
   if (fix_msg == nullptr) return MakeError(ErrorKind::kConfig, "the DBC has no GNSS_FIX");
   auto reader = can::CandumpReader::Open(log);
@@ -198,10 +194,7 @@ Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& 
     const auto lat = d->result.Get("LAT_DEG"), lon = d->result.Get("LON_DEG");
     if (lat && lon) fixes.push_back({static_cast<double>(f->t_ns) * 1e-9, *lat, *lon});
   }
-  if (reader->failed()) {
-    if (malformed_log != nullptr) *malformed_log = true;
-    return MakeError(reader->status().kind(), reader->status().message());
-  }
+  if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
   if (fixes.empty()) return MakeError(ErrorKind::kInput, log.string() + ": no GNSS_FIX frame");
   return fixes;
 }

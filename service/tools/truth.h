@@ -50,17 +50,15 @@ struct OutputOrigin {
   uint64_t other_values = 0;  // later valid frames naming another origin (not expected: rimodo anchors once)
 };
 // nullopt if the log has none with VALID=1. Fails if the log cannot be read, has a malformed frame
-// line ("file:line: why"; then *malformed_log is set, if given) or the origin is not a valid position.
-Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
-                                                       bool* malformed_log = nullptr);
+// line ("file:line: why", ErrorKind::kInput) or the origin is not a valid position.
+Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::path& log,
+                                                       const dbc::Database& rimodo_dbc);
 
 // The GNSS_FIX positions of a candump -L log (an input log), in order; frames with a bad CRC are
-// left out. Fails if the log cannot be read, has a malformed line (*malformed_log set, if given)
-// or holds no fix.
+// left out. Fails if the log cannot be read, has a malformed line (ErrorKind::kInput) or holds no fix.
 struct GnssFixRecord {
   double t_s, lat_deg, lon_deg;
 };
-Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const dbc::Database& rimodo_dbc,
-                                                   bool* malformed_log = nullptr);
+Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const dbc::Database& rimodo_dbc);
 
 }  // namespace rimodo::service

@@ -185,16 +185,12 @@ TEST_F(OutputOrigin, FailsOnAMalformedLineNamingFileAndLineAndSaysSo) {
   std::ofstream(dir_ / "bad.log") << "DROPCOUNT: dropped 1 CAN frame on 'can0' socket (total drops 1)\n"
                                   << "(1700000000.000000) can0 123#01\n"
                                   << "(1700000000.000100) can0 123#0\n";
-  bool malformed = false;
-  auto o = ReadOutputOrigin(dir_ / "bad.log", *db, &malformed);
+  auto o = ReadOutputOrigin(dir_ / "bad.log", *db);
   ASSERT_FALSE(o);
   EXPECT_NE(o.error().find("bad.log:3: odd number of hex digits"), std::string::npos) << o.error();
-  EXPECT_TRUE(malformed);
   EXPECT_EQ(o.kind(), ErrorKind::kInput);
-  malformed = false;
-  auto missing = ReadOutputOrigin(dir_ / "missing.log", *db, &malformed);
+  auto missing = ReadOutputOrigin(dir_ / "missing.log", *db);
   ASSERT_FALSE(missing);
-  EXPECT_FALSE(malformed) << "a missing file is not a malformed one";
   EXPECT_EQ(missing.kind(), ErrorKind::kRuntime) << "a missing file is not a malformed one";
 }
 
