@@ -33,6 +33,7 @@ printf '(1700000000.000000) can0 123#01\n(garbage) can0 12#\n' > "$bad_log"
 printf '[vehicle]\nno_such_key = 1\n' > "$work/bad_key.toml"
 printf '[vehicle]\ntrack_m = -1\n' > "$work/bad_value.toml"
 printf '[dbc]\nrimodo = "%s"\n' "$work/not_a.dbc" > "$work/bad_dbc.toml"
+printf '[dbc]\nrimodo = "%s"\n' "$work/missing.dbc" > "$work/missing_dbc.toml"
 printf 'VERSION "x"\nBO_ oops\n' > "$work/not_a.dbc"
 printf '1,0,0,0,0\n2,1,0,0,1\n' > "$work/bad_truth.csv"
 printf 't_s,x_m,y_m,yaw_rad,speed_mps\n1,0,0,0,0\n2,1,0,0,1\n' > "$work/truth.csv"
@@ -64,7 +65,8 @@ expect 2 "encode: a message the DBC lacks" "$rimodo" encode --dbc "$root/dbc/rim
 expect 3 "replay: a config with an unknown key" "$rimodo" replay --config "$work/bad_key.toml" "$good_log" -o "$work/o.log"
 grep -q "no_such_key" "$work/last.err" || { echo "FAIL the error does not name the key"; failures=$((failures + 1)); }
 expect 3 "replay: a config with a bad value" "$rimodo" replay --config "$work/bad_value.toml" "$good_log" -o "$work/o.log"
-expect 3 "replay: a config naming a missing DBC" "$rimodo" replay --config "$work/bad_dbc.toml" "$good_log" -o "$work/o.log"
+expect 3 "replay: a config naming a DBC that lacks a message" "$rimodo" replay --config "$work/bad_dbc.toml" "$good_log" -o "$work/o.log"
+expect 3 "replay: a config naming a missing DBC" "$rimodo" replay --config "$work/missing_dbc.toml" "$good_log" -o "$work/o.log"
 expect 3 "eval: a config with an unknown key" "$rimodo" eval --config "$work/bad_key.toml" --truth "$work/bad_truth.csv" "$good_log"
 expect 3 "sim --closed-loop: a config with an unknown key" "$rimodo" sim --closed-loop --config "$work/bad_key.toml" -o "$work/cl"
 
