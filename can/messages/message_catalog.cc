@@ -503,8 +503,8 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
       const bool needed = spec.need == Need::kRequired || (spec.need == Need::kDbw && options.require_dbw);
       c.bound_[i].name = spec.name;
       if (!needed) continue;
-      if (speedometer) return MakeError("vehicle.speedometer_message: " + db_name + " has no message " + spec.name);
-      return MakeError(db_name + ": has no message " + spec.name);
+      if (speedometer) return MakeError(ErrorKind::kConfig, "vehicle.speedometer_message: " + db_name + " has no message " + spec.name);
+      return MakeError(ErrorKind::kConfig, db_name + ": has no message " + spec.name);
     }
     Bound& b = c.bound_[i];
     b.name = spec.name;
@@ -514,10 +514,10 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
       const dbc::Signal* s = m->FindSignal(spec.signals[field]);
       if (s == nullptr) {
         if (speedometer) {
-          return MakeError("vehicle.speedometer_signal: message " + spec.name + " in " + db_name + " has no signal " +
+          return MakeError(ErrorKind::kConfig, "vehicle.speedometer_signal: message " + spec.name + " in " + db_name + " has no signal " +
                            spec.signals[field]);
         }
-        return MakeError(db_name + ": message " + spec.name + " has no signal " + spec.signals[field]);
+        return MakeError(ErrorKind::kConfig, db_name + ": message " + spec.name + " has no signal " + spec.signals[field]);
       }
       b.field_of_signal[static_cast<size_t>(s - m->signals.data())] = static_cast<int>(field);
     }

@@ -11,6 +11,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/exit_code.h"
 #include "service/daemon/daemon_commands.h"
 #include "service/daemon/daemon_shell.h"
 #include "service/node/config.h"
@@ -62,18 +63,18 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   auto config = LoadConfig(config_path);
   if (!config) {
     spdlog::error("{}", config.error());
-    return 2;
+    return ExitCode(config);
   }
   spdlog::set_level(spdlog::level::from_str(config->log_level));
   auto dbs = LoadDatabases(*config, {.require_dbw = true});
   if (!dbs) {
     spdlog::error("{}", dbs.error());
-    return 2;
+    return ExitCode(dbs);
   }
   auto path = LoadControlPath(*config);
   if (!path) {
     spdlog::error("{}", path.error());
-    return 2;
+    return ExitCode(path);
   }
   ControlNodeOptions options;
   options.loop = config->control;
@@ -86,7 +87,7 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   auto created = ControlNode::Create(options, (*dbs)->rimodo, (*dbs)->vehicle, std::move(path->local));
   if (!created) {
     spdlog::error("{}", created.error());
-    return 2;
+    return ExitCode(created);
   }
   ControlNode& node = **created;
   if (path->geodetic) node.SetGeodeticPath(std::move(*path->geodetic));
@@ -103,7 +104,7 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   DaemonShell shell(std::move(so));
   if (Status s = shell.Open(); !s.ok()) {
     spdlog::error("{}", s.message());
-    return 1;
+    return ExitCode(s);
   }
 
   DaemonShellHooks hooks;
@@ -137,7 +138,7 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
                config->output_interface);
   if (Status s = shell.Run(std::move(hooks)); !s.ok()) {
     spdlog::error("{}", s.message());
-    return 1;
+    return ExitCode(s);
   }
   return 0;
 }

@@ -8,6 +8,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/exit_code.h"
 #include "service/daemon/daemon_commands.h"
 #include "service/daemon/daemon_shell.h"
 #include "service/daemon/solver_worker.h"
@@ -59,13 +60,13 @@ int RunDaemon(const std::filesystem::path& config_path) {
   auto config = LoadConfig(config_path);
   if (!config) {
     spdlog::error("{}", config.error());
-    return 2;
+    return ExitCode(config);
   }
   spdlog::set_level(spdlog::level::from_str(config->log_level));
   auto dbs = LoadDatabases(*config);
   if (!dbs) {
     spdlog::error("{}", dbs.error());
-    return 2;
+    return ExitCode(dbs);
   }
   // The fixed-lag smoother runs off the I/O path: the pipeline queues nodes and factors, the
   // worker's thread solves them; between solves the pose is the last solution composed with dead
@@ -75,7 +76,7 @@ int RunDaemon(const std::filesystem::path& config_path) {
   auto created = Pipeline::Create(*config, (*dbs)->rimodo, (*dbs)->vehicle);
   if (!created) {
     spdlog::error("{}", created.error());
-    return 2;
+    return ExitCode(created);
   }
   Pipeline& pipeline = **created;
   std::optional<SolverWorker> solver;
@@ -94,7 +95,7 @@ int RunDaemon(const std::filesystem::path& config_path) {
   DaemonShell shell(std::move(options));
   if (Status s = shell.Open(); !s.ok()) {
     spdlog::error("{}", s.message());
-    return 1;
+    return ExitCode(s);
   }
 
   DaemonShellHooks hooks;
@@ -132,7 +133,7 @@ int RunDaemon(const std::filesystem::path& config_path) {
   spdlog::info("rimodo {} running: reading {}, publishing on {}", RIMODO_VERSION, names, config->output_interface);
   if (Status s = shell.Run(std::move(hooks)); !s.ok()) {
     spdlog::error("{}", s.message());
-    return 1;
+    return ExitCode(s);
   }
   if (solver) solver->Stop();
   LogCounters(pipeline, shell);

@@ -25,9 +25,9 @@ const char* ToString(ControlInput input) {
 Status ControlNodeOptions::Check() const {
   if (Status s = loop.Check(); !s.ok()) return s;
   if (Status s = health.Check(); !s.ok()) return s;
-  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) return MakeError("control.rate_hz: must be > 0, got " + std::to_string(rate_hz));
+  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) return MakeError(ErrorKind::kConfig, "control.rate_hz: must be > 0, got " + std::to_string(rate_hz));
   if (!(speedometer_accel_tau_s > 0.0) || !std::isfinite(speedometer_accel_tau_s)) {
-    return MakeError("control node: speedometer_accel_tau_s must be > 0, got " + std::to_string(speedometer_accel_tau_s));
+    return MakeError(ErrorKind::kConfig, "control node: speedometer_accel_tau_s must be > 0, got " + std::to_string(speedometer_accel_tau_s));
   }
   return Status::Ok();
 }
@@ -36,13 +36,13 @@ Expected<std::unique_ptr<ControlNode>> ControlNode::Create(const ControlNodeOpti
                                                            const dbc::Database& rimodo_dbc,
                                                            const dbc::Database& vehicle_dbc,
                                                            std::optional<control::Path> path) {
-  if (Status s = options.Check(); !s.ok()) return MakeError(s.message());
+  if (Status s = options.Check(); !s.ok()) return MakeError(ErrorKind::kConfig, s.message());
   messages::CatalogOptions co;
   co.speedometer_message = options.speedometer_message;
   co.speedometer_signal = options.speedometer_signal;
   co.require_dbw = true;
   auto catalog = messages::Catalog::Bind(rimodo_dbc, vehicle_dbc, co);
-  if (!catalog) return MakeError(catalog.error());
+  if (!catalog) return MakeError(catalog.kind(), catalog.error());
   return std::unique_ptr<ControlNode>(
       new ControlNode(options, rimodo_dbc, vehicle_dbc, std::move(catalog).value(), std::move(path)));
 }

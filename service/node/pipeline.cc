@@ -27,9 +27,9 @@ const char* ToString(Input input) {
 
 Expected<std::unique_ptr<Pipeline>> Pipeline::Create(const ServiceConfig& config, const dbc::Database& rimodo_dbc,
                                                      const dbc::Database& vehicle_dbc) {
-  if (Status s = config.Check(); !s.ok()) return MakeError(s.message());
+  if (Status s = config.Check(); !s.ok()) return MakeError(ErrorKind::kConfig, s.message());
   auto catalog = messages::Catalog::Bind(rimodo_dbc, vehicle_dbc, CatalogOptionsFor(config));
-  if (!catalog) return MakeError(catalog.error());
+  if (!catalog) return MakeError(catalog.kind(), catalog.error());
   return std::unique_ptr<Pipeline>(new Pipeline(config, rimodo_dbc, vehicle_dbc, std::move(catalog).value()));
 }
 

@@ -10,6 +10,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/exit_code.h"
 #include "service/daemon/daemon_shell.h"
 #include "service/node/databases.h"
 #include "service/simulation/sim_commands.h"
@@ -22,7 +23,7 @@ int RunSimLive(const SimLiveOptions& o) {
   auto dbs = LoadDatabases(ServiceConfig{}, {.require_dbw = true});  // the built-in DBCs
   if (!dbs) {
     spdlog::error("{}", dbs.error());
-    return 1;
+    return ExitCode(dbs);
   }
   const dbc::Database* rdb = &(*dbs)->rimodo;
   const dbc::Database* vdb = &(*dbs)->vehicle;
@@ -48,7 +49,7 @@ int RunSimLive(const SimLiveOptions& o) {
   DaemonShell shell(std::move(so));
   if (Status s = shell.Open(); !s.ok()) {
     spdlog::error("{}", s.message());
-    return 1;
+    return ExitCode(s);
   }
   // The simulated time: the steady clock since the shell started (its 5 ms ticks count from there).
   auto sim_now = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - shell.started()).count(); };
@@ -93,7 +94,7 @@ int RunSimLive(const SimLiveOptions& o) {
                o.set_speed_mps, o.standstill_s, o.duration_s);
   if (Status failure = shell.Run(std::move(hooks)); !failure.ok()) {
     spdlog::error("{}", failure.message());
-    return 1;
+    return ExitCode(failure);
   }
   const sim::TruthState& st = dbw.plant().state();
   std::printf("{\"frames_sent\": %llu, \"commands_received\": %llu, \"distance_m\": %.2f, \"final_speed_mps\": %.4f, "

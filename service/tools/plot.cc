@@ -92,23 +92,23 @@ void Decimate(std::vector<Line>* lines, size_t max) {
   }
 }
 
-Expected<Track> ReadTrack(const std::string& spec, const messages::Catalog& catalog, bool* malformed_log) {
+Expected<Track> ReadTrack(const std::string& spec, const messages::Catalog& catalog) {
   const size_t eq = spec.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size()) {
-    return MakeError("--track '" + spec + "': expected LABEL=OUT.log");
+    return MakeError(ErrorKind::kUsage, "--track '" + spec + "': expected LABEL=OUT.log");
   }
   Track track;
   track.label = spec.substr(0, eq);
   track.log = spec.substr(eq + 1);
-  auto origin = ReadOutputOrigin(track.log, catalog, malformed_log);
-  if (!origin) return MakeError(origin.error());
+  auto origin = ReadOutputOrigin(track.log, catalog);
+  if (!origin) return MakeError(origin.kind(), origin.error());
   track.origin = *origin;
   if (track.origin && track.origin->other_values > 0) {
     spdlog::warn("plot: {} names {} other origins after the first; plotting in the first", track.log.string(),
                  track.origin->other_values);
   }
   auto reader = can::CandumpReader::Open(track.log);
-  if (!reader) return MakeError(reader.error());
+  if (!reader) return MakeError(reader.kind(), reader.error());
   can::MessageCodec codec(catalog.database(messages::Bus::kRimodo));
   const dbc::Message* speed_msg = catalog.message(messages::MessageId::kRimodoSpeed);
   const dbc::Message* pose_msg = catalog.message(messages::MessageId::kRimodoPose);
@@ -133,12 +133,10 @@ Expected<Track> ReadTrack(const std::string& spec, const messages::Catalog& cata
       track.pose.push_back({p->x_m, p->y_m});
     }
   }
-  if (reader->failed()) {
-    *malformed_log = true;
-    return MakeError(reader->status().message());
-  }
+  if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
   if (speed_frames == 0 && pose_frames == 0) {
-    return MakeError(track.log.string() + ": no RIMODO_SPEED or RIMODO_POSE frame: not a log of rimodo's output");
+    return MakeError(ErrorKind::kInput,
+                     track.log.string() + ": no RIMODO_SPEED or RIMODO_POSE frame: not a log of rimodo's output");
   }
   if (track.pose.empty() && track.speed.empty()) {
     spdlog::warn("plot: {}: no valid RIMODO_POSE ({} frames) or RIMODO_SPEED ({} frames)", track.log.string(),
@@ -329,33 +327,31 @@ std::string RenderSvg(const std::string& title, const std::string& frame_text, c
 
 }  // namespace
 
-Status WritePlot(const PlotOptions& options, bool* malformed_log) {
-  bool malformed_ignored = false;
-  if (malformed_log == nullptr) malformed_log = &malformed_ignored;
-  if (options.output_svg.empty()) return MakeError("plot: no output file (-o plot.svg)");
+Status WritePlot(const PlotOptions& options) {
+  if (options.output_svg.empty()) return MakeError(ErrorKind::kUsage, "plot: no output file (-o plot.svg)");
   if (options.truth_csv.empty() && options.gnss_log.empty() && options.tracks.empty()) {
-    return MakeError("plot: nothing to plot: give --truth, --gnss or --track");
+    return MakeError(ErrorKind::kUsage, "plot: nothing to plot: give --truth, --gnss or --track");
   }
   auto dbs = LoadDatabases(ServiceConfig{});
-  if (!dbs) return MakeError(dbs.error());
+  if (!dbs) return MakeError(dbs.kind(), dbs.error());
   const messages::Catalog& catalog = (*dbs)->catalog;
 
   std::optional<Truth> truth;
   if (!options.truth_csv.empty()) {
     auto t = ReadTruth(options.truth_csv);
-    if (!t) return MakeError(t.error());
+    if (!t) return MakeError(t.kind(), t.error());
     truth = std::move(t).value();
   }
   std::vector<Track> tracks;
   for (const std::string& spec : options.tracks) {
-    auto t = ReadTrack(spec, catalog, malformed_log);
-    if (!t) return MakeError(t.error());
+    auto t = ReadTrack(spec, catalog);
+    if (!t) return MakeError(t.kind(), t.error());
     tracks.push_back(std::move(t).value());
   }
   std::vector<GnssFixRecord> fixes;
   if (!options.gnss_log.empty()) {
-    auto f = ReadGnssFixes(options.gnss_log, catalog, malformed_log);
-    if (!f) return MakeError(f.error());
+    auto f = ReadGnssFixes(options.gnss_log, catalog);
+    if (!f) return MakeError(f.kind(), f.error());
     fixes = std::move(f).value();
   }
 
@@ -395,7 +391,7 @@ Status WritePlot(const PlotOptions& options, bool* malformed_log) {
     Series s{"truth", "truth", "#000000", {}, {}, false};
     if (frame) {
       if (truth->has_geodetic) {
-        if (Status st = ExpressInLocalFrame(*frame, &*truth); !st.ok()) return MakeError(st.message());
+        if (Status st = ExpressInLocalFrame(*frame, &*truth); !st.ok()) return st;
       } else {
         spdlog::warn("plot: {} has no lat_deg,lon_deg columns: the truth is plotted in the start frame",
                      truth->path.string());
@@ -498,13 +494,12 @@ Status WritePlot(const PlotOptions& options, bool* malformed_log) {
 }
 
 int RunPlot(const PlotOptions& options) {
-  bool malformed_log = false;
-  if (Status s = WritePlot(options, &malformed_log); !s.ok()) {
+  if (Status s = WritePlot(options); !s.ok()) {
     spdlog::error("{}", s.message());
-    return malformed_log ? 1 : 2;  // a malformed log line: 1, as replay and eval
+    return ExitCode(s);
   }
   std::printf("rimodo plot: wrote %s\n", options.output_svg.string().c_str());
-  return 0;
+  return kExitSuccess;
 }
 
 }  // namespace rimodo::service
