@@ -6,7 +6,7 @@
 // reckoning over the same stretch). Prints markdown tables; asserts nothing.
 //
 // Frames: rimodo's pose is in the UTM frame of its first fix (RIMODO_ORIGIN); the truth is taken
-// there from its lat/lon columns, yaw + meridian convergence (service/truth.h, as rimodo eval does). Dead reckoning
+// there from its lat/lon columns, yaw + meridian convergence (service/tools/truth.h, as rimodo eval does). Dead reckoning
 // alone has no origin: it is compared in the start frame, as the truth starts at (0, 0).
 #include <algorithm>
 #include <cstdlib>
