@@ -51,10 +51,13 @@ FrameVerdict Judge(const Frame& frame, const DecodedFrame& decoded) {
 }
 
 Status InputMonitorOptions::Check() const {
-  if (!(timeout_periods > 0.0) || !std::isfinite(timeout_periods)) {
-    return MakeError("health.timeout_periods: must be > 0, got " + std::to_string(timeout_periods));
+  // Bounded both ways: beyond the upper bounds a stale or corrupt input is never flagged.
+  if (!(timeout_periods >= 1.0 && timeout_periods <= 100.0)) {
+    return MakeError("health.timeout_periods: must be 1..100, got " + std::to_string(timeout_periods));
   }
-  if (max_bad_frames < 1) return MakeError("health.max_bad_frames: must be >= 1, got " + std::to_string(max_bad_frames));
+  if (max_bad_frames < 1 || max_bad_frames > 100) {
+    return MakeError("health.max_bad_frames: must be 1..100, got " + std::to_string(max_bad_frames));
+  }
   return Status::Ok();
 }
 

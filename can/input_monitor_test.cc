@@ -71,10 +71,13 @@ TEST(InputMonitor, TheVerdictOnAFrameIsItsLengthFirstThenItsE2e) {
   EXPECT_EQ(Judge(f, d), FrameVerdict::kTooShort);
 }
 
-TEST(InputMonitorOptions, AZeroTimeoutOrBadFrameLimitIsRefusedByItsKey) {
+TEST(InputMonitorOptions, ATimeoutOrBadFrameLimitOutsideItsSafeRangeIsRefusedByItsKey) {
   EXPECT_NE(InputMonitorOptions{.timeout_periods = 0.0}.Check().message().find("health.timeout_periods"), std::string::npos);
   EXPECT_NE(InputMonitorOptions{.max_bad_frames = 0}.Check().message().find("health.max_bad_frames"), std::string::npos);
   EXPECT_TRUE(InputMonitorOptions{}.Check().ok());
+  // Bounded above too: a timeout or a bad-frame limit that large would never flag an input.
+  EXPECT_FALSE(InputMonitorOptions{.timeout_periods = 1e9}.Check().ok());
+  EXPECT_FALSE(InputMonitorOptions{.max_bad_frames = 1000000}.Check().ok());
 }
 
 }  // namespace

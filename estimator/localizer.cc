@@ -39,6 +39,9 @@ Status Localizer::Options::Check() const {
     return MakeError("localization.min_node_spacing_s: must be < Localizer::Options::max_node_gap_s (" +
                      std::to_string(max_node_gap_s) + " s), got " + std::to_string(min_node_spacing_s));
   }
+  if (gate_chi2 > 1000.0) {
+    return MakeError("localization.gate_chi2: must be <= 1000 (a wider gate lets any fix in), got " + std::to_string(gate_chi2));
+  }
   if (gate_reacquire_fixes < 1) return MakeError("localization.gate_reacquire_fixes: must be >= 1");
   if (!std::isfinite(compass_declination_rad)) return MakeError("heading.compass_declination_deg: must be finite");
   return Status::Ok();

@@ -43,6 +43,15 @@ Status OdometryEstimator::Options::Check() const {
                          {gyro_full_scale_radps, "sensor.gyro_full_scale_radps"}}) {
     if (Status s = positive(v, name); !s.ok()) return s;
   }
+  // Safety bounds: a wheel older than this still counts as present (a lost wheel must be noticed).
+  if (wheel_timeout_s > 1.0) {
+    return MakeError("estimator.wheel_timeout_s: must be <= 1 s (a lost wheel must be noticed), got " +
+                     std::to_string(wheel_timeout_s));
+  }
+  if (speedometer_timeout_s > 5.0) {
+    return MakeError("estimator.speedometer_timeout_s: must be <= 5 s (a lost speedometer must be noticed), got " +
+                     std::to_string(speedometer_timeout_s));
+  }
   if (!(saturation_margin > 0.5 && saturation_margin <= 1.0)) {
     return MakeError("sensor.saturation_margin: must be in (0.5, 1], got " + std::to_string(saturation_margin));
   }

@@ -23,6 +23,19 @@ Status SpeedFusion::Options::Check() const {
                          {max_extrapolation_s, "SpeedFusion::Options::max_extrapolation_s (not a config key)"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
+  // Safety bounds: beyond them the speedometer check would never fire (detection disabled).
+  if (disagree_margin_kph > 20.0) {
+    return MakeError("fusion.disagree_margin_kph: must be <= 20 km/h (a wider margin disables the speedometer check), got " +
+                     std::to_string(disagree_margin_kph));
+  }
+  if (disagree_time_s > 10.0) {
+    return MakeError("fusion.disagree_time_s: must be <= 10 s (a longer wait disables the speedometer check), got " +
+                     std::to_string(disagree_time_s));
+  }
+  if (speedometer_timeout_s > 5.0) {
+    return MakeError("estimator.speedometer_timeout_s: must be <= 5 s (a lost speedometer must be noticed), got " +
+                     std::to_string(speedometer_timeout_s));
+  }
   return Status::Ok();
 }
 

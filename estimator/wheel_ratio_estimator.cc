@@ -11,6 +11,15 @@ Status WheelRatioEstimator::Options::Check() const {
                          {disagree_sigma, "wheels.disagree_sigma"}, {disagree_time_s, "wheels.disagree_time_s"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
+  // Safety bounds: beyond them the left/right check would never fire (detection disabled).
+  if (disagree_sigma > 20.0) {
+    return MakeError("wheels.disagree_sigma: must be <= 20 (a wider gate disables the left/right check), got " +
+                     std::to_string(disagree_sigma));
+  }
+  if (disagree_time_s > 10.0) {
+    return MakeError("wheels.disagree_time_s: must be <= 10 s (a longer wait disables the left/right check), got " +
+                     std::to_string(disagree_time_s));
+  }
   return Status::Ok();
 }
 

@@ -3,6 +3,8 @@
 #include <bitset>
 #include <map>
 
+#include "dbc/e2e.h"
+
 namespace rimodo::messages {
 
 namespace {
@@ -520,6 +522,14 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
         return MakeError(ErrorKind::kConfig, db_name + ": message " + spec.name + " has no signal " + spec.signals[field]);
       }
       b.field_of_signal[static_cast<size_t>(s - m->signals.data())] = static_cast<int>(field);
+    }
+    // The contract's E2E is part of the schema: a DBC that drops it for one of these messages would
+    // turn the CRC and COUNTER checks off without a word. (The car's speedometer is the car's DBC's:
+    // its protection, if any, is its own.)
+    if (options.require_e2e && !speedometer && !dbc::FindE2eLayout(*m)) {
+      return MakeError(ErrorKind::kConfig, db_name + ": message " + spec.name +
+                                               " has no E2E protection (attribute E2EDataID with CRC and COUNTER "
+                                               "signals): its frames could not be checked");
     }
     c.messages_[i] = m;
   }

@@ -64,6 +64,9 @@ struct CatalogOptions {
   // The controllers' messages (DBW_*, CRUISE_SETPOINT) are needed only where the controllers or
   // the car run; elsewhere a vehicle DBC without them is fine.
   bool require_dbw = false;
+  // Every message of the schema but the car's speedometer must carry its E2E CRC and COUNTER
+  // (AUTOSAR E2E profile 1, dbc/e2e.h); off only for tools that read foreign logs.
+  bool require_e2e = true;
 };
 
 class Catalog {

@@ -174,6 +174,23 @@ TEST_F(CatalogTest, ASignalMissingFromTheDbcIsANamedStartUpError) {
   EXPECT_EQ(c.error(), "mine.dbc: message RIMODO_SPEED has no signal SPEED_STD_MPS");
 }
 
+TEST_F(CatalogTest, ADbcThatDropsTheE2eOfAProtectedMessageIsAStartUpError) {
+  // The case: the E2EDataID attributes gone, so FindE2eLayout finds no protection and the
+  // CRC and COUNTER checks would be silently off.
+  std::string text = rimodo_text_;
+  const std::string line = "BA_ \"E2EDataID\" BO_ 768 768;";
+  const auto at = text.find(line);
+  ASSERT_NE(at, std::string::npos);
+  text.erase(at, line.size());
+  auto db = dbc::Database::LoadString(text, "mine.dbc");
+  ASSERT_TRUE(db) << db.error();
+  auto c = Catalog::Bind(*db, vehicle_, {.rimodo_dbc_name = "mine.dbc"});
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.kind(), ErrorKind::kConfig);
+  EXPECT_NE(c.error().find("mine.dbc: message RIMODO_SPEED has no E2E protection"), std::string::npos) << c.error();
+  EXPECT_TRUE(Catalog::Bind(*db, vehicle_, {.require_e2e = false}));  // a tool reading foreign logs may
+}
+
 TEST_F(CatalogTest, TheSpeedometerIsTheConfiguredMessageAndSignalAndAMismatchNamesTheKey) {
   auto bad_signal = Catalog::Bind(rimodo_, vehicle_, {.speedometer_signal = "KPH", .vehicle_dbc_name = "car.dbc"});
   ASSERT_FALSE(bad_signal);

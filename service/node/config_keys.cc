@@ -72,8 +72,8 @@ const ConfigKey kKeys[] = {
     KEY("wheels.right.axle_sign", estimator.right.axle_sign, "", R::Sign()),
     KEY("wheels.radius_rel_std", estimator.radius_rel_std, "", R::Positive()),
     KEY("wheels.ratio_prior_std", estimator.wheel_ratio.prior_std, "", R::Positive()),
-    KEY("wheels.disagree_sigma", estimator.wheel_ratio.disagree_sigma, "", R::Positive()),
-    KEY("wheels.disagree_time_s", estimator.wheel_ratio.disagree_time_s, "s", R::Positive()),
+    KEY("wheels.disagree_sigma", estimator.wheel_ratio.disagree_sigma, "", R::PositiveAtMost(20.0)),
+    KEY("wheels.disagree_time_s", estimator.wheel_ratio.disagree_time_s, "s", R::PositiveAtMost(10.0)),
     // [sensor]
     KEY("sensor.gyro_rate_hz", estimator.gyro_rate_hz, "Hz", R::Positive()),
     KEY("sensor.gyro_noise_density_radps_sqrt_hz", estimator.gyro_noise_density_radps_sqrt_hz, "rad/s/sqrt(Hz)", R::Positive()),
@@ -93,8 +93,8 @@ const ConfigKey kKeys[] = {
     KEY("fusion.jerk_std_mps3", estimator.fusion.jerk_std_mps3, "m/s^3", R::Positive()),
     KEY("fusion.zero_velocity_std_mps", estimator.fusion.zero_velocity_std_mps, "m/s", R::Positive()),
     KEY("fusion.reentry_time_constant_s", estimator.fusion.reentry_time_constant_s, "s", R::Positive()),
-    KEY("fusion.disagree_margin_kph", estimator.fusion.disagree_margin_kph, "km/h", R::Positive()),
-    KEY("fusion.disagree_time_s", estimator.fusion.disagree_time_s, "s", R::Positive()),
+    KEY("fusion.disagree_margin_kph", estimator.fusion.disagree_margin_kph, "km/h", R::PositiveAtMost(20.0)),
+    KEY("fusion.disagree_time_s", estimator.fusion.disagree_time_s, "s", R::PositiveAtMost(10.0)),
     // [localization]
     KEY("localization.enabled", estimator.localization_enabled, "", R{}),
     KEY("localization.window_s", estimator.localization.graph.window_s, "s", R::Finite()),
@@ -105,7 +105,7 @@ const ConfigKey kKeys[] = {
     KEY("localization.gnss_white_std_m", estimator.localization.gnss_white_std_m, "m", R::Positive()),
     KEY("localization.gnss_bias_std_m", estimator.localization.graph.gnss_bias_std_m, "m", R::Positive()),
     KEY("localization.gnss_bias_time_s", estimator.localization.graph.gnss_bias_time_s, "s", R::Positive()),
-    KEY("localization.gate_chi2", estimator.localization.gate_chi2, "", R::Positive()),
+    KEY("localization.gate_chi2", estimator.localization.gate_chi2, "", R::PositiveAtMost(1000.0)),
     KEY("localization.gate_reacquire_fixes", estimator.localization.gate_reacquire_fixes, "fixes", R::Closed(1, kIntMax)),
     // Below the localizer's max_node_gap_s (1 s), the interval of odometry-only nodes.
     KEY("localization.min_node_spacing_s", estimator.localization.min_node_spacing_s, "s", (R{0.0, 1.0, true, true})),
@@ -150,8 +150,8 @@ const ConfigKey kKeys[] = {
     KEY("bias.max_still_std_radps", estimator.bias.max_still_std_radps, "rad/s", R::Positive()),
     // [estimator]
     KEY("estimator.distance_noise_ratio", estimator.distance_noise_ratio, "", R::Positive()),
-    KEY("estimator.wheel_timeout_s", estimator.wheel_timeout_s, "s", R::Positive()),
-    KEY("estimator.speedometer_timeout_s", estimator.speedometer_timeout_s, "s", R::Positive()),
+    KEY("estimator.wheel_timeout_s", estimator.wheel_timeout_s, "s", R::PositiveAtMost(1.0)),
+    KEY("estimator.speedometer_timeout_s", estimator.speedometer_timeout_s, "s", R::PositiveAtMost(5.0)),
     // Also above the gyro's sample period, 1 / sensor.gyro_rate_hz.
     KEY("estimator.max_sample_gap_s", estimator.max_sample_gap_s, "s", R::Positive()),
     // [output]
@@ -160,8 +160,8 @@ const ConfigKey kKeys[] = {
     KEY("output.status_rate_hz", status_rate_hz, "Hz", R::Closed(0.1, 1000.0)),
     KEY("output.max_output_delay_ms", max_output_delay_ms, "ms", R::Closed(1.0, 1000.0)),
     // [health]
-    KEY("health.timeout_periods", timeout_periods, "cycle times", R::AtLeast(1.0)),
-    KEY("health.max_bad_frames", max_bad_frames, "frames", R::Closed(1, kIntMax)),
+    KEY("health.timeout_periods", timeout_periods, "cycle times", R::Closed(1.0, 100.0)),
+    KEY("health.max_bad_frames", max_bad_frames, "frames", R::Closed(1, 100)),
     // [log]
     CHOICE("log.level", log_level, "trace, debug, info, warn, error, off"),
     // [control]: rimodo control

@@ -27,6 +27,8 @@ struct KeyRange {
   static KeyRange Finite() { return {}; }
   static KeyRange Positive() { return {0.0, std::numeric_limits<double>::infinity(), true, false}; }
   static KeyRange NonNegative() { return {0.0, std::numeric_limits<double>::infinity(), false, false}; }
+  // (0, hi]: a safety threshold, bounded so that it cannot disable the detection it sets.
+  static KeyRange PositiveAtMost(double hi) { return {0.0, hi, true, false}; }
   static KeyRange AtLeast(double lo) { return {lo, std::numeric_limits<double>::infinity(), false, false}; }
   static KeyRange Closed(double lo, double hi) { return {lo, hi, false, false}; }
   static KeyRange Sign() { return {-1.0, 1.0, false, false, true}; }

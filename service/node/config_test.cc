@@ -70,5 +70,20 @@ TEST(Config, ATomlSyntaxErrorGivesFileLineAndColumn) {
   EXPECT_EQ(c.error().rfind("bad.toml:1:", 0), 0u) << c.error();
 }
 
+TEST(Config, RefusesSafetyThresholdsThatWouldDisableFaultDetection) {
+  // Issue 16's case: every threshold set to 1e9 used to be accepted, and detection was off.
+  for (const char* key : {"[health]\ntimeout_periods", "[health]\nmax_bad_frames", "[fusion]\ndisagree_margin_kph",
+                          "[fusion]\ndisagree_time_s", "[wheels]\ndisagree_sigma", "[wheels]\ndisagree_time_s",
+                          "[localization]\ngate_chi2", "[estimator]\nwheel_timeout_s", "[estimator]\nspeedometer_timeout_s"}) {
+    const std::string text = std::string(key) + " = " + (std::string(key).find("max_bad") != std::string::npos ? "1000000000" : "1e9") + "\n";
+    auto c = ParseConfig(text, "x.toml");
+    ASSERT_FALSE(c) << key;
+    EXPECT_EQ(c.kind(), ErrorKind::kConfig);
+    const std::string name = std::string(key).substr(1, std::string(key).find(']') - 1) + "." +
+                             std::string(key).substr(std::string(key).find('\n') + 1);
+    EXPECT_NE(c.error().find(name + ": must be"), std::string::npos) << c.error();  // its range, not an unknown key
+  }
+}
+
 }  // namespace
 }  // namespace rimodo::service
