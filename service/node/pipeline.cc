@@ -82,12 +82,26 @@ Health Pipeline::InputHealth(Input input, can::TimeNs now_ns) const {
 }
 
 void Pipeline::Process(const can::TimedFrame& frame, std::vector<can::TimedFrame>* out) {
-  OnFrame(frame);
+  if (!OnFrame(frame)) return;  // from the far future: it makes nothing due
   AdvanceTo(frame.t_ns, out);
 }
 
-void Pipeline::OnFrame(const can::TimedFrame& tf) {
+bool Pipeline::OnFrame(const can::TimedFrame& tf) {
   ++counters_.frames_in;
+  if (newest_ns_ && tf.t_ns > *newest_ns_ + kFutureLimitNs) {
+    if (++future_run_ < kClockStepFrames) {
+      ++counters_.future_frames;
+      return false;
+    }
+    ++counters_.clock_steps;  // not one stray frame: the clock (or the bus) moved on
+  }
+  future_run_ = 0;
+  newest_ns_ = newest_ns_ ? std::max(*newest_ns_, tf.t_ns) : tf.t_ns;
+  OnFrameInTime(tf);
+  return true;
+}
+
+void Pipeline::OnFrameInTime(const can::TimedFrame& tf) {
   if (tf.frame.error) {
     ++counters_.error_frames;
     bus_[tf.iface].OnFrame(tf.frame);

@@ -45,7 +45,9 @@ struct PipelineCounters {
   uint64_t frames_out = 0;
   uint64_t encode_errors = 0;
   uint64_t schedule_skips = 0;       // output instants skipped after a jump in time
-  uint64_t dropped() const { return bad_crc + too_short + too_long + missing_signals + unknown_id; }
+  uint64_t future_frames = 0;        // dropped: stamped far ahead of the newest frame (a clock fault)
+  uint64_t clock_steps = 0;          // runs of such frames taken as the clock having stepped forward
+  uint64_t dropped() const { return bad_crc + too_short + too_long + missing_signals + unknown_id + future_frames; }
 };
 
 // What the I/O side knows about the interfaces (the daemon sets it; a replay has none of it).
@@ -72,8 +74,15 @@ class Pipeline {
   // `rimodo run` and `rimodo replay` both call this, so a replay takes the daemon's steps.
   void Process(const can::TimedFrame& frame, std::vector<can::TimedFrame>* out);
 
-  // Feeds one received frame.
-  void OnFrame(const can::TimedFrame& frame);
+  // Feeds one received frame. A frame stamped more than kFutureLimitNs ahead of the newest one is
+  // dropped (false): one frame from the far future must neither reach the estimator nor move the
+  // output schedule past every later frame. kClockStepFrames such frames in a row are the clock
+  // having stepped (or a long pause): the last of them is taken, and time goes on from it.
+  bool OnFrame(const can::TimedFrame& frame);
+  static constexpr can::TimeNs kFutureLimitNs = 2'000'000'000;
+  // The newest stamp of the frames taken (a replay's end: where its last outputs are due).
+  std::optional<can::TimeNs> newest_ns() const { return newest_ns_; }
+  static constexpr int kClockStepFrames = 5;
 
   // Appends the output frames due at instants <= now_ns. Each carries the estimate at now_ns and
   // is stamped now_ns (RIMODO_SPEED is "stamped at the measurement time of the newest input"): the
@@ -121,6 +130,7 @@ class Pipeline {
            messages::Catalog catalog);
   // Feeds a typed input; false if the frame lacked a signal.
   bool Use(const Route& route, const can::DecodedFrame& decoded, can::TimeNs t_ns);
+  void OnFrameInTime(const can::TimedFrame& frame);
   template <typename T>
   void Emit(const T& message, can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitSpeed(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
@@ -143,6 +153,8 @@ class Pipeline {
   std::optional<int> gnss_fix_type_;
   std::optional<double> gnss_h_acc_m_;
   Schedule speed_, pose_, status_, origin_;
+  std::optional<can::TimeNs> newest_ns_;  // the newest frame's stamp taken so far
+  int future_run_ = 0;                    // frames in a row stamped beyond kFutureLimitNs
   PipelineCounters counters_;
   std::map<std::string, can::BusStateTracker> bus_;
   IoStatus io_;

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <functional>
+
 #include <unistd.h>
 
 #include <filesystem>
@@ -38,18 +41,21 @@ class PipelineOnASimulatedDrive : public ::testing::Test {
     delete dir_;
   }
 
-  // Runs the pipeline over the recorded log as `rimodo replay` does.
-  std::vector<can::TimedFrame> Replay(Pipeline& p) {
+  // Runs the pipeline over the recorded log as `rimodo replay` does; `restamp` may change a frame
+  // (by its index in the log) before it is fed.
+  std::vector<can::TimedFrame> Replay(Pipeline& p, const std::function<void(size_t, can::TimedFrame*)>& restamp = {}) {
     auto reader = can::CandumpReader::Open(*dir_ / "input.log");
     EXPECT_TRUE(reader);
     std::vector<can::TimedFrame> out;
     can::TimeNs last = 0;
+    size_t k = 0;
     while (auto f = reader->Next()) {
+      if (restamp) restamp(k++, &*f);
       p.Process(*f, &out);
-      last = f->t_ns;
+      last = std::max(last, f->t_ns);
     }
     EXPECT_FALSE(reader->failed()) << reader->status().message();
-    p.AdvanceTo(last, &out);
+    p.AdvanceTo(p.newest_ns().value_or(last), &out);
     return out;
   }
 
@@ -133,6 +139,38 @@ TEST_F(PipelineOnASimulatedDrive, GivesTheSameFramesOnEveryRun) {
     ASSERT_EQ(out_a[i].t_ns, out_b[i].t_ns) << i;
     ASSERT_EQ(out_a[i].frame, out_b[i].frame) << i;
   }
+}
+
+TEST_F(PipelineOnASimulatedDrive, DropsOneFrameStampedFarInTheFutureAndPublishesOnAsIfItWasNot) {
+  // Issue 16's case: one frame stamped +1000 s gave one wrong VALID speed, then no output at all
+  // for the rest of the log (the schedule had moved 1000 s ahead of every later frame).
+  auto clean_made = Pipeline::Create(ServiceConfig{}, *rimodo_, *vehicle_);
+  auto faulty_made = Pipeline::Create(ServiceConfig{}, *rimodo_, *vehicle_);
+  ASSERT_TRUE(clean_made && faulty_made);
+  const auto clean = Replay(**clean_made);
+  const size_t victim = 5000;  // a wheel gyro frame well after the start
+  const auto faulty = Replay(**faulty_made, [&](size_t k, can::TimedFrame* f) {
+    if (k == victim) f->t_ns += 1000'000'000'000LL;
+  });
+  EXPECT_EQ((*faulty_made)->counters().future_frames, 1u);
+  EXPECT_EQ((*faulty_made)->counters().clock_steps, 0u);
+  // Every output still comes, within a frame of its instant (the dropped frame carries none).
+  ASSERT_EQ(faulty.size(), clean.size());
+  for (size_t i = 0; i < clean.size(); ++i) ASSERT_LT(std::abs(faulty[i].t_ns - clean[i].t_ns), 10'000'000) << i;
+}
+
+TEST_F(PipelineOnASimulatedDrive, TakesAForwardClockStepAfterAFewFramesAndPublishesFromThere) {
+  auto made = Pipeline::Create(ServiceConfig{}, *rimodo_, *vehicle_);
+  ASSERT_TRUE(made);
+  const size_t from = 5000;
+  const auto out = Replay(**made, [&](size_t k, can::TimedFrame* f) {
+    if (k >= from) f->t_ns += 1000'000'000'000LL;  // the clock steps 1000 s forward and stays there
+  });
+  const PipelineCounters& c = (*made)->counters();
+  EXPECT_EQ(c.future_frames, static_cast<uint64_t>(Pipeline::kClockStepFrames - 1));
+  EXPECT_EQ(c.clock_steps, 1u);
+  ASSERT_FALSE(out.empty());
+  EXPECT_GT(out.back().t_ns, 1000'000'000'000LL);  // outputs go on in the new time
 }
 
 TEST_F(PipelineOnASimulatedDrive, EndsRunningWithEveryInputHealthy) {

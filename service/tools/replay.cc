@@ -80,7 +80,8 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     return ExitCode(reader->status());
   }
   out.clear();
-  pipeline.AdvanceTo(last_ns, &out);
+  // The log's end: the newest frame the pipeline took (not one it dropped as from the far future).
+  pipeline.AdvanceTo(pipeline.newest_ns().value_or(last_ns), &out);
   if (batch) held.insert(held.end(), out.begin(), out.end());
   else for (const auto& f : out) writer->Write(f);
   if (batch) {
@@ -117,9 +118,10 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     spdlog::info("{}: {} lines that are not frames skipped", in_log.string(), reader->skipped_lines());
   }
   spdlog::info("replay: {} frames in, {} used, {} out; dropped: {} bad CRC, {} too short, {} too long, {} unknown id, "
-               "{} missing signals; {} counter jumps, {} from other interfaces, {} out of order",
+               "{} missing signals, {} from the far future; {} counter jumps, {} from other interfaces, {} out of order, "
+               "{} clock steps",
                c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id, c.missing_signals,
-               c.counter_jumps, c.other_interface, out_of_order);
+               c.future_frames, c.counter_jumps, c.other_interface, out_of_order, c.clock_steps);
   if (config->estimator.localization_enabled) {
     const estimator::LocalizerCounters l = pipeline.estimator().localizer().counters();
     const auto cal = pipeline.estimator().localizer().calibration();
