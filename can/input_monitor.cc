@@ -23,6 +23,8 @@ const char* ToString(FrameVerdict verdict) {
     case FrameVerdict::kBadCrc: return "bad CRC";
     case FrameVerdict::kTooShort: return "too short";
     case FrameVerdict::kTooLong: return "too long";
+    case FrameVerdict::kRepeated: return "repeated COUNTER";
+    case FrameVerdict::kWrongSequence: return "wrong COUNTER sequence";
   }
   return "?";
 }
@@ -58,6 +60,13 @@ Status InputMonitorOptions::Check() const {
   if (max_bad_frames < 1 || max_bad_frames > 100) {
     return MakeError("health.max_bad_frames: must be 1..100, got " + std::to_string(max_bad_frames));
   }
+  if (max_delta_counter < 1 || max_delta_counter > 14) {
+    return MakeError("health.max_delta_counter: must be 1..14 (the COUNTER wraps at 16), got " +
+                     std::to_string(max_delta_counter));
+  }
+  if (sync_frames < 1 || sync_frames > 15) {
+    return MakeError("health.sync_frames: must be 1..15, got " + std::to_string(sync_frames));
+  }
   return Status::Ok();
 }
 
@@ -92,8 +101,34 @@ void InputMonitor::OnFrame(size_t input, FrameVerdict verdict, TimeNs t_ns) {
     case FrameVerdict::kBadCrc: ++st.counts.bad_crc; break;
     case FrameVerdict::kTooShort: ++st.counts.too_short; break;
     case FrameVerdict::kTooLong: ++st.counts.too_long; break;
+    case FrameVerdict::kRepeated: ++st.counts.repeated; break;
+    case FrameVerdict::kWrongSequence: ++st.counts.wrong_sequence; break;
   }
   MarkBad(st);
+}
+
+FrameVerdict InputMonitor::Sequence(size_t input, FrameVerdict verdict, int counter_gap, TimeNs t_ns) {
+  if (verdict != FrameVerdict::kOk && verdict != FrameVerdict::kCounterJump) return verdict;
+  State& st = inputs_[input];
+  // After a silence longer than the stale timeout the COUNTER may have wrapped any number of
+  // times: this frame starts a new sequence.
+  if (st.last_ns && static_cast<double>(t_ns - *st.last_ns) * 1e-9 > options_.timeout_periods * st.period_s) {
+    st.sync_left = 0;
+    return FrameVerdict::kOk;
+  }
+  if (verdict == FrameVerdict::kOk && st.sync_left == 0) return FrameVerdict::kOk;  // gap 1 (or the first frame)
+  if (counter_gap == 0) return FrameVerdict::kRepeated;
+  if (counter_gap > options_.max_delta_counter) {
+    st.sync_left = options_.sync_frames;
+    return FrameVerdict::kWrongSequence;
+  }
+  if (st.sync_left > 0) {
+    // Re-synchronising: only frames in sequence count, and they are not used until it is done.
+    if (counter_gap == 1) --st.sync_left;
+    else st.sync_left = options_.sync_frames;
+    return st.sync_left == 0 ? FrameVerdict::kOk : FrameVerdict::kWrongSequence;
+  }
+  return FrameVerdict::kCounterJump;  // 2..max_delta_counter: frames lost, this one is good
 }
 
 void InputMonitor::OnMissingSignal(size_t input, FrameVerdict verdict) {

@@ -8,6 +8,12 @@
 // except right after a jump: it does not pay its own jump back). An input is invalid while its
 // net count is >= max_bad_frames, stale when its newest good frame is older than timeout_periods
 // of its cycle time (the DBC's GenMsgCycleTime), absent before its first good frame.
+//
+// The COUNTER after AUTOSAR E2E profile 1's receiver (Sequence()): a repeated COUNTER (gap 0, the
+// same frame again) is discarded; a gap of 2..max_delta_counter (frames lost) is used; a larger
+// gap is a wrong sequence: that frame and every one after it are discarded until sync_frames in a
+// row have come with gap 1. The first frame after the input went stale starts a new sequence (its
+// COUNTER cannot be compared with one from more than a counter cycle ago).
 #pragma once
 
 #include <cstddef>
@@ -26,7 +32,7 @@ enum class InputHealth { kAbsent = 0, kOk = 1, kStale = 2, kInvalid = 3 };  // a
 const char* ToString(InputHealth health);
 
 // What a received frame of a known message is worth.
-enum class FrameVerdict { kOk, kCounterJump, kBadCrc, kTooShort, kTooLong };
+enum class FrameVerdict { kOk, kCounterJump, kBadCrc, kTooShort, kTooLong, kRepeated, kWrongSequence };
 const char* ToString(FrameVerdict verdict);
 // Before decoding: a frame whose length is not the DBC's cannot be trusted to mean its signals.
 std::optional<FrameVerdict> JudgeLength(const Frame& frame, const dbc::Message& message);
@@ -40,11 +46,14 @@ inline bool Usable(FrameVerdict v) { return v == FrameVerdict::kOk || v == Frame
 struct InputMonitorOptions {
   double timeout_periods = 10.0;  // [health] timeout_periods
   int max_bad_frames = 5;         // [health] max_bad_frames
+  int max_delta_counter = 2;      // [health] max_delta_counter: the largest COUNTER gap used (2: one frame lost)
+  int sync_frames = 2;            // [health] sync_frames: frames in sequence that end a wrong sequence
   Status Check() const;
 };
 
 struct InputCounts {
   uint64_t good = 0, counter_jumps = 0, bad_crc = 0, too_short = 0, too_long = 0, missing_signals = 0;
+  uint64_t repeated = 0, wrong_sequence = 0;  // discarded by the COUNTER rules
 };
 
 class InputMonitor {
@@ -55,6 +64,10 @@ class InputMonitor {
   // The input's cycle time (default 100 ms), e.g. from the DBC's GenMsgCycleTime.
   void SetPeriod(size_t input, double period_s);
   void SetPeriodFromDbc(size_t input, const dbc::Message& message);
+  // The COUNTER rules on a frame the E2E check judged `verdict` with COUNTER difference
+  // `counter_gap` to the input's previous frame: kOk / kCounterJump (use it) or kRepeated /
+  // kWrongSequence (discard it; pass that verdict to OnFrame). Other verdicts pass through.
+  FrameVerdict Sequence(size_t input, FrameVerdict verdict, int counter_gap, TimeNs t_ns);
   // A frame judged `verdict` that was used (Usable) or dropped (the rest) at t_ns.
   void OnFrame(size_t input, FrameVerdict verdict, TimeNs t_ns);
   // A frame judged `verdict` (Usable) that lacked a signal the node needs: dropped, counts against
@@ -70,6 +83,7 @@ class InputMonitor {
     std::optional<TimeNs> last_ns;
     double period_s = 0.1;
     int bad = 0;
+    int sync_left = 0;  // frames in sequence still needed after a wrong sequence
     InputCounts counts;
   };
   void MarkBad(State& st) const;

@@ -78,6 +78,48 @@ TEST(InputMonitorOptions, ATimeoutOrBadFrameLimitOutsideItsSafeRangeIsRefusedByI
   // Bounded above too: a timeout or a bad-frame limit that large would never flag an input.
   EXPECT_FALSE(InputMonitorOptions{.timeout_periods = 1e9}.Check().ok());
   EXPECT_FALSE(InputMonitorOptions{.max_bad_frames = 1000000}.Check().ok());
+  EXPECT_NE(InputMonitorOptions{.max_delta_counter = 15}.Check().message().find("health.max_delta_counter"),
+            std::string::npos);
+  EXPECT_NE(InputMonitorOptions{.sync_frames = 0}.Check().message().find("health.sync_frames"), std::string::npos);
+}
+
+TEST(InputMonitor, ARepeatedCounterIsDiscardedAndOneLostFrameIsTolerated) {
+  InputMonitor m(1, {});
+  m.SetPeriod(0, 0.010);
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 0), FrameVerdict::kOk);
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 0, 10 * kMs), FrameVerdict::kRepeated);
+  EXPECT_FALSE(Usable(FrameVerdict::kRepeated));
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 2, 20 * kMs), FrameVerdict::kCounterJump);  // one lost: used
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 30 * kMs), FrameVerdict::kOk);
+}
+
+TEST(InputMonitor, AJumpBeyondMaxDeltaCounterDiscardsFramesUntilTheSequenceIsGoodAgain) {
+  InputMonitor m(1, {.max_delta_counter = 2, .sync_frames = 2});
+  m.SetPeriod(0, 0.010);
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 0), FrameVerdict::kOk);
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 5, 10 * kMs), FrameVerdict::kWrongSequence);
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 20 * kMs), FrameVerdict::kWrongSequence);   // one in sequence
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 3, 30 * kMs), FrameVerdict::kWrongSequence);  // starts over
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 40 * kMs), FrameVerdict::kWrongSequence);
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 50 * kMs), FrameVerdict::kOk);  // two in sequence: good again
+  m.OnFrame(0, FrameVerdict::kWrongSequence, 60 * kMs);
+  EXPECT_EQ(m.counts(0).wrong_sequence, 1u);
+}
+
+TEST(InputMonitor, TheFirstFrameAfterTheInputWentStaleStartsANewSequence) {
+  InputMonitor m(1, {});
+  m.SetPeriod(0, 0.010);
+  m.OnFrame(0, m.Sequence(0, FrameVerdict::kOk, 1, 0), 0);
+  // 2 s of silence: the COUNTER wrapped many times, its gap means nothing.
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 7, 2000 * kMs), FrameVerdict::kOk);
+  m.OnFrame(0, FrameVerdict::kOk, 2000 * kMs);
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 0, 2010 * kMs), FrameVerdict::kRepeated);
+}
+
+TEST(InputMonitor, CorruptFramesPassTheCounterRulesUnchanged) {
+  InputMonitor m(1, {});
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kBadCrc, 0, 0), FrameVerdict::kBadCrc);
+  EXPECT_EQ(m.Sequence(0, FrameVerdict::kTooShort, 1, 0), FrameVerdict::kTooShort);
 }
 
 }  // namespace

@@ -84,7 +84,7 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   options.speedometer_message = config->speedometer_message;
   options.speedometer_signal = config->speedometer_signal;
   options.rate_hz = config->control_rate_hz;
-  options.health = {config->timeout_periods, config->max_bad_frames};  // the [health] rules rimodo run uses
+  options.health = config->HealthOptions();  // the [health] rules rimodo run uses
   auto created = ControlNode::Create(options, (*dbs)->rimodo, (*dbs)->vehicle, std::move(path->local));
   if (!created) {
     spdlog::error("{}", created.error());

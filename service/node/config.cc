@@ -188,6 +188,7 @@ Status ServiceConfig::Check() const {
   // Safety bounds: beyond them a stale or corrupt input is never flagged (detection disabled).
   if (!(timeout_periods >= 1.0 && timeout_periods <= 100.0)) return MakeError("health.timeout_periods: must be 1..100");
   if (max_bad_frames < 1 || max_bad_frames > 100) return MakeError("health.max_bad_frames: must be 1..100");
+  if (Status s = HealthOptions().Check(); !s.ok()) return s;
   static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error", "off"};
   if (!levels.count(log_level)) return MakeError("log.level: must be one of trace, debug, info, warn, error, off");
   if (control_speed_source != "rimodo" && control_speed_source != "speedometer") {

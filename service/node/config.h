@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "can/input_monitor.h"
 #include "can/messages/messages.h"
 #include "common/expected.h"
 #include "control/control_loop.h"
@@ -39,6 +40,12 @@ struct ServiceConfig {
   // [health]
   double timeout_periods = 10.0;   // an input is stale after this many of its cycle times
   int max_bad_frames = 5;          // an input is invalid after this many bad CRCs / counters (net)
+  int max_delta_counter = 2;       // E2E profile 1: the largest COUNTER gap used (2: one lost frame)
+  int sync_frames = 2;             // frames in sequence that end a wrong COUNTER sequence
+  // The [health] rules as the input monitor takes them (rimodo run and rimodo control).
+  can::InputMonitorOptions HealthOptions() const {
+    return {timeout_periods, max_bad_frames, max_delta_counter, sync_frames};
+  }
   // [log]
   std::string log_level = "info";
   // [vehicle], [wheels.*], [sensor], [bias], [estimator]

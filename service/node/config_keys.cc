@@ -162,6 +162,8 @@ const ConfigKey kKeys[] = {
     // [health]
     KEY("health.timeout_periods", timeout_periods, "cycle times", R::Closed(1.0, 100.0)),
     KEY("health.max_bad_frames", max_bad_frames, "frames", R::Closed(1, 100)),
+    KEY("health.max_delta_counter", max_delta_counter, "", R::Closed(1, 14)),
+    KEY("health.sync_frames", sync_frames, "frames", R::Closed(1, 15)),
     // [log]
     CHOICE("log.level", log_level, "trace, debug, info, warn, error, off"),
     // [control]: rimodo control

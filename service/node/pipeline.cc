@@ -43,7 +43,7 @@ Pipeline::Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc,
       rx_vehicle_(vehicle_dbc),
       tx_(rimodo_dbc),
       estimator_(config.estimator),
-      inputs_(static_cast<size_t>(Input::kCount), {config.timeout_periods, config.max_bad_frames}) {
+      inputs_(static_cast<size_t>(Input::kCount), config.HealthOptions()) {
   using messages::MessageId;
   auto route = [&](MessageId id, Input input) {
     const dbc::Message* m = catalog_.message(id);
@@ -135,8 +135,14 @@ void Pipeline::OnFrameInTime(const can::TimedFrame& tf) {
     ++counters_.unknown_id;
     return;
   }
-  const can::FrameVerdict verdict = can::JudgeE2e(decoded->e2e);
+  const can::FrameVerdict verdict = inputs_.Sequence(static_cast<size_t>(route.input), can::JudgeE2e(decoded->e2e),
+                                                    decoded->counter_gap, tf.t_ns);
   switch (verdict) {
+    case can::FrameVerdict::kRepeated:
+    case can::FrameVerdict::kWrongSequence:
+      ++(verdict == can::FrameVerdict::kRepeated ? counters_.repeated : counters_.wrong_sequence);
+      Judged(route.input, verdict, tf.t_ns);
+      return;
     case can::FrameVerdict::kBadCrc:
       ++counters_.bad_crc;
       Judged(route.input, verdict, tf.t_ns);

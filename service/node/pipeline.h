@@ -35,7 +35,9 @@ struct PipelineCounters {
   uint64_t unknown_id = 0;           // id in no loaded DBC (kernel filters make this rare live)
   uint64_t other_interface = 0;      // frame from an interface not in can.interfaces
   uint64_t bad_crc = 0;              // dropped
-  uint64_t counter_jumps = 0;        // frames lost upstream (the frame itself is used)
+  uint64_t counter_jumps = 0;        // frames lost upstream, within health.max_delta_counter (the frame is used)
+  uint64_t repeated = 0;             // dropped: the same COUNTER again (a duplicated frame)
+  uint64_t wrong_sequence = 0;       // dropped: a COUNTER gap beyond health.max_delta_counter, until in sequence again
   uint64_t too_short = 0;            // dropped: fewer bytes than the DBC's length
   uint64_t too_long = 0;             // dropped: more bytes than the DBC's length (a wrong DLC upstream)
   uint64_t decode_problems = 0;      // e.g. unknown multiplexor value
@@ -47,7 +49,9 @@ struct PipelineCounters {
   uint64_t schedule_skips = 0;       // output instants skipped after a jump in time
   uint64_t future_frames = 0;        // dropped: stamped far ahead of the newest frame (a clock fault)
   uint64_t clock_steps = 0;          // runs of such frames taken as the clock having stepped forward
-  uint64_t dropped() const { return bad_crc + too_short + too_long + missing_signals + unknown_id + future_frames; }
+  uint64_t dropped() const {
+    return bad_crc + too_short + too_long + missing_signals + unknown_id + future_frames + repeated + wrong_sequence;
+  }
 };
 
 // What the I/O side knows about the interfaces (the daemon sets it; a replay has none of it).

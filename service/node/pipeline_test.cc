@@ -242,6 +242,25 @@ TEST_F(PipelineWithHandMadeFrames, CountsFramesOfUnknownIdsAndOtherInterfaces) {
   EXPECT_EQ(p.counters().frames_used, 0u);
 }
 
+TEST_F(PipelineWithHandMadeFrames, DropsADuplicatedFrameAndFramesAfterABigCounterJumpUntilInSequence) {
+  auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
+  can::TimeNs t = 1'000'000'000;
+  const can::TimedFrame first = Gyro(t, false);
+  p.OnFrame(first);
+  p.OnFrame(first);  // the same frame again
+  EXPECT_EQ(p.counters().repeated, 1u);
+  EXPECT_EQ(p.counters().frames_used, 1u);
+  for (int i = 0; i < 4; ++i) Gyro(t, false);  // four lost: beyond max_delta_counter 2
+  p.OnFrame(Gyro(t += 10'000'000, false));
+  p.OnFrame(Gyro(t += 10'000'000, false));  // one in sequence: still re-synchronising
+  EXPECT_EQ(p.counters().wrong_sequence, 2u);
+  p.OnFrame(Gyro(t += 10'000'000, false));  // two in sequence: used again
+  EXPECT_EQ(p.counters().frames_used, 2u);
+  EXPECT_EQ(p.counters().dropped(), 3u);
+}
+
 TEST_F(PipelineWithHandMadeFrames, MarksAnInputInvalidAfterFiveCounterJumpsButUsesTheFrames) {
   auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
   ASSERT_TRUE(p_made) << p_made.error();
