@@ -10,6 +10,14 @@ double OdometryEstimator::Options::gyro_noise_std_radps() const {
   return gyro_noise_density_radps_sqrt_hz * std::sqrt(0.5 * gyro_rate_hz);
 }
 
+SpeedIntegrity::Options OdometryEstimator::Options::IntegrityOptions() const {
+  SpeedIntegrity::Options o = integrity;
+  o.track_m = track_m;
+  o.max_scale_error = fusion.max_scale_error;
+  o.rounding = fusion.rounding;
+  return o;
+}
+
 RateKalmanFilter::Options OdometryEstimator::Options::RateFilterOptions() const {
   RateKalmanFilter::Options o = RateKalmanFilter::Options::FromDatasheet(
       gyro_noise_density_radps_sqrt_hz, gyro_bias_walk_radps_sqrt_s, wheel_accel_std_radps2, gyro_rate_hz);
@@ -67,6 +75,13 @@ Status OdometryEstimator::Options::Check() const {
   if (Status s = DeadReckoning::Options{track_m, distance_noise_ratio}.Check(); !s.ok()) return s;
   if (Status s = SpinAxisLeak::Options{}.Check(); !s.ok()) return s;
   if (Status s = fusion.Check(); !s.ok()) return s;
+  if (Status s = IntegrityOptions().Check(); !s.ok()) return s;
+  if (!(restart_gap_s >= 0.2 && restart_gap_s <= 10.0)) {
+    return MakeError("estimator.restart_gap_s: must be 0.2..10 s, got " + std::to_string(restart_gap_s));
+  }
+  if (!(restart_settle_s >= 0.0 && restart_settle_s <= 10.0)) {
+    return MakeError("estimator.restart_settle_s: must be 0..10 s, got " + std::to_string(restart_settle_s));
+  }
   if (Status s = wheel_ratio.Check(); !s.ok()) return s;
   if (Status s = gnss_speed.Check(); !s.ok()) return s;
   return Status::Ok();
@@ -92,6 +107,7 @@ OdometryEstimator::OdometryEstimator(const Options& options)
                       DeadReckoning({options.track_m, options.distance_noise_ratio}),
                       DeadReckoning({options.track_m, options.distance_noise_ratio})},
       fusion_(options.fusion),
+      integrity_(options.IntegrityOptions()),
       wheel_ratio_(options.wheel_ratio),
       radius_scale_std_(options.radius_rel_std),
       gnss_speed_([&] {
@@ -104,7 +120,8 @@ OdometryEstimator::OdometryEstimator(const Options& options)
 }
 
 bool OdometryEstimator::Fresh(const WheelState& w, TimeNs now_ns) const {
-  return w.last_t_ns && !w.saturated && ToSeconds(now_ns - *w.last_t_ns) <= options_.wheel_timeout_s;
+  return w.last_t_ns && !w.saturated && !w.excluded && ToSeconds(now_ns - *w.last_t_ns) <= options_.wheel_timeout_s &&
+         (!w.unsaturated_t_ns || ToSeconds(now_ns - *w.unsaturated_t_ns) >= options_.saturation_settle_s);
 }
 
 Eigen::Vector3d OdometryEstimator::StaticBiasStd(int i) const {
@@ -114,6 +131,7 @@ Eigen::Vector3d OdometryEstimator::StaticBiasStd(int i) const {
 ZeroVelocityDetector::Speedometer OdometryEstimator::SpeedometerState(TimeNs t_ns) const {
   using S = ZeroVelocityDetector::Speedometer;
   if (!speedometer_ || ToSeconds(t_ns - speedometer_->t_ns) > options_.speedometer_timeout_s) return S::kAbsent;
+  if (!integrity_.speedometer_ok()) return S::kAbsent;  // a speedometer the checks do not believe says nothing
   return speedometer_->speed_kph == 0.0 ? S::kZero : S::kMoving;
 }
 
@@ -168,9 +186,22 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
   }
   const double dt = w.last_t_ns ? ToSeconds(sample.t_ns - *w.last_t_ns) : 0.0;
   if (dt <= 0.0) return;  // duplicate or out of order: ignored
+  if (dt > options_.restart_gap_s) {
+    // Back after a silence (or a clock step): the rate filter starts at the measured rate, and the
+    // speed starts again if nothing else kept it going; it is not VALID until it has settled.
+    kf_[i].Reset(gz - kf_[i].bias_radps(), kf_[i].bias_radps());
+    if (fusion_.initialized() && ToSeconds(sample.t_ns - fusion_.t_ns()) > options_.restart_gap_s) {
+      fusion_.Restart();
+      ++restarts_;
+    }
+    settled_after_ns_ = sample.t_ns + static_cast<TimeNs>(options_.restart_settle_s * 1e9);
+  }
   const bool still = zero_velocity_[i].Standstill(sample.t_ns, SpeedometerState(sample.t_ns));
   w.still = still;
-  if (w.saturated && !saturated) kf_[i].Reset(gz - kf_[i].bias_radps(), kf_[i].bias_radps());  // restart at the rate
+  if (w.saturated && !saturated) {
+    kf_[i].Reset(gz - kf_[i].bias_radps(), kf_[i].bias_radps());  // restart at the rate
+    w.unsaturated_t_ns = sample.t_ns;
+  }
   w.saturated = saturated;
   double omega = gz - kf_[i].bias_radps();
   if (!saturated) {
@@ -204,7 +235,14 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
   // Per wheel: var = r^2 (sigma_g^2 + sigma_b^2), the filter's white noise and the bias's uncertainty.
   const double sb = StaticBiasStd(i).z(), sg = options_.gyro_noise_std_radps();
   w.speed_var_mps2 = wo.radius_m * wo.radius_m * (sg * sg + sb * sb);
-  if (saturated && fusion_.initialized()) {
+  // The redundancy checks see every unsaturated sample (speed_integrity.h); a wheel they do not
+  // believe is not used for the speed, and its distance is the fused speed's, as when saturated.
+  if (saturated) {
+    integrity_.DropWheel(sample.wheel);
+  } else if (running_) {
+    w.excluded = !integrity_.AddWheel(sample.t_ns, sample.wheel, v, raw, w.gyro_yaw_rate_radps);
+  }
+  if ((saturated || w.excluded) && fusion_.initialized()) {
     // A saturated gyro reads full scale, not the wheel's rate: the distance comes from the fused
     // speed (the calibrated speedometer) while it lasts, with its uncertainty.
     const SpeedFusion::Output fused = fusion_.OutputAt(sample.t_ns);
@@ -244,7 +282,7 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
   // (c) beyond the paper: the yaw rate seen by the wheel gyros' x/y axes, its sign from the wheels.
   double n = 0.0, mag = 0.0;
   for (const auto& w : wheels_) {
-    if (w.last_t_ns && ToSeconds(t_ns - *w.last_t_ns) <= options_.wheel_timeout_s) {
+    if (w.last_t_ns && !w.excluded && ToSeconds(t_ns - *w.last_t_ns) <= options_.wheel_timeout_s) {
       mag += w.gyro_yaw_rate_radps;
       n += 1.0;
     }
@@ -353,7 +391,11 @@ std::optional<double> OdometryEstimator::CompassYawRate(TimeNs t_ns) const {
 
 void OdometryEstimator::Add(const SpeedometerReading& reading) {
   speedometer_ = reading;
-  fusion_.AddSpeedometer(reading.t_ns, reading.speed_kph);
+  const SpeedometerCalibration& k = fusion_.calibration();
+  // The fusion takes only a reading the redundancy checks believe.
+  if (integrity_.AddSpeedometer(reading.t_ns, reading.speed_kph, k.scale(), k.scale_std(), k.delay_s())) {
+    fusion_.AddSpeedometer(reading.t_ns, reading.speed_kph);
+  }
 }
 
 void OdometryEstimator::Add(const GnssFix& fix) {
@@ -364,6 +406,7 @@ void OdometryEstimator::Add(const GnssFix& fix) {
 }
 
 void OdometryEstimator::Add(const GnssVelocity& velocity) {
+  integrity_.AddGnssSpeed(velocity);
   if (options_.localization_enabled) localizer_.AddGnssVelocity(velocity);
   if (options_.radius_scale_from_gnss_speed && gnss_speed_.Add(velocity)) ApplyGnssRadiusScale();
 }
@@ -385,6 +428,7 @@ void OdometryEstimator::ApplyGnssRadiusScale() {
 }
 
 void OdometryEstimator::Add(const HeadingMeasurement& heading) {
+  integrity_.AddHeading(heading);
   if (options_.localization_enabled) localizer_.AddHeading(heading);
   if (heading_) {
     const double dt = ToSeconds(heading.t_ns - heading_->t_ns);
@@ -427,7 +471,26 @@ SpeedEstimate OdometryEstimator::Speed(TimeNs now_ns) const {
   out.accel_mps2 = o.accel_mps2;
   out.speed_std_mps = o.speed_std_mps;
   out.accel_std_mps2 = o.accel_std_mps2;
-  out.valid = true;
+  if (wheels == SpeedFusion::Wheels::kNone) {
+    // The speedometer alone: the filter's std assumes its interval and delay are as modelled; what
+    // it can be off by is half a step, the acceleration over the delay and the reading's period,
+    // and k's uncertainty: that bound is two of the published sigmas (beyond the paper, measured
+    // on the saturating e2o drives, where the filter's own std was a third of the error).
+    const SpeedometerCalibration& k = fusion_.calibration();
+    const double half_step = 0.5 * kKphToMps / k.scale();
+    const double timing = std::abs(o.accel_mps2) * (std::max(0.0, k.delay_s()) + 3.0 * k.delay_std_s() + 0.02);
+    double bound = half_step + timing + (3.0 * k.scale_std() + 0.01) * std::abs(o.speed_mps);
+    if (speedometer_) {
+      // A state outside the last reading's interval (it came in with a wrong acceleration) is off
+      // by at least that much.
+      const SpeedInterval in = ReadingInterval(std::round(speedometer_->speed_kph), options_.fusion.rounding);
+      const double v = std::abs(o.speed_mps) * k.scale();
+      bound += std::max({0.0, in.lo_mps - v, v - in.hi_mps}) / k.scale();
+    }
+    out.speed_std_mps = std::max(out.speed_std_mps, 0.5 * bound);
+  }
+  // VALID only when the sources agree (or one is left) and the speed has settled after a restart.
+  out.valid = integrity_.speed_trusted() && (!settled_after_ns_ || now_ns >= *settled_after_ns_);
   return out;
 }
 
@@ -467,13 +530,15 @@ PoseEstimate OdometryEstimator::Pose(TimeNs now_ns, HeadingSource source) const 
   out.pose = dr.pose();
   out.covariance = dr.covariance();
   out.distance_m = dr.distance_m();
-  out.valid = running_ && (Fresh(wheels_[0], now_ns) || Fresh(wheels_[1], now_ns));
+  out.valid = running_ && (Fresh(wheels_[0], now_ns) || Fresh(wheels_[1], now_ns)) && integrity_.speed_trusted();
   return out;
 }
 
 EstimatorState OdometryEstimator::State(TimeNs now_ns) const {
   if (!wheels_[0].last_t_ns && !wheels_[1].last_t_ns) return EstimatorState::kInit;
   if (!running_) return EstimatorState::kCalibrating;
+  if (!integrity_.speed_trusted()) return EstimatorState::kFault;
+  if (integrity_.fault() != SpeedFault::kNone) return EstimatorState::kDegraded;
   if (!Fresh(wheels_[0], now_ns) || !Fresh(wheels_[1], now_ns)) return EstimatorState::kDegraded;
   return EstimatorState::kRunning;
 }
@@ -496,8 +561,8 @@ SpeedCalibration OdometryEstimator::SpeedCalibrationState() const {
   c.speedometer_edges = k.edges();
   c.wheel_ratio_error = wheel_ratio_.ratio_error();
   c.wheel_ratio_error_std = wheel_ratio_.ratio_error_std();
-  c.wheels_disagree = wheel_ratio_.disagree();
-  c.speedometer_disagree = fusion_.speedometer_disagree();
+  c.wheels_disagree = wheel_ratio_.disagree() || !integrity_.wheel_ok(Wheel::kLeft) || !integrity_.wheel_ok(Wheel::kRight);
+  c.speedometer_disagree = fusion_.speedometer_disagree() || !integrity_.speedometer_ok();
   return c;
 }
 

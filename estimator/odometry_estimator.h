@@ -31,6 +31,7 @@
 #include "estimator/rate_kalman_filter.h"
 #include "estimator/rls_rate_filter.h"
 #include "estimator/speed_fusion.h"
+#include "estimator/speed_integrity.h"
 #include "estimator/spin_axis_leak.h"
 #include "estimator/static_bias_estimator.h"
 #include "estimator/wheel_odometry.h"
@@ -126,7 +127,18 @@ class OdometryEstimator {
     double initial_yaw_std_rad = M_PI;        // without a compass at start
     double gyro_full_scale_radps = 2000.0 * M_PI / 180.0;
     double saturation_margin = 0.97;          // |omega| above this fraction of full scale counts as saturated
+    // After saturation a wheel's speed is off by up to 0.7 % for about a second (measured on the
+    // e2o drives, beyond the published std): it is used again only after this.
+    double saturation_settle_s = 1.0;
     SpeedFusion::Options fusion;
+    // The redundancy checks (speed_integrity.h); its track, scale range and rounding are taken
+    // from track_m and fusion.
+    SpeedIntegrity::Options integrity;
+    // Inputs silent this long (or a clock step): the speed starts again from the next samples and
+    // is not VALID for restart_settle_s.
+    double restart_gap_s = 1.0;
+    double restart_settle_s = 0.3;
+    SpeedIntegrity::Options IntegrityOptions() const;
     WheelRatioEstimator::Options wheel_ratio;
     // GNSS + compass localisation (localizer.h): off, Pose() is the dead reckoning.
     bool localization_enabled = true;
@@ -169,6 +181,9 @@ class OdometryEstimator {
   const std::optional<LocalFrame>& frame() const { return localizer_.frame(); }
   const Localizer& localizer() const { return localizer_; }
   const GnssSpeedScale& gnss_speed_scale() const { return gnss_speed_; }
+  // The redundancy checks: which sources are believed, the fault, the start-up check.
+  const SpeedIntegrity& integrity() const { return integrity_; }
+  uint64_t restarts() const { return restarts_; }
   // The localizer's solver off this thread (localization.solve_inline false): the queued work, the
   // options of a solver like the inline one, and the solution back (localizer.h).
   LocalizerWork TakeLocalizerWork() { return localizer_.TakeWork(); }
@@ -189,6 +204,8 @@ class OdometryEstimator {
     double raw_speed_mps = 0.0;        // configured radius, before the left/right correction
     double speed_var_mps2 = 0.0;
     double gyro_yaw_rate_radps = 0.0;  // unsigned magnitude from x/y
+    bool excluded = false;             // the integrity checks do not believe it
+    std::optional<TimeNs> unsaturated_t_ns;  // when it last came out of saturation
   };
   const WheelOptions& WheelOpts(Wheel w) const { return w == Wheel::kLeft ? options_.left : options_.right; }
   bool Fresh(const WheelState& w, TimeNs now_ns) const;
@@ -218,6 +235,9 @@ class OdometryEstimator {
   std::optional<HeadingMeasurement> heading_;
   std::optional<double> compass_yaw_rate_radps_;  // low-passed difference of the compass
   SpeedFusion fusion_;
+  SpeedIntegrity integrity_;
+  std::optional<TimeNs> settled_after_ns_;  // after a restart: not VALID before this
+  uint64_t restarts_ = 0;
   WheelRatioEstimator wheel_ratio_;
   double radius_scale_ = 1.0, radius_scale_std_ = 0.0;
   GnssSpeedScale gnss_speed_;

@@ -63,6 +63,21 @@ SpeedFusion::Wheels SpeedFusion::wheels_used(TimeNs now_ns, double timeout_s) co
   return last_wheels_;
 }
 
+void SpeedFusion::Restart() {
+  t_ns_.reset();
+  x_.setZero();
+  P_.setIdentity();
+  output_offset_mps_ = 0.0;
+  history_size_ = history_head_ = 0;
+  last_wheel_t_ns_.reset();
+  last_wheels_ = Wheels::kNone;
+  reentry_t_ns_.reset();
+  reentry_var_ = 0.0;
+  reentry_residual_mps_ = 0.0;
+  last_reading_.reset();
+  disagree_since_ns_.reset();
+}
+
 void SpeedFusion::Initialize(TimeNs t_ns, double v, double var) {
   x_ << v, 0.0;
   P_.setZero();
@@ -103,7 +118,11 @@ SpeedFusion::Output SpeedFusion::OutputAt(TimeNs now_ns) const {
   out.speed_mps = radius_scale_ * (p.x[0] - p.output_offset_mps);
   out.accel_mps2 = radius_scale_ * p.x[1];
   const double scale = radius_scale_std_ * p.x[0];
-  out.speed_std_mps = std::sqrt(radius_scale_ * radius_scale_ * p.P(0, 0) + scale * scale);
+  // The output blend holds back part of a correction on purpose: the published speed is that far
+  // from the state, so its std says so (an honest std covers what is published).
+  const double held = radius_scale_ * p.output_offset_mps;
+  const double reentry = radius_scale_ * reentry_residual_mps_;
+  out.speed_std_mps = std::sqrt(radius_scale_ * radius_scale_ * p.P(0, 0) + scale * scale + held * held + reentry * reentry);
   out.accel_std_mps2 = radius_scale_ * std::sqrt(p.P(1, 1));
   return out;
 }
@@ -179,6 +198,10 @@ void SpeedFusion::AddWheels(TimeNs t_ns, double z_mps, double var_mps2, Wheels w
       }
     }
     GaussianUpdate(Eigen::RowVector2d(1.0, 0.0), z_mps, r);
+    // While the wheels are let back in slowly the state is still away from them by a distance the
+    // covariance does not hold (the inflated noise is a choice, not a measurement): the published
+    // std carries it until the return is over.
+    reentry_residual_mps_ = reentry_t_ns_ ? z_mps - x_[0] : 0.0;
   }
   last_wheel_t_ns_ = t_ns;
   last_wheels_ = wheels;

@@ -67,6 +67,9 @@ class SpeedFusion {
   // (OdometryEstimator::Options::Check) checks them once at start-up.
   explicit SpeedFusion(const Options& options);
 
+  // Forgets the state (not the calibration): the next measurement starts it again. After a silence
+  // or a clock step the prediction over the gap means nothing.
+  void Restart();
   // (W): the wheels' speed at the rear axle's centre, its noise variance and how many wheels made it.
   void AddWheels(TimeNs t_ns, double z_mps, double var_mps2, Wheels wheels);
   // (Z)
@@ -131,6 +134,7 @@ class SpeedFusion {
   Wheels last_wheels_ = Wheels::kNone;
   std::optional<TimeNs> reentry_t_ns_;
   double reentry_var_ = 0.0;
+  double reentry_residual_mps_ = 0.0;  // wheels - state while they are let back in
   std::optional<SpeedometerReading> last_reading_;
   std::optional<TimeNs> disagree_since_ns_;
   bool speedometer_disagree_ = false;

@@ -137,6 +137,15 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     spdlog::info("gnss speed: {} used, {} left out (slow, accelerating, turning), {} rejected; radius scale {:.4f} +- {:.4f}",
                  g.updates(), g.skipped(), g.rejected(), g.scale(), g.scale_std());
   }
+  {
+    const estimator::SpeedIntegrity& ig = pipeline.estimator().integrity();
+    const auto& n = ig.counters();
+    spdlog::info("integrity: {} exclusions ({} wheel steps, {} sign faults, {} times no agreement), {} restarts; "
+                 "now: {}; start-up check {}",
+                 n.exclusions, n.wheel_steps, n.sign_faults, n.no_agreement, pipeline.estimator().restarts(),
+                 estimator::ToString(ig.fault()), ig.startup_verified() ? "passed" : "not passed");
+    if (!ig.configuration_error().empty()) spdlog::error("configuration check: {}", ig.configuration_error());
+  }
   if (c.frames_in > 0 && c.other_interface == c.frames_in) {
     spdlog::error("no frame of {} came from the configured interfaces (can.interfaces)", in_log.string());
     return ExitCode(ErrorKind::kInput);

@@ -1,0 +1,165 @@
+// Redundancy checks on the sources of the speed (issue 16): which of the left wheel, the right
+// wheel, the speedometer and the GNSS Doppler speed may be believed, and whether the published
+// speed may be VALID at all. Beyond the paper, which trusts its sensors.
+//
+// Sources and what each says of the car's speed v at the centre of the rear axle:
+//   L, R: a wheel's speed v_w = v -+ (b / 2) w (w the yaw rate), signed;
+//   S:    the speedometer reading q: k |v(t - d)| in I(q) (speedometer_model.h), unsigned;
+//   G:    the GNSS Doppler speed |v| (+- its s_acc), signed when the compass is fresh: the velocity's
+//         course against the heading says forward or reverse.
+// Pairwise agreement, each with its own margin:
+//   (LR)  | |v_r - v_l| - b |w_xy| | <= m_abs + m_rel |v|, |w_xy| the yaw rate the wheel gyros'
+//         x/y axes see (either wheel's: the one that explains the difference best, so that one bad
+//         wheel cannot hide behind its own axes);
+//   (wS)  k |v_w(t - d) -+ (b/2) w_xy| within I(q) widened by the margin, for any k in its range;
+//   (wG)  |v_w(t_g) -+ (b/2) w_xy| within |v_g| +- (margin + 3 s_acc);
+//   (SG)  the GNSS speed through k inside I(q) widened by both margins.
+// A wheel whose speed steps faster than any car accelerates is out at once (a frame stream that
+// changed its source: a swap, a gyro reading 0).
+// Voting: the largest sets of sources that all agree pairwise are found (four sources: sixteen
+// subsets); a source in every largest set is kept, the others are excluded at once and come back
+// only after agreeing for `recover_s`. With two or more sources present and none kept that can
+// carry the speed (a wheel or the speedometer), nothing agrees: kNoAgreement, VALID=0.
+// Sign: with a signed GNSS speed, wheels whose speed has the other sign for `sign_epochs` epochs
+// in a row are excluded (kWheelSign): the speedometer is blind to it.
+// Start-up check (the configuration against the data): before the first `startup_moving_s` above
+// `startup_speed_mps` with all present sources agreeing (and the sign confirmed when a signed
+// GNSS speed exists), a disagreement that names a configuration error is a fault that stays:
+// "left/right wheel frames swapped?", "wheels.left.axle_sign wrong?", "radius 70 % off: config
+// for another vehicle?".
+// Time is the measurements'; nothing here reads a clock.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "common/expected.h"
+#include "estimator/measurements.h"
+#include "estimator/speedometer_model.h"
+
+namespace rimodo::estimator {
+
+// What the integrity checks found, most severe last (RIMODO_STATUS FAULT).
+enum class SpeedFault : uint8_t {
+  kNone = 0,
+  kLeftWheel = 1,        // the left wheel disagrees with the others: excluded
+  kRightWheel = 2,
+  kBothWheels = 3,       // both wheels disagree with the speedometer and GNSS: excluded
+  kSpeedometer = 4,      // the speedometer disagrees with the wheels: excluded
+  kGnssSpeed = 5,        // the GNSS speed disagrees: not used for the checks
+  kWheelSign = 6,        // the wheels' sign disagrees with the GNSS course
+  kNoAgreement = 7,      // no two sources agree: VALID=0
+  kConfiguration = 8,    // the start-up check found the configuration wrong for this car: VALID=0
+};
+const char* ToString(SpeedFault fault);
+
+class SpeedIntegrity {
+ public:
+  struct Options {
+    double track_m = 0.555;                // from vehicle.track_m
+    // Clean simulated drives (husky-loop, e2o-urban, long-cruise): the LR residual stays <= 0.07 m/s
+    // but for 15 ms after a step in the yaw rate.
+    double wheel_margin_mps = 0.08;        // [integrity] wheel_margin_mps (LR, wS, wG)
+    double wheel_margin_rel = 0.01;        // [integrity] wheel_margin_rel, of |v|
+    double lr_persist_s = 0.025;           // [integrity] lr_persist_s: how long an LR disagreement lasts to count
+    double speedometer_margin_kph = 1.5;   // [integrity] speedometer_margin_kph, beyond the interval
+    double gnss_margin_mps = 0.3;          // [integrity] gnss_margin_mps, plus 3 s_acc
+    double max_wheel_accel_mps2 = 40.0;    // [integrity] max_wheel_accel_mps2: faster is a step, not a car
+    double max_scale_error = 0.10;         // the speedometer's k within 1 +- this (fusion.max_scale_error)
+    double recover_s = 2.0;                // [integrity] recover_s
+    int sign_epochs = 2;                   // GNSS epochs of the other sign that exclude the wheels
+    double sign_min_speed_mps = 1.5;       // GNSS speed above which its sign is believed
+    double startup_speed_mps = 2.0;        // the start-up check's speed
+    double startup_moving_s = 3.0;         // ... and how long above it with all agreeing
+    SpeedometerRounding rounding = SpeedometerRounding::kTruncate;
+    Status Check() const;
+  };
+
+  explicit SpeedIntegrity(const Options& options);
+
+  // A wheel's speed (the configured radius, its scale and left/right correction applied), the same
+  // at the configured radius alone (for the step check: the corrections move in steps of their
+  // own), and the yaw-rate magnitude its x/y axes see. Returns whether the wheel may be used now.
+  bool AddWheel(TimeNs t_ns, Wheel wheel, double v_mps, double raw_v_mps, double yaw_rate_mag_radps);
+  // The wheel is saturated or lost: not a source until it speaks again.
+  void DropWheel(Wheel wheel);
+  // A speedometer reading, with the calibration the fusion holds (k, its std, the delay). Returns
+  // whether the fusion may take it.
+  bool AddSpeedometer(TimeNs t_ns, double speed_kph, double k, double k_std, double delay_s);
+  void AddGnssSpeed(const GnssVelocity& v);
+  void AddHeading(const HeadingMeasurement& h);
+
+  bool wheel_ok(Wheel wheel) const { return !excluded_[static_cast<int>(wheel)]; }
+  bool speedometer_ok() const { return !excluded_[kS]; }
+  // The published speed may be VALID (no fault that takes it away).
+  bool speed_trusted() const {
+    return fault_ != SpeedFault::kNoAgreement && fault_ != SpeedFault::kConfiguration && fault_ != SpeedFault::kWheelSign;
+  }
+  SpeedFault fault() const { return fault_; }
+  // The start-up check: passed, and, if it failed, why (a sentence naming the likely cause).
+  bool startup_verified() const { return startup_verified_; }
+  const std::string& configuration_error() const { return configuration_error_; }
+  struct Counters {
+    uint64_t evaluations = 0, exclusions = 0, wheel_steps = 0, sign_faults = 0, no_agreement = 0;
+  };
+  const Counters& counters() const { return counters_; }
+
+ private:
+  enum Source { kL = 0, kR = 1, kS = 2, kG = 3, kSources = 4 };
+  enum class Pair : uint8_t { kUnknown, kAgree, kDisagree };
+  struct History {
+    std::array<std::pair<TimeNs, double>, 64> v{};  // (t, v) every >= 5 ms
+    size_t size = 0, head = 0;
+    void Add(TimeNs t, double v_mps);
+    std::optional<double> At(TimeNs t) const;  // linear between samples; nullopt outside
+  };
+  struct WheelState {
+    std::optional<TimeNs> t_ns;
+    double v_mps = 0.0, raw_v_mps = 0.0, yaw_mag_radps = 0.0;
+    bool present = false;
+    History history;
+  };
+  Pair& pair(int a, int b) { return pairs_[a < b ? a * kSources + b : b * kSources + a]; }
+  Pair pair(int a, int b) const { return pairs_[a < b ? a * kSources + b : b * kSources + a]; }
+  double WheelMargin(double v_mps) const { return options_.wheel_margin_mps + options_.wheel_margin_rel * std::abs(v_mps); }
+  double YawMag() const;
+  void Evaluate(TimeNs t_ns);
+  void StartupCheck(TimeNs t_ns, bool all_agree);
+  void ConfigurationFault(const std::string& why);
+
+  Options options_;
+  std::array<WheelState, 2> wheels_;
+  std::array<bool, kSources> present_{false, false, false, false};
+  std::array<bool, kSources> excluded_{false, false, false, false};
+  // Out only because the vote was a tie (it is in some largest agreeing set, not all): back as soon
+  // as the vote keeps it; a source in no largest set was outvoted and waits recover_s.
+  std::array<bool, kSources> ambiguous_{false, false, false, false};
+  std::array<std::optional<TimeNs>, kSources> agree_since_;  // for the way back
+  std::array<Pair, kSources * kSources> pairs_{};
+  std::array<TimeNs, kSources * kSources> pair_t_ns_{};
+  std::optional<TimeNs> speedometer_t_ns_, gnss_t_ns_;
+  std::optional<HeadingMeasurement> heading_;
+  int wrong_sign_epochs_ = 0;
+  // A wheel whose speed stepped to the other sign (a swap, a flipped sensor) stays out until its
+  // sign is back or a signed GNSS speed confirms the new one: the speedometer cannot tell.
+  std::array<int, 2> sign_doubt_{0, 0};   // the sign before the step; 0: no doubt
+  std::array<int, 2> wheel_sign_epochs_{0, 0};  // signed GNSS epochs in a row that confirm the wheel's sign
+  bool sign_excluded_ = false;
+  int sign_confirmations_ = 0;
+  std::array<int, 2> wheel_sign_{0, 0};  // each wheel's sign against the last signed GNSS epoch: +1 same, -1 other
+  double last_reading_lo_mps_ = 0.0, last_reading_hi_mps_ = 0.0, last_k_lo_ = 1.0, last_k_hi_ = 1.0;
+  double last_gnss_mps_ = 0.0;
+  double startup_bad_s_ = 0.0;
+  bool signed_gnss_seen_ = false;
+  double startup_moving_s_ = 0.0;
+  std::optional<TimeNs> last_eval_ns_;
+  std::optional<TimeNs> lr_disagree_since_;
+  bool startup_verified_ = false;
+  std::string configuration_error_;
+  SpeedFault fault_ = SpeedFault::kNone;
+  Counters counters_;
+};
+
+}  // namespace rimodo::estimator

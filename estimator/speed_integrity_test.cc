@@ -1,0 +1,168 @@
+#include "estimator/speed_integrity.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace rimodo::estimator {
+namespace {
+
+constexpr TimeNs kMs = 1'000'000;
+
+// A car driving straight at v (signed; its speedometer k = 1, truncating), both wheels at 200 Hz, the
+// speedometer at 50 Hz, the GNSS at 5 Hz with the compass; each sensor can be made to lie.
+struct Drive {
+  SpeedIntegrity integrity{SpeedIntegrity::Options{}};
+  TimeNs t = 0;
+  bool gnss = true;
+  // Run for `seconds` with the truth v(t) and what each sensor reports of it.
+  template <typename Truth, typename Left, typename Right, typename Speedo>
+  void Run(double seconds, Truth v, Left left, Right right, Speedo speedo) {
+    const TimeNs end = t + static_cast<TimeNs>(seconds * 1e9);
+    for (; t < end; t += 5 * kMs) {
+      const double vt = v(t);
+      integrity.AddWheel(t, Wheel::kLeft, left(t, vt), left(t, vt), 0.0);
+      integrity.AddWheel(t + kMs, Wheel::kRight, right(t, vt), right(t, vt), 0.0);
+      if (t % (20 * kMs) == 0) integrity.AddSpeedometer(t + 2 * kMs, speedo(t, vt), 1.0, 0.002, 0.0);
+      if (gnss && t % (200 * kMs) == 0) {
+        integrity.AddHeading({t + 3 * kMs, 0.3, 0.01});
+        integrity.AddGnssSpeed({t + 3 * kMs, std::abs(vt), 0.05, vt >= 0.0 ? 0.3 : 0.3 + M_PI});
+      }
+    }
+  }
+  static auto Same() {
+    return [](TimeNs, double v) { return v; };
+  }
+  static auto Speedometer() {
+    return [](TimeNs, double v) { return std::floor(std::abs(v) * 3.6); };
+  }
+  void Clean(double seconds, double v) {
+    Run(seconds, [v](TimeNs) { return v; }, Same(), Same(), Speedometer());
+  }
+};
+
+TEST(SpeedIntegrity, AcceptsACleanDriveAndPassesItsStartUpCheck) {
+  Drive d;
+  d.Clean(5.0, 8.0);
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kNone);
+  EXPECT_TRUE(d.integrity.speed_trusted());
+  EXPECT_TRUE(d.integrity.startup_verified());
+  EXPECT_EQ(d.integrity.counters().exclusions, 0u);
+}
+
+TEST(SpeedIntegrity, ExcludesAWheelWhoseGyroReadsZeroAndKeepsTheSpeedTrusted) {
+  Drive d;
+  d.Clean(5.0, 8.0);
+  d.Run(1.0, [](TimeNs) { return 8.0; }, [](TimeNs, double) { return 0.0; }, Drive::Same(), Drive::Speedometer());
+  EXPECT_FALSE(d.integrity.wheel_ok(Wheel::kLeft));
+  EXPECT_TRUE(d.integrity.wheel_ok(Wheel::kRight));
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kLeftWheel);
+  EXPECT_TRUE(d.integrity.speed_trusted());  // one wheel and the speedometer carry it
+  EXPECT_GE(d.integrity.counters().wheel_steps, 1u);
+}
+
+TEST(SpeedIntegrity, ExcludesAWheelThatDriftsAwayOnlyOnceItDisagreesAndLetsItBackAfterAgreeingForRecoverS) {
+  Drive d;
+  d.Clean(5.0, 8.0);
+  const TimeNs t0 = d.t;
+  // The right wheel slips: 1 m/s^2 away from the truth, no step.
+  d.Run(0.05, [](TimeNs) { return 8.0; }, Drive::Same(),
+        [t0](TimeNs t, double v) { return v + 1.0 * static_cast<double>(t - t0) * 1e-9; }, Drive::Speedometer());
+  EXPECT_TRUE(d.integrity.wheel_ok(Wheel::kRight));  // 5 cm/s: within the margins
+  d.Run(1.0, [](TimeNs) { return 8.0; }, Drive::Same(),
+        [t0](TimeNs t, double v) { return v + 1.0 * static_cast<double>(t - t0) * 1e-9; }, Drive::Speedometer());
+  EXPECT_FALSE(d.integrity.wheel_ok(Wheel::kRight));
+  EXPECT_TRUE(d.integrity.wheel_ok(Wheel::kLeft));
+  d.Clean(1.0, 8.0);
+  EXPECT_FALSE(d.integrity.wheel_ok(Wheel::kRight)) << "back before recover_s";
+  d.Clean(1.5, 8.0);
+  EXPECT_TRUE(d.integrity.wheel_ok(Wheel::kRight));
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kNone);
+}
+
+TEST(SpeedIntegrity, ExcludesASpeedometerThatReadsZeroWhileBothWheelsAndTheGnssSayTheCarMoves) {
+  Drive d;
+  d.Clean(5.0, 8.0);
+  d.Run(0.5, [](TimeNs) { return 8.0; }, Drive::Same(), Drive::Same(), [](TimeNs, double) { return 0.0; });
+  EXPECT_FALSE(d.integrity.speedometer_ok());
+  EXPECT_TRUE(d.integrity.wheel_ok(Wheel::kLeft));
+  EXPECT_TRUE(d.integrity.wheel_ok(Wheel::kRight));
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kSpeedometer);
+  EXPECT_TRUE(d.integrity.speed_trusted());
+}
+
+TEST(SpeedIntegrity, KeepsSwappedWheelsOutUntilAGnssEpochConfirmsTheirSignThenFaultsTheSign) {
+  Drive d;
+  d.Clean(5.0, 8.0);
+  // Both wheel streams now say -8 m/s: the speedometer (unsigned) agrees with their magnitude.
+  d.gnss = false;
+  d.Run(3.0, [](TimeNs) { return 8.0; }, [](TimeNs, double v) { return -v; }, [](TimeNs, double v) { return -v; },
+        Drive::Speedometer());
+  EXPECT_FALSE(d.integrity.wheel_ok(Wheel::kLeft)) << "their sign is in doubt: magnitude alone does not bring them back";
+  EXPECT_FALSE(d.integrity.wheel_ok(Wheel::kRight));
+  EXPECT_TRUE(d.integrity.speed_trusted());  // the speedometer carries it
+  d.gnss = true;
+  d.Run(1.0, [](TimeNs) { return 8.0; }, [](TimeNs, double v) { return -v; }, [](TimeNs, double v) { return -v; },
+        Drive::Speedometer());
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kWheelSign);
+  EXPECT_FALSE(d.integrity.speed_trusted());
+  EXPECT_GE(d.integrity.counters().sign_faults, 1u);
+}
+
+TEST(SpeedIntegrity, ReversingWithTheGnssCourseBehindTheHeadingIsNoFault) {
+  Drive d;
+  d.Clean(4.0, -2.5);
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kNone);
+  EXPECT_TRUE(d.integrity.startup_verified());
+}
+
+TEST(SpeedIntegrity, NamesSwappedWheelsAsAConfigurationErrorWhenTheyAreSwappedFromTheStart) {
+  Drive d;
+  d.Run(5.0, [](TimeNs) { return 8.0; }, [](TimeNs, double v) { return -v; }, [](TimeNs, double v) { return -v; },
+        Drive::Speedometer());
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kConfiguration);
+  EXPECT_FALSE(d.integrity.speed_trusted());
+  EXPECT_NE(d.integrity.configuration_error().find("left/right wheel frames swapped"), std::string::npos)
+      << d.integrity.configuration_error();
+}
+
+TEST(SpeedIntegrity, NamesTheWheelWithTheWrongAxleSign) {
+  Drive d;
+  d.Run(5.0, [](TimeNs) { return 8.0; }, [](TimeNs, double v) { return -v; }, Drive::Same(), Drive::Speedometer());
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kConfiguration);
+  EXPECT_NE(d.integrity.configuration_error().find("wheels.left.axle_sign wrong?"), std::string::npos)
+      << d.integrity.configuration_error();
+}
+
+TEST(SpeedIntegrity, NamesARadiusForAnotherVehicleByHowFarOffItIs) {
+  Drive d;
+  // Both wheels read 40 % low: the radius of another car's wheels.
+  d.Run(5.0, [](TimeNs) { return 8.0; }, [](TimeNs, double v) { return 0.6 * v; },
+        [](TimeNs, double v) { return 0.6 * v; }, Drive::Speedometer());
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kConfiguration);
+  EXPECT_NE(d.integrity.configuration_error().find("radius"), std::string::npos) << d.integrity.configuration_error();
+  EXPECT_NE(d.integrity.configuration_error().find("another vehicle"), std::string::npos);
+}
+
+TEST(SpeedIntegrity, SaysNoTwoSourcesAgreeWhenWheelsAndSpeedometerAllDiffer) {
+  Drive d;
+  d.Clean(5.0, 8.0);
+  d.gnss = false;
+  d.Run(1.0, [](TimeNs) { return 8.0; }, [](TimeNs, double) { return 3.0; }, [](TimeNs, double) { return 12.0; },
+        [](TimeNs, double) { return 50.0; });
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kNoAgreement);
+  EXPECT_FALSE(d.integrity.speed_trusted());
+}
+
+TEST(SpeedIntegrityOptions, RefusesMarginsThatWouldLetAnyFaultThroughByTheirKey) {
+  EXPECT_TRUE(SpeedIntegrity::Options{}.Check().ok());
+  SpeedIntegrity::Options o;
+  o.wheel_margin_mps = 50.0;
+  EXPECT_NE(o.Check().message().find("integrity.wheel_margin_mps"), std::string::npos);
+  o = {};
+  o.recover_s = 0.0;
+  EXPECT_NE(o.Check().message().find("integrity.recover_s"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace rimodo::estimator
