@@ -10,12 +10,14 @@ namespace {
 
 constexpr TimeNs kPeriodNs = 10'000'000;  // 100 Hz per wheel
 
-// Seeded synthetic drive: 3 s still, then straight at 1.5 m/s for 10 s. Ground truth is known exactly.
+// Seeded synthetic drive: 3 s still, then straight, 2 m/s^2 up to 1.5 m/s, to 13 s (a car cannot step
+// its speed: the integrity checks take a step for a fault). Ground truth is known exactly.
 class StraightDrive : public ::testing::Test {
  protected:
   static constexpr double kRadius = 0.165;
   static constexpr double kBiasL = 0.012, kBiasR = -0.007;
-  double TrueSpeed(double t) const { return t < 3.0 ? 0.0 : 1.5; }
+  double TrueSpeed(double t) const { return t < 3.0 ? 0.0 : std::min(1.5, 2.0 * (t - 3.0)); }
+  static constexpr double kDistance13s = 0.5625 + 1.5 * 9.25;  // the ramp, then 9.25 s at 1.5 m/s
 
   void Run(OdometryEstimator& est, double until_s, bool drop_right_after_8s = false) {
     std::mt19937 rng(42);
@@ -42,7 +44,7 @@ TEST_F(StraightDrive, EstimatesBiasAndTravelsTheTrueDistance) {
   const TimeNs now = static_cast<TimeNs>(13.0 * 1e9);
   const PoseEstimate pose = est.Pose(now);
   ASSERT_TRUE(pose.valid);
-  EXPECT_NEAR(pose.pose.y(), 15.0, 0.15);  // 10 s at 1.5 m/s; bias error 0.002 rad/s would give 0.0033 m/s
+  EXPECT_NEAR(pose.pose.y(), kDistance13s, 0.15);  // bias error 0.002 rad/s would give 0.0033 m/s
   EXPECT_NEAR(pose.pose.x(), 0.0, 0.3);
   const SpeedEstimate speed = est.Speed(now);
   ASSERT_TRUE(speed.valid);
