@@ -57,6 +57,9 @@ if(TARGET rimodo)
   add_test(NAME replay_is_bit_for_bit_repeatable_and_accurate
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/replay_test.sh $<TARGET_FILE:rimodo> ${CMAKE_CURRENT_BINARY_DIR}/replay_test)
   set_tests_properties(replay_is_bit_for_bit_repeatable_and_accurate PROPERTIES LABELS integration)
+  add_test(NAME injected_faults_reach_the_log_re_signed_and_replay
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/inject_test.sh $<TARGET_FILE:rimodo> ${CMAKE_CURRENT_BINARY_DIR}/inject_test)
+  set_tests_properties(injected_faults_reach_the_log_re_signed_and_replay PROPERTIES LABELS integration TIMEOUT 60)
   add_test(NAME real_wid_drives_replay_end_to_end
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/wid_test.sh $<TARGET_FILE:rimodo> ${CMAKE_CURRENT_BINARY_DIR}/wid_test)
   set_tests_properties(real_wid_drives_replay_end_to_end PROPERTIES LABELS integration SKIP_RETURN_CODE 77)

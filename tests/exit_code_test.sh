@@ -58,6 +58,8 @@ expect 2 "sim: an unknown scenario" "$rimodo" sim --scenario no-such-scenario -o
 expect 2 "sim: no -o DIR" "$rimodo" sim --scenario husky-short
 expect 2 "sim: a gyro rate out of range" "$rimodo" sim --gyro-rate-hz 5 -o "$work/sim"
 expect 2 "sim --closed-loop: a bad --inject" "$rimodo" sim --closed-loop --inject slip@3 -o "$work/cl"
+expect 2 "inject: a bad --fault" "$rimodo" inject --fault gyro-zap@1 "$good_log" -o "$work/o.log"
+expect 2 "sim: a bad --fault" "$rimodo" sim --fault gyro-zero@1:0 -o "$work/sim"
 expect 2 "plot: a --track without a label" "$rimodo" plot --track "$good_log" -o "$work/p.svg"
 expect 2 "encode: a message the DBC lacks" "$rimodo" encode --dbc "$root/dbc/rimodo.dbc" NO_SUCH_MESSAGE
 
@@ -68,6 +70,7 @@ expect 3 "replay: a config with a bad value" "$rimodo" replay --config "$work/ba
 expect 3 "replay: a config naming a DBC that lacks a message" "$rimodo" replay --config "$work/bad_dbc.toml" "$good_log" -o "$work/o.log"
 expect 3 "replay: a config naming a missing DBC" "$rimodo" replay --config "$work/missing_dbc.toml" "$good_log" -o "$work/o.log"
 expect 3 "eval: a config with an unknown key" "$rimodo" eval --config "$work/bad_key.toml" --truth "$work/bad_truth.csv" "$good_log"
+expect 3 "inject: a config with an unknown key" "$rimodo" inject --config "$work/bad_key.toml" -f gyro-zero@0 "$good_log" -o "$work/o.log"
 expect 3 "sim --closed-loop: a config with an unknown key" "$rimodo" sim --closed-loop --config "$work/bad_key.toml" -o "$work/cl"
 expect 3 "rimodod run: a config with an unknown key" "$rimodod" run --config "$work/bad_key.toml"
 expect 3 "rimodo run: a config naming a DBC that lacks a message" "$rimodo" run --config "$work/bad_dbc.toml"
@@ -76,6 +79,7 @@ expect 3 "rimodod control: a config with an unknown key" "$rimodod" control --co
 # 4, input data: a malformed log, truth.csv or DBC given as input.
 expect 4 "replay: a malformed log line" "$rimodo" replay --config "$cfg" "$bad_log" -o "$work/o.log"
 grep -q "bad.log:2:" "$work/last.err" || { echo "FAIL the error does not name bad.log:2"; failures=$((failures + 1)); }
+expect 4 "inject: a malformed log line" "$rimodo" inject -f gyro-zero@0 "$bad_log" -o "$work/o.log"
 expect 4 "eval: a malformed truth.csv" "$rimodo" eval --truth "$work/bad_truth.csv" "$good_log"
 expect 4 "plot: a malformed log line" "$rimodo" plot --track "x=$bad_log" -o "$work/p.svg"
 expect 4 "dbc check --strict: warnings" "$rimodo" dbc check --strict "$work/warning.dbc"
@@ -85,6 +89,7 @@ expect 4 "dbc check --strict: warnings" "$rimodo" dbc check --strict "$work/warn
 printf '[can]\ninterfaces = ["rimodo-none0"]\noutput_interface = "rimodo-none0"\n' > "$work/no_iface.toml"
 expect 1 "rimodod run: a CAN interface that cannot be opened" "$rimodod" run --config "$work/no_iface.toml"
 expect 1 "replay: an unwritable output" "$rimodo" replay --config "$cfg" "$good_log" -o "$work/no/such/dir/o.log"
+expect 1 "inject: an unwritable output" "$rimodo" inject -f gyro-zero@0 "$good_log" -o "$work/no/such/dir/o.log"
 expect 1 "plot: an unwritable output" "$rimodo" plot --truth "$work/truth.csv" -o "$work/no/such/dir/p.svg"
 expect 1 "decode: a log that cannot be opened" "$rimodo" decode --dbc "$root/dbc/rimodo.dbc" "$work/missing.log"
 

@@ -39,6 +39,18 @@ int main(int argc, char** argv) {
   replay->add_flag("--skip-bad-lines", replay_skip_bad_lines,
                    "Skip (and count) malformed frame lines instead of failing at the first one");
 
+  rimodo::service::InjectOptions inject_options;
+  std::string inject_config, inject_in, inject_out;
+  auto* inject = app.add_subcommand("inject", "Inject faults into a candump -L log of the inputs (sim/fault_injector.h: "
+                                              "KIND[:TARGET]@START[:DURATION][=MAGNITUDE])");
+  inject->add_option("--fault,-f", inject_options.faults,
+                     "A fault, e.g. gyro-zero:left@20:10, swap-wheels@20, speedo-scale@20:10=5 (repeatable)")
+      ->required()->allow_extra_args(false);
+  inject->add_option("--seed", inject_options.seed, "Random seed of the noise and random payloads")->capture_default_str();
+  inject->add_option("--config,-c", inject_config, "Config file naming the DBCs (default: built-in)")->check(CLI::ExistingFile);
+  inject->add_option("input", inject_in, "Input candump -L log")->required()->check(CLI::ExistingFile);
+  inject->add_option("-o,--output", inject_out, "Output candump -L log with the faults")->required();
+
   std::string scenario = "husky-loop", out_dir, iface = "can0";
   uint64_t seed = 1;
   double gyro_rate_hz = 0.0;
@@ -58,6 +70,9 @@ int main(int argc, char** argv) {
   sim->add_option("-o,--output", out_dir, "Output directory (all but --live)");
   sim->add_option("--seed", seed, "Random seed (same seed, same bytes)")->capture_default_str();
   sim->add_option("--iface", iface, "Interface name written in the log")->capture_default_str();
+  std::vector<std::string> sim_faults;
+  sim->add_option("--fault", sim_faults, "A fault injected into DIR/input.log as `rimodo inject` does (repeatable; "
+                  "truth.csv stays the truth)")->allow_extra_args(false);
   bool closed_loop = false;
   rimodo::service::ClosedLoopCliOptions cl;
   sim->add_flag("--closed-loop", closed_loop,
@@ -139,6 +154,16 @@ int main(int argc, char** argv) {
   if (*encode) return rimodo::service::RunEncode(encode_options, std::cout, std::cerr);
 
   if (auto rc = daemons.Dispatch()) return *rc;
+  if (*inject) {
+    inject_options.config = inject_config;
+    inject_options.input = inject_in;
+    inject_options.output = inject_out;
+    return rimodo::service::RunInject(inject_options);
+  }
+  if (*sim && !sim_faults.empty() && (live || closed_loop || !from_wid.empty())) {
+    std::fprintf(stderr, "sim: --fault goes with --scenario only (--closed-loop and --live have --inject)\n");
+    return rimodo::ExitCode(rimodo::ErrorKind::kUsage);
+  }
   if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines);
   if (*sim && live) {
     rimodo::service::SimLiveOptions lo;
@@ -166,7 +191,7 @@ int main(int argc, char** argv) {
     return rimodo::service::RunSimClosedLoop(cl);
   }
   if (*sim && !from_wid.empty()) return rimodo::service::RunSimFromWid(from_wid, out_dir, seed, iface);
-  if (*sim) return rimodo::service::RunSim(scenario, out_dir, seed, iface, gyro_rate_hz, accel_every);
+  if (*sim) return rimodo::service::RunSim(scenario, out_dir, seed, iface, gyro_rate_hz, accel_every, sim_faults);
   if (*eval) {
     eval_options.truth_csv = truth;
     eval_options.config = eval_config;

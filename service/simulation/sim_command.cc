@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <sstream>
 
 #include "common/exit_code.h"
 #include "dbc/database.h"
@@ -10,6 +11,7 @@
 #include "service/simulation/closed_loop.h"
 #include "service/simulation/sim_commands.h"
 #include "service/node/config.h"
+#include "sim/fault_injector.h"
 #include "sim/recording.h"
 #include "sim/scenario.h"
 #include "sim/wid_import.h"
@@ -17,11 +19,20 @@
 namespace rimodo::service {
 
 int RunSim(const std::string& scenario_name, const std::filesystem::path& out_dir, uint64_t seed,
-           const std::string& iface, double gyro_rate_hz, int accel_every) {
+           const std::string& iface, double gyro_rate_hz, int accel_every, const std::vector<std::string>& fault_texts) {
   auto scenario = sim::FindScenario(scenario_name);
   if (!scenario) {
     spdlog::error("{}", scenario.error());
     return ExitCode(ErrorKind::kUsage);  // --scenario names none
+  }
+  std::vector<sim::FaultSpec> faults;
+  for (const std::string& text : fault_texts) {
+    auto spec = sim::ParseFaultSpec(text);
+    if (!spec) {
+      spdlog::error("sim: {}", spec.error());
+      return ExitCode(spec.kind());
+    }
+    faults.push_back(*spec);
   }
   auto dbs = LoadDatabases(ServiceConfig{});  // the built-in DBCs
   if (!dbs) {
@@ -50,6 +61,16 @@ int RunSim(const std::string& scenario_name, const std::filesystem::path& out_di
   spdlog::info("sim {}: {} (seed {}): {:.1f} s, {:.1f} m, {} frames ({} gyro samples lost) -> {}/input.log, {}/truth.csv",
                scenario->name, scenario->description, seed, summary->duration_s, summary->distance_m, summary->frames,
                summary->gyro_samples_lost, out_dir.string(), out_dir.string());
+  if (!faults.empty()) {
+    // The log as the faulty car would have put it on the bus (the truth is what happened).
+    auto injected = sim::InjectFaultsIntoLog(out_dir / "input.log", out_dir / "input.log", (*dbs)->catalog, faults, seed);
+    if (!injected) {
+      spdlog::error("sim: {}", injected.error());
+      return ExitCode(injected.kind());
+    }
+    std::istringstream lines(injected->Summary());
+    for (std::string line; std::getline(lines, line);) spdlog::info("sim --fault: {}", line);
+  }
   return 0;
 }
 

@@ -11,8 +11,10 @@
 namespace rimodo::service {
 // rimodo sim --scenario NAME -o DIR [--seed N]: a simulated drive as input.log + truth.csv.
 // gyro_rate_hz 0 = the simulator's default; accel_every: an accelerometer frame per that many gyro samples.
+// faults (--fault KIND[:TARGET]@START[:DURATION][=MAGNITUDE], sim/fault_injector.h): injected into
+// input.log with the same seed; truth.csv stays the truth.
 int RunSim(const std::string& scenario, const std::filesystem::path& out_dir, uint64_t seed, const std::string& iface,
-           double gyro_rate_hz = 0.0, int accel_every = 1);
+           double gyro_rate_hz = 0.0, int accel_every = 1, const std::vector<std::string>& faults = {});
 // `rimodo sim --from-wid DIR`: one WID trial (sim/wid_import.h) as input.log, truth.csv, rimodo.toml.
 int RunSimFromWid(const std::filesystem::path& trial_dir, const std::filesystem::path& out_dir, uint64_t seed,
                   const std::string& iface);

@@ -2,11 +2,14 @@
 // (common/exit_code.h; 0 on success) and prints its own errors.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "common/exit_code.h"
+#include "common/expected.h"
+#include "sim/fault_injector.h"
 
 namespace rimodo::service {
 // rimodo replay --config FILE IN.log -o OUT.log: the daemon's pipeline on a log's timestamps.
@@ -49,5 +52,18 @@ int RunPlot(const PlotOptions& options);
 // What RunPlot does, with the error returned instead of printed (RunPlot exits with its kind's code).
 // A log with a malformed frame line fails with "file:line: why" (ErrorKind::kInput).
 Status WritePlot(const PlotOptions& options);
+
+// rimodo inject --fault SPEC [--fault SPEC ...] [--seed N] [--config FILE] IN.log -o OUT.log: the
+// fault injector (sim/fault_injector.h) on a candump log, with the DBCs the config names (built-in
+// without one). -o naming the input is refused (usage).
+struct InjectOptions {
+  std::filesystem::path config;  // empty: the built-in DBCs
+  std::filesystem::path input, output;
+  std::vector<std::string> faults;  // KIND[:TARGET]@START[:DURATION][=MAGNITUDE]
+  uint64_t seed = 1;
+};
+int RunInject(const InjectOptions& options);
+// Parses each --fault; the first bad one's error (ErrorKind::kUsage, naming it).
+Expected<std::vector<sim::FaultSpec>> ParseFaultSpecs(const std::vector<std::string>& texts);
 
 }  // namespace rimodo::service
