@@ -8,7 +8,7 @@ FUZZ_SECONDS ?= 60
 GENERATOR  ?= Ninja
 JOBS       ?= $(shell nproc)
 
-.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io bench-wid bench-control fuzz clean
+.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io bench-wid bench-control bench-integrity fuzz clean
 
 all: build
 
@@ -84,6 +84,13 @@ bench-wid: build
 # The controllers in the closed loop (simulated time): cruise on rimodo's speed vs the speedometer, the loop.
 bench-control: build
 	@bash tests/bench/control_bench.sh $(BUILD)
+
+# Integrity (issue 16): every fault of the injector x husky-loop, e2o-urban, long-cruise x 3 seeds through
+# the replay pipeline, scored against the truth; a table, the targets marked. INTEGRITY_ARGS: e.g. --check,
+# --json, --faults swap-wheels,clean, --scenarios e2o-urban, --seeds 1.
+bench-integrity: build
+	@cmake --build $(BUILD) --target integrity_bench
+	@$(BUILD)/bin/integrity_bench --work $(BUILD)/bench-integrity --jobs 2 $(INTEGRITY_ARGS)
 
 clean:
 	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)

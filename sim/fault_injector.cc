@@ -683,7 +683,11 @@ Expected<InjectionResult> InjectFaults(const std::vector<can::TimedFrame>& log, 
   std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.rx_ns < b.rx_ns; });
   result.frames_renumbered = injector.Renumber(&items);
   result.frames.reserve(items.size());
-  for (Item& it : items) result.frames.push_back(std::move(it.f));
+  result.received_ns.reserve(items.size());
+  for (Item& it : items) {
+    result.frames.push_back(std::move(it.f));
+    result.received_ns.push_back(it.rx_ns);
+  }
   return result;
 }
 

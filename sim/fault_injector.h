@@ -139,6 +139,8 @@ struct FaultEffect {
 
 struct InjectionResult {
   std::vector<can::TimedFrame> frames;  // in receive order (see above)
+  // When each frame was on the bus (frames[i] at received_ns[i]): its stamp but for the time faults.
+  std::vector<can::TimeNs> received_ns;
   std::vector<FaultEffect> effects;     // one per fault, in order
   // Frames the faults did not touch whose COUNTER (and CRC) were renumbered after a re-encoded one,
   // to keep the sequence.

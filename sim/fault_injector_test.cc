@@ -366,9 +366,11 @@ TEST_F(FaultInjectorTest, FutureStampMovesOneFrameFarAheadAndKeepsItsPlaceInTheL
   const InjectionResult r = Inject({"future-stamp@3"});
   EXPECT_EQ(r.effects.at(0).frames_restamped, 1u);
   ASSERT_EQ(r.frames.size(), log_.size());
+  ASSERT_EQ(r.received_ns.size(), log_.size());
   int moved = 0;
   for (size_t i = 0; i < log_.size(); ++i) {
     EXPECT_TRUE(r.frames[i].frame == log_[i].frame);
+    EXPECT_EQ(r.received_ns[i], log_[i].t_ns);
     if (r.frames[i].t_ns != log_[i].t_ns) {
       ++moved;
       EXPECT_EQ(r.frames[i].t_ns - log_[i].t_ns, 1000'000'000'000LL);
@@ -396,6 +398,7 @@ TEST_F(FaultInjectorTest, ClockStepMovesEveryStampFromOnsetOn) {
   for (size_t i = 0; i < log_.size(); ++i) {
     const bool after = log_[i].t_ns >= kT0Ns + 5'000'000'000LL;
     EXPECT_EQ(r.frames[i].t_ns - log_[i].t_ns, after ? -100'000'000'000LL : 0) << i;
+    EXPECT_EQ(r.received_ns[i], log_[i].t_ns) << i;
   }
   ExpectCleanSequences(r.frames);
 }

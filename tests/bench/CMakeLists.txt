@@ -22,3 +22,9 @@ target_compile_definitions(speed_fusion_bench PRIVATE RIMODO_SOURCE_DIR="${PROJE
 add_executable(localization_bench EXCLUDE_FROM_ALL localization_bench.cc)
 target_link_libraries(localization_bench PRIVATE rimodo_tools rimodo_sim)
 target_compile_definitions(localization_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Integrity: every fault of sim/fault_injector.h x scenario x seed through the replay pipeline (make
+# bench-integrity): prints the table of issue 16; --check exits 1 when a target is missed.
+add_executable(integrity_bench EXCLUDE_FROM_ALL integrity_bench.cc)
+target_link_libraries(integrity_bench PRIVATE rimodo_tools rimodo_sim CLI11::CLI11)
+target_compile_definitions(integrity_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,643 @@
+// Integrity benchmark (make bench-integrity; issue 16): every fault of the injector
+// (sim/fault_injector.h) on husky-loop, e2o-urban and long-cruise over 3 seeds, each drive simulated
+// in process, the fault injected, the log replayed through the daemon's pipeline in process (as
+// `rimodo replay` does) and RIMODO_SPEED scored against the truth. Prints a markdown table; with
+// --check exits 1 if a target of the issue is missed (0 otherwise, whatever the table says).
+//
+// Each run: the fault at --onset-s (20 s after the log's first frame: the Husky cruises at 1.5 m/s
+// there, the e2o drives at 15-30 km/h), lasting --duration-s (10 s) unless the kind is one-shot. The
+// configs are the ones a user would write: deploy/rimodo.toml for the Husky, tests/bench/e2o.toml
+// for the e2o scenarios. A frame is scored at the time it was on the bus (the time of the input that
+// made it due; for clock-step and future-stamp not its stamp, which is what the fault falsifies)
+// against truth.csv's speed interpolated there.
+//
+// Definitions (per run; a row pools the seeds):
+//   alarm        any of: RIMODO_SPEED VALID=0; RIMODO_STATUS STATE other than running; a HEALTH_*
+//                stale or invalid; WHEELS_DISAGREE or SPEEDO_DISAGREE set; DROPPED_FRAMES rising
+//   detected     the first output frame at or after onset that raises an alarm the last frame
+//                before onset did not have; "detected after" is its time minus the onset's (the
+//                row shows the seeds' p95 by nearest rank, "never" if a seed never detected it,
+//                and what raised the alarm first)
+//   misleading   RIMODO_SPEED with VALID=1 and |SPEED_MPS - truth| > max(3 SPEED_STD_MPS, 0.05 m/s),
+//                counted from onset + 0.3 s to the log's end
+//   max |error|  the largest |SPEED_MPS - truth| while VALID=1, from onset to the log's end
+//   availability the share of RIMODO_SPEED frames with VALID=1 from onset for the fault's duration
+//                (10 s for one-shot kinds)
+//   clean rows   no fault: from initialisation (the first VALID=1 frame with STATE running) on,
+//                false alarms = alarms raised (the receiver's own GNSS/compass health is left out:
+//                the simulated receiver has real outages), misleading frames, availability
+//   config row   the e2o-urban drive replayed with the Husky's config (deploy/rimodo.toml: radius
+//                0.165 m for 0.28 m, track 0.555 m for 1.3 m); onset = when the car first moves
+// Targets (--check): 0 misleading frames in every row; detection p95 <= 0.3 s where the car moves at
+// >= 2 m/s at onset (not husky-loop, which cruises at 1.5 m/s), for every kind but compass-stuck (a
+// stuck compass cannot be told from a straight road until the car turns, and it does not touch the
+// speed); clean drives: no false alarm and VALID=1 on >= 99.9 % of the frames after initialisation.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "can/candump_log.h"
+#include "can/message_codec.h"
+#include "estimator/odometry_estimator.h"
+#include "service/node/config.h"
+#include "service/node/databases.h"
+#include "service/node/pipeline.h"
+#include "service/tools/truth.h"
+#include "sim/fault_injector.h"
+#include "sim/recording.h"
+#include "sim/scenario.h"
+
+using namespace rimodo;
+
+namespace {
+
+constexpr double kGraceS = 0.3;         // misleading frames count from onset + this
+constexpr double kDetectTargetS = 0.3;  // detection p95 target
+constexpr double kTargetSpeedMps = 2.0; // the detection target applies from this speed at onset
+constexpr double kOneShotWindowS = 10.0;
+constexpr const char* kConfigFault = "config: e2o with the Husky's config";
+
+std::vector<std::string> Split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+struct Drive {
+  std::string scenario;
+  int seed = 0;
+  std::filesystem::path config;  // the config a user of this car would have
+  std::vector<can::TimedFrame> log;
+  std::vector<service::TruthRow> truth;
+};
+
+enum class CaseKind { kClean, kFault, kConfig };
+
+struct Case {
+  CaseKind kind = CaseKind::kClean;
+  sim::FaultSpec spec;  // kFault
+  std::string label;
+};
+
+struct Run {
+  std::string label, scenario;
+  int seed = 0;
+  CaseKind kind = CaseKind::kClean;
+  double onset_speed_mps = NAN;
+  double detect_s = NAN;  // NaN: never
+  std::string detect_by;
+  uint64_t misleading = 0;
+  double max_error_mps = 0.0;
+  uint64_t window_frames = 0, window_valid = 0;
+  uint64_t false_alarms = 0;
+  std::string first_false_alarm;
+  uint64_t frames_after_init = 0, valid_after_init = 0;
+  bool initialised = false;
+  std::string error;  // the run could not be made
+};
+
+// The alarm bits (see the header).
+enum Alarm : uint32_t {
+  kInvalid = 1u << 0,
+  kState = 1u << 1,
+  kHealthGyroL = 1u << 2,
+  kHealthGyroR = 1u << 3,
+  kHealthSpeedo = 1u << 4,
+  kHealthGnss = 1u << 5,
+  kHealthHeading = 1u << 6,
+  kWheelsDisagree = 1u << 7,
+  kSpeedoDisagree = 1u << 8,
+  kDropped = 1u << 9,
+};
+constexpr uint32_t kReceiverHealth = kHealthGnss | kHealthHeading;
+
+std::string AlarmName(uint32_t bits, int state) {
+  static const std::vector<std::pair<uint32_t, const char*>> names = {
+      {kInvalid, "VALID=0"},           {kState, "STATE"},
+      {kHealthGyroL, "HEALTH_GYRO_L"}, {kHealthGyroR, "HEALTH_GYRO_R"},
+      {kHealthSpeedo, "HEALTH_SPEEDOMETER"}, {kHealthGnss, "HEALTH_GNSS"},
+      {kHealthHeading, "HEALTH_HEADING"}, {kWheelsDisagree, "WHEELS_DISAGREE"},
+      {kSpeedoDisagree, "SPEEDO_DISAGREE"}, {kDropped, "DROPPED_FRAMES"}};
+  for (const auto& [bit, name] : names) {
+    if (bits & bit) {
+      if (bit == kState) {
+        static const char* states[] = {"init", "calibrating", "running", "degraded", "fault"};
+        return std::string("STATE ") + (state >= 0 && state <= 4 ? states[state] : "?");
+      }
+      return name;
+    }
+  }
+  return "";
+}
+
+bool Alarming(int health) {
+  return health == static_cast<int>(can::InputHealth::kStale) || health == static_cast<int>(can::InputHealth::kInvalid);
+}
+
+std::string Fmt(double x, const char* f = "%.3f") {
+  if (!std::isfinite(x)) return "-";
+  char b[64];
+  std::snprintf(b, sizeof(b), f, x);
+  return b;
+}
+
+// Scores the output frames of one run as they come (in bus order).
+class Scorer {
+ public:
+  Scorer(const messages::Catalog& catalog, const dbc::Database& rimodo_dbc, const std::vector<service::TruthRow>& truth,
+         CaseKind kind, can::TimeNs onset_ns, can::TimeNs window_end_ns, Run* run)
+      : catalog_(catalog), codec_(rimodo_dbc), truth_(truth), kind_(kind), onset_ns_(onset_ns),
+        window_end_ns_(window_end_ns), run_(run) {}
+
+  void OnOutput(can::TimeNs bus_ns, const can::Frame& frame) {
+    const auto id = catalog_.Identify(messages::Bus::kRimodo, frame.id, frame.extended);
+    if (!id || (*id != messages::MessageId::kRimodoSpeed && *id != messages::MessageId::kRimodoStatus)) return;
+    auto d = codec_.Decode(frame);
+    if (!d) return;
+    const uint32_t before = mask_;
+    const double bus_s = static_cast<double>(bus_ns) * 1e-9;
+    std::optional<messages::RimodoSpeed> speed;
+    if (*id == messages::MessageId::kRimodoSpeed) {
+      auto s = catalog_.Decode<messages::RimodoSpeed>(*d);
+      if (!s) return;
+      speed = *s;
+      Set(kInvalid, !s->valid);
+    } else if (auto h = catalog_.Decode<messages::RimodoStatusHealth>(*d)) {
+      state_ = h->state;
+      Set(kState, h->state != static_cast<int>(estimator::EstimatorState::kRunning));
+      Set(kHealthGyroL, Alarming(h->health_gyro_l));
+      Set(kHealthGyroR, Alarming(h->health_gyro_r));
+      Set(kHealthSpeedo, Alarming(h->health_speedometer));
+      Set(kHealthGnss, Alarming(h->health_gnss));
+      Set(kHealthHeading, Alarming(h->health_heading));
+      Set(kDropped, dropped_ >= 0.0 && h->dropped_frames > dropped_);
+      dropped_ = h->dropped_frames;
+    } else if (auto p = catalog_.Decode<messages::RimodoStatusSpeed>(*d)) {
+      Set(kWheelsDisagree, p->wheels_disagree);
+      Set(kSpeedoDisagree, p->speedo_disagree);
+    }
+    if (kind_ == CaseKind::kClean) {
+      Clean(bus_ns, bus_s, before, speed);
+    } else {
+      Faulty(bus_ns, bus_s, before, speed);
+    }
+  }
+
+ private:
+  void Set(uint32_t bit, bool on) { mask_ = on ? (mask_ | bit) : (mask_ & ~bit); }
+
+  double Error(double bus_s, const messages::RimodoSpeed& s) const {
+    return std::abs(s.speed_mps - service::TruthAt(truth_, bus_s).speed_mps);
+  }
+  static bool Misleading(const messages::RimodoSpeed& s, double error) {
+    return s.valid && error > std::max(3.0 * s.speed_std_mps, 0.05);
+  }
+
+  void Faulty(can::TimeNs bus_ns, double bus_s, uint32_t before, const std::optional<messages::RimodoSpeed>& speed) {
+    if (bus_ns < onset_ns_) return;
+    if (!baseline_) baseline_ = before;
+    const uint32_t fresh = mask_ & ~*baseline_;
+    if (std::isnan(run_->detect_s) && fresh != 0) {
+      run_->detect_s = static_cast<double>(bus_ns - onset_ns_) * 1e-9;
+      run_->detect_by = AlarmName(fresh, state_);
+    }
+    if (!speed) return;
+    if (bus_ns < window_end_ns_) {
+      ++run_->window_frames;
+      run_->window_valid += speed->valid;
+    }
+    if (!speed->valid) return;
+    const double e = Error(bus_s, *speed);
+    run_->max_error_mps = std::max(run_->max_error_mps, e);
+    if (bus_ns >= onset_ns_ + static_cast<can::TimeNs>(kGraceS * 1e9) && Misleading(*speed, e)) ++run_->misleading;
+  }
+
+  void Clean(can::TimeNs, double bus_s, uint32_t before, const std::optional<messages::RimodoSpeed>& speed) {
+    if (std::isnan(t0_s_)) t0_s_ = static_cast<double>(t0_ns_) * 1e-9;
+    if (!run_->initialised) {
+      if (speed && speed->valid && state_ == static_cast<int>(estimator::EstimatorState::kRunning)) {
+        run_->initialised = true;
+      } else {
+        return;
+      }
+    }
+    uint32_t raised = (mask_ & ~before) & ~kReceiverHealth;
+    // A degraded state while the receiver is out is the receiver's outage, not a false alarm.
+    if (state_ == static_cast<int>(estimator::EstimatorState::kDegraded) && (mask_ & kReceiverHealth) != 0) raised &= ~kState;
+    if (raised != 0) {
+      if (run_->false_alarms == 0) {
+        run_->first_false_alarm = AlarmName(raised, state_) + " at " + Fmt(bus_s - t0_s_, "%.2f");
+      }
+      ++run_->false_alarms;
+    }
+    if (!speed) return;
+    ++run_->frames_after_init;
+    run_->valid_after_init += speed->valid;
+    if (!speed->valid) return;
+    const double e = Error(bus_s, *speed);
+    run_->max_error_mps = std::max(run_->max_error_mps, e);
+    if (Misleading(*speed, e)) ++run_->misleading;
+  }
+
+  const messages::Catalog& catalog_;
+  can::MessageCodec codec_;
+  const std::vector<service::TruthRow>& truth_;
+  CaseKind kind_;
+  can::TimeNs onset_ns_, window_end_ns_;
+  Run* run_;
+  uint32_t mask_ = 0;
+  std::optional<uint32_t> baseline_;
+  int state_ = 0;
+  double dropped_ = -1.0;
+  can::TimeNs t0_ns_ = 0;  // the log's first frame (for the times in messages)
+  double t0_s_ = NAN;
+
+ public:
+  void SetLogStart(can::TimeNs t0_ns) { t0_ns_ = t0_ns; }
+};
+
+struct Options {
+  std::vector<std::string> faults, scenarios;
+  std::vector<int> seeds;
+  double onset_s = 20.0, duration_s = 10.0;
+  int jobs = 2;
+  bool json = false, check = false, verbose = false;
+  std::filesystem::path work = "build/bench-integrity";
+};
+
+// One run: inject (or not), replay in process, score.
+Run RunOne(const Drive& drive, const Case& c, const Options& o, const std::map<std::string, service::ServiceConfig>& configs) {
+  Run run;
+  run.label = c.label;
+  run.scenario = drive.scenario;
+  run.seed = drive.seed;
+  run.kind = c.kind;
+  const service::ServiceConfig& config =
+      configs.at(c.kind == CaseKind::kConfig ? (std::string(RIMODO_SOURCE_DIR) + "/deploy/rimodo.toml") : drive.config.string());
+  auto dbs = service::LoadDatabases(config);
+  if (!dbs) {
+    run.error = dbs.error();
+    return run;
+  }
+  auto made = service::Pipeline::Create(config, (*dbs)->rimodo, (*dbs)->vehicle);
+  if (!made) {
+    run.error = made.error();
+    return run;
+  }
+  service::Pipeline& pipeline = **made;
+  const can::TimeNs t0_ns = drive.log.front().t_ns;
+  sim::InjectionResult injected;
+  const std::vector<can::TimedFrame>* frames = &drive.log;
+  const std::vector<can::TimeNs>* received = nullptr;
+  can::TimeNs onset_ns = t0_ns + static_cast<can::TimeNs>(o.onset_s * 1e9);
+  double window_s = o.duration_s;
+  if (c.kind == CaseKind::kFault) {
+    auto r = sim::InjectFaults(drive.log, (*dbs)->catalog, {c.spec}, static_cast<uint64_t>(drive.seed));
+    if (!r) {
+      run.error = r.error();
+      return run;
+    }
+    injected = std::move(r).value();
+    frames = &injected.frames;
+    received = &injected.received_ns;
+    if (sim::IsOneShot(c.spec.kind)) window_s = kOneShotWindowS;
+  } else if (c.kind == CaseKind::kConfig) {
+    // The fault is there from the start; it matters once the car moves.
+    onset_ns = t0_ns;
+    for (const auto& row : drive.truth) {
+      if (std::abs(row.speed_mps) >= 0.1) {
+        onset_ns = static_cast<can::TimeNs>(std::llround(row.t_s * 1e9));
+        break;
+      }
+    }
+    window_s = kOneShotWindowS;
+  }
+  run.onset_speed_mps = service::TruthAt(drive.truth, static_cast<double>(onset_ns) * 1e-9).speed_mps;
+  Scorer scorer(pipeline.catalog(), pipeline.rimodo_dbc(), drive.truth, c.kind, onset_ns,
+                onset_ns + static_cast<can::TimeNs>(window_s * 1e9), &run);
+  scorer.SetLogStart(t0_ns);
+  std::vector<can::TimedFrame> out;
+  can::TimeNs bus_ns = t0_ns;
+  for (size_t i = 0; i < frames->size(); ++i) {
+    bus_ns = received != nullptr ? (*received)[i] : (*frames)[i].t_ns;
+    out.clear();
+    pipeline.Process((*frames)[i], &out);
+    for (const auto& f : out) scorer.OnOutput(bus_ns, f.frame);
+  }
+  out.clear();
+  if (auto newest = pipeline.newest_ns()) pipeline.AdvanceTo(*newest, &out);
+  for (const auto& f : out) scorer.OnOutput(bus_ns, f.frame);
+  return run;
+}
+
+std::string JsonString(const std::string& s) {
+  std::string out = "\"";
+  for (char ch : s) {
+    if (ch == '"' || ch == '\\') out += '\\';
+    out += ch;
+  }
+  return out + "\"";
+}
+
+// A row of the table: one case on one scenario, its seeds pooled.
+struct Row {
+  std::string label, scenario;
+  CaseKind kind = CaseKind::kClean;
+  std::vector<const Run*> runs;
+  double onset_speed_mps = 0.0;
+  double detect_p95_s = NAN;  // inf: some seed never detected it
+  int detected = 0;
+  std::string detect_by;
+  uint64_t misleading = 0, false_alarms = 0;
+  double max_error_mps = 0.0, availability = NAN;
+  bool detect_target = false;  // the detection target applies
+  bool pass = true;
+  std::string errors;
+};
+
+Row Pool(const std::vector<const Run*>& runs) {
+  Row row;
+  row.label = runs.front()->label;
+  row.scenario = runs.front()->scenario;
+  row.kind = runs.front()->kind;
+  row.runs = runs;
+  std::vector<double> detect;
+  uint64_t frames = 0, valid = 0;
+  for (const Run* r : runs) {
+    if (!r->error.empty()) {
+      row.errors += (row.errors.empty() ? "" : "; ") + r->error;
+      row.pass = false;
+      continue;
+    }
+    row.onset_speed_mps = std::max(row.onset_speed_mps, std::isnan(r->onset_speed_mps) ? 0.0 : r->onset_speed_mps);
+    if (row.kind != CaseKind::kClean) {
+      detect.push_back(std::isnan(r->detect_s) ? INFINITY : r->detect_s);
+      if (!std::isnan(r->detect_s)) {
+        ++row.detected;
+        if (row.detect_by.empty()) row.detect_by = r->detect_by;
+      }
+      frames += r->window_frames;
+      valid += r->window_valid;
+    } else {
+      frames += r->frames_after_init;
+      valid += r->valid_after_init;
+      row.false_alarms += r->false_alarms;
+    }
+    row.misleading += r->misleading;
+    row.max_error_mps = std::max(row.max_error_mps, r->max_error_mps);
+  }
+  if (!detect.empty()) {
+    std::sort(detect.begin(), detect.end());
+    row.detect_p95_s = detect[static_cast<size_t>(std::ceil(0.95 * static_cast<double>(detect.size()))) - 1];
+  }
+  row.availability = frames > 0 ? static_cast<double>(valid) / static_cast<double>(frames) : NAN;
+  // Targets.
+  if (row.misleading > 0) row.pass = false;
+  if (row.kind == CaseKind::kClean) {
+    if (row.false_alarms > 0 || !(row.availability >= 0.999)) row.pass = false;
+  } else {
+    const bool compass = row.label.rfind("compass-stuck", 0) == 0;
+    row.detect_target = !compass && row.onset_speed_mps >= kTargetSpeedMps;
+    if (row.detect_target && !(row.detect_p95_s <= kDetectTargetS)) row.pass = false;
+  }
+  return row;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"rimodo integrity bench (issue 16): every fault x scenario x seed through the replay pipeline"};
+  Options o;
+  std::string faults = "all", scenarios = "husky-loop,e2o-urban,long-cruise", seeds = "1,2,3";
+  app.add_option("--faults", faults,
+                 "Comma-separated fault kinds (sim/fault_injector.h), 'clean', 'config', or 'all'")->capture_default_str();
+  app.add_option("--scenarios", scenarios, "Comma-separated scenarios")->capture_default_str();
+  app.add_option("--seeds", seeds, "Comma-separated seeds")->capture_default_str();
+  app.add_option("--onset-s", o.onset_s, "Fault onset after the log's first frame")->capture_default_str();
+  app.add_option("--duration-s", o.duration_s, "Fault duration (not for one-shot kinds)")->capture_default_str();
+  app.add_option("--jobs,-j", o.jobs, "Runs in parallel")->capture_default_str()->check(CLI::Range(1, 64));
+  app.add_option("--work", o.work, "Where the simulated drives are written")->capture_default_str();
+  app.add_flag("--json", o.json, "Print one JSON object (rows and runs) instead of the table");
+  app.add_flag("--check", o.check, "Exit 1 if a target is missed");
+  app.add_flag("--verbose", o.verbose, "Keep the pipeline's log lines (warnings and errors)");
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(o.verbose ? spdlog::level::warn : spdlog::level::off);
+
+  // What to run.
+  std::vector<Case> cases;
+  bool clean = false, config_row = false;
+  std::vector<std::string> wanted = Split(faults);
+  if (std::find(wanted.begin(), wanted.end(), "all") != wanted.end()) {
+    wanted = {"clean"};
+    for (sim::FaultKind k : sim::AllFaultKinds()) wanted.push_back(sim::ToString(k));
+    wanted.push_back("config");
+  }
+  for (const std::string& w : wanted) {
+    if (w == "clean") {
+      clean = true;
+      continue;
+    }
+    if (w == "config") {
+      config_row = true;
+      continue;
+    }
+    char spec_text[128];
+    auto probe = sim::ParseFaultSpec(w + "@0");
+    if (!probe) {
+      std::fprintf(stderr, "--faults: %s\n", probe.error().c_str());
+      return 2;
+    }
+    if (sim::IsOneShot(probe->kind)) {
+      std::snprintf(spec_text, sizeof(spec_text), "%s@%g", w.c_str(), o.onset_s);
+    } else {
+      std::snprintf(spec_text, sizeof(spec_text), "%s@%g:%g", w.c_str(), o.onset_s, o.duration_s);
+    }
+    auto spec = sim::ParseFaultSpec(spec_text);
+    if (!spec) {
+      std::fprintf(stderr, "%s\n", spec.error().c_str());
+      return 2;
+    }
+    cases.push_back({CaseKind::kFault, *spec, spec->ToString()});
+  }
+  if (clean) cases.insert(cases.begin(), Case{CaseKind::kClean, {}, "clean"});
+  std::vector<int> seed_list;
+  for (const std::string& s : Split(seeds)) seed_list.push_back(std::atoi(s.c_str()));
+  std::vector<std::string> scenario_list = Split(scenarios);
+
+  // The configs (loaded as rimodo replay loads them) and the drives.
+  std::map<std::string, service::ServiceConfig> configs;
+  const std::string husky_config = std::string(RIMODO_SOURCE_DIR) + "/deploy/rimodo.toml";
+  const std::string e2o_config = std::string(RIMODO_SOURCE_DIR) + "/tests/bench/e2o.toml";
+  for (const std::string& path : {husky_config, e2o_config}) {
+    auto c = service::LoadConfig(path);
+    if (!c) {
+      std::fprintf(stderr, "%s\n", c.error().c_str());
+      return 1;
+    }
+    configs[path] = *c;
+  }
+  auto builtin = service::LoadDatabases(service::ServiceConfig{});
+  if (!builtin) {
+    std::fprintf(stderr, "%s\n", builtin.error().c_str());
+    return 1;
+  }
+  std::vector<std::unique_ptr<Drive>> drives;
+  for (const std::string& name : scenario_list) {
+    auto sc = sim::FindScenario(name);
+    if (!sc) {
+      std::fprintf(stderr, "--scenarios: %s\n", sc.error().c_str());
+      return 2;
+    }
+    for (int seed : seed_list) {
+      auto d = std::make_unique<Drive>();
+      d->scenario = name;
+      d->seed = seed;
+      d->config = name.rfind("husky", 0) == 0 ? husky_config : e2o_config;
+      const auto dir = o.work / (name + "_" + std::to_string(seed));
+      sim::RecordingOptions ro;
+      ro.seed = static_cast<uint64_t>(seed);
+      auto rec = sim::WriteRecording(*sc, ro, (*builtin)->rimodo, (*builtin)->vehicle, dir);
+      if (!rec) {
+        std::fprintf(stderr, "%s\n", rec.error().c_str());
+        return 1;
+      }
+      auto reader = can::CandumpReader::Open(dir / "input.log");
+      if (!reader) {
+        std::fprintf(stderr, "%s\n", reader.error().c_str());
+        return 1;
+      }
+      while (auto f = reader->Next()) d->log.push_back(std::move(*f));
+      auto truth = service::ReadTruth(dir / "truth.csv");
+      if (reader->failed() || !truth || d->log.empty()) {
+        std::fprintf(stderr, "%s: cannot read the simulated drive\n", dir.string().c_str());
+        return 1;
+      }
+      d->truth = std::move(truth->rows);
+      drives.push_back(std::move(d));
+    }
+  }
+
+  struct Job {
+    const Drive* drive;
+    Case c;
+  };
+  std::vector<Job> jobs;
+  for (const Case& c : cases) {
+    for (const auto& d : drives) jobs.push_back({d.get(), c});
+  }
+  if (config_row) {
+    for (const auto& d : drives) {
+      if (d->scenario == "e2o-urban") jobs.push_back({d.get(), Case{CaseKind::kConfig, {}, kConfigFault}});
+    }
+  }
+  std::vector<Run> runs(jobs.size());
+  std::atomic<size_t> next{0};
+  std::mutex progress;
+  auto worker = [&] {
+    for (size_t i = next++; i < jobs.size(); i = next++) {
+      runs[i] = RunOne(*jobs[i].drive, jobs[i].c, o, configs);
+      std::lock_guard<std::mutex> lock(progress);
+      std::fprintf(stderr, "\r%zu / %zu runs", i + 1, jobs.size());
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int t = 0; t < o.jobs; ++t) threads.emplace_back(worker);
+  for (auto& t : threads) t.join();
+  std::fprintf(stderr, "\n");
+
+  // Rows: each case on each scenario, seeds pooled, in the order of the cases.
+  std::vector<Row> rows;
+  std::vector<std::string> order;
+  std::map<std::pair<std::string, std::string>, std::vector<const Run*>> grouped;
+  for (const Run& r : runs) {
+    auto key = std::make_pair(r.label, r.scenario);
+    if (!grouped.count(key)) order.push_back(r.label + "\x1f" + r.scenario);
+    grouped[key].push_back(&r);
+  }
+  for (const std::string& k : order) {
+    const size_t sep = k.find('\x1f');
+    rows.push_back(Pool(grouped[{k.substr(0, sep), k.substr(sep + 1)}]));
+  }
+  const bool all_pass = std::all_of(rows.begin(), rows.end(), [](const Row& r) { return r.pass; });
+
+  if (o.json) {
+    std::printf("{\"onset_s\": %g, \"duration_s\": %g, \"pass\": %s, \"rows\": [", o.onset_s, o.duration_s,
+                all_pass ? "true" : "false");
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const Row& r = rows[i];
+      std::printf("%s\n  {\"fault\": %s, \"scenario\": %s, \"onset_speed_mps\": %.3f, \"detected\": %d, \"runs\": %zu, "
+                  "\"detect_p95_s\": %s, \"detect_by\": %s, \"misleading_frames\": %llu, \"false_alarms\": %llu, "
+                  "\"max_error_mps\": %.4f, \"availability\": %s, \"pass\": %s%s}",
+                  i ? "," : "", JsonString(r.label).c_str(), JsonString(r.scenario).c_str(), r.onset_speed_mps,
+                  r.detected, r.runs.size(), std::isfinite(r.detect_p95_s) ? Fmt(r.detect_p95_s, "%.3f").c_str() : "null",
+                  JsonString(r.detect_by).c_str(), static_cast<unsigned long long>(r.misleading),
+                  static_cast<unsigned long long>(r.false_alarms), r.max_error_mps,
+                  std::isfinite(r.availability) ? Fmt(r.availability, "%.5f").c_str() : "null", r.pass ? "true" : "false",
+                  r.errors.empty() ? "" : (", \"error\": " + JsonString(r.errors)).c_str());
+    }
+    std::printf("\n], \"runs\": [");
+    for (size_t i = 0; i < runs.size(); ++i) {
+      const Run& r = runs[i];
+      std::printf("%s\n  {\"fault\": %s, \"scenario\": %s, \"seed\": %d, \"detect_s\": %s, \"detect_by\": %s, "
+                  "\"misleading_frames\": %llu, \"max_error_mps\": %.4f, \"window_frames\": %llu, \"window_valid\": %llu, "
+                  "\"false_alarms\": %llu, \"first_false_alarm\": %s, \"frames_after_init\": %llu, \"valid_after_init\": %llu}",
+                  i ? "," : "", JsonString(r.label).c_str(), JsonString(r.scenario).c_str(), r.seed,
+                  std::isnan(r.detect_s) ? "null" : Fmt(r.detect_s, "%.3f").c_str(), JsonString(r.detect_by).c_str(),
+                  static_cast<unsigned long long>(r.misleading), r.max_error_mps,
+                  static_cast<unsigned long long>(r.window_frames), static_cast<unsigned long long>(r.window_valid),
+                  static_cast<unsigned long long>(r.false_alarms), JsonString(r.first_false_alarm).c_str(),
+                  static_cast<unsigned long long>(r.frames_after_init), static_cast<unsigned long long>(r.valid_after_init));
+    }
+    std::printf("\n]}\n");
+  } else {
+    std::printf("# Integrity: faults at %g s for %g s (one-shot kinds: once), seeds %s\n\n", o.onset_s, o.duration_s,
+                seeds.c_str());
+    std::printf("| fault | scenario | speed at onset m/s | detected after s (p95; seeds; first alarm) | misleading frames | "
+                "max abs error while VALID=1 m/s | availability | target |\n|---|---|---|---|---|---|---|---|\n");
+    for (const Row& r : rows) {
+      std::string detected, target = r.pass ? "pass" : "FAIL";
+      if (!r.errors.empty()) {
+        std::printf("| %s | %s | - | error: %s | - | - | - | FAIL |\n", r.label.c_str(), r.scenario.c_str(), r.errors.c_str());
+        continue;
+      }
+      if (r.kind == CaseKind::kClean) {
+        detected = std::to_string(r.false_alarms) + " false alarms";
+        for (const Run* run : r.runs) {
+          if (!run->first_false_alarm.empty()) {
+            detected += " (first: " + run->first_false_alarm + " s, seed " + std::to_string(run->seed) + ")";
+            break;
+          }
+        }
+      } else {
+        detected = (std::isfinite(r.detect_p95_s) ? Fmt(r.detect_p95_s, "%.2f") : std::string("never")) + " (" +
+                   std::to_string(r.detected) + "/" + std::to_string(r.runs.size()) +
+                   (r.detect_by.empty() ? "" : "; " + r.detect_by) + ")";
+        if (!r.detect_target) target += r.pass ? " (no detection target)" : "";
+      }
+      std::printf("| %s | %s | %s | %s | %llu | %s | %s | %s |\n", r.label.c_str(), r.scenario.c_str(),
+                  r.kind == CaseKind::kClean ? "-" : Fmt(r.onset_speed_mps, "%.2f").c_str(), detected.c_str(), static_cast<unsigned long long>(r.misleading),
+                  Fmt(r.max_error_mps, "%.3f").c_str(), Fmt(100.0 * r.availability, "%.1f %%").c_str(), target.c_str());
+    }
+    const size_t failed = static_cast<size_t>(std::count_if(rows.begin(), rows.end(), [](const Row& r) { return !r.pass; }));
+    std::printf("\n%zu of %zu rows miss a target. Clean rows: from initialisation; availability = VALID=1 share after it.\n"
+                "Fault rows: availability over the fault's duration (10 s for one-shot kinds); misleading frames from "
+                "onset + %.1f s to the log's end; detection target %.1f s p95 where the car moves at >= %.0f m/s at onset.\n",
+                failed, rows.size(), kGraceS, kDetectTargetS, kTargetSpeedMps);
+  }
+  return o.check && !all_pass ? 1 : 0;
+}
