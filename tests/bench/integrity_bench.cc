@@ -9,23 +9,27 @@
 // configs are the ones a user would write: deploy/rimodo.toml for the Husky, tests/bench/e2o.toml
 // for the e2o scenarios. A frame is scored at the time it was on the bus (the time of the input that
 // made it due; for clock-step and future-stamp not its stamp, which is what the fault falsifies)
-// against truth.csv's speed interpolated there.
+// against truth.csv's speed interpolated there. Where the bus is silent for longer than
+// max_output_delay_ms, the daemon's timer is played (a replay has none): outputs go on.
 //
 // Definitions (per run; a row pools the seeds):
 //   alarm        any of: RIMODO_SPEED VALID=0; RIMODO_STATUS STATE other than running; a HEALTH_*
 //                stale or invalid; WHEELS_DISAGREE or SPEEDO_DISAGREE set; DROPPED_FRAMES rising
-//   detected     the first output frame at or after onset that raises an alarm the last frame
-//                before onset did not have; "detected after" is its time minus the onset's (the
-//                row shows the seeds' p95 by nearest rank, "never" if a seed never detected it,
-//                and what raised the alarm first)
+//   detected     the first output frame from onset to 1 s after the fault's end (for one-shot kinds
+//                10 s + 1 s; the config fault: to the log's end) that raises an alarm the last frame
+//                before onset did not have; unless the fault hits the receiver (gnss, compass,
+//                inputs), HEALTH_GNSS, HEALTH_HEADING and a degraded STATE while one of them is not
+//                ok do not count (the simulated receiver has real outages). "detected after" is its
+//                time minus the onset's (the row shows the seeds' p95 by nearest rank, "never" if a
+//                seed never detected it, and what raised the alarm first)
 //   misleading   RIMODO_SPEED with VALID=1 and |SPEED_MPS - truth| > max(3 SPEED_STD_MPS, 0.05 m/s),
 //                counted from onset + 0.3 s to the log's end
 //   max |error|  the largest |SPEED_MPS - truth| while VALID=1, from onset to the log's end
 //   availability the share of RIMODO_SPEED frames with VALID=1 from onset for the fault's duration
 //                (10 s for one-shot kinds)
 //   clean rows   no fault: from initialisation (the first VALID=1 frame with STATE running) on,
-//                false alarms = alarms raised (the receiver's own GNSS/compass health is left out:
-//                the simulated receiver has real outages), misleading frames, availability
+//                false alarms = alarms raised (but the receiver's, as above), misleading frames,
+//                availability
 //   config row   the e2o-urban drive replayed with the Husky's config (deploy/rimodo.toml: radius
 //                0.165 m for 0.28 m, track 0.555 m for 1.3 m); onset = when the car first moves
 // Targets (--check): 0 misleading frames in every row; detection p95 <= 0.3 s where the car moves at
@@ -40,6 +44,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -67,6 +72,7 @@ constexpr double kGraceS = 0.3;         // misleading frames count from onset + 
 constexpr double kDetectTargetS = 0.3;  // detection p95 target
 constexpr double kTargetSpeedMps = 2.0; // the detection target applies from this speed at onset
 constexpr double kOneShotWindowS = 10.0;
+constexpr double kDetectAfterS = 1.0;    // an alarm this long after the fault's end still detects it
 constexpr const char* kConfigFault = "config: e2o with the Husky's config";
 
 std::vector<std::string> Split(const std::string& s) {
@@ -159,10 +165,13 @@ std::string Fmt(double x, const char* f = "%.3f") {
 // Scores the output frames of one run as they come (in bus order).
 class Scorer {
  public:
+  // Alarms count as a detection from onset to detect_end_ns; receiver_alarms: whether the receiver's
+  // own health (and a degraded state while it is out) may count (the fault hits the receiver).
   Scorer(const messages::Catalog& catalog, const dbc::Database& rimodo_dbc, const std::vector<service::TruthRow>& truth,
-         CaseKind kind, can::TimeNs onset_ns, can::TimeNs window_end_ns, Run* run)
+         CaseKind kind, can::TimeNs onset_ns, can::TimeNs window_end_ns, can::TimeNs detect_end_ns, bool receiver_alarms,
+         Run* run)
       : catalog_(catalog), codec_(rimodo_dbc), truth_(truth), kind_(kind), onset_ns_(onset_ns),
-        window_end_ns_(window_end_ns), run_(run) {}
+        window_end_ns_(window_end_ns), detect_end_ns_(detect_end_ns), receiver_alarms_(receiver_alarms), run_(run) {}
 
   void OnOutput(can::TimeNs bus_ns, const can::Frame& frame) {
     const auto id = catalog_.Identify(messages::Bus::kRimodo, frame.id, frame.extended);
@@ -200,6 +209,13 @@ class Scorer {
 
  private:
   void Set(uint32_t bit, bool on) { mask_ = on ? (mask_ | bit) : (mask_ & ~bit); }
+  // The alarms but the receiver's: its health, and a degraded state while it is out (the simulated
+  // receiver has real outages).
+  uint32_t WithoutReceiver(uint32_t bits) const {
+    bits &= ~kReceiverHealth;
+    if (state_ == static_cast<int>(estimator::EstimatorState::kDegraded) && (mask_ & kReceiverHealth) != 0) bits &= ~kState;
+    return bits;
+  }
 
   double Error(double bus_s, const messages::RimodoSpeed& s) const {
     return std::abs(s.speed_mps - service::TruthAt(truth_, bus_s).speed_mps);
@@ -211,8 +227,9 @@ class Scorer {
   void Faulty(can::TimeNs bus_ns, double bus_s, uint32_t before, const std::optional<messages::RimodoSpeed>& speed) {
     if (bus_ns < onset_ns_) return;
     if (!baseline_) baseline_ = before;
-    const uint32_t fresh = mask_ & ~*baseline_;
-    if (std::isnan(run_->detect_s) && fresh != 0) {
+    uint32_t fresh = mask_ & ~*baseline_;
+    if (!receiver_alarms_) fresh = WithoutReceiver(fresh);
+    if (std::isnan(run_->detect_s) && fresh != 0 && bus_ns <= detect_end_ns_) {
       run_->detect_s = static_cast<double>(bus_ns - onset_ns_) * 1e-9;
       run_->detect_by = AlarmName(fresh, state_);
     }
@@ -236,9 +253,7 @@ class Scorer {
         return;
       }
     }
-    uint32_t raised = (mask_ & ~before) & ~kReceiverHealth;
-    // A degraded state while the receiver is out is the receiver's outage, not a false alarm.
-    if (state_ == static_cast<int>(estimator::EstimatorState::kDegraded) && (mask_ & kReceiverHealth) != 0) raised &= ~kState;
+    const uint32_t raised = WithoutReceiver(mask_ & ~before);
     if (raised != 0) {
       if (run_->false_alarms == 0) {
         run_->first_false_alarm = AlarmName(raised, state_) + " at " + Fmt(bus_s - t0_s_, "%.2f");
@@ -258,7 +273,8 @@ class Scorer {
   can::MessageCodec codec_;
   const std::vector<service::TruthRow>& truth_;
   CaseKind kind_;
-  can::TimeNs onset_ns_, window_end_ns_;
+  can::TimeNs onset_ns_, window_end_ns_, detect_end_ns_;
+  bool receiver_alarms_;
   Run* run_;
   uint32_t mask_ = 0;
   std::optional<uint32_t> baseline_;
@@ -328,16 +344,37 @@ Run RunOne(const Drive& drive, const Case& c, const Options& o, const std::map<s
     window_s = kOneShotWindowS;
   }
   run.onset_speed_mps = service::TruthAt(drive.truth, static_cast<double>(onset_ns) * 1e-9).speed_mps;
-  Scorer scorer(pipeline.catalog(), pipeline.rimodo_dbc(), drive.truth, c.kind, onset_ns,
-                onset_ns + static_cast<can::TimeNs>(window_s * 1e9), &run);
+  const can::TimeNs window_end_ns = onset_ns + static_cast<can::TimeNs>(window_s * 1e9);
+  // A detection is one while the fault lasts and for kDetectAfterS after (the config fault: always).
+  const can::TimeNs detect_end_ns = c.kind == CaseKind::kConfig ? std::numeric_limits<can::TimeNs>::max()
+                                                                : window_end_ns + static_cast<can::TimeNs>(kDetectAfterS * 1e9);
+  const bool receiver_alarms = c.kind == CaseKind::kFault &&
+                               (c.spec.target == sim::FaultTarget::kGnss || c.spec.target == sim::FaultTarget::kCompass ||
+                                c.spec.target == sim::FaultTarget::kInputs);
+  Scorer scorer(pipeline.catalog(), pipeline.rimodo_dbc(), drive.truth, c.kind, onset_ns, window_end_ns, detect_end_ns,
+                receiver_alarms, &run);
   scorer.SetLogStart(t0_ns);
   std::vector<can::TimedFrame> out;
-  can::TimeNs bus_ns = t0_ns;
+  // rimodo run's timer (service/daemon/run.cc): every max_output_delay_ms / 2 it sends the outputs
+  // due max_output_delay_ms ago that no input carried. A replay has no timer; without it a silent
+  // bus would show no output at all, where the daemon publishes on.
+  const can::TimeNs delay_ns = static_cast<can::TimeNs>(config.max_output_delay_ms * 1e6);
+  const can::TimeNs tick_ns = std::max<can::TimeNs>(delay_ns / 2, 1'000'000);
+  can::TimeNs bus_ns = t0_ns, last_bus_ns = t0_ns, last_stamp_ns = t0_ns;
   for (size_t i = 0; i < frames->size(); ++i) {
     bus_ns = received != nullptr ? (*received)[i] : (*frames)[i].t_ns;
+    if (i > 0) {
+      for (can::TimeNs tick = last_bus_ns + delay_ns + tick_ns; tick < bus_ns; tick += tick_ns) {
+        out.clear();
+        pipeline.AdvanceTo(last_stamp_ns + (tick - delay_ns - last_bus_ns), &out);
+        for (const auto& f : out) scorer.OnOutput(tick - delay_ns, f.frame);  // scored at its stamp
+      }
+    }
     out.clear();
     pipeline.Process((*frames)[i], &out);
     for (const auto& f : out) scorer.OnOutput(bus_ns, f.frame);
+    last_bus_ns = bus_ns;
+    last_stamp_ns = pipeline.newest_ns().value_or((*frames)[i].t_ns);
   }
   out.clear();
   if (auto newest = pipeline.newest_ns()) pipeline.AdvanceTo(*newest, &out);
