@@ -520,9 +520,11 @@ class Injector {
   bool Forge(Item* it) {
     const dbc::Message* m = catalog_.message(*it->id);
     if (m == nullptr) return false;
+    const std::optional<dbc::E2eLayout>& layout = Layout(*it->id);  // its CRC and COUNTER are the codec's
     std::map<std::string, double> values;
     for (const dbc::Signal& s : m->signals) {
-      if (s.name == "CRC" || s.name == "COUNTER" || s.mux_role != dbc::MuxRole::kPlain) continue;
+      if (layout && (&s == layout->crc || &s == layout->counter)) continue;
+      if (s.mux_role != dbc::MuxRole::kPlain) continue;
       double lo = s.minimum, hi = s.maximum;
       if (!s.has_range()) {
         const double span = std::ldexp(1.0, static_cast<int>(std::min<uint32_t>(s.length, 52)));
