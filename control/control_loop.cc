@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 namespace rimodo::control {
 
@@ -13,6 +14,10 @@ Status ControlLoop::Options::Check() const {
   if (!(ramp_hold_s >= 0.0) || !std::isfinite(ramp_hold_s)) return MakeError("control.ramp_hold_s: must be >= 0");
   if (!(ramp_margin_s >= 0.0) || !std::isfinite(ramp_margin_s)) {
     return MakeError("ControlLoop::Options::ramp_margin_s (not a config key): must be >= 0");
+  }
+  // Bounded: beyond this a lost set point (and with it the driver's CANCEL) goes unnoticed.
+  if (!(max_setpoint_age_s > 0.0 && max_setpoint_age_s <= 5.0)) {
+    return MakeError("control.max_setpoint_age_s: must be in (0, 5], got " + std::to_string(max_setpoint_age_s));
   }
   return Status::Ok();
 }
@@ -34,6 +39,7 @@ void ControlLoop::End(Disengagement why, ControlOutputs* out) {
   }
   engaged_ = false;
   ramping_ = false;
+  limited_ = Disengagement::kNone;
   cruise_.Disengage();
   if (pursuit_) pursuit_->Reset();
   out->longitudinal = LongCommand{};
@@ -42,9 +48,13 @@ void ControlLoop::End(Disengagement why, ControlOutputs* out) {
 
 ControlOutputs ControlLoop::Step(const ControlInputs& in, double dt_s) {
   ControlOutputs out;
-  // The set speed: from CRUISE_SETPOINT when there is one; a not-a-number is refused.
+  // The set speed: from CRUISE_SETPOINT when there is one; a not-a-number is refused, and so is
+  // one too old to say what the driver wants now.
   bool nan_setpoint = false;
-  if (in.setpoint.present) {
+  const bool stale_setpoint =
+      in.setpoint.present && static_cast<double>(in.now_ns - in.setpoint.t_ns) * 1e-9 > options_.max_setpoint_age_s;
+  if (stale_setpoint) ++stale_setpoints_;
+  if (in.setpoint.present && !stale_setpoint) {
     if (std::isfinite(in.setpoint.set_speed_mps) && in.setpoint.set_speed_mps >= 0.0) {
       set_speed_mps_ = in.setpoint.set_speed_mps;
     } else {
@@ -52,15 +62,17 @@ ControlOutputs ControlLoop::Step(const ControlInputs& in, double dt_s) {
       ++rejected_setpoints_;
     }
   }
-  const bool engage_edge = in.setpoint.present && in.setpoint.engage && !engage_was_;
-  engage_was_ = in.setpoint.present && in.setpoint.engage;
-  const SafetyGate::Decision d = gate_.Evaluate(in.dbw, in.speed, in.now_ns);
+  const bool fresh_setpoint = in.setpoint.present && !stale_setpoint;
+  const bool engage_edge = fresh_setpoint && in.setpoint.engage && !engage_was_;
+  if (!stale_setpoint) engage_was_ = in.setpoint.present && in.setpoint.engage;
+  const SafetyGate::Decision d = gate_.Evaluate(in.dbw, in.speed, in.status, in.now_ns);
   const bool speed_ok = gate_.Check(in.speed, in.now_ns) == SafetyGate::Verdict::kOk;
   if (speed_ok) last_good_speed_mps_ = in.speed.speed_mps;
+  const bool may_run = d.action == SafetyGate::Action::kContinue || d.action == SafetyGate::Action::kLimit;
 
   if (!engaged_) {
     const bool want = engage_edge || (options_.auto_engage && engagements_ == 0);
-    if (!want || d.action != SafetyGate::Action::kContinue || nan_setpoint) return out;
+    if (!want || !may_run || nan_setpoint || stale_setpoint) return out;
     engaged_ = true;
     ++engagements_;
     cruise_.Engage(in.speed.speed_mps, in.accel_mps2);
@@ -68,7 +80,7 @@ ControlOutputs ControlLoop::Step(const ControlInputs& in, double dt_s) {
     path_done_ = false;
   }
   // Engaged: the driver and the DBW ECU first.
-  if (in.setpoint.present && in.setpoint.cancel) {
+  if (fresh_setpoint && in.setpoint.cancel) {
     End(Disengagement::kCancel, &out);
     return out;
   }
@@ -76,17 +88,25 @@ ControlOutputs ControlLoop::Step(const ControlInputs& in, double dt_s) {
     End(d.reason, &out);
     return out;
   }
-  if (!ramping_ && (d.action == SafetyGate::Action::kRampDown || nan_setpoint)) {
+  if (!ramping_ && (d.action == SafetyGate::Action::kRampDown || nan_setpoint || stale_setpoint)) {
     ramping_ = true;
-    ramp_reason_ = d.action == SafetyGate::Action::kRampDown ? d.reason : Disengagement::kNotANumber;
+    ramp_reason_ = d.action == SafetyGate::Action::kRampDown ? d.reason
+                   : nan_setpoint                             ? Disengagement::kNotANumber
+                                                              : Disengagement::kSetpointStale;
     ramp_speed_mps_ = last_good_speed_mps_;
     ramp_stopped_s_ = 0.0;
   }
+  // Limited while rimodo is degraded: counted on each entry (or change of reason).
+  const Disengagement limited = d.action == SafetyGate::Action::kLimit ? d.reason : Disengagement::kNone;
+  if (limited != Disengagement::kNone && limited != limited_) ++limitations_[static_cast<size_t>(limited)];
+  limited_ = limited;
   out.engaged = true;
+  out.limited = limited;
   const LongitudinalModel& model = cruise_.model();
   if (ramping_) {
     // Open loop from the last good speed: decelerate at the ramp's rate, then hold.
     out.ramping = true;
+    out.ramp_reason = ramp_reason_;
     ramp_speed_mps_ = std::max(0.0, ramp_speed_mps_ - options_.gate.ramp_decel_mps2 * dt_s);
     if (ramp_speed_mps_ == 0.0) ramp_stopped_s_ += dt_s;
     out.longitudinal.enable = true;
@@ -104,7 +124,9 @@ ControlOutputs ControlLoop::Step(const ControlInputs& in, double dt_s) {
       }
     }
   } else {
-    out.longitudinal = cruise_.Step(in.speed.speed_mps, in.accel_mps2, path_done_ ? 0.0 : set_speed_mps_, dt_s);
+    double set = path_done_ ? 0.0 : set_speed_mps_;
+    if (limited != Disengagement::kNone) set = std::min(set, options_.gate.degraded_max_speed_mps);
+    out.longitudinal = cruise_.Step(in.speed.speed_mps, in.accel_mps2, set, dt_s);
   }
   out.longitudinal.accel_mps2 = gate_.LimitAccel(out.longitudinal.accel_mps2);
   // Steering: pure pursuit on the pose while it is valid and fresh; otherwise the wheel is held.

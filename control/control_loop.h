@@ -3,9 +3,15 @@
 // outputs are the longitudinal and steering commands and, when control ends, why.
 //   engage:     CRUISE_SETPOINT.ENGAGE's rising edge (or auto_engage once the inputs are good);
 //   hand back:  the gate's driver / DBW-fault causes and CANCEL: commands disabled at once;
-//   ramp down:  stale / invalid / corrupt rimodo input, a stale DBW state, a not-a-number set speed:
-//               decelerate at ramp_decel_mps2 from the last good speed (open loop: the speed is
-//               not to be trusted), hold the brake once stopped, then disengage.
+//   ramp down:  stale / invalid / corrupt / uncertain rimodo input, a stale RIMODO_STATUS or DBW
+//               state, a not-a-number set speed, a CRUISE_SETPOINT older than max_setpoint_age_s
+//               (the driver's wish is unknown, and so is whether CANCEL was sent: stop rather than
+//               hold the old set speed): decelerate at ramp_decel_mps2 from the last good speed
+//               (open loop: the speed is not to be trusted), hold the brake once stopped, then
+//               disengage;
+//   limited:    rimodo degraded (safety_gate.h): the set speed capped at degraded_max_speed_mps,
+//               the reason in ControlOutputs::limited, each entry counted (limitations()).
+// Every reason is a Disengagement; each hand back or ramp's end is counted by its reason.
 #pragma once
 
 #include <Eigen/Core>
@@ -40,6 +46,7 @@ struct ControlInputs {
   PoseInput pose;
   DbwState dbw;
   SetpointInput setpoint;
+  StatusInput status;  // RIMODO_STATUS page 0
 };
 
 struct SteerCommand {
@@ -54,6 +61,8 @@ struct ControlOutputs {
   bool engaged = false;
   bool ramping = false;
   Disengagement disengaged = Disengagement::kNone;  // this step's, if control ended now
+  Disengagement ramp_reason = Disengagement::kNone;  // while ramping: why
+  Disengagement limited = Disengagement::kNone;      // while engaged and limited: why
   double cross_track_m = 0.0;
 };
 
@@ -70,6 +79,8 @@ class ControlLoop {
     // The open-loop ramp keeps decelerating this long past its own zero (the stale input's age and
     // the actuator's delay), so the hold brake never meets a moving car.
     double ramp_margin_s = 0.5;
+    // A CRUISE_SETPOINT (100 ms) older than this, once one was received: ramp down; no engaging.
+    double max_setpoint_age_s = 0.5;
     Status Check() const;
   };
   // The options must pass Check(); the constructor does not check them: the owner
@@ -80,9 +91,13 @@ class ControlLoop {
   // A path to follow from now on (its frame: rimodo's, known once RIMODO_ORIGIN is).
   void SetPath(Path path);
   bool engaged() const { return engaged_; }
+  const SafetyGate& gate() const { return gate_; }
   uint64_t engagements() const { return engagements_; }
   uint64_t disengagements(Disengagement d) const { return disengagements_[static_cast<size_t>(d)]; }
+  // How often the commands became limited for this reason (while engaged).
+  uint64_t limitations(Disengagement d) const { return limitations_[static_cast<size_t>(d)]; }
   uint64_t rejected_setpoints() const { return rejected_setpoints_; }
+  uint64_t stale_setpoints() const { return stale_setpoints_; }  // steps with a stale set point
 
  private:
   void End(Disengagement why, ControlOutputs* out);
@@ -99,8 +114,10 @@ class ControlLoop {
   double last_good_speed_mps_ = 0.0;
   double steer_rad_ = 0.0;
   bool path_done_ = false;  // at the path's end: stop there, whatever the set point says
-  uint64_t engagements_ = 0, rejected_setpoints_ = 0;
-  std::array<uint64_t, 11> disengagements_{};
+  Disengagement limited_ = Disengagement::kNone;
+  uint64_t engagements_ = 0, rejected_setpoints_ = 0, stale_setpoints_ = 0;
+  static constexpr size_t kReasons = static_cast<size_t>(Disengagement::kCount);
+  std::array<uint64_t, kReasons> disengagements_{}, limitations_{};
 };
 
 }  // namespace rimodo::control

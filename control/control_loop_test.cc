@@ -12,7 +12,8 @@ constexpr double kDt = 0.02;
 constexpr TimeNs kStepNs = 20'000'000;
 
 // The car (the controller's own model, 100 ms actuator delay) and what the CAN side would decode:
-// a fresh speed, a quiet driver, a set point. Hooks change the inputs per step.
+// a fresh fused speed, rimodo running, a quiet driver, a fresh set point. Hooks change the inputs
+// per step.
 struct Bench {
   LongitudinalModel car{{}};
   std::deque<Pedals> actuator = std::deque<Pedals>(5);
@@ -29,7 +30,9 @@ struct Bench {
       now += kStepNs;
       in.now_ns = now;
       in.dbw.t_ns = now - 5'000'000;
-      if (fresh_speed) in.speed = SpeedInput{now - 5'000'000, v, true, true};
+      if (fresh_speed) in.speed = SpeedInput{now - 5'000'000, v, true, true, source, speed_std_mps};
+      if (fresh_status) in.status = StatusInput{now - 50'000'000, state, true};
+      if (fresh_setpoint) in.setpoint.t_ns = now - 5'000'000;
       in.accel_mps2 = a;
       last = loop.Step(in, kDt);
       actuator.push_back(last.longitudinal.enable ? last.longitudinal.pedals : Pedals{});
@@ -38,7 +41,10 @@ struct Bench {
       v = std::max(0.0, v + a * kDt);
     }
   }
-  bool fresh_speed = true;
+  bool fresh_speed = true, fresh_status = true, fresh_setpoint = true;
+  SpeedSource source = SpeedSource::kFused;
+  double speed_std_mps = 0.01;
+  RimodoState state = RimodoState::kRunning;
 };
 
 ControlLoop::Options Options() {
@@ -128,6 +134,122 @@ TEST(ControlLoop, StopsCommandingOnCancelAndOnABadCrcRampsDown) {
   c.in.speed.e2e_ok = false;
   c.Step(again);
   EXPECT_TRUE(c.last.ramping);
+}
+
+TEST(ControlLoop, HandsBackAtOnceWhenRimodoSaysFault) {
+  ControlLoop loop(Options(), std::nullopt);
+  Bench b;
+  b.in.setpoint.engage = true;
+  b.Step(loop, 10 * 50);
+  ASSERT_TRUE(loop.engaged());
+  b.state = RimodoState::kFault;
+  b.Step(loop);
+  EXPECT_EQ(b.last.disengaged, Disengagement::kRimodoFault);
+  EXPECT_FALSE(b.last.longitudinal.enable);
+  EXPECT_FALSE(loop.engaged());
+  EXPECT_EQ(loop.disengagements(Disengagement::kRimodoFault), 1u);
+}
+
+TEST(ControlLoop, HandsBackAtOnceWhenRimodosSpeedHasNoSource) {
+  ControlLoop loop(Options(), std::nullopt);
+  Bench b;
+  b.in.setpoint.engage = true;
+  b.Step(loop, 10 * 50);
+  b.source = SpeedSource::kNone;
+  b.Step(loop);
+  EXPECT_EQ(b.last.disengaged, Disengagement::kSourceNone);
+  EXPECT_FALSE(loop.engaged());
+  EXPECT_EQ(loop.disengagements(Disengagement::kSourceNone), 1u);
+}
+
+TEST(ControlLoop, RampsDownToAStopWhenTheSpeedsStdExceedsItsLimit) {
+  ControlLoop loop(Options(), std::nullopt);
+  Bench b;
+  b.in.setpoint.engage = true;
+  b.Step(loop, 15 * 50);
+  ASSERT_NEAR(b.v, 2.0, 0.05);
+  b.speed_std_mps = 0.5;
+  b.Step(loop);
+  EXPECT_TRUE(b.last.ramping);
+  EXPECT_EQ(b.last.ramp_reason, Disengagement::kSpeedUncertain);
+  b.Step(loop, 4 * 50);
+  EXPECT_DOUBLE_EQ(b.v, 0.0);
+  EXPECT_FALSE(loop.engaged());
+  EXPECT_EQ(loop.disengagements(Disengagement::kSpeedUncertain), 1u);
+}
+
+TEST(ControlLoop, RampsDownWhenRimodosStatusStopsComing) {
+  ControlLoop loop(Options(), std::nullopt);
+  Bench b;
+  b.in.setpoint.engage = true;
+  b.Step(loop, 10 * 50);
+  b.fresh_status = false;  // the last one was 50 ms old: 0.5 s later it is stale
+  b.Step(loop, 20);
+  EXPECT_FALSE(b.last.ramping);
+  b.Step(loop, 10);
+  EXPECT_TRUE(b.last.ramping);
+  EXPECT_EQ(b.last.ramp_reason, Disengagement::kStatusStale);
+}
+
+TEST(ControlLoop, RampsDownToAStopWhenTheSetPointGoesStaleAndDoesNotEngageOnAStaleOne) {
+  ControlLoop loop(Options(), std::nullopt);
+  Bench b;
+  b.in.setpoint.engage = true;
+  b.Step(loop, 15 * 50);
+  ASSERT_NEAR(b.v, 2.0, 0.05);
+  b.fresh_setpoint = false;  // CRUISE_SETPOINT stops: 0.5 s later it is stale
+  b.Step(loop, 24);
+  EXPECT_FALSE(b.last.ramping);
+  b.Step(loop, 2);
+  EXPECT_TRUE(b.last.ramping);
+  EXPECT_EQ(b.last.ramp_reason, Disengagement::kSetpointStale);
+  EXPECT_GT(loop.stale_setpoints(), 0u);
+  b.Step(loop, 4 * 50);
+  EXPECT_DOUBLE_EQ(b.v, 0.0);
+  EXPECT_FALSE(loop.engaged());
+  EXPECT_EQ(loop.disengagements(Disengagement::kSetpointStale), 1u);
+  // A stale ENGAGE's rising edge engages nothing.
+  ControlLoop again(Options(), std::nullopt);
+  Bench c;
+  c.fresh_setpoint = false;
+  c.Step(again, 50);
+  c.in.setpoint.engage = true;
+  c.Step(again, 50);
+  EXPECT_FALSE(again.engaged());
+}
+
+TEST(ControlLoop, CapsTheSetSpeedWhileRimodoIsDegradedAndCountsEachEntry) {
+  ControlLoop::Options o = Options();
+  o.gate.degraded_max_speed_mps = 1.0;
+  ControlLoop loop(o, std::nullopt);
+  Bench b;
+  b.in.setpoint.engage = true;
+  b.Step(loop, 15 * 50);
+  ASSERT_NEAR(b.v, 2.0, 0.05);
+  b.source = SpeedSource::kSpeedometer;  // the gyros lost: the speedometer alone
+  b.Step(loop, 15 * 50);
+  EXPECT_TRUE(loop.engaged());
+  EXPECT_FALSE(b.last.ramping);
+  EXPECT_EQ(b.last.limited, Disengagement::kSourceDegraded);
+  EXPECT_NEAR(b.v, 1.0, 0.05);
+  EXPECT_EQ(loop.limitations(Disengagement::kSourceDegraded), 1u);
+  b.source = SpeedSource::kFused;  // back: the set speed again
+  b.Step(loop, 15 * 50);
+  EXPECT_EQ(b.last.limited, Disengagement::kNone);
+  EXPECT_NEAR(b.v, 2.0, 0.05);
+  b.state = RimodoState::kDegraded;
+  b.Step(loop);
+  EXPECT_EQ(b.last.limited, Disengagement::kRimodoDegraded);
+  EXPECT_EQ(loop.limitations(Disengagement::kRimodoDegraded), 1u);
+  EXPECT_EQ(loop.limitations(Disengagement::kSourceDegraded), 1u);
+}
+
+TEST(ControlLoopOptions, RefuseASetPointTimeoutThatWouldNeverFire) {
+  ControlLoop::Options o = Options();
+  o.max_setpoint_age_s = 60.0;
+  const Status s = o.Check();
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.message().rfind("control.max_setpoint_age_s:", 0), 0u) << s.message();
 }
 
 TEST(ControlLoop, FollowsAPathAndStopsAtItsEnd) {
