@@ -3,10 +3,30 @@
 #include <cmath>
 
 #include "estimator/local_frame.h"
+#include "estimator/odometry_estimator.h"
 
 namespace rimodo::service {
 namespace {
 constexpr double kRadToDeg = 180.0 / M_PI;
+
+// The gate's copies of rimodo's enumerations (control/ depends on common only) match them.
+using control::RimodoState;
+using control::SpeedSource;
+using estimator::EstimatorState;
+static_assert(static_cast<int>(SpeedSource::kNone) == static_cast<int>(estimator::SpeedSource::kNone));
+static_assert(static_cast<int>(SpeedSource::kWheelImu) == static_cast<int>(estimator::SpeedSource::kWheelImu));
+static_assert(static_cast<int>(SpeedSource::kSpeedometer) == static_cast<int>(estimator::SpeedSource::kSpeedometer));
+static_assert(static_cast<int>(SpeedSource::kFused) == static_cast<int>(estimator::SpeedSource::kFused));
+static_assert(static_cast<int>(SpeedSource::kOneWheelFused) == static_cast<int>(estimator::SpeedSource::kOneWheelFused));
+static_assert(static_cast<int>(SpeedSource::kOneWheel) == static_cast<int>(estimator::SpeedSource::kOneWheel));
+static_assert(static_cast<int>(RimodoState::kInit) == static_cast<int>(EstimatorState::kInit));
+static_assert(static_cast<int>(RimodoState::kCalibrating) == static_cast<int>(EstimatorState::kCalibrating));
+static_assert(static_cast<int>(RimodoState::kRunning) == static_cast<int>(EstimatorState::kRunning));
+static_assert(static_cast<int>(RimodoState::kDegraded) == static_cast<int>(EstimatorState::kDegraded));
+static_assert(static_cast<int>(RimodoState::kFault) == static_cast<int>(EstimatorState::kFault));
+
+// What a decoded frame of a wanted message is worth to the controllers (see control_node.h).
+enum class Receipt { kUse, kCorrupt, kUnprotected, kRepeated, kJump };
 }  // namespace
 
 const char* ToString(ControlInput input) {
@@ -17,6 +37,7 @@ const char* ToString(ControlInput input) {
     case ControlInput::kDbwState: return "dbw_state";
     case ControlInput::kSetpoint: return "setpoint";
     case ControlInput::kSpeedometer: return "speedometer";
+    case ControlInput::kStatus: return "status";
     case ControlInput::kCount: break;
   }
   return "?";
@@ -63,7 +84,8 @@ ControlNode::ControlNode(const ControlNodeOptions& options, const dbc::Database&
   const std::pair<MessageId, ControlInput> inputs[] = {
       {MessageId::kRimodoSpeed, ControlInput::kSpeed},   {MessageId::kRimodoPose, ControlInput::kPose},
       {MessageId::kRimodoOrigin, ControlInput::kOrigin}, {MessageId::kDbwState, ControlInput::kDbwState},
-      {MessageId::kCruiseSetpoint, ControlInput::kSetpoint}, {MessageId::kSpeedometer, ControlInput::kSpeedometer}};
+      {MessageId::kCruiseSetpoint, ControlInput::kSetpoint}, {MessageId::kSpeedometer, ControlInput::kSpeedometer},
+      {MessageId::kRimodoStatus, ControlInput::kStatus}};
   for (const auto& [id, input] : inputs) inputs_.SetPeriodFromDbc(static_cast<size_t>(input), *catalog_.message(id));
 }
 
@@ -71,7 +93,7 @@ std::vector<std::pair<uint32_t, bool>> ControlNode::InputIds() const {
   using messages::MessageId;
   std::vector<std::pair<uint32_t, bool>> ids;
   for (MessageId id : {MessageId::kRimodoSpeed, MessageId::kRimodoPose, MessageId::kRimodoOrigin, MessageId::kDbwState,
-                       MessageId::kCruiseSetpoint, MessageId::kSpeedometer}) {
+                       MessageId::kCruiseSetpoint, MessageId::kSpeedometer, MessageId::kRimodoStatus}) {
     if (const dbc::Message* m = catalog_.message(id)) ids.emplace_back(m->id, m->is_extended);
   }
   return ids;
@@ -94,18 +116,47 @@ void ControlNode::OnFrame(const can::TimedFrame& tf) {
     case MessageId::kDbwState: input = ControlInput::kDbwState; break;
     case MessageId::kCruiseSetpoint: input = ControlInput::kSetpoint; break;
     case MessageId::kSpeedometer: input = ControlInput::kSpeedometer; break;
+    case MessageId::kRimodoStatus: input = ControlInput::kStatus; break;
     default: break;
   }
   if (!input) return;  // not wanted
   auto d = rm ? rimodo_rx_.Decode(tf.frame) : vehicle_rx_.Decode(tf.frame);
   if (!d) return;
-  // The estimator's rules judge the frame; for a controller, any frame that is not intact and in
-  // sequence is corrupt (the gate ramps down on one), and its values are not taken.
-  const can::FrameVerdict verdict = can::Judge(tf.frame, *d);
-  inputs_.OnFrame(static_cast<size_t>(*input), verdict, tf.t_ns);
-  const bool ok = verdict == can::FrameVerdict::kOk;
-  if (!ok) ++counters_.bad_e2e;
-  ++counters_.frames_used;
+  // The estimator's rules judge the frame for the input's health and counts.
+  inputs_.OnFrame(static_cast<size_t>(*input), can::Judge(tf.frame, *d), tf.t_ns);
+  // The controllers' own: intact, protected, in sequence or after a tolerated gap.
+  Receipt receipt = Receipt::kUse;
+  if (can::JudgeLength(tf.frame, *d->message)) {
+    receipt = Receipt::kCorrupt;
+  } else {
+    switch (d->e2e) {
+      case can::E2eResult::kOk: break;
+      case can::E2eResult::kBadCrc:
+      case can::E2eResult::kTooShort: receipt = Receipt::kCorrupt; break;
+      // Only the car's speedometer may come without E2E (CatalogOptions::require_e2e checked the
+      // rest at start-up; this holds should a codec ever not find the layout).
+      case can::E2eResult::kUnprotected:
+        if (*id != MessageId::kSpeedometer) receipt = Receipt::kUnprotected;
+        break;
+      case can::E2eResult::kCounterJump:
+        switch (loop_.gate().CheckSequence(d->counter_gap)) {
+          case control::SafetyGate::Sequence::kInSequence: break;
+          case control::SafetyGate::Sequence::kFramesLost: counters_.frames_lost += d->counter_gap - 1; break;
+          case control::SafetyGate::Sequence::kRepeated: receipt = Receipt::kRepeated; break;
+          case control::SafetyGate::Sequence::kJump: receipt = Receipt::kJump; break;
+        }
+        break;
+    }
+  }
+  switch (receipt) {
+    case Receipt::kUse: break;
+    case Receipt::kCorrupt: ++counters_.bad_e2e; break;
+    case Receipt::kUnprotected: ++counters_.unprotected; break;
+    case Receipt::kRepeated: ++counters_.repeated; return;  // discarded: nothing new
+    case Receipt::kJump: ++counters_.counter_jumps; return;  // discarded until in sequence again
+  }
+  const bool ok = receipt == Receipt::kUse;
+  if (ok) ++counters_.frames_used;
   Use(*id, *d, ok, tf.t_ns);
 }
 
@@ -117,12 +168,23 @@ void ControlNode::Use(messages::MessageId id, const can::DecodedFrame& d, bool o
     in_.speed.t_ns = t;
     in_.speed.e2e_ok = ok;
     speed_corrupt_ |= !ok;
+    in_.speed.from_rimodo = true;
     if (ok) {
       const auto s = catalog_.Decode<messages::RimodoSpeed>(d);
       in_.speed.speed_mps = s ? s->speed_mps : NAN;
       in_.speed.valid = s && s->valid;
+      in_.speed.source = static_cast<control::SpeedSource>(s ? s->source : 0);
+      in_.speed.speed_std_mps = s ? s->speed_std_mps : NAN;
       in_.accel_mps2 = s ? s->accel_mps2 : 0.0;
     }
+  } else if (id == MessageId::kRimodoStatus) {
+    // Page 0 only (the other pages lack its signals); a corrupt one is not taken.
+    if (!ok) return;
+    const auto h = catalog_.Decode<messages::RimodoStatusHealth>(d);
+    if (!h) return;
+    in_.status.t_ns = t;
+    in_.status.state = static_cast<control::RimodoState>(h->state);
+    in_.status.present = true;
   } else if (id == MessageId::kRimodoOrigin) {
     // rimodo's frame, once: the WGS84 path in it (the origin never moves while rimodo runs).
     const auto o = ok ? catalog_.Decode<messages::RimodoOrigin>(d) : Expected<messages::RimodoOrigin>(MakeError("corrupt"));
@@ -166,6 +228,7 @@ void ControlNode::Use(messages::MessageId id, const can::DecodedFrame& d, bool o
     const auto kph = ok ? catalog_.Decode<messages::Speedometer>(d) : Expected<messages::Speedometer>(MakeError("corrupt"));
     in_.speed.t_ns = t;
     in_.speed.e2e_ok = ok;
+    in_.speed.from_rimodo = false;  // no SOURCE, SPEED_STD_MPS or RIMODO_STATUS to judge
     if (!kph) return;
     // The middle of the 1 km/h interval (0 below 1 km/h), and a low-passed difference for the
     // acceleration.

@@ -1,6 +1,15 @@
-// The CAN side of the controllers (control/control_loop.h): decodes what they read (RIMODO_SPEED,
-// RIMODO_POSE, DBW_STATE, CRUISE_SETPOINT, and the car's speedometer for the comparison run),
-// runs the loop when asked, and encodes DBW_LONG_CMD and DBW_STEER_CMD with COUNTER and CRC.
+// The CAN side of the controllers (control/control_loop.h): decodes what they read (RIMODO_SPEED
+// with its SOURCE and SPEED_STD_MPS, RIMODO_STATUS page 0, RIMODO_POSE, DBW_STATE,
+// CRUISE_SETPOINT, and the car's speedometer for the comparison run), runs the loop when asked,
+// and encodes DBW_LONG_CMD and DBW_STEER_CMD with COUNTER and CRC.
+// What a received frame is worth (issue 16, AUTOSAR E2E profile 1 receive side):
+//   - bad CRC or length, or a protected message that arrives without E2E (its DBC lost the
+//     layout): corrupt, never used; for RIMODO_SPEED the gate sees it (ramp down) even if a good
+//     frame follows before the step; for DBW_STATE it is a stale DBW state;
+//   - its COUNTER repeated (a duplicate), or beyond control.max_delta_counter from the previous
+//     one: discarded and counted; the input ages (and goes stale if it keeps happening);
+//   - up to max_delta_counter - 1 frames lost before it: used (one lost frame is no reason to stop).
+// The input monitor (inputs()) counts by the estimator's rules, unchanged.
 // No I/O: `rimodo control` owns the sockets, the closed-loop simulation feeds it frames directly.
 #pragma once
 
@@ -36,11 +45,18 @@ struct ControlNodeOptions {
 };
 
 struct ControlNodeCounters {
-  uint64_t frames_in = 0, frames_used = 0, bad_e2e = 0, commands_out = 0, encode_errors = 0;
+  uint64_t frames_in = 0;
+  uint64_t frames_used = 0;       // whose values were taken
+  uint64_t bad_e2e = 0;           // corrupt: bad CRC or length
+  uint64_t unprotected = 0;       // a protected message without E2E: refused
+  uint64_t repeated = 0;          // COUNTER repeated: discarded
+  uint64_t counter_jumps = 0;     // COUNTER beyond max_delta_counter: discarded
+  uint64_t frames_lost = 0;       // frames missing before a used one (tolerated gaps)
+  uint64_t commands_out = 0, encode_errors = 0;
 };
 
 // The inputs the node watches (can::InputMonitor's numbering).
-enum class ControlInput { kSpeed = 0, kPose, kOrigin, kDbwState, kSetpoint, kSpeedometer, kCount };
+enum class ControlInput { kSpeed = 0, kPose, kOrigin, kDbwState, kSetpoint, kSpeedometer, kStatus, kCount };
 const char* ToString(ControlInput input);
 
 class ControlNode {

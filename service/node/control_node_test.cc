@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "can/message_codec.h"
+#include "dbc/e2e.h"
 #include "service/node/builtin_dbc.h"
 
 namespace rimodo::service {
@@ -20,10 +21,31 @@ class ControlNodeOnFrames : public ::testing::Test {
   ControlNode& node = *made;
   std::vector<can::TimedFrame> out;
 
+  // What rimodo and the car send, as the members say (by default: all well).
+  double source = 3.0, speed_std_mps = 0.01, state = 2.0;  // fused; running
+  bool setpoint_on = true;
+  can::Frame Speed(double speed, double valid = 1.0) {
+    return *rtx.Encode("RIMODO_SPEED",
+                       {{"SPEED_MPS", speed}, {"VALID", valid}, {"SOURCE", source}, {"SPEED_STD_MPS", speed_std_mps}});
+  }
   void Feed(can::TimeNs t, double speed, bool engage) {
-    node.OnFrame({t, "can0", *rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", speed}, {"VALID", 1.0}, {"SOURCE", 3.0}})});
+    node.OnFrame({t, "can0", Speed(speed)});
+    node.OnFrame({t, "can0", *rtx.Encode("RIMODO_STATUS", {{"PAGE", 0.0}, {"STATE", state}})});
     node.OnFrame({t, "can0", *vtx.Encode("DBW_STATE", {{"ENGAGED", 1.0}})});
-    node.OnFrame({t, "can0", *vtx.Encode("CRUISE_SETPOINT", {{"ENGAGE", engage ? 1.0 : 0.0}, {"SET_SPEED_MPS", 2.0}})});
+    if (setpoint_on) {
+      node.OnFrame({t, "can0", *vtx.Encode("CRUISE_SETPOINT", {{"ENGAGE", engage ? 1.0 : 0.0}, {"SET_SPEED_MPS", 2.0}})});
+    }
+  }
+  // One step at t (a ms after the frames), its outputs.
+  const control::ControlOutputs& StepAt(can::TimeNs t) {
+    out.clear();
+    return node.Step(t + kMs, &out);
+  }
+  // The same frame's COUNTER given another frame's: a repeat (the CRC signed anew).
+  can::Frame WithCounterOf(can::Frame f, const can::Frame& previous) {
+    const auto layout = dbc::FindE2eLayout(*rdb.FindMessage(f.id, f.extended));
+    dbc::E2eProtect(*layout, std::span<uint8_t>(f.data.data(), f.len), previous.data[1] & 0x0F);
+    return f;
   }
   // Runs until t_end, a step every 20 ms, rimodo's speed at `speed`.
   void Run(can::TimeNs from, can::TimeNs to, double speed) {
@@ -60,8 +82,139 @@ TEST_F(ControlNodeOnFrames, SeesACorruptSpeedFrameEvenWhenAGoodOneFollowsBeforeT
   out.clear();
   const control::ControlOutputs& o = node.Step(1010 * kMs, &out);
   EXPECT_TRUE(o.ramping);
-  // The corrupt frame, and the good one after it for its COUNTER jump (a bad COUNTER counts too).
-  EXPECT_EQ(node.counters().bad_e2e, 2u);
+  EXPECT_EQ(o.ramp_reason, control::Disengagement::kInputCorrupt);
+  // The corrupt frame; the good one after it follows the last intact one by two: one frame lost,
+  // tolerated and used.
+  EXPECT_EQ(node.counters().bad_e2e, 1u);
+  EXPECT_EQ(node.counters().frames_lost, 1u);
+}
+
+TEST_F(ControlNodeOnFrames, StaysEngagedWhenOneSpeedFrameIsLostAndUsesTheFrameAfterIt) {
+  Run(0, 1000 * kMs, 1.0);
+  ASSERT_TRUE(node.loop().engaged());
+  (void)Speed(1.0);  // sent, never received
+  Run(1000 * kMs, 1200 * kMs, 1.0);
+  const control::ControlOutputs& kept = StepAt(1200 * kMs);
+  EXPECT_TRUE(kept.engaged);
+  EXPECT_FALSE(kept.ramping);
+  EXPECT_EQ(node.counters().frames_lost, 1u);
+  EXPECT_EQ(node.counters().counter_jumps, 0u);
+  // The frame after the gap is used: one saying VALID = 0 ramps down.
+  (void)Speed(1.0);
+  node.OnFrame({1220 * kMs, "can0", Speed(1.0, 0.0)});
+  const control::ControlOutputs& o = StepAt(1220 * kMs);
+  EXPECT_TRUE(o.ramping);
+  EXPECT_EQ(o.ramp_reason, control::Disengagement::kInputInvalid);
+  EXPECT_EQ(node.counters().frames_lost, 2u);
+}
+
+TEST_F(ControlNodeOnFrames, DiscardsARepeatedSpeedFrameAndCountsIt) {
+  Run(0, 1000 * kMs, 1.0);
+  ASSERT_TRUE(node.loop().engaged());
+  const can::Frame good = Speed(1.0);
+  node.OnFrame({1000 * kMs, "can0", good});
+  // The same COUNTER again, saying VALID = 0: were it used, the gate would ramp down.
+  can::MessageCodec other(rdb);
+  const can::Frame repeat = WithCounterOf(*other.Encode("RIMODO_SPEED", {{"SPEED_MPS", 1.0}, {"VALID", 0.0}, {"SOURCE", 3.0}}), good);
+  node.OnFrame({1005 * kMs, "can0", repeat});
+  node.OnFrame({1010 * kMs, "can0", good});  // and the good one twice, as a bus that sends every frame twice
+  const control::ControlOutputs& o = StepAt(1010 * kMs);
+  EXPECT_TRUE(o.engaged);
+  EXPECT_FALSE(o.ramping);
+  EXPECT_EQ(node.counters().repeated, 2u);
+  EXPECT_EQ(node.counters().bad_e2e, 0u);
+  Run(1020 * kMs, 1500 * kMs, 1.0);  // the sequence goes on from the repeated COUNTER: all used
+  EXPECT_FALSE(StepAt(1500 * kMs).ramping);
+  EXPECT_EQ(node.counters().repeated, 2u);
+}
+
+TEST_F(ControlNodeOnFrames, DiscardsASpeedFrameBeyondMaxDeltaCounterAndCountsIt) {
+  Run(0, 1000 * kMs, 1.0);
+  ASSERT_TRUE(node.loop().engaged());
+  (void)Speed(1.0);  // two frames lost
+  (void)Speed(1.0);
+  node.OnFrame({1000 * kMs, "can0", Speed(1.0, 0.0)});  // VALID = 0, but discarded
+  const control::ControlOutputs& o = StepAt(1000 * kMs);
+  EXPECT_FALSE(o.ramping);
+  EXPECT_EQ(node.counters().counter_jumps, 1u);
+  EXPECT_EQ(node.counters().frames_lost, 0u);
+  // In sequence again from the next frame on: used (this one says VALID = 0 too).
+  node.OnFrame({1020 * kMs, "can0", Speed(1.0, 0.0)});
+  EXPECT_EQ(StepAt(1020 * kMs).ramp_reason, control::Disengagement::kInputInvalid);
+}
+
+TEST_F(ControlNodeOnFrames, HandsBackWhenRimodoStatusSaysFault) {
+  Run(0, 1000 * kMs, 1.0);
+  ASSERT_TRUE(node.loop().engaged());
+  state = 4.0;  // fault
+  Feed(1000 * kMs, 1.0, true);
+  const control::ControlOutputs& o = StepAt(1000 * kMs);
+  EXPECT_EQ(o.disengaged, control::Disengagement::kRimodoFault);
+  EXPECT_FALSE(node.loop().engaged());
+  EXPECT_EQ(node.loop().disengagements(control::Disengagement::kRimodoFault), 1u);
+}
+
+TEST_F(ControlNodeOnFrames, HandsBackWhenRimodosSpeedHasNoSource) {
+  Run(0, 1000 * kMs, 1.0);
+  ASSERT_TRUE(node.loop().engaged());
+  source = 0.0;
+  Feed(1000 * kMs, 1.0, true);
+  EXPECT_EQ(StepAt(1000 * kMs).disengaged, control::Disengagement::kSourceNone);
+  EXPECT_FALSE(node.loop().engaged());
+}
+
+TEST_F(ControlNodeOnFrames, RampsDownWhenRimodosSpeedStdExceedsTheLimit) {
+  Run(0, 1000 * kMs, 1.0);
+  ASSERT_TRUE(node.loop().engaged());
+  speed_std_mps = 0.5;
+  Feed(1000 * kMs, 1.0, true);
+  const control::ControlOutputs& o = StepAt(1000 * kMs);
+  EXPECT_TRUE(o.ramping);
+  EXPECT_EQ(o.ramp_reason, control::Disengagement::kSpeedUncertain);
+}
+
+TEST_F(ControlNodeOnFrames, LimitsWhileRimodoIsDegradedAndTakesTheStateFromPageZeroOnly) {
+  Run(0, 1000 * kMs, 1.0);
+  ASSERT_TRUE(node.loop().engaged());
+  state = 3.0;  // degraded
+  Feed(1000 * kMs, 1.0, true);
+  EXPECT_EQ(StepAt(1000 * kMs).limited, control::Disengagement::kRimodoDegraded);
+  // Pages 1-4 carry no STATE: they neither refresh nor change it; without page 0 it goes stale.
+  can::TimeNs t = 1020 * kMs;
+  for (; t < 1600 * kMs; t += 20 * kMs) {
+    node.OnFrame({t, "can0", Speed(1.0)});
+    node.OnFrame({t, "can0", *rtx.Encode("RIMODO_STATUS", {{"PAGE", 3.0}})});
+    node.OnFrame({t, "can0", *vtx.Encode("DBW_STATE", {{"ENGAGED", 1.0}})});
+    node.OnFrame({t, "can0", *vtx.Encode("CRUISE_SETPOINT", {{"ENGAGE", 1.0}, {"SET_SPEED_MPS", 2.0}})});
+    if (StepAt(t).ramping) break;
+  }
+  EXPECT_EQ(StepAt(t).ramp_reason, control::Disengagement::kStatusStale);
+  EXPECT_GT(t, 1500 * kMs - 20 * kMs);  // 0.5 s after the last page 0
+}
+
+TEST_F(ControlNodeOnFrames, RampsDownWhenTheSetPointStopsComing) {
+  Run(0, 1000 * kMs, 1.0);
+  ASSERT_TRUE(node.loop().engaged());
+  setpoint_on = false;
+  Run(1000 * kMs, 1400 * kMs, 1.0);
+  EXPECT_FALSE(StepAt(1400 * kMs).ramping);  // 0.42 s old
+  Run(1400 * kMs, 1600 * kMs, 1.0);
+  const control::ControlOutputs& o = StepAt(1600 * kMs);
+  EXPECT_TRUE(o.ramping);
+  EXPECT_EQ(o.ramp_reason, control::Disengagement::kSetpointStale);
+}
+
+TEST_F(ControlNodeOnFrames, CannotBeMadeOnADbcThatDropsTheE2eOfAProtectedMessage) {
+  std::string text(BuiltinRimodoDbc());
+  const std::string attr = "BA_ \"E2EDataID\" BO_ 768 768;";
+  const size_t at = text.find(attr);
+  ASSERT_NE(at, std::string::npos);
+  text.erase(at, attr.size());
+  auto stripped = dbc::Database::LoadString(text, "rimodo.dbc");
+  ASSERT_TRUE(stripped) << stripped.error();
+  auto made = ControlNode::Create(ControlNodeOptions{}, *stripped, vdb, std::nullopt);
+  ASSERT_FALSE(made);
+  EXPECT_NE(made.error().find("RIMODO_SPEED"), std::string::npos) << made.error();
 }
 
 TEST_F(ControlNodeOnFrames, IgnoresACorruptSetPointAndCountsIt) {
@@ -94,7 +247,8 @@ TEST_F(ControlNodeOnFrames, FollowsAWgs84PathOnceRimodoOriginNamesTheFrame) {
   std::vector<can::TimedFrame> cmds;
   control::ControlOutputs last;
   for (can::TimeNs t = 0; t < 500 * kMs; t += 20 * kMs) {
-    geo.OnFrame({t, "can0", *rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", 2.0}, {"VALID", 1.0}})});
+    geo.OnFrame({t, "can0", *rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", 2.0}, {"VALID", 1.0}, {"SOURCE", 3.0}})});
+    geo.OnFrame({t, "can0", *rtx.Encode("RIMODO_STATUS", {{"PAGE", 0.0}, {"STATE", 2.0}})});
     geo.OnFrame({t, "can0", *rtx.Encode("RIMODO_POSE", {{"X_M", 0.0}, {"Y_M", 0.0}, {"YAW_RAD", 0.0}, {"VALID", 1.0}})});
     geo.OnFrame({t, "can0", *vtx.Encode("DBW_STATE", {{"ENGAGED", 1.0}})});
     geo.OnFrame({t, "can0", *vtx.Encode("CRUISE_SETPOINT", {{"ENGAGE", 1.0}, {"SET_SPEED_MPS", 2.0}})});
