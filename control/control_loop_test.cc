@@ -31,7 +31,7 @@ struct Bench {
       in.now_ns = now;
       in.dbw.t_ns = now - 5'000'000;
       if (fresh_speed) in.speed = SpeedInput{now - 5'000'000, v, true, true, source, speed_std_mps};
-      if (fresh_status) in.status = StatusInput{now - 50'000'000, state, true};
+      if (fresh_status) in.status = StatusInput{now - 50'000'000, state, speed_input_lost, true};
       if (fresh_setpoint) in.setpoint.t_ns = now - 5'000'000;
       in.accel_mps2 = a;
       last = loop.Step(in, kDt);
@@ -45,6 +45,7 @@ struct Bench {
   SpeedSource source = SpeedSource::kFused;
   double speed_std_mps = 0.01;
   RimodoState state = RimodoState::kRunning;
+  bool speed_input_lost = false;
 };
 
 ControlLoop::Options Options() {
@@ -237,7 +238,10 @@ TEST(ControlLoop, CapsTheSetSpeedWhileRimodoIsDegradedAndCountsEachEntry) {
   b.Step(loop, 15 * 50);
   EXPECT_EQ(b.last.limited, Disengagement::kNone);
   EXPECT_NEAR(b.v, 2.0, 0.05);
-  b.state = RimodoState::kDegraded;
+  b.state = RimodoState::kDegraded;  // GNSS lost: the pose's concern, not the speed's
+  b.Step(loop);
+  EXPECT_EQ(b.last.limited, Disengagement::kNone);
+  b.speed_input_lost = true;  // and the speedometer
   b.Step(loop);
   EXPECT_EQ(b.last.limited, Disengagement::kRimodoDegraded);
   EXPECT_EQ(loop.limitations(Disengagement::kRimodoDegraded), 1u);

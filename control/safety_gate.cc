@@ -26,7 +26,7 @@ const char* ToString(Disengagement d) {
     case Disengagement::kStatusStale: return "rimodo status stale";
     case Disengagement::kSetpointStale: return "set point stale";
     case Disengagement::kSourceDegraded: return "rimodo speed from one sensor only";
-    case Disengagement::kRimodoDegraded: return "rimodo not running (STATE)";
+    case Disengagement::kRimodoDegraded: return "rimodo not running or its speed's inputs degraded (STATUS)";
     case Disengagement::kCount: break;
   }
   return "?";
@@ -141,7 +141,10 @@ SafetyGate::Decision SafetyGate::Evaluate(const DbwState& dbw, const SpeedInput&
   if (speed.source == SpeedSource::kSpeedometer || speed.source == SpeedSource::kOneWheel) {
     return {Action::kLimit, Disengagement::kSourceDegraded};
   }
-  if (status.state != RimodoState::kRunning) return {Action::kLimit, Disengagement::kRimodoDegraded};
+  if (status.state == RimodoState::kInit || status.state == RimodoState::kCalibrating ||
+      (status.state == RimodoState::kDegraded && status.speed_input_lost)) {
+    return {Action::kLimit, Disengagement::kRimodoDegraded};
+  }
   return {};
 }
 

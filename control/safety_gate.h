@@ -12,9 +12,11 @@
 //     (SPEED_STD_MPS above max_speed_std_mps), or RIMODO_STATUS absent or older than
 //     max_status_age_s: ramp down;
 //   - rimodo degraded: the speed from one sensor only (SOURCE speedometer or one_wheel: nothing
-//     cross-checks it) or STATE not running (init, calibrating, degraded): limited, the set speed
+//     cross-checks it), STATE init or calibrating, or STATE degraded with one of the speed's own
+//     inputs lost (HEALTH_GYRO_L/R or HEALTH_SPEEDOMETER stale or invalid): limited, the set speed
 //     capped at degraded_max_speed_mps (the cruise keeps its closed loop on that speed; engaging
-//     is allowed, within the cap);
+//     is allowed, within the cap). A STATE degraded by GNSS or the heading alone concerns the pose
+//     (RIMODO_POSE.VALID and its age govern the steering), not the speed: no cap;
 //   - not-a-number anywhere is rejected; no command leaves outside the limits.
 // The SOURCE, SPEED_STD_MPS and STATUS rules apply to rimodo's speed only (not to the speedometer
 // of the comparison run: SpeedInput::from_rimodo). The COUNTER rule of the inputs (AUTOSAR E2E
@@ -53,6 +55,7 @@ struct SpeedInput {
 struct StatusInput {
   TimeNs t_ns = 0;
   RimodoState state = RimodoState::kInit;  // a raw STATE outside the table is kept as its number
+  bool speed_input_lost = false;           // HEALTH_GYRO_L, _R or HEALTH_SPEEDOMETER stale or invalid
   bool present = false;                    // one has been received
 };
 
@@ -81,7 +84,7 @@ enum class Disengagement {
   kStatusStale,      // RIMODO_STATUS absent or older than max_status_age_s: ramp down
   kSetpointStale,    // CRUISE_SETPOINT older than max_setpoint_age_s: ramp down
   kSourceDegraded,   // SOURCE speedometer or one_wheel: limited (not a disengagement)
-  kRimodoDegraded,   // STATE init, calibrating or degraded: limited (not a disengagement)
+  kRimodoDegraded,   // STATE init or calibrating, or degraded in the speed's inputs: limited (not a disengagement)
   kCount
 };
 const char* ToString(Disengagement d);

@@ -15,7 +15,7 @@ SpeedInput Speed(TimeNs t_ns, double speed_mps, bool valid, bool e2e_ok = true) 
 }
 const SpeedInput kGoodSpeed = Speed(kNow - 10'000'000, 2.0, true);
 const DbwState kQuietDriver{kNow - 10'000'000};
-const StatusInput kRunning{kNow - 50'000'000, RimodoState::kRunning, true};
+const StatusInput kRunning{kNow - 50'000'000, RimodoState::kRunning, false, true};
 
 TEST(SafetyGate, PassesFreshValidInput) {
   SafetyGate gate({});
@@ -131,7 +131,7 @@ TEST(SafetyGate, RampsDownWhenTheSpeedsStdExceedsItsLimitOrTheStatusIsStaleOrAbs
   EXPECT_EQ(gate.Evaluate(kQuietDriver, kGoodSpeed, StatusInput{}, kNow).reason, Disengagement::kStatusStale);
 }
 
-TEST(SafetyGate, LimitsOnASingleSensorSourceOrAStateOtherThanRunning) {
+TEST(SafetyGate, LimitsOnASingleSensorSourceCalibrationOrALostSpeedInput) {
   SafetyGate gate({});
   for (SpeedSource s : {SpeedSource::kSpeedometer, SpeedSource::kOneWheel}) {
     SpeedInput one = kGoodSpeed;
@@ -146,13 +146,21 @@ TEST(SafetyGate, LimitsOnASingleSensorSourceOrAStateOtherThanRunning) {
     two.source = s;  // two sensors that cross-check each other
     EXPECT_EQ(gate.Evaluate(kQuietDriver, two, kRunning, kNow).action, SafetyGate::Action::kContinue);
   }
-  for (RimodoState st : {RimodoState::kInit, RimodoState::kCalibrating, RimodoState::kDegraded}) {
+  for (RimodoState st : {RimodoState::kInit, RimodoState::kCalibrating}) {
     StatusInput status = kRunning;
     status.state = st;
     const auto d = gate.Evaluate(kQuietDriver, kGoodSpeed, status, kNow);
     EXPECT_EQ(d.action, SafetyGate::Action::kLimit) << static_cast<int>(st);
     EXPECT_EQ(d.reason, Disengagement::kRimodoDegraded);
   }
+  // Degraded: limited when a gyro or the speedometer is lost, not when only GNSS or the heading is.
+  StatusInput degraded = kRunning;
+  degraded.state = RimodoState::kDegraded;
+  EXPECT_EQ(gate.Evaluate(kQuietDriver, kGoodSpeed, degraded, kNow).action, SafetyGate::Action::kContinue);
+  degraded.speed_input_lost = true;
+  const auto d = gate.Evaluate(kQuietDriver, kGoodSpeed, degraded, kNow);
+  EXPECT_EQ(d.action, SafetyGate::Action::kLimit);
+  EXPECT_EQ(d.reason, Disengagement::kRimodoDegraded);
 }
 
 TEST(SafetyGate, JudgesNoSourceStdOrStatusOnTheSpeedometersComparisonInput) {

@@ -184,6 +184,10 @@ void ControlNode::Use(messages::MessageId id, const can::DecodedFrame& d, bool o
     if (!h) return;
     in_.status.t_ns = t;
     in_.status.state = static_cast<control::RimodoState>(h->state);
+    auto lost = [](int health) {
+      return health == static_cast<int>(can::InputHealth::kStale) || health == static_cast<int>(can::InputHealth::kInvalid);
+    };
+    in_.status.speed_input_lost = lost(h->health_gyro_l) || lost(h->health_gyro_r) || lost(h->health_speedometer);
     in_.status.present = true;
   } else if (id == MessageId::kRimodoOrigin) {
     // rimodo's frame, once: the WGS84 path in it (the origin never moves while rimodo runs).

@@ -176,9 +176,12 @@ TEST_F(ControlNodeOnFrames, RampsDownWhenRimodosSpeedStdExceedsTheLimit) {
 TEST_F(ControlNodeOnFrames, LimitsWhileRimodoIsDegradedAndTakesTheStateFromPageZeroOnly) {
   Run(0, 1000 * kMs, 1.0);
   ASSERT_TRUE(node.loop().engaged());
-  state = 3.0;  // degraded
+  state = 3.0;  // degraded: by GNSS alone no limit, by a lost gyro one
   Feed(1000 * kMs, 1.0, true);
-  EXPECT_EQ(StepAt(1000 * kMs).limited, control::Disengagement::kRimodoDegraded);
+  EXPECT_EQ(StepAt(1000 * kMs).limited, control::Disengagement::kNone);
+  node.OnFrame({1010 * kMs, "can0", *rtx.Encode("RIMODO_STATUS", {{"PAGE", 0.0}, {"STATE", state}, {"HEALTH_GYRO_L", 2.0},
+                                                                   {"HEALTH_GYRO_R", 1.0}, {"HEALTH_SPEEDOMETER", 1.0}})});
+  EXPECT_EQ(StepAt(1010 * kMs).limited, control::Disengagement::kRimodoDegraded);
   // Pages 1-4 carry no STATE: they neither refresh nor change it; without page 0 it goes stale.
   can::TimeNs t = 1020 * kMs;
   for (; t < 1600 * kMs; t += 20 * kMs) {
@@ -189,7 +192,7 @@ TEST_F(ControlNodeOnFrames, LimitsWhileRimodoIsDegradedAndTakesTheStateFromPageZ
     if (StepAt(t).ramping) break;
   }
   EXPECT_EQ(StepAt(t).ramp_reason, control::Disengagement::kStatusStale);
-  EXPECT_GT(t, 1500 * kMs - 20 * kMs);  // 0.5 s after the last page 0
+  EXPECT_GT(t, 1500 * kMs);  // 0.5 s after the last page 0
 }
 
 TEST_F(ControlNodeOnFrames, RampsDownWhenTheSetPointStopsComing) {
