@@ -96,8 +96,8 @@ ControlOutputs ControlLoop::Step(const ControlInputs& in, double dt_s) {
     ramp_speed_mps_ = last_good_speed_mps_;
     ramp_stopped_s_ = 0.0;
   }
-  // Limited while rimodo is degraded: counted on each entry (or change of reason).
-  const Disengagement limited = d.action == SafetyGate::Action::kLimit ? d.reason : Disengagement::kNone;
+  // Limited while rimodo is degraded (a ramp overrides it): counted on each entry (or change of reason).
+  const Disengagement limited = !ramping_ && d.action == SafetyGate::Action::kLimit ? d.reason : Disengagement::kNone;
   if (limited != Disengagement::kNone && limited != limited_) ++limitations_[static_cast<size_t>(limited)];
   limited_ = limited;
   out.engaged = true;
