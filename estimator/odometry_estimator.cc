@@ -79,6 +79,9 @@ Status OdometryEstimator::Options::Check() const {
   if (!(restart_gap_s >= 0.2 && restart_gap_s <= 10.0)) {
     return MakeError("estimator.restart_gap_s: must be 0.2..10 s, got " + std::to_string(restart_gap_s));
   }
+  if (!(saturation_settle_s >= 0.0 && saturation_settle_s <= 10.0)) {
+    return MakeError("sensor.saturation_settle_s: must be 0..10 s, got " + std::to_string(saturation_settle_s));
+  }
   if (!(restart_settle_s >= 0.0 && restart_settle_s <= 10.0)) {
     return MakeError("estimator.restart_settle_s: must be 0..10 s, got " + std::to_string(restart_settle_s));
   }

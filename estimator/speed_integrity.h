@@ -60,9 +60,10 @@ class SpeedIntegrity {
   struct Options {
     double track_m = 0.555;                // from vehicle.track_m
     // Clean simulated drives (husky-loop, e2o-urban, long-cruise): the LR residual stays <= 0.07 m/s
-    // but for 15 ms after a step in the yaw rate.
-    double wheel_margin_mps = 0.08;        // [integrity] wheel_margin_mps (LR, wS, wG)
-    double wheel_margin_rel = 0.01;        // [integrity] wheel_margin_rel, of |v|
+    // but for 15 ms after a step in the yaw rate; on the real WID drives 0.08 + 1 % excluded a
+    // wheel 7 and 20 times (trial02, trial04), 0.12 + 2 % once and twice.
+    double wheel_margin_mps = 0.12;        // [integrity] wheel_margin_mps (LR, wS, wG)
+    double wheel_margin_rel = 0.02;        // [integrity] wheel_margin_rel, of |v|
     double lr_persist_s = 0.025;           // [integrity] lr_persist_s: how long an LR disagreement lasts to count
     double speedometer_margin_kph = 1.5;   // [integrity] speedometer_margin_kph, beyond the interval
     double gnss_margin_mps = 0.3;          // [integrity] gnss_margin_mps, plus 3 s_acc

@@ -95,6 +95,20 @@ const ConfigKey kKeys[] = {
     KEY("fusion.reentry_time_constant_s", estimator.fusion.reentry_time_constant_s, "s", R::Positive()),
     KEY("fusion.disagree_margin_kph", estimator.fusion.disagree_margin_kph, "km/h", R::PositiveAtMost(20.0)),
     KEY("fusion.disagree_time_s", estimator.fusion.disagree_time_s, "s", R::PositiveAtMost(10.0)),
+    // [integrity]: the redundancy checks (estimator/speed_integrity.h); bounded above, since
+    // margins that wide would let any fault through.
+    KEY("integrity.wheel_margin_mps", estimator.integrity.wheel_margin_mps, "m/s", R::Closed(0.01, 1.0)),
+    KEY("integrity.wheel_margin_rel", estimator.integrity.wheel_margin_rel, "", R::Closed(0.0, 0.3)),
+    KEY("integrity.lr_persist_s", estimator.integrity.lr_persist_s, "s", R::Closed(0.0, 1.0)),
+    KEY("integrity.speedometer_margin_kph", estimator.integrity.speedometer_margin_kph, "km/h", R::Closed(0.0, 10.0)),
+    KEY("integrity.gnss_margin_mps", estimator.integrity.gnss_margin_mps, "m/s", R::Closed(0.01, 3.0)),
+    KEY("integrity.max_wheel_accel_mps2", estimator.integrity.max_wheel_accel_mps2, "m/s^2", R::Closed(5.0, 200.0)),
+    KEY("integrity.recover_s", estimator.integrity.recover_s, "s", R::Closed(0.1, 60.0)),
+    KEY("integrity.startup_speed_mps", estimator.integrity.startup_speed_mps, "m/s", R::Closed(0.1, 10.0)),
+    KEY("integrity.startup_moving_s", estimator.integrity.startup_moving_s, "s", R::Closed(0.1, 60.0)),
+    KEY("estimator.restart_gap_s", estimator.restart_gap_s, "s", R::Closed(0.2, 10.0)),
+    KEY("estimator.restart_settle_s", estimator.restart_settle_s, "s", R::Closed(0.0, 10.0)),
+    KEY("sensor.saturation_settle_s", estimator.saturation_settle_s, "s", R::Closed(0.0, 10.0)),
     // [localization]
     KEY("localization.enabled", estimator.localization_enabled, "", R{}),
     KEY("localization.window_s", estimator.localization.graph.window_s, "s", R::Finite()),
