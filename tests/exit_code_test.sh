@@ -75,6 +75,13 @@ expect 3 "sim --closed-loop: a config with an unknown key" "$rimodo" sim --close
 expect 3 "rimodod run: a config with an unknown key" "$rimodod" run --config "$work/bad_key.toml"
 expect 3 "rimodo run: a config naming a DBC that lacks a message" "$rimodo" run --config "$work/bad_dbc.toml"
 expect 3 "rimodod control: a config with an unknown key" "$rimodod" control --config "$work/bad_key.toml"
+# The start-up check: the husky's wheels (wheels.*.axle_sign) with their frames swapped, replayed
+# with --strict, is a config error that names the cause; without --strict the replay completes.
+"$rimodo" sim --scenario husky-short --seed 3 -o "$work/swapsim" > /dev/null 2>&1
+"$rimodo" inject --fault swap-wheels@0:1000 "$work/swapsim/input.log" -o "$work/swapped.log" > /dev/null 2>&1
+expect 3 "replay --strict: wheel frames swapped from the start" "$rimodo" replay --strict --config "$cfg" "$work/swapped.log" -o "$work/o.log"
+grep -q "left/right wheel frames swapped" "$work/last.err" || { echo "FAIL: replay --strict does not name the swapped wheels"; cat "$work/last.err"; exit 1; }
+expect 0 "replay: wheel frames swapped, not strict" "$rimodo" replay --config "$cfg" "$work/swapped.log" -o "$work/o.log"
 
 # 4, input data: a malformed log, truth.csv or DBC given as input.
 expect 4 "replay: a malformed log line" "$rimodo" replay --config "$cfg" "$bad_log" -o "$work/o.log"

@@ -35,6 +35,10 @@ int main(int argc, char** argv) {
   bool replay_batch = false;
   replay->add_flag("--batch", replay_batch,
                    "Localise with the whole log at once (batch factor graph); RIMODO_POSE is then the smoothed path");
+  bool replay_strict = false;
+  replay->add_flag("--strict", replay_strict,
+                   "Exit 3 when the start-up check finds the config does not fit the data (swapped wheels, an "
+                   "axle_sign, another car's radius)");
   bool replay_skip_bad_lines = false;
   replay->add_flag("--skip-bad-lines", replay_skip_bad_lines,
                    "Skip (and count) malformed frame lines instead of failing at the first one");
@@ -164,7 +168,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sim: --fault goes with --scenario only (--closed-loop and --live have --inject)\n");
     return rimodo::ExitCode(rimodo::ErrorKind::kUsage);
   }
-  if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines);
+  if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines, replay_strict);
   if (*sim && live) {
     rimodo::service::SimLiveOptions lo;
     lo.iface = iface;

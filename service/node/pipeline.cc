@@ -1,5 +1,7 @@
 #include "service/node/pipeline.h"
 
+#include <spdlog/spdlog.h>
+
 #include "service/node/databases.h"
 
 #include <algorithm>
@@ -317,6 +319,20 @@ void Pipeline::EmitOrigin(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
 }
 
 void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
+  // Every change of the integrity verdict is a log line (the journal's record of what was
+  // believed), a configuration that does not fit the car an error that names the likely cause.
+  if (const estimator::SpeedIntegrity& ig = estimator_.integrity(); ig.fault() != logged_fault_) {
+    if (ig.fault() == estimator::SpeedFault::kConfiguration) {
+      spdlog::error("configuration check failed: {} (speed not VALID until restarted with a fitting config)",
+                    ig.configuration_error());
+    } else if (ig.fault() == estimator::SpeedFault::kNone) {
+      spdlog::info("integrity: all speed sources agree again ({:.3f} s)", static_cast<double>(t_ns) * 1e-9);
+    } else {
+      spdlog::warn("integrity: {} ({:.3f} s){}", estimator::ToString(ig.fault()), static_cast<double>(t_ns) * 1e-9,
+                   ig.speed_trusted() ? "" : ": speed not VALID");
+    }
+    logged_fault_ = ig.fault();
+  }
   estimator::EstimatorState state = estimator_.State(t_ns);
   const estimator::SpeedEstimate speed = estimator_.Speed(t_ns);
   std::array<Health, static_cast<size_t>(Input::kCount)> h{};  // the first five are published

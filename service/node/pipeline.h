@@ -162,6 +162,7 @@ class Pipeline {
   PipelineCounters counters_;
   std::map<std::string, can::BusStateTracker> bus_;
   IoStatus io_;
+  estimator::SpeedFault logged_fault_ = estimator::SpeedFault::kNone;  // the integrity fault last logged
 };
 
 }  // namespace rimodo::service

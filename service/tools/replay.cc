@@ -30,7 +30,7 @@ std::optional<Eigen::Vector3d> BatchPoseAt(const estimator::PoseGraph& g, can::T
 }  // namespace
 
 int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
-              const std::filesystem::path& out_log, bool batch, bool skip_bad_lines) {
+              const std::filesystem::path& out_log, bool batch, bool skip_bad_lines, bool strict) {
   auto config = LoadConfig(config_path);
   if (!config) {
     spdlog::error("{}", config.error());
@@ -144,7 +144,10 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
                  "now: {}; start-up check {}",
                  n.exclusions, n.wheel_steps, n.sign_faults, n.no_agreement, pipeline.estimator().restarts(),
                  estimator::ToString(ig.fault()), ig.startup_verified() ? "passed" : "not passed");
-    if (!ig.configuration_error().empty()) spdlog::error("configuration check: {}", ig.configuration_error());
+    if (!ig.configuration_error().empty()) {
+      spdlog::error("configuration check: {}", ig.configuration_error());
+      if (strict) return ExitCode(ErrorKind::kConfig);
+    }
   }
   if (c.frames_in > 0 && c.other_interface == c.frames_in) {
     spdlog::error("no frame of {} came from the configured interfaces (can.interfaces)", in_log.string());

@@ -16,7 +16,8 @@ namespace rimodo::service {
 // A malformed frame line in IN.log is an input error (exit 4, "file:line: why") unless skip_bad_lines
 // (--skip-bad-lines), which skips and counts such lines.
 int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
-              const std::filesystem::path& out_log, bool batch = false, bool skip_bad_lines = false);
+              const std::filesystem::path& out_log, bool batch = false, bool skip_bad_lines = false,
+              bool strict = false);
 
 struct EvalOptions {
   std::filesystem::path config;  // for the DBC; empty = built-in
