@@ -394,6 +394,12 @@ std::optional<double> OdometryEstimator::CompassYawRate(TimeNs t_ns) const {
 
 void OdometryEstimator::Add(const SpeedometerReading& reading) {
   speedometer_ = reading;
+  if (fusion_.initialized() && ToSeconds(reading.t_ns - fusion_.t_ns()) > options_.restart_gap_s) {
+    // Back after a silence or a clock step, the speedometer first: the prediction over the gap means nothing.
+    fusion_.Restart();
+    ++restarts_;
+    settled_after_ns_ = reading.t_ns + static_cast<TimeNs>(options_.restart_settle_s * 1e9);
+  }
   const SpeedometerCalibration& k = fusion_.calibration();
   // The fusion takes only a reading the redundancy checks believe.
   if (integrity_.AddSpeedometer(reading.t_ns, reading.speed_kph, k.scale(), k.scale_std(), k.delay_s())) {
@@ -492,6 +498,10 @@ SpeedEstimate OdometryEstimator::Speed(TimeNs now_ns) const {
     }
     out.speed_std_mps = std::max(out.speed_std_mps, 0.5 * bound);
   }
+  // The wheels' own disagreement (within the margins that exclude one): their mean is off by up to
+  // half of it. Beyond the paper, which has one wheel and trusts it.
+  const double lr = 0.5 * integrity_.wheel_residual_mps(now_ns);
+  if (wheels == SpeedFusion::Wheels::kBoth && lr > 0.0) out.speed_std_mps = std::hypot(out.speed_std_mps, lr);
   // VALID only when the sources agree (or one is left) and the speed has settled after a restart.
   out.valid = integrity_.speed_trusted() && (!settled_after_ns_ || now_ns >= *settled_after_ns_);
   return out;

@@ -134,6 +134,8 @@ bool SpeedIntegrity::AddWheel(TimeNs t_ns, Wheel wheel, double v_mps, double raw
     const double diff = std::abs(wheels_[1].v_mps - wheels_[0].v_mps);
     const double b = options_.track_m;
     const double resid = std::min(std::abs(diff - b * w.yaw_mag_radps), std::abs(diff - b * o.yaw_mag_radps));
+    lr_residual_mps_ = resid;
+    lr_residual_t_ns_ = t_ns;
     const double v_mean = 0.5 * (std::abs(w.v_mps) + std::abs(o.v_mps));
     // A disagreement counts once it has lasted lr_persist_s: a step in the yaw rate reaches the
     // wheels' speeds and their x/y axes a sample or two apart.
@@ -150,12 +152,30 @@ bool SpeedIntegrity::AddWheel(TimeNs t_ns, Wheel wheel, double v_mps, double raw
   return !excluded_[i];
 }
 
+double SpeedIntegrity::wheel_residual_mps(TimeNs now_ns) const {
+  if (excluded_[kL] || excluded_[kR] || Seconds(now_ns, lr_residual_t_ns_) > kPairLifeLrS) return 0.0;
+  return lr_residual_mps_;
+}
+
 void SpeedIntegrity::DropWheel(Wheel wheel) { wheels_[static_cast<int>(wheel)].present = false; }
 
 bool SpeedIntegrity::AddSpeedometer(TimeNs t_ns, double speed_kph, double k, double k_std, double delay_s) {
   if (!std::isfinite(speed_kph) || speed_kph < 0.0) return false;
   speedometer_t_ns_ = t_ns;
   const double q = std::round(speed_kph);
+  if (last_reading_ && t_ns > last_reading_->first && Seconds(t_ns, last_reading_->first) <= 0.5) {
+    // The speedometer's own step check: a reading that jumps further than a car accelerates (plus
+    // a step of its resolution) is not a speedometer (a forged or corrupt stream).
+    const double dt = Seconds(t_ns, last_reading_->first);
+    if (std::abs(q - last_reading_->second) > options_.max_wheel_accel_mps2 * dt / kKphToMps + 1.5) {
+      if (!excluded_[kS]) ++counters_.exclusions;
+      excluded_[kS] = true;
+      ambiguous_[kS] = false;
+      agree_since_[kS].reset();
+      ++counters_.speedometer_steps;
+    }
+  }
+  last_reading_ = {t_ns, q};
   const SpeedInterval in = ReadingInterval(q, options_.rounding);
   const double m = options_.speedometer_margin_kph * kKphToMps;
   const double lo = in.lo_mps - m, hi = in.hi_mps + m;

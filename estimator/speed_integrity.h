@@ -95,15 +95,23 @@ class SpeedIntegrity {
   bool wheel_ok(Wheel wheel) const { return !excluded_[static_cast<int>(wheel)]; }
   bool speedometer_ok() const { return !excluded_[kS]; }
   // The published speed may be VALID (no fault that takes it away).
+  // Before the start-up check has passed, both wheels or the speedometer excluded may as well be
+  // the configuration's fault (a radius, an axle_sign): not trusted then. One wheel out while the
+  // other agrees with the speedometer is no configuration's shape.
   bool speed_trusted() const {
-    return fault_ != SpeedFault::kNoAgreement && fault_ != SpeedFault::kConfiguration && fault_ != SpeedFault::kWheelSign;
+    return fault_ != SpeedFault::kNoAgreement && fault_ != SpeedFault::kConfiguration &&
+           fault_ != SpeedFault::kWheelSign &&
+           (startup_verified_ || (fault_ != SpeedFault::kBothWheels && fault_ != SpeedFault::kSpeedometer));
   }
+  // How far the two wheels are from agreeing (| |v_r - v_l| - b |w_xy| |, 0 unless both are fresh
+  // and in use): half of it is what their mean may be off by, so the published std holds it.
+  double wheel_residual_mps(TimeNs now_ns) const;
   SpeedFault fault() const { return fault_; }
   // The start-up check: passed, and, if it failed, why (a sentence naming the likely cause).
   bool startup_verified() const { return startup_verified_; }
   const std::string& configuration_error() const { return configuration_error_; }
   struct Counters {
-    uint64_t evaluations = 0, exclusions = 0, wheel_steps = 0, sign_faults = 0, no_agreement = 0;
+    uint64_t evaluations = 0, exclusions = 0, wheel_steps = 0, speedometer_steps = 0, sign_faults = 0, no_agreement = 0;
   };
   const Counters& counters() const { return counters_; }
 
@@ -157,6 +165,9 @@ class SpeedIntegrity {
   double startup_moving_s_ = 0.0;
   std::optional<TimeNs> last_eval_ns_;
   std::optional<TimeNs> lr_disagree_since_;
+  double lr_residual_mps_ = 0.0;
+  TimeNs lr_residual_t_ns_ = 0;
+  std::optional<std::pair<TimeNs, double>> last_reading_;  // for the speedometer's own step check
   bool startup_verified_ = false;
   std::string configuration_error_;
   SpeedFault fault_ = SpeedFault::kNone;

@@ -49,7 +49,7 @@ enum StatusField {
   kStaPage,
   // page 0
   kStaState, kStaHealthGyroL, kStaHealthGyroR, kStaHealthSpeedo, kStaHealthGnss, kStaHealthHeading, kStaDropped,
-  kStaAccelStd,
+  kStaAccelStd, kStaSpeedFault,
   // pages 1, 2
   kStaBiasL, kStaRadiusL, kStaBiasR, kStaRadiusR,
   // page 3
@@ -61,7 +61,7 @@ enum StatusField {
 const std::vector<const char*> kStatusSignals = {
     "PAGE",
     "STATE", "HEALTH_GYRO_L", "HEALTH_GYRO_R", "HEALTH_SPEEDOMETER", "HEALTH_GNSS", "HEALTH_HEADING", "DROPPED_FRAMES",
-    "ACCEL_STD_MPS2",
+    "ACCEL_STD_MPS2", "SPEED_FAULT",
     "GYRO_BIAS_L_RADPS", "WHEEL_RADIUS_L_M", "GYRO_BIAS_R_RADPS", "WHEEL_RADIUS_R_M",
     "SPEEDO_SCALE", "SPEEDO_SCALE_STD", "WHEEL_RATIO_ERR", "SATURATED_L", "SATURATED_R", "WHEELS_DISAGREE",
     "SPEEDO_DISAGREE", "SPEEDO_DELAY_MS",
@@ -356,7 +356,8 @@ struct Traits<RimodoStatusHealth> : Single<MessageId::kRimodoStatus> {
     return ReadPage(f, 0) && f.Read(kStaState, &m->state) && f.Read(kStaHealthGyroL, &m->health_gyro_l) &&
            f.Read(kStaHealthGyroR, &m->health_gyro_r) && f.Read(kStaHealthSpeedo, &m->health_speedometer) &&
            f.Read(kStaHealthGnss, &m->health_gnss) && f.Read(kStaHealthHeading, &m->health_heading) &&
-           f.Read(kStaDropped, &m->dropped_frames) && f.Read(kStaAccelStd, &m->accel_std_mps2);
+           f.Read(kStaDropped, &m->dropped_frames) && f.Read(kStaAccelStd, &m->accel_std_mps2) &&
+           f.Read(kStaSpeedFault, &m->speed_fault);
   }
   static void To(const RimodoStatusHealth& m, Values* v) {
     v->Set(kStaPage, 0);
@@ -368,6 +369,7 @@ struct Traits<RimodoStatusHealth> : Single<MessageId::kRimodoStatus> {
     v->Set(kStaHealthHeading, m.health_heading);
     v->Set(kStaDropped, m.dropped_frames);
     v->Set(kStaAccelStd, m.accel_std_mps2);
+    v->Set(kStaSpeedFault, m.speed_fault);
   }
 };
 

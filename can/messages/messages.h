@@ -96,6 +96,7 @@ struct RimodoStatusHealth {
   int health_gyro_l = 0, health_gyro_r = 0, health_speedometer = 0, health_gnss = 0, health_heading = 0;
   double dropped_frames = 0.0;
   double accel_std_mps2 = 0.0;
+  int speed_fault = 0;  // estimator::SpeedFault: what the integrity checks found (0 none)
 };
 // Pages 1 (left) and 2 (right): a wheel's calibration.
 struct RimodoStatusWheel {

@@ -348,7 +348,8 @@ void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
   Emit(messages::RimodoStatusHealth{static_cast<int>(state), static_cast<int>(h[0]), static_cast<int>(h[1]),
                                     static_cast<int>(h[2]), static_cast<int>(h[3]), static_cast<int>(h[4]),
                                     static_cast<double>(std::min<uint64_t>(counters_.dropped(), 65535)),
-                                    speed.valid ? std::min(speed.accel_std_mps2, 2.55) : 2.55},
+                                    speed.valid ? std::min(speed.accel_std_mps2, 2.55) : 2.55,
+                                    static_cast<int>(estimator_.integrity().fault())},
        t_ns, out);
   const auto l = estimator_.Calibration(estimator::Wheel::kLeft);
   const auto r = estimator_.Calibration(estimator::Wheel::kRight);
