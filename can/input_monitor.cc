@@ -25,6 +25,7 @@ const char* ToString(FrameVerdict verdict) {
     case FrameVerdict::kTooLong: return "too long";
     case FrameVerdict::kRepeated: return "repeated COUNTER";
     case FrameVerdict::kWrongSequence: return "wrong COUNTER sequence";
+    case FrameVerdict::kSyncing: return "new COUNTER sequence not yet confirmed";
   }
   return "?";
 }
@@ -103,6 +104,7 @@ void InputMonitor::OnFrame(size_t input, FrameVerdict verdict, TimeNs t_ns) {
     case FrameVerdict::kTooLong: ++st.counts.too_long; break;
     case FrameVerdict::kRepeated: ++st.counts.repeated; break;
     case FrameVerdict::kWrongSequence: ++st.counts.wrong_sequence; break;
+    case FrameVerdict::kSyncing: ++st.counts.syncing; return;  // not a bad frame: not yet a good one
   }
   MarkBad(st);
 }
@@ -110,11 +112,17 @@ void InputMonitor::OnFrame(size_t input, FrameVerdict verdict, TimeNs t_ns) {
 FrameVerdict InputMonitor::Sequence(size_t input, FrameVerdict verdict, int counter_gap, TimeNs t_ns) {
   if (verdict != FrameVerdict::kOk && verdict != FrameVerdict::kCounterJump) return verdict;
   State& st = inputs_[input];
-  // After a silence longer than the stale timeout the COUNTER may have wrapped any number of
-  // times: this frame starts a new sequence.
-  if (st.last_ns && static_cast<double>(t_ns - *st.last_ns) * 1e-9 > options_.timeout_periods * st.period_s) {
+  // Absent, or silent for longer than the stale timeout: the COUNTER may have wrapped any number
+  // of times, so this frame starts a new sequence (or goes on with the one being confirmed), used
+  // from its sync_frames-th frame in a row with gap 1.
+  const auto timeout_ns = static_cast<TimeNs>(options_.timeout_periods * st.period_s * 1e9);
+  if (!st.last_ns || t_ns - *st.last_ns > timeout_ns) {
+    const bool goes_on = st.init_left > 0 && t_ns - st.init_ns <= timeout_ns && t_ns >= st.init_ns &&
+                         counter_gap == 1;
+    st.init_left = goes_on ? st.init_left - 1 : options_.sync_frames - 1;
+    st.init_ns = t_ns;
     st.sync_left = 0;
-    return FrameVerdict::kOk;
+    return st.init_left == 0 ? FrameVerdict::kOk : FrameVerdict::kSyncing;
   }
   if (verdict == FrameVerdict::kOk && st.sync_left == 0) return FrameVerdict::kOk;  // gap 1 (or the first frame)
   if (counter_gap == 0) return FrameVerdict::kRepeated;

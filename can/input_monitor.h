@@ -12,8 +12,12 @@
 // The COUNTER after AUTOSAR E2E profile 1's receiver (Sequence()): a repeated COUNTER (gap 0, the
 // same frame again) is discarded; a gap of 2..max_delta_counter (frames lost) is used; a larger
 // gap is a wrong sequence: that frame and every one after it are discarded until sync_frames in a
-// row have come with gap 1. The first frame after the input went stale starts a new sequence (its
-// COUNTER cannot be compared with one from more than a counter cycle ago).
+// row have come with gap 1. The first frame of an input, and the first after it went stale, starts
+// a new sequence (its COUNTER cannot be compared with one from more than a counter cycle ago), and
+// the sequence is used from its sync_frames-th frame in a row with gap 1 (kSyncing before: E2E
+// state machine's INIT, MinOkStateInit). So one random frame that happens to fit the CRC (CRC-8:
+// 1 in 256) is never believed on its own: between good frames it is a wrong sequence, and after a
+// silence it is the start of a sequence that does not go on.
 #pragma once
 
 #include <cstddef>
@@ -32,7 +36,8 @@ enum class InputHealth { kAbsent = 0, kOk = 1, kStale = 2, kInvalid = 3 };  // a
 const char* ToString(InputHealth health);
 
 // What a received frame of a known message is worth.
-enum class FrameVerdict { kOk, kCounterJump, kBadCrc, kTooShort, kTooLong, kRepeated, kWrongSequence };
+enum class FrameVerdict { kOk, kCounterJump, kBadCrc, kTooShort, kTooLong, kRepeated, kWrongSequence,
+                          kSyncing };
 const char* ToString(FrameVerdict verdict);
 // Before decoding: a frame whose length is not the DBC's cannot be trusted to mean its signals.
 std::optional<FrameVerdict> JudgeLength(const Frame& frame, const dbc::Message& message);
@@ -53,7 +58,7 @@ struct InputMonitorOptions {
 
 struct InputCounts {
   uint64_t good = 0, counter_jumps = 0, bad_crc = 0, too_short = 0, too_long = 0, missing_signals = 0;
-  uint64_t repeated = 0, wrong_sequence = 0;  // discarded by the COUNTER rules
+  uint64_t repeated = 0, wrong_sequence = 0, syncing = 0;  // discarded by the COUNTER rules
 };
 
 class InputMonitor {
@@ -84,6 +89,8 @@ class InputMonitor {
     double period_s = 0.1;
     int bad = 0;
     int sync_left = 0;  // frames in sequence still needed after a wrong sequence
+    int init_left = 0;  // frames in sequence still needed in a new sequence (absent or stale before)
+    TimeNs init_ns = 0; // the newest frame of that new sequence
     InputCounts counts;
   };
   void MarkBad(State& st) const;

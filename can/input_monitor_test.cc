@@ -83,37 +83,80 @@ TEST(InputMonitorOptions, ATimeoutOrBadFrameLimitOutsideItsSafeRangeIsRefusedByI
   EXPECT_NE(InputMonitorOptions{.sync_frames = 0}.Check().message().find("health.sync_frames"), std::string::npos);
 }
 
+// A frame through the COUNTER rules and then to OnFrame, as the nodes do.
+FrameVerdict Feed(InputMonitor& m, FrameVerdict verdict, int gap, TimeNs t_ns) {
+  const FrameVerdict v = m.Sequence(0, verdict, gap, t_ns);
+  m.OnFrame(0, v, t_ns);
+  return v;
+}
+
+TEST(InputMonitor, ANewInputIsUsedFromItsSecondFrameInSequence) {
+  InputMonitor m(1, {.sync_frames = 2});
+  m.SetPeriod(0, 0.010);
+  EXPECT_EQ(Feed(m, FrameVerdict::kOk, 1, 0), FrameVerdict::kSyncing);
+  EXPECT_FALSE(Usable(FrameVerdict::kSyncing));
+  EXPECT_EQ(m.Health(0, 0), InputHealth::kAbsent);
+  EXPECT_EQ(Feed(m, FrameVerdict::kOk, 1, 10 * kMs), FrameVerdict::kOk);
+  EXPECT_EQ(m.counts(0).syncing, 1u);
+  EXPECT_EQ(m.Health(0, 10 * kMs), InputHealth::kOk);
+}
+
+TEST(InputMonitor, WithOneSyncFrameANewInputIsUsedAtOnce) {
+  InputMonitor m(1, {.sync_frames = 1});
+  m.SetPeriod(0, 0.010);
+  EXPECT_EQ(Feed(m, FrameVerdict::kOk, 1, 0), FrameVerdict::kOk);
+}
+
 TEST(InputMonitor, ARepeatedCounterIsDiscardedAndOneLostFrameIsTolerated) {
   InputMonitor m(1, {});
   m.SetPeriod(0, 0.010);
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 0), FrameVerdict::kOk);
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 0, 10 * kMs), FrameVerdict::kRepeated);
+  Feed(m, FrameVerdict::kOk, 1, 0);
+  EXPECT_EQ(Feed(m, FrameVerdict::kOk, 1, 10 * kMs), FrameVerdict::kOk);
+  EXPECT_EQ(Feed(m, FrameVerdict::kCounterJump, 0, 20 * kMs), FrameVerdict::kRepeated);
   EXPECT_FALSE(Usable(FrameVerdict::kRepeated));
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 2, 20 * kMs), FrameVerdict::kCounterJump);  // one lost: used
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 30 * kMs), FrameVerdict::kOk);
+  EXPECT_EQ(Feed(m, FrameVerdict::kCounterJump, 2, 30 * kMs), FrameVerdict::kCounterJump);  // one lost: used
+  EXPECT_EQ(Feed(m, FrameVerdict::kOk, 1, 40 * kMs), FrameVerdict::kOk);
 }
 
 TEST(InputMonitor, AJumpBeyondMaxDeltaCounterDiscardsFramesUntilTheSequenceIsGoodAgain) {
   InputMonitor m(1, {.max_delta_counter = 2, .sync_frames = 2});
   m.SetPeriod(0, 0.010);
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 0), FrameVerdict::kOk);
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 5, 10 * kMs), FrameVerdict::kWrongSequence);
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 20 * kMs), FrameVerdict::kWrongSequence);   // one in sequence
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 3, 30 * kMs), FrameVerdict::kWrongSequence);  // starts over
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 40 * kMs), FrameVerdict::kWrongSequence);
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kOk, 1, 50 * kMs), FrameVerdict::kOk);  // two in sequence: good again
-  m.OnFrame(0, FrameVerdict::kWrongSequence, 60 * kMs);
-  EXPECT_EQ(m.counts(0).wrong_sequence, 1u);
+  Feed(m, FrameVerdict::kOk, 1, 0);
+  EXPECT_EQ(Feed(m, FrameVerdict::kOk, 1, 10 * kMs), FrameVerdict::kOk);
+  EXPECT_EQ(Feed(m, FrameVerdict::kCounterJump, 5, 20 * kMs), FrameVerdict::kWrongSequence);
+  EXPECT_EQ(Feed(m, FrameVerdict::kOk, 1, 30 * kMs), FrameVerdict::kWrongSequence);   // one in sequence
+  EXPECT_EQ(Feed(m, FrameVerdict::kCounterJump, 3, 40 * kMs), FrameVerdict::kWrongSequence);  // starts over
+  EXPECT_EQ(Feed(m, FrameVerdict::kOk, 1, 50 * kMs), FrameVerdict::kWrongSequence);
+  EXPECT_EQ(Feed(m, FrameVerdict::kOk, 1, 60 * kMs), FrameVerdict::kOk);  // two in sequence: good again
+  EXPECT_EQ(m.counts(0).wrong_sequence, 4u);
 }
 
 TEST(InputMonitor, TheFirstFrameAfterTheInputWentStaleStartsANewSequence) {
-  InputMonitor m(1, {});
+  InputMonitor m(1, {.sync_frames = 2});
   m.SetPeriod(0, 0.010);
-  m.OnFrame(0, m.Sequence(0, FrameVerdict::kOk, 1, 0), 0);
-  // 2 s of silence: the COUNTER wrapped many times, its gap means nothing.
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 7, 2000 * kMs), FrameVerdict::kOk);
-  m.OnFrame(0, FrameVerdict::kOk, 2000 * kMs);
-  EXPECT_EQ(m.Sequence(0, FrameVerdict::kCounterJump, 0, 2010 * kMs), FrameVerdict::kRepeated);
+  Feed(m, FrameVerdict::kOk, 1, 0);
+  Feed(m, FrameVerdict::kOk, 1, 10 * kMs);
+  // 2 s of silence: the COUNTER wrapped many times, its gap means nothing; the new sequence is
+  // used from its second frame.
+  EXPECT_EQ(Feed(m, FrameVerdict::kCounterJump, 7, 2000 * kMs), FrameVerdict::kSyncing);
+  EXPECT_EQ(Feed(m, FrameVerdict::kOk, 1, 2010 * kMs), FrameVerdict::kOk);
+  EXPECT_EQ(Feed(m, FrameVerdict::kCounterJump, 0, 2020 * kMs), FrameVerdict::kRepeated);
+}
+
+TEST(InputMonitor, LoneFramesThatFitTheCrcAfterASilenceAreNeverUsed) {
+  // Random payloads: about 1 in 256 fits a CRC-8, with a random COUNTER, far apart.
+  InputMonitor m(1, {.sync_frames = 2});
+  m.SetPeriod(0, 0.010);
+  Feed(m, FrameVerdict::kOk, 1, 0);
+  Feed(m, FrameVerdict::kOk, 1, 10 * kMs);
+  const int gaps[] = {1, 5, 1, 9, 1, 1};
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_EQ(Feed(m, FrameVerdict::kCounterJump, gaps[i], (1000 + 1300 * i) * kMs), FrameVerdict::kSyncing) << i;
+  }
+  // Two in a row that fit, but out of sequence: still not used.
+  EXPECT_EQ(Feed(m, FrameVerdict::kCounterJump, 1, 9000 * kMs), FrameVerdict::kSyncing);
+  EXPECT_EQ(Feed(m, FrameVerdict::kCounterJump, 6, 9010 * kMs), FrameVerdict::kSyncing);
+  EXPECT_EQ(m.Health(0, 9010 * kMs), InputHealth::kStale);
 }
 
 TEST(InputMonitor, CorruptFramesPassTheCounterRulesUnchanged) {

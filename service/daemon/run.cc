@@ -41,10 +41,11 @@ IoStatus SumIoStatus(const DaemonShell::Channels& channels) {
 void LogCounters(const Pipeline& p, const DaemonShell& shell) {
   const auto& c = p.counters();
   spdlog::info("frames in {} used {} out {}; dropped: bad CRC {}, too short {}, too long {}, unknown id {}, "
-               "missing signals {}, from the far future {}, repeated COUNTER {}, wrong COUNTER sequence {}; counter jumps {}, "
+               "missing signals {}, from the far future {}, repeated COUNTER {}, wrong COUNTER sequence {}, new sequence not yet confirmed {}; "
+               "counter jumps {}, "
                "error frames {}, clock steps {}",
                c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id,
-               c.missing_signals, c.future_frames, c.repeated, c.wrong_sequence, c.counter_jumps, c.error_frames,
+               c.missing_signals, c.future_frames, c.repeated, c.wrong_sequence, c.syncing, c.counter_jumps, c.error_frames,
                c.clock_steps);
   shell.LogChannelCounters();
   for (const auto& [name, bus] : p.bus()) {

@@ -145,6 +145,10 @@ void Pipeline::OnFrameInTime(const can::TimedFrame& tf) {
       ++(verdict == can::FrameVerdict::kRepeated ? counters_.repeated : counters_.wrong_sequence);
       Judged(route.input, verdict, tf.t_ns);
       return;
+    case can::FrameVerdict::kSyncing:
+      ++counters_.syncing;
+      Judged(route.input, verdict, tf.t_ns);
+      return;
     case can::FrameVerdict::kBadCrc:
       ++counters_.bad_crc;
       Judged(route.input, verdict, tf.t_ns);

@@ -90,8 +90,10 @@ TEST_F(PipelineOnASimulatedDrive, PublishesEachOutputAtItsRateWithValidE2e) {
   EXPECT_NEAR(count["RIMODO_ORIGIN"], 1.0 * duration_s_, 1.0);
   EXPECT_EQ(p.counters().bad_crc, 0u);
   EXPECT_EQ(p.counters().unknown_id, 0u);
-  // Every frame is either used or a known message rimodo does not need (the accelerometers).
-  EXPECT_EQ(p.counters().frames_used + p.counters().not_needed, p.counters().frames_in);
+  // Every frame is either used or a known message rimodo does not need (the accelerometers), but
+  // for the first frame of each input: a new COUNTER sequence is used from its second frame.
+  EXPECT_EQ(p.counters().syncing, static_cast<uint64_t>(Input::kCount));
+  EXPECT_EQ(p.counters().frames_used + p.counters().not_needed + p.counters().syncing, p.counters().frames_in);
   EXPECT_GT(p.counters().frames_used, p.counters().frames_in / 2);
 }
 
@@ -199,6 +201,13 @@ class PipelineWithHandMadeFrames : public ::testing::Test {
     if (corrupt) tf.frame.data[5] ^= 0x10;
     return tf;
   }
+  // The left gyro's first two frames, 10 ms apart, the second at t: a new input is used from the
+  // second frame of its COUNTER sequence.
+  void Begin(Pipeline& p, can::TimeNs t) {
+    p.OnFrame(Gyro(t - 10'000'000, false));
+    EXPECT_EQ(p.counters().syncing, 1u);
+    p.OnFrame(Gyro(t, false));
+  }
   dbc::Database rimodo_, vehicle_;
   can::MessageCodec codec_;
 };
@@ -208,7 +217,7 @@ TEST_F(PipelineWithHandMadeFrames, DropsFramesWithABadCrcAndMarksTheInputInvalid
   ASSERT_TRUE(p_made) << p_made.error();
   Pipeline& p = **p_made;
   can::TimeNs t = 1'000'000'000;
-  p.OnFrame(Gyro(t, false));
+  Begin(p, t);
   EXPECT_EQ(p.InputHealth(Input::kGyroLeft, t), Health::kOk);
   for (int i = 0; i < 5; ++i) p.OnFrame(Gyro(t += 10'000'000, true));
   EXPECT_EQ(p.counters().bad_crc, 5u);
@@ -220,7 +229,7 @@ TEST_F(PipelineWithHandMadeFrames, CallsAnInputStaleAfterTenCycleTimes) {
   auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
   ASSERT_TRUE(p_made) << p_made.error();
   Pipeline& p = **p_made;
-  p.OnFrame(Gyro(1'000'000'000, false));
+  Begin(p, 1'000'000'000);
   EXPECT_EQ(p.InputHealth(Input::kGyroLeft, 1'099'000'000), Health::kOk);    // 10 ms cycle: 99 ms
   EXPECT_EQ(p.InputHealth(Input::kGyroLeft, 1'101'000'000), Health::kStale);  // 101 ms
   EXPECT_EQ(p.InputHealth(Input::kGyroRight, 1'101'000'000), Health::kAbsent);
@@ -247,6 +256,7 @@ TEST_F(PipelineWithHandMadeFrames, DropsADuplicatedFrameAndFramesAfterABigCounte
   ASSERT_TRUE(p_made) << p_made.error();
   Pipeline& p = **p_made;
   can::TimeNs t = 1'000'000'000;
+  p.OnFrame(Gyro(t - 10'000'000, false));
   const can::TimedFrame first = Gyro(t, false);
   p.OnFrame(first);
   p.OnFrame(first);  // the same frame again
@@ -258,7 +268,7 @@ TEST_F(PipelineWithHandMadeFrames, DropsADuplicatedFrameAndFramesAfterABigCounte
   EXPECT_EQ(p.counters().wrong_sequence, 2u);
   p.OnFrame(Gyro(t += 10'000'000, false));  // two in sequence: used again
   EXPECT_EQ(p.counters().frames_used, 2u);
-  EXPECT_EQ(p.counters().dropped(), 3u);
+  EXPECT_EQ(p.counters().dropped(), 4u);  // with the first frame of the sequence
 }
 
 TEST_F(PipelineWithHandMadeFrames, MarksAnInputInvalidAfterFiveCounterJumpsButUsesTheFrames) {
@@ -266,7 +276,7 @@ TEST_F(PipelineWithHandMadeFrames, MarksAnInputInvalidAfterFiveCounterJumpsButUs
   ASSERT_TRUE(p_made) << p_made.error();
   Pipeline& p = **p_made;
   can::TimeNs t = 1'000'000'000;
-  p.OnFrame(Gyro(t, false));
+  Begin(p, t);
   for (int i = 0; i < 5; ++i) {
     Gyro(t, false);  // encoded and never received: the next COUNTER jumps by two
     p.OnFrame(Gyro(t += 10'000'000, false));

@@ -118,10 +118,11 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     spdlog::info("{}: {} lines that are not frames skipped", in_log.string(), reader->skipped_lines());
   }
   spdlog::info("replay: {} frames in, {} used, {} out; dropped: {} bad CRC, {} too short, {} too long, {} unknown id, "
-               "{} missing signals, {} from the far future, {} repeated COUNTER, {} wrong COUNTER sequence; {} counter jumps, "
+               "{} missing signals, {} from the far future, {} repeated COUNTER, {} wrong COUNTER sequence, {} in a new sequence not yet confirmed; "
+               "{} counter jumps, "
                "{} from other interfaces, {} out of order, {} clock steps",
                c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id, c.missing_signals,
-               c.future_frames, c.repeated, c.wrong_sequence, c.counter_jumps, c.other_interface, out_of_order,
+               c.future_frames, c.repeated, c.wrong_sequence, c.syncing, c.counter_jumps, c.other_interface, out_of_order,
                c.clock_steps);
   if (config->estimator.localization_enabled) {
     const estimator::LocalizerCounters l = pipeline.estimator().localizer().counters();
