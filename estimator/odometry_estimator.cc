@@ -91,6 +91,10 @@ Status OdometryEstimator::Options::Check() const {
 }
 
 namespace {
+// A heading step faster than this is not a car turning (a passenger car at its tightest radius,
+// ~5 m, turns at 1 rad/s at 5 m/s; lateral grip ends it beyond).
+constexpr double kMaxCompassYawRateRadps = 2.0;
+
 Localizer::Options LocalizerOptions(const OdometryEstimator::Options& o) {
   Localizer::Options l = o.localization;
   l.compass_declination_rad = o.compass_declination_rad;  // one declination for the estimator
@@ -377,7 +381,12 @@ void OdometryEstimator::UpdateVehicleSpeed(TimeNs t_ns) {
   const double half_b = 0.5 * options_.track_m;
   double z = w.speed_mps, var = w.speed_var_mps2;
   const double sg = options_.gyro_noise_std_radps();
-  if (const auto compass_rate = CompassYawRate(t_ns); compass_rate && std::abs(*compass_rate) > 0.02) {
+  // The compass gives only the sign, and only when its own rate is the size the x/y axes see: a
+  // compass that says otherwise (a corrupt heading, a gap) would flip the correction, an error of
+  // b |w| with a std that does not cover it.
+  const auto compass_rate = CompassYawRate(t_ns);
+  if (compass_rate && std::abs(*compass_rate) > 0.02 &&
+      std::abs(std::abs(*compass_rate) - w.gyro_yaw_rate_radps) <= 0.5 * w.gyro_yaw_rate_radps + 0.05) {
     const double yaw_rate = std::copysign(w.gyro_yaw_rate_radps, *compass_rate);
     z += (l ? 1.0 : -1.0) * half_b * yaw_rate;
     var += half_b * half_b * 4.0 * sg * sg;
@@ -443,6 +452,12 @@ void OdometryEstimator::Add(const HeadingMeasurement& heading) {
     const double dt = ToSeconds(heading.t_ns - heading_->t_ns);
     if (dt > 0.0 && dt < 0.5) {
       const double rate = std::remainder(heading.yaw_rad - heading_->yaw_rad, 2.0 * M_PI) / dt;
+      if (std::abs(rate) > kMaxCompassYawRateRadps) {
+        // No car turns this fast: one of the two headings is not a compass's. Start again.
+        compass_yaw_rate_radps_.reset();
+        heading_ = heading;
+        return;
+      }
       const double alpha = dt / (0.5 + dt);  // 0.5 s low-pass: the compass is noisy, only the sign is used
       compass_yaw_rate_radps_ = compass_yaw_rate_radps_ ? *compass_yaw_rate_radps_ + alpha * (rate - *compass_yaw_rate_radps_)
                                                         : rate;

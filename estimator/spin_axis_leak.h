@@ -19,7 +19,11 @@ class SpinAxisLeak {
   struct Options {
     double time_constant_s = 20.0;   // the fit's memory
     double min_spin_radps2 = 100.0;  // sum of omega^2 (forgotten) before m is used: ~10 rad/s for 1 s
+    double max_sample_dt_s = 0.05;   // a sample after a longer gap weighs (and forgets) this much
     Status Check() const {  // set in code only: no config key
+      if (!(max_sample_dt_s > 0.0) || !std::isfinite(max_sample_dt_s)) {
+        return MakeError("SpinAxisLeak::Options::max_sample_dt_s (not a config key): must be > 0");
+      }
       if (!(time_constant_s > 0.0) || !std::isfinite(time_constant_s)) {
         return MakeError("SpinAxisLeak::Options::time_constant_s (not a config key): must be > 0");
       }

@@ -40,6 +40,21 @@ TEST(SpinAxisLeak, LearnsTheTiltAndLeavesTheYawRate) {
   EXPECT_NEAR(leak.Correct(g, 20.0).norm(), 0.2, 0.05);
 }
 
+TEST(SpinAxisLeak, OneSampleAfterASilenceWeighsAsOneSampleNotAsTheGap) {
+  SpinAxisLeak leak;
+  TiltedWheel wheel;
+  const double dt = 1.0 / 120.0;
+  for (int k = 0; k < 120 * 60; ++k) {
+    const double t = k * dt;
+    const double omega = 15.0 + 8.0 * std::sin(0.2 * t);
+    leak.Update(wheel.Sample(omega, 0.3 * std::sin(0.05 * t), dt), omega, dt);
+  }
+  // 10 s of silence, then a sample in a hard turn (0.5 rad/s of yaw in x/y): the fit keeps the tilt.
+  leak.Update(wheel.Sample(20.0, 0.5, 10.0), 20.0, 10.0);
+  EXPECT_NEAR(leak.leak().x(), wheel.m.x(), 0.003);
+  EXPECT_NEAR(leak.leak().y(), wheel.m.y(), 0.003);
+}
+
 TEST(SpinAxisLeak, IsZeroUntilItHasSeenEnoughSpinAndWithAnAlignedSensor) {
   SpinAxisLeak leak;
   EXPECT_EQ(leak.leak(), Eigen::Vector2d::Zero());

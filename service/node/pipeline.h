@@ -38,7 +38,8 @@ struct PipelineCounters {
   uint64_t counter_jumps = 0;        // frames lost upstream, within health.max_delta_counter (the frame is used)
   uint64_t repeated = 0;             // dropped: the same COUNTER again (a duplicated frame)
   uint64_t wrong_sequence = 0;       // dropped: a COUNTER gap beyond health.max_delta_counter, until in sequence again
-  uint64_t syncing = 0;              // dropped: a new COUNTER sequence (first frames, after a silence) not yet confirmed
+  uint64_t syncing = 0;              // held back: a new COUNTER sequence (first frames, after a silence) not yet
+                                     // confirmed; not in dropped(): the silence is the input's health (stale)
   uint64_t too_short = 0;            // dropped: fewer bytes than the DBC's length
   uint64_t too_long = 0;             // dropped: more bytes than the DBC's length (a wrong DLC upstream)
   uint64_t decode_problems = 0;      // e.g. unknown multiplexor value
@@ -51,8 +52,7 @@ struct PipelineCounters {
   uint64_t future_frames = 0;        // dropped: stamped far ahead of the newest frame (a clock fault)
   uint64_t clock_steps = 0;          // runs of such frames taken as the clock having stepped forward
   uint64_t dropped() const {
-    return bad_crc + too_short + too_long + missing_signals + unknown_id + future_frames + repeated + wrong_sequence +
-           syncing;
+    return bad_crc + too_short + too_long + missing_signals + unknown_id + future_frames + repeated + wrong_sequence;
   }
 };
 

@@ -268,7 +268,7 @@ TEST_F(PipelineWithHandMadeFrames, DropsADuplicatedFrameAndFramesAfterABigCounte
   EXPECT_EQ(p.counters().wrong_sequence, 2u);
   p.OnFrame(Gyro(t += 10'000'000, false));  // two in sequence: used again
   EXPECT_EQ(p.counters().frames_used, 2u);
-  EXPECT_EQ(p.counters().dropped(), 4u);  // with the first frame of the sequence
+  EXPECT_EQ(p.counters().dropped(), 3u);  // the first frame, held back, is not a bad one
 }
 
 TEST_F(PipelineWithHandMadeFrames, MarksAnInputInvalidAfterFiveCounterJumpsButUsesTheFrames) {
