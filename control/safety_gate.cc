@@ -49,9 +49,6 @@ Status SafetyGate::Options::Check() const {
       return MakeError(std::string(name) + ": must be in (0, " + std::to_string(hi) + "], got " + std::to_string(v));
     }
   }
-  if (max_delta_counter < 1 || max_delta_counter > 8) {
-    return MakeError("control.max_delta_counter: must be 1..8, got " + std::to_string(max_delta_counter));
-  }
   return Status::Ok();
 }
 
@@ -70,23 +67,6 @@ SafetyGate::Verdict SafetyGate::Check(const SpeedInput& input, TimeNs now_ns) co
   if (static_cast<double>(now_ns - input.t_ns) * 1e-9 > options_.max_input_age_s) return Verdict::kStale;
   if (input.from_rimodo && input.speed_std_mps > options_.max_speed_std_mps) return Verdict::kUncertain;
   return Verdict::kOk;
-}
-
-SafetyGate::Sequence SafetyGate::CheckSequence(int counter_gap) const {
-  if (counter_gap == 1) return Sequence::kInSequence;
-  if (counter_gap == 0) return Sequence::kRepeated;
-  if (counter_gap > 1 && counter_gap <= options_.max_delta_counter) return Sequence::kFramesLost;
-  return Sequence::kJump;
-}
-
-const char* SafetyGate::ToString(Sequence s) {
-  switch (s) {
-    case Sequence::kInSequence: return "in sequence";
-    case Sequence::kFramesLost: return "frames lost (tolerated)";
-    case Sequence::kRepeated: return "repeated";
-    case Sequence::kJump: return "counter jump";
-  }
-  return "?";
 }
 
 const char* SafetyGate::ToString(Verdict v) {

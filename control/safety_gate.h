@@ -20,7 +20,8 @@
 //   - not-a-number anywhere is rejected; no command leaves outside the limits.
 // The SOURCE, SPEED_STD_MPS and STATUS rules apply to rimodo's speed only (not to the speedometer
 // of the comparison run: SpeedInput::from_rimodo). The COUNTER rule of the inputs (AUTOSAR E2E
-// profile 1, MaxDeltaCounter): CheckSequence.
+// profile 1, MaxDeltaCounter) is the input monitor's (can/input_monitor.h), which the control node
+// applies before a frame's values reach the gate.
 // Pure: it judges the inputs it is given at the time it is given.
 #pragma once
 
@@ -103,14 +104,9 @@ class SafetyGate {
     double max_speed_std_mps = 0.3;       // RIMODO_SPEED.SPEED_STD_MPS above this: ramp down
     double max_status_age_s = 0.5;        // RIMODO_STATUS (100 ms) older than this: ramp down
     double degraded_max_speed_mps = 5.0;  // the set speed's cap while rimodo is degraded
-    // The largest COUNTER step a frame may follow the previous one by and still be used (AUTOSAR's
-    // MaxDeltaCounter): 2 = one frame lost. 0 (a repeat) and larger steps are discarded.
-    int max_delta_counter = 2;
     Status Check() const;
   };
   enum class Verdict { kOk, kInvalid, kStale, kNotANumber, kCorrupt, kNoSource, kUncertain };
-  // What a frame's COUNTER step (to the previous intact frame of its message, modulo 16) makes it.
-  enum class Sequence { kInSequence, kFramesLost, kRepeated, kJump };
   enum class Action { kContinue, kLimit, kRampDown, kDisengage };
   struct Decision {
     Action action = Action::kContinue;
@@ -123,9 +119,6 @@ class SafetyGate {
   // rimodo's speed input at now_ns: whether its value may be used (a degraded SOURCE may).
   Verdict Check(const SpeedInput& input, TimeNs now_ns) const;
   static const char* ToString(Verdict v);
-  // kInSequence and kFramesLost (at most max_delta_counter) are used; kRepeated and kJump are not.
-  Sequence CheckSequence(int counter_gap) const;
-  static const char* ToString(Sequence s);
   // The driver and the DBW ECU, then rimodo's speed and status: what control must do now (kLimit:
   // go on with the set speed capped). The brake counts on its rising edge only (a brake held
   // while engaging does not disengage every step).

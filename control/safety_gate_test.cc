@@ -172,18 +172,6 @@ TEST(SafetyGate, JudgesNoSourceStdOrStatusOnTheSpeedometersComparisonInput) {
   EXPECT_EQ(gate.Evaluate(kQuietDriver, speedo, StatusInput{}, kNow).action, SafetyGate::Action::kContinue);
 }
 
-TEST(SafetyGate, UsesAFrameAfterUpToMaxDeltaCounterMinusOneLostAndDiscardsRepeatsAndJumps) {
-  SafetyGate gate({});  // max_delta_counter 2: one frame lost
-  EXPECT_EQ(gate.CheckSequence(1), SafetyGate::Sequence::kInSequence);
-  EXPECT_EQ(gate.CheckSequence(2), SafetyGate::Sequence::kFramesLost);
-  EXPECT_EQ(gate.CheckSequence(0), SafetyGate::Sequence::kRepeated);
-  EXPECT_EQ(gate.CheckSequence(3), SafetyGate::Sequence::kJump);
-  EXPECT_EQ(gate.CheckSequence(15), SafetyGate::Sequence::kJump);
-  SafetyGate::Options strict;
-  strict.max_delta_counter = 1;  // AUTOSAR's strictest: no frame may be lost
-  EXPECT_EQ(SafetyGate(strict).CheckSequence(2), SafetyGate::Sequence::kJump);
-}
-
 TEST(SafetyGate, NeverLetsACommandOutsideTheLimitsOrANotANumberThrough) {
   SafetyGate gate({});
   EXPECT_DOUBLE_EQ(gate.LimitAccel(5.0), 2.0);
@@ -207,9 +195,7 @@ TEST(SafetyGateOptions, RefuseLimitsThatWouldSwitchTheIssue16RulesOff) {
   };
   for (const Case& c : {Case{[](SafetyGate::Options& o) { o.max_speed_std_mps = 1e9; }, "control.max_speed_std_mps"},
                         Case{[](SafetyGate::Options& o) { o.max_status_age_s = 60.0; }, "control.max_status_age_s"},
-                        Case{[](SafetyGate::Options& o) { o.degraded_max_speed_mps = 0.0; }, "control.degraded_max_speed_mps"},
-                        Case{[](SafetyGate::Options& o) { o.max_delta_counter = 16; }, "control.max_delta_counter"},
-                        Case{[](SafetyGate::Options& o) { o.max_delta_counter = 0; }, "control.max_delta_counter"}}) {
+                        Case{[](SafetyGate::Options& o) { o.degraded_max_speed_mps = 0.0; }, "control.degraded_max_speed_mps"}}) {
     SafetyGate::Options o;
     c.set(o);
     const Status s = o.Check();

@@ -194,7 +194,6 @@ const ConfigKey kKeys[] = {
     KEY("control.max_status_age_s", control.gate.max_status_age_s, "s", R::PositiveAtMost(5.0)),
     KEY("control.max_speed_std_mps", control.gate.max_speed_std_mps, "m/s", R::PositiveAtMost(2.0)),
     KEY("control.degraded_max_speed_mps", control.gate.degraded_max_speed_mps, "m/s", R::PositiveAtMost(20.0)),
-    KEY("control.max_delta_counter", control.gate.max_delta_counter, "", R::Closed(1, 8)),
     // [cruise]
     KEY("cruise.max_accel_mps2", control.cruise.planner.max_accel_mps2, "m/s^2", R::Positive()),
     KEY("cruise.max_decel_mps2", control.cruise.planner.max_decel_mps2, "m/s^2", R::Positive()),

@@ -122,31 +122,26 @@ void ControlNode::OnFrame(const can::TimedFrame& tf) {
   if (!input) return;  // not wanted
   auto d = rm ? rimodo_rx_.Decode(tf.frame) : vehicle_rx_.Decode(tf.frame);
   if (!d) return;
-  // The estimator's rules judge the frame for the input's health and counts.
-  inputs_.OnFrame(static_cast<size_t>(*input), can::Judge(tf.frame, *d), tf.t_ns);
-  // The controllers' own: intact, protected, in sequence or after a tolerated gap.
+  // The estimator's rules (can/input_monitor.h): the frame's length and E2E, then its COUNTER
+  // after AUTOSAR E2E profile 1 (repeated: discarded; up to health.max_delta_counter: used; beyond:
+  // discarded until health.sync_frames in sequence), for the input's health and the receipt alike.
+  const size_t in = static_cast<size_t>(*input);
+  const can::FrameVerdict verdict = inputs_.Sequence(in, can::Judge(tf.frame, *d), d->counter_gap, tf.t_ns);
+  inputs_.OnFrame(in, verdict, tf.t_ns);
   Receipt receipt = Receipt::kUse;
-  if (can::JudgeLength(tf.frame, *d->message)) {
-    receipt = Receipt::kCorrupt;
-  } else {
-    switch (d->e2e) {
-      case can::E2eResult::kOk: break;
-      case can::E2eResult::kBadCrc:
-      case can::E2eResult::kTooShort: receipt = Receipt::kCorrupt; break;
-      // Only the car's speedometer may come without E2E (CatalogOptions::require_e2e checked the
-      // rest at start-up; this holds should a codec ever not find the layout).
-      case can::E2eResult::kUnprotected:
-        if (*id != MessageId::kSpeedometer) receipt = Receipt::kUnprotected;
-        break;
-      case can::E2eResult::kCounterJump:
-        switch (loop_.gate().CheckSequence(d->counter_gap)) {
-          case control::SafetyGate::Sequence::kInSequence: break;
-          case control::SafetyGate::Sequence::kFramesLost: counters_.frames_lost += d->counter_gap - 1; break;
-          case control::SafetyGate::Sequence::kRepeated: receipt = Receipt::kRepeated; break;
-          case control::SafetyGate::Sequence::kJump: receipt = Receipt::kJump; break;
-        }
-        break;
-    }
+  switch (verdict) {
+    case can::FrameVerdict::kOk: break;
+    case can::FrameVerdict::kCounterJump: counters_.frames_lost += d->counter_gap - 1; break;
+    case can::FrameVerdict::kBadCrc:
+    case can::FrameVerdict::kTooShort:
+    case can::FrameVerdict::kTooLong: receipt = Receipt::kCorrupt; break;
+    case can::FrameVerdict::kRepeated: receipt = Receipt::kRepeated; break;
+    case can::FrameVerdict::kWrongSequence: receipt = Receipt::kJump; break;
+  }
+  // Only the car's speedometer may come without E2E (CatalogOptions::require_e2e checked the rest
+  // at start-up; this holds should a codec ever not find the layout).
+  if (receipt == Receipt::kUse && d->e2e == can::E2eResult::kUnprotected && *id != MessageId::kSpeedometer) {
+    receipt = Receipt::kUnprotected;
   }
   switch (receipt) {
     case Receipt::kUse: break;

@@ -6,10 +6,12 @@
 //   - bad CRC or length, or a protected message that arrives without E2E (its DBC lost the
 //     layout): corrupt, never used; for RIMODO_SPEED the gate sees it (ramp down) even if a good
 //     frame follows before the step; for DBW_STATE it is a stale DBW state;
-//   - its COUNTER repeated (a duplicate), or beyond control.max_delta_counter from the previous
-//     one: discarded and counted; the input ages (and goes stale if it keeps happening);
-//   - up to max_delta_counter - 1 frames lost before it: used (one lost frame is no reason to stop).
-// The input monitor (inputs()) counts by the estimator's rules, unchanged.
+//   - its COUNTER judged by the input monitor (can/input_monitor.h, the [health] keys rimodo run
+//     uses too): repeated (a duplicate), or a gap beyond health.max_delta_counter and every frame
+//     after it until health.sync_frames in sequence: discarded and counted; the input ages (and
+//     goes stale if it keeps happening);
+//   - up to health.max_delta_counter - 1 frames lost before it: used (one lost frame is no reason to stop).
+// The input monitor (inputs()) keeps each input's health and counts by the same verdicts.
 // No I/O: `rimodo control` owns the sockets, the closed-loop simulation feeds it frames directly.
 #pragma once
 
@@ -50,7 +52,7 @@ struct ControlNodeCounters {
   uint64_t bad_e2e = 0;           // corrupt: bad CRC or length
   uint64_t unprotected = 0;       // a protected message without E2E: refused
   uint64_t repeated = 0;          // COUNTER repeated: discarded
-  uint64_t counter_jumps = 0;     // COUNTER beyond max_delta_counter: discarded
+  uint64_t counter_jumps = 0;     // COUNTER beyond health.max_delta_counter (or re-synchronising): discarded
   uint64_t frames_lost = 0;       // frames missing before a used one (tolerated gaps)
   uint64_t commands_out = 0, encode_errors = 0;
 };

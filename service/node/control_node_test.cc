@@ -128,19 +128,50 @@ TEST_F(ControlNodeOnFrames, DiscardsARepeatedSpeedFrameAndCountsIt) {
   EXPECT_EQ(node.counters().repeated, 2u);
 }
 
-TEST_F(ControlNodeOnFrames, DiscardsASpeedFrameBeyondMaxDeltaCounterAndCountsIt) {
+TEST_F(ControlNodeOnFrames, DiscardsSpeedFramesBeyondMaxDeltaCounterUntilSyncFramesCameInSequence) {
   Run(0, 1000 * kMs, 1.0);
   ASSERT_TRUE(node.loop().engaged());
-  (void)Speed(1.0);  // two frames lost
+  (void)Speed(1.0);  // two frames lost: beyond health.max_delta_counter 2
   (void)Speed(1.0);
   node.OnFrame({1000 * kMs, "can0", Speed(1.0, 0.0)});  // VALID = 0, but discarded
-  const control::ControlOutputs& o = StepAt(1000 * kMs);
-  EXPECT_FALSE(o.ramping);
+  EXPECT_FALSE(StepAt(1000 * kMs).ramping);
   EXPECT_EQ(node.counters().counter_jumps, 1u);
   EXPECT_EQ(node.counters().frames_lost, 0u);
-  // In sequence again from the next frame on: used (this one says VALID = 0 too).
+  // A wrong sequence: health.sync_frames (2) frames in sequence end it; the first of them is
+  // still discarded (it says VALID = 0 too) ...
   node.OnFrame({1020 * kMs, "can0", Speed(1.0, 0.0)});
-  EXPECT_EQ(StepAt(1020 * kMs).ramp_reason, control::Disengagement::kInputInvalid);
+  EXPECT_FALSE(StepAt(1020 * kMs).ramping);
+  EXPECT_EQ(node.counters().counter_jumps, 2u);
+  // ... the second is used.
+  node.OnFrame({1040 * kMs, "can0", Speed(1.0, 0.0)});
+  EXPECT_EQ(StepAt(1040 * kMs).ramp_reason, control::Disengagement::kInputInvalid);
+  EXPECT_EQ(node.counters().counter_jumps, 2u);
+  // The input monitor saw the same verdicts: the speed's counts are rimodo run's.
+  const can::InputCounts& counts = node.inputs().counts(static_cast<size_t>(ControlInput::kSpeed));
+  EXPECT_EQ(counts.wrong_sequence, 2u);
+}
+
+TEST_F(ControlNodeOnFrames, TakesTheCounterRulesFromTheHealthOptions) {
+  // health.max_delta_counter 4: three lost frames tolerated; health.sync_frames 1.
+  ControlNodeOptions o;
+  o.health.max_delta_counter = 4;
+  o.health.sync_frames = 1;
+  auto lenient = std::move(ControlNode::Create(o, rdb, vdb, std::nullopt)).value();
+  can::MessageCodec tx(rdb);
+  auto speed = [&](double valid) {
+    return *tx.Encode("RIMODO_SPEED", {{"SPEED_MPS", 1.0}, {"VALID", valid}, {"SOURCE", 3.0}, {"SPEED_STD_MPS", 0.01}});
+  };
+  lenient->OnFrame({0, "can0", speed(1.0)});
+  for (int i = 0; i < 3; ++i) (void)speed(1.0);  // three lost
+  lenient->OnFrame({20 * kMs, "can0", speed(1.0)});
+  EXPECT_EQ(lenient->counters().frames_lost, 3u);
+  EXPECT_EQ(lenient->counters().counter_jumps, 0u);
+  for (int i = 0; i < 4; ++i) (void)speed(1.0);  // four lost: a wrong sequence
+  lenient->OnFrame({40 * kMs, "can0", speed(1.0)});
+  EXPECT_EQ(lenient->counters().counter_jumps, 1u);
+  lenient->OnFrame({60 * kMs, "can0", speed(1.0)});  // one in sequence ends it
+  EXPECT_EQ(lenient->counters().counter_jumps, 1u);
+  EXPECT_EQ(lenient->counters().frames_used, 3u);
 }
 
 TEST_F(ControlNodeOnFrames, HandsBackWhenRimodoStatusSaysFault) {
