@@ -90,13 +90,15 @@ int main(int argc, char** argv) {
   sim->add_option("--speed-source", cl.speed_source, "--closed-loop: what the cruise control reads: rimodo or speedometer")
       ->check(CLI::IsMember({"rimodo", "speedometer"}))->capture_default_str();
   sim->add_flag("--track-loop", cl.track_loop, "--closed-loop: follow the husky-style loop with RIMODO_POSE");
-  sim->add_option("--inject", cl.inject, "--closed-loop: a fault CAUSE@SECONDS after engaging: brake, stale, crc, nan");
+  sim->add_option("--inject", cl.inject, "--closed-loop, --live: a fault CAUSE@SECONDS after engaging: brake, stale, crc, "
+                  "nan (not --live), or a sensor fault KIND[:TARGET]@START[:DURATION] of swap-wheels, axle-sign, "
+                  "gyro-zero, gyro-stuck");
   sim->add_flag("--json", cl.json, "--closed-loop: print one JSON object");
   bool live = false;
   double fault_at = -1.0;
   sim->add_flag("--live", live,
                 "The DBW car on the bus --iface in real time (sensors, DBW_STATE, CRUISE_SETPOINT out; DBW commands "
-                "in); prints what it did as JSON at the end (--set-speed, --duration, --inject brake@/nan@)");
+                "in); prints what it did as JSON at the end (--set-speed, --duration, --inject brake@/nan@/sensor faults)");
   sim->add_option("--fault-at", fault_at, "--live: a fault injected from outside at this time after engaging (the "
                   "speed is scored before it)");
 
@@ -176,13 +178,14 @@ int main(int argc, char** argv) {
     lo.set_speed_mps = cl.set_speed_mps;
     lo.duration_s = cl.duration_s;
     lo.fault_at_s = fault_at;
-    auto inj = rimodo::service::ParseInjections(cl.inject, {"brake", "nan"});
+    auto inj = rimodo::service::ParseInjections(cl.inject, rimodo::service::LiveInjectCauses());
     if (!inj) {
       std::fprintf(stderr, "%s\n", inj.error().c_str());
       return rimodo::ExitCode(inj.kind());
     }
     lo.brake_at_s = inj->brake_s;
     lo.nan_setpoint_at_s = inj->nan_s;
+    lo.sensor_faults = inj->sensor_faults;
     return rimodo::service::RunSimLive(lo);
   }
   if (*sim && out_dir.empty()) {

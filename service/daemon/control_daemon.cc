@@ -111,7 +111,8 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   DaemonShellHooks hooks;
   hooks.on_frame = [&](const can::TimedFrame& f) { node.OnFrame(f); };
   std::vector<can::TimedFrame> cmds;
-  bool was_engaged = false;
+  bool was_engaged = false, was_ramping = false;
+  control::Disengagement was_limited = control::Disengagement::kNone;
   // The loop at a fixed cadence, not drifting with the handler's own time.
   hooks.tick_period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / config->control_rate_hz));
   hooks.tick_cadence = DaemonShellHooks::Cadence::kFixedRate;
@@ -120,6 +121,13 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
     const control::ControlOutputs& out = node.Step(RealtimeNowNs(), &cmds);
     for (const auto& f : cmds) shell.Send(f.frame);
     if (out.engaged && !was_engaged) spdlog::info("control: engaged");
+    if (out.ramping && !was_ramping) spdlog::warn("control: ramping down: {}", control::ToString(out.ramp_reason));
+    if (out.engaged && out.limited != was_limited) {
+      if (out.limited != control::Disengagement::kNone) spdlog::warn("control: limited: {}", control::ToString(out.limited));
+      else spdlog::info("control: no longer limited");
+    }
+    was_ramping = out.ramping;
+    was_limited = out.engaged ? out.limited : control::Disengagement::kNone;
     if (out.disengaged != control::Disengagement::kNone) {
       spdlog::warn("control: disengaged: {}", control::ToString(out.disengaged));
     }

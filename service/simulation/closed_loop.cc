@@ -9,6 +9,7 @@
 #include "dbc/e2e.h"
 #include "service/node/databases.h"
 #include "service/node/pipeline.h"
+#include "service/simulation/stream_fault_injector.h"
 #include "sim/scenario.h"
 #include "sim/dbw_car.h"
 #include "sim/vehicle_simulator.h"
@@ -20,6 +21,7 @@ constexpr int64_t kEpochNs = 1'700'000'000'000'000'000LL;
 constexpr double kStep = 0.005;        // the loop's time step: sensors, pipeline, faults
 constexpr int kControlEvery = 4;       // 50 Hz control
 constexpr double kSettleS = 15.0;      // after engaging: from here on the speed is scored
+static_assert(static_cast<int>(control::Disengagement::kCount) <= 32, "the result's reason bits");
 
 int64_t Stamp(double t_s) { return kEpochNs + static_cast<int64_t>(std::llround(t_s * 1e9)); }
 
@@ -99,6 +101,12 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
     bus.emplace(std::move(*w));
   }
   const dbc::Message* speed_msg = pipeline.catalog().message(messages::MessageId::kRimodoSpeed);
+  const dbc::Message* status_msg = pipeline.catalog().message(messages::MessageId::kRimodoStatus);
+  std::vector<sim::FaultSpec> sensor_faults = o.sensor_faults;
+  for (sim::FaultSpec& f : sensor_faults) f.start_s += t_engage;
+  auto injector = StreamFaultInjector::Create(pipeline.catalog(), std::move(sensor_faults));
+  if (!injector) return MakeError(injector.kind(), "sim --closed-loop: " + injector.error());
+  can::MessageCodec rimodo_rx(*rdb);  // what rimodo says, for the result
 
   ClosedLoopResult res;
   std::vector<can::TimedFrame> outs, cmds;
@@ -111,9 +119,30 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   for (double at : {o.brake_at_s, o.stale_speed_at_s, o.bad_crc_at_s, o.nan_setpoint_at_s}) {
     if (at >= 0.0) first_fault = std::min(first_fault, t_engage + at);
   }
+  for (const sim::FaultSpec& f : o.sensor_faults) first_fault = std::min(first_fault, t_engage + f.start_s);
+  auto said = [&](const can::TimedFrame& out, double ts) {
+    if (ts < first_fault || (out.frame.id != speed_msg->id && out.frame.id != status_msg->id)) return;
+    auto d = rimodo_rx.Decode(out.frame);
+    if (!d) return;
+    if (out.frame.id == speed_msg->id) {
+      if (auto s = pipeline.catalog().Decode<messages::RimodoSpeed>(*d)) {
+        res.rimodo_sources_after_fault |= 1u << (s->source & 31);
+        if (s->valid && ts >= first_fault + 0.3) {
+          ++res.valid_frames_after_fault;
+          const double truth = plant.state().speed_mps;  // at most a step (5 ms) old
+          if (std::abs(s->speed_mps - truth) > std::max(3.0 * s->speed_std_mps, 0.05)) ++res.misleading_frames_after_fault;
+        }
+      }
+    } else if (auto h = pipeline.catalog().Decode<messages::RimodoStatusHealth>(*d)) {
+      res.rimodo_speed_faults_after_fault |= 1u << (h->speed_fault & 31);
+      res.rimodo_states_after_fault |= 1u << (h->state & 31);
+    }
+  };
   // Scoring.
   double se = 0.0, peak = 0.0, ct_se = 0.0, ct_max = 0.0, pct_se = 0.0, pct_max = 0.0, v_sum = 0.0, v_min = 1e9, v_max = -1e9;
   uint64_t n = 0, ct_n = 0;
+  double after_se = 0.0;
+  uint64_t after_n = 0;
   std::vector<double> steady_v, steady_t;
   double pedal_var = 0.0;
   control::Pedals prev_pedals;
@@ -131,12 +160,13 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
     // car's own frames (DBW_STATE, CRUISE_SETPOINT, the speedometer for the comparison run).
     Status s = dbw_car.AdvanceTo(t, [&](double ts, const Expected<can::Frame>& f) -> Status {
       if (!f) return MakeError(f.kind(), f.error());
-      const can::TimedFrame tf{Stamp(ts), "can0", *f};
+      const can::TimedFrame tf{Stamp(ts), "can0", injector->Apply(ts, *f)};
       deliver(tf);
       node.OnFrame(tf);
       outs.clear();
       pipeline.Process(tf, &outs);
       for (can::TimedFrame& out : outs) {
+        said(out, ts);
         if (out.frame.id == speed_msg->id) {
           if (fault_on(o.stale_speed_at_s, ts)) {
             deliver(out);
@@ -161,6 +191,10 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
       for (const can::TimedFrame& c : cmds) dbw_car.OnFrame(c.frame, t);
       const control::Pedals pedals = dbw_car.commanded() ? ctl.longitudinal.pedals : control::Pedals{};
       if (ctl.disengaged != control::Disengagement::kNone) res.disengagements.push_back({t - t_engage, ctl.disengaged});
+      if (t >= first_fault) {
+        res.limited_after_fault |= 1u << static_cast<int>(ctl.limited);
+        if (ctl.ramping) res.ramped_after_fault |= 1u << static_cast<int>(ctl.ramp_reason);
+      }
       last_pose_ct = ctl.cross_track_m;
       if (t >= t_engage) {
         pedal_var += std::abs(pedals.throttle_pct - prev_pedals.throttle_pct) + std::abs(pedals.brake_pct - prev_pedals.brake_pct);
@@ -197,7 +231,15 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
       ++n;
     }
     if (res.stopped_after_s < 0.0 && t >= first_fault && st.speed_mps <= 0.0) res.stopped_after_s = t - first_fault;
-    if (t >= first_fault) res.min_accel_after_fault_mps2 = std::min(res.min_accel_after_fault_mps2, st.accel_mps2);
+    if (t >= first_fault + 2.0 && node.loop().engaged()) {
+      const double e = st.speed_mps - o.set_speed_mps;
+      after_se += e * e;
+      ++after_n;
+    }
+    if (t >= first_fault) {
+      res.min_accel_after_fault_mps2 = std::min(res.min_accel_after_fault_mps2, st.accel_mps2);
+      res.max_speed_after_fault_mps = std::max(res.max_speed_after_fault_mps, st.speed_mps);
+    }
   }
   if (bus) {
     if (Status s = bus->Close(); !s.ok()) return MakeError(s.kind(), s.message());
@@ -221,6 +263,7 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
     }
     if (ups.size() >= 2) res.oscillation_period_s = (ups.back() - ups.front()) / static_cast<double>(ups.size() - 1);
   }
+  if (after_n > 0) res.speed_rms_error_after_fault_mps = std::sqrt(after_se / static_cast<double>(after_n));
   if (ct_n > 0) {
     res.cross_track_rms_m = std::sqrt(ct_se / static_cast<double>(ct_n));
     res.cross_track_max_m = ct_max;

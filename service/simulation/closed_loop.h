@@ -15,6 +15,7 @@
 #include "control/safety_gate.h"
 #include "service/node/config.h"
 #include "service/node/control_node.h"
+#include "sim/fault_injector.h"
 
 namespace rimodo::service {
 
@@ -31,6 +32,8 @@ struct ClosedLoopOptions {
   double stale_speed_at_s = -1.0;    // RIMODO_SPEED stops reaching the controller
   double bad_crc_at_s = -1.0;        // RIMODO_SPEED arrives with a bad CRC from then on
   double nan_setpoint_at_s = -1.0;   // CRUISE_SETPOINT carries a not-a-number set speed
+  // The car's sensors' faults (stream_fault_injector.h: the wheels' value faults), START after engaging.
+  std::vector<sim::FaultSpec> sensor_faults;
   std::filesystem::path bus_log;     // if set: every frame on the bus, candump -L
 };
 
@@ -56,6 +59,18 @@ struct ClosedLoopResult {
   double final_speed_mps = 0.0;
   double stopped_after_s = -1.0;    // after the first fault: time until the car stood still
   double min_accel_after_fault_mps2 = 0.0;  // the hardest true deceleration from then on
+  double max_speed_after_fault_mps = 0.0;   // the fastest the car went from then on
+  // From 2 s after the first fault (the exclusion's transient past) while control is engaged: the
+  // true speed against the set speed.
+  double speed_rms_error_after_fault_mps = 0.0;
+  // RIMODO_SPEED frames with VALID=1 and |SPEED_MPS - truth| > max(3 SPEED_STD_MPS, 0.05 m/s) later
+  // than 0.3 s after the first fault (issue 16's misleading frames), and how many were VALID=1.
+  uint64_t misleading_frames_after_fault = 0, valid_frames_after_fault = 0;
+  // What rimodo said after the first fault: the SOURCEs of RIMODO_SPEED (a bit per value), the
+  // integrity checks' findings (RIMODO_STATUS SPEED_FAULT, a bit per value) and its STATEs.
+  uint32_t rimodo_sources_after_fault = 0, rimodo_speed_faults_after_fault = 0, rimodo_states_after_fault = 0;
+  // What control did after it: the reasons it limited for and ramped down for (a bit per Disengagement).
+  uint32_t limited_after_fault = 0, ramped_after_fault = 0;
   uint64_t frames = 0;
 };
 

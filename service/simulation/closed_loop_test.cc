@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "service/simulation/sim_commands.h"
+#include "estimator/speed_integrity.h"
 #include "sim/scenario.h"
 
 namespace rimodo::service {
@@ -78,6 +79,91 @@ TEST(ClosedLoop, StopsAtABoundedDecelerationAndDisengagesOnStaleCorruptOrNotANum
   }
 }
 
+// Bits of the result's masks.
+template <typename E>
+bool Has(uint32_t mask, E value) {
+  return (mask >> static_cast<int>(value)) & 1u;
+}
+std::string Describe(const ClosedLoopResult& r) {
+  std::string s = "sources " + std::to_string(r.rimodo_sources_after_fault) + " speed faults " +
+                  std::to_string(r.rimodo_speed_faults_after_fault) + " states " + std::to_string(r.rimodo_states_after_fault) +
+                  " limited " + std::to_string(r.limited_after_fault) + " ramped " + std::to_string(r.ramped_after_fault) +
+                  " max speed " + std::to_string(r.max_speed_after_fault_mps) + " final " + std::to_string(r.final_speed_mps) +
+                  " rms after " + std::to_string(r.speed_rms_error_after_fault_mps) + " misleading " +
+                  std::to_string(r.misleading_frames_after_fault) + " of " + std::to_string(r.valid_frames_after_fault);
+  for (const ClosedLoopEvent& e : r.disengagements) s += std::string("; ") + control::ToString(e.reason) + " at " + std::to_string(e.t_s);
+  return s;
+}
+
+// Issue 16: the car's sensors faulty in the loop. The left and right wheels' frames swapped 15 s
+// after engaging: both wheels' speeds step to the other sign, both are out at once and rimodo's
+// speed comes from the speedometer alone (control: limited, the cruise on it); once the GNSS
+// course confirms the sign is wrong rimodo withdraws the speed (SOURCE none, STATE fault) and
+// control hands back. Never a misleading frame, never faster than the set speed.
+TEST(ClosedLoop, SwappedWheelFramesMidDriveEndWithTheControllerHandingBack) {
+  ClosedLoopOptions o;
+  o.duration_s = 30.0;
+  o.sensor_faults = {*sim::ParseFaultSpec("swap-wheels@15")};
+  const ClosedLoopResult r = Drive(o);
+  SCOPED_TRACE(Describe(r));
+  EXPECT_TRUE(Has(r.rimodo_speed_faults_after_fault, estimator::SpeedFault::kBothWheels));
+  EXPECT_TRUE(Has(r.rimodo_sources_after_fault, control::SpeedSource::kSpeedometer));
+  EXPECT_TRUE(Has(r.limited_after_fault, control::Disengagement::kSourceDegraded));
+  ASSERT_EQ(r.disengagements.size(), 1u);
+  const control::Disengagement why = r.disengagements[0].reason;
+  EXPECT_TRUE(why == control::Disengagement::kSourceNone || why == control::Disengagement::kRimodoFault)
+      << control::ToString(why);
+  EXPECT_GT(r.disengagements[0].t_s, 15.0);
+  EXPECT_LT(r.disengagements[0].t_s, 27.0);
+  EXPECT_FALSE(r.engaged_at_end);
+  EXPECT_LT(r.max_speed_after_fault_mps, o.set_speed_mps + 0.3);
+  EXPECT_LT(r.speed_rms_error_after_fault_mps, 0.2);  // on the 1 km/h speedometer meanwhile
+  EXPECT_EQ(r.misleading_frames_after_fault, 0u);
+}
+
+// The same from the start: both wheels are out the moment the car moves (the speedometer alone is
+// not trusted before the start-up check has passed), so control hands back at once and the car
+// never drives. (The start-up check's "left/right wheel frames swapped?" needs 3 s above 2 m/s,
+// which only a driver could give it here.)
+TEST(ClosedLoop, SwappedWheelFramesFromTheStartNeverLetTheControllerDrive) {
+  ClosedLoopOptions o;
+  o.duration_s = 10.0;
+  o.sensor_faults = {*sim::ParseFaultSpec("swap-wheels@0")};
+  const ClosedLoopResult r = Drive(o);
+  SCOPED_TRACE(Describe(r));
+  EXPECT_TRUE(Has(r.rimodo_speed_faults_after_fault, estimator::SpeedFault::kBothWheels));
+  ASSERT_FALSE(r.disengagements.empty());
+  EXPECT_LT(r.disengagements[0].t_s, 1.0);
+  EXPECT_FALSE(r.engaged_at_end);
+  EXPECT_LT(r.distance_m, 0.5);
+  EXPECT_EQ(r.misleading_frames_after_fault, 0u);
+}
+
+// The left gyro reads 0 rad/s 15 s after engaging: the left wheel is out at once and the speed
+// stays available from the right wheel and the speedometer (SOURCE one_wheel_fused, VALID=1 with
+// an honest std: issue 16's "one wheel lost"). That source is still cross-checked (a wheel against
+// the speedometer), so by design control neither caps nor ramps down: it keeps the set speed.
+TEST(ClosedLoop, ALeftGyroReadingZeroMidDriveLeavesTheCruiseOnTheOtherWheel) {
+  ClosedLoopOptions o;
+  o.duration_s = 40.0;
+  o.sensor_faults = {*sim::ParseFaultSpec("gyro-zero:left@15")};
+  const ClosedLoopResult r = Drive(o);
+  SCOPED_TRACE(Describe(r));
+  EXPECT_TRUE(Has(r.rimodo_speed_faults_after_fault, estimator::SpeedFault::kLeftWheel));
+  EXPECT_FALSE(Has(r.rimodo_speed_faults_after_fault, estimator::SpeedFault::kRightWheel));
+  EXPECT_TRUE(Has(r.rimodo_sources_after_fault, control::SpeedSource::kOneWheelFused));
+  EXPECT_FALSE(Has(r.rimodo_sources_after_fault, control::SpeedSource::kNone));
+  EXPECT_FALSE(Has(r.rimodo_states_after_fault, control::RimodoState::kFault));
+  EXPECT_TRUE(r.disengagements.empty());
+  EXPECT_TRUE(r.engaged_at_end);
+  EXPECT_EQ(r.ramped_after_fault, 0u);
+  EXPECT_LT(r.speed_rms_error_after_fault_mps, 0.05);
+  EXPECT_LT(r.max_speed_after_fault_mps, o.set_speed_mps + 0.2);
+  // Available: VALID=1 on nearly every frame from 0.3 s after the fault (25 s at 100 Hz), none misleading.
+  EXPECT_GT(r.valid_frames_after_fault, 2400u);
+  EXPECT_EQ(r.misleading_frames_after_fault, 0u);
+}
+
 TEST(ClosedLoop, GivesTheSameBusLogOnEveryRun) {
   const std::string dir = ::testing::TempDir() + "closed_loop_" + std::to_string(getpid());
   ClosedLoopOptions o;
@@ -125,9 +211,30 @@ TEST(ClosedLoopCli, ParsesTheInjectedFaultsAndRefusesWhatTheModeCannotInject) {
     ASSERT_FALSE(r) << bad;
     EXPECT_EQ(r.kind(), ErrorKind::kUsage) << bad << ": a bad command line";
   }
-  auto live = ParseInjections({"stale@3"}, {"brake", "nan"});
+  auto live = ParseInjections({"stale@3"}, LiveInjectCauses());
   ASSERT_FALSE(live);
-  EXPECT_NE(live.error().find("one of brake, nan"), std::string::npos) << live.error();
+  EXPECT_NE(live.error().find("one of brake, nan, swap-wheels"), std::string::npos) << live.error();
+}
+
+TEST(ClosedLoopCli, ParsesTheSensorFaultsTheCarCanInjectFrameByFrame) {
+  auto r = ParseInjections({"swap-wheels@15", "gyro-zero:left@15:5", "nan@20"}, LiveInjectCauses());
+  ASSERT_TRUE(r) << r.error();
+  ASSERT_EQ(r->sensor_faults.size(), 2u);
+  EXPECT_EQ(r->sensor_faults[0].ToString(), "swap-wheels:wheels@15");
+  EXPECT_EQ(r->sensor_faults[1].kind, sim::FaultKind::kGyroZero);
+  EXPECT_EQ(r->sensor_faults[1].target, sim::FaultTarget::kLeft);
+  EXPECT_DOUBLE_EQ(r->sensor_faults[1].start_s, 15.0);
+  EXPECT_DOUBLE_EQ(r->sensor_faults[1].duration_s, 5.0);
+  EXPECT_DOUBLE_EQ(r->nan_s, 20.0);
+  // A kind only the log injector has, a target the kind cannot hit, a sensor fault where none is allowed.
+  for (const auto& [bad, allowed] : {std::pair{"gyro-noise@3", LiveInjectCauses()},
+                                     std::pair{"gyro-zero:speedo@3", LiveInjectCauses()},
+                                     std::pair{"swap-wheels@3", std::vector<std::string>{"brake", "nan"}}}) {
+    auto e = ParseInjections({bad}, allowed);
+    ASSERT_FALSE(e) << bad;
+    EXPECT_EQ(e.kind(), ErrorKind::kUsage) << bad;
+    EXPECT_NE(e.error().find(bad), std::string::npos) << e.error();
+  }
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "service/node/databases.h"
 #include "service/simulation/closed_loop.h"
 #include "service/simulation/sim_commands.h"
+#include "service/simulation/stream_fault_injector.h"
 #include "service/node/config.h"
 #include "sim/fault_injector.h"
 #include "sim/recording.h"
@@ -104,18 +105,43 @@ int RunSimFromWid(const std::filesystem::path& trial_dir, const std::filesystem:
 
 namespace rimodo::service {
 
+std::vector<std::string> LiveInjectCauses() {
+  std::vector<std::string> causes = {"brake", "nan"};
+  for (sim::FaultKind k : sim::AllFaultKinds()) {
+    if (StreamFaultInjector::Supports(k)) causes.emplace_back(sim::ToString(k));
+  }
+  return causes;
+}
+
+std::vector<std::string> ClosedLoopInjectCauses() {
+  std::vector<std::string> causes = LiveInjectCauses();
+  causes.insert(causes.begin() + 1, {"stale", "crc"});
+  return causes;
+}
+
 Expected<Injections> ParseInjections(const std::vector<std::string>& args, const std::vector<std::string>& allowed) {
   Injections out;
   std::string names;
   for (const std::string& a : allowed) names += (names.empty() ? "" : ", ") + a;
   for (const std::string& f : args) {
     const size_t at = f.find('@');
-    const std::string cause = f.substr(0, at);
+    const std::string cause = f.substr(0, std::min(at, f.find(':')));
+    const bool known = std::find(allowed.begin(), allowed.end(), cause) != allowed.end();
+    bool sensor = false;
+    for (sim::FaultKind k : sim::AllFaultKinds()) sensor |= cause == sim::ToString(k) && StreamFaultInjector::Supports(k);
+    if (sensor && known) {
+      auto spec = sim::ParseFaultSpec(f);
+      if (!spec) {  // its error quotes the text as --fault's
+        const std::string why = spec.error();
+        return MakeError(ErrorKind::kUsage, "--inject " + (why.rfind("--fault ", 0) == 0 ? why.substr(8) : why));
+      }
+      out.sensor_faults.push_back(*spec);
+      continue;
+    }
     char* end = nullptr;
     const double t = at == std::string::npos ? -1.0 : std::strtod(f.c_str() + at + 1, &end);
     double* slot = cause == "brake" ? &out.brake_s : cause == "stale" ? &out.stale_s : cause == "crc" ? &out.crc_s
                  : cause == "nan" ? &out.nan_s : nullptr;
-    const bool known = std::find(allowed.begin(), allowed.end(), cause) != allowed.end();
     if (slot == nullptr || !known || at == std::string::npos || end == f.c_str() + at + 1 || *end != '\0' || !(t >= 0.0)) {
       return MakeError(ErrorKind::kUsage, "--inject " + f + ": expected CAUSE@SECONDS with CAUSE one of " + names);
     }
@@ -147,7 +173,7 @@ int RunSimClosedLoop(const ClosedLoopCliOptions& cli) {
   o.track_loop = cli.track_loop;
   o.speed_source = cli.speed_source == "speedometer" ? ControlNodeOptions::SpeedSource::kSpeedometer
                                                      : ControlNodeOptions::SpeedSource::kRimodo;
-  auto inj = ParseInjections(cli.inject, {"brake", "stale", "crc", "nan"});
+  auto inj = ParseInjections(cli.inject, ClosedLoopInjectCauses());
   if (!inj) {
     spdlog::error("{}", inj.error());
     return ExitCode(inj.kind());
@@ -156,6 +182,7 @@ int RunSimClosedLoop(const ClosedLoopCliOptions& cli) {
   o.stale_speed_at_s = inj->stale_s;
   o.bad_crc_at_s = inj->crc_s;
   o.nan_setpoint_at_s = inj->nan_s;
+  o.sensor_faults = inj->sensor_faults;
   std::error_code ec;
   std::filesystem::create_directories(cli.out_dir, ec);
   if (ec) {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "common/expected.h"
+#include "sim/fault_injector.h"
 
 namespace rimodo::service {
 // rimodo sim --scenario NAME -o DIR [--seed N]: a simulated drive as input.log + truth.csv.
@@ -28,7 +29,7 @@ struct ClosedLoopCliOptions {
   double set_speed_mps = 2.0, duration_s = 60.0;
   std::string speed_source = "rimodo";  // or "speedometer"
   bool track_loop = false;
-  std::vector<std::string> inject;  // CAUSE@SECONDS: brake, stale, crc, nan
+  std::vector<std::string> inject;  // CAUSE@SECONDS: brake, stale, crc, nan; or a sensor fault (below)
   bool json = false;
 };
 int RunSimClosedLoop(const ClosedLoopCliOptions& options);
@@ -40,13 +41,22 @@ struct SimLiveOptions {
   double set_speed_mps = 2.0, duration_s = 40.0, standstill_s = 5.0;
   double brake_at_s = -1.0, nan_setpoint_at_s = -1.0;  // faults the car itself injects (after engaging)
   double fault_at_s = -1.0;  // a fault injected from outside at this time (scoring only: the speed is scored before it)
+  // The car's sensors' faults (stream_fault_injector.h), START after engaging.
+  std::vector<sim::FaultSpec> sensor_faults;
 };
 int RunSimLive(const SimLiveOptions& options);
 // --inject CAUSE@SECONDS: the time after engaging of each cause (negative: not injected); `allowed`
-// names the causes the caller can inject. An error names the bad argument.
+// names the causes the caller can inject. A cause that is a sensor fault the car can inject frame
+// by frame (StreamFaultInjector::Supports: swap-wheels, axle-sign, gyro-zero, gyro-stuck) takes the
+// fault injector's syntax, KIND[:TARGET]@START[:DURATION], START after engaging. An error names the
+// bad argument.
 struct Injections {
   double brake_s = -1.0, stale_s = -1.0, crc_s = -1.0, nan_s = -1.0;
+  std::vector<sim::FaultSpec> sensor_faults;
 };
+// The causes of --inject: the car's and its sensors' (--live), and the loop's too (--closed-loop).
+std::vector<std::string> LiveInjectCauses();
+std::vector<std::string> ClosedLoopInjectCauses();
 Expected<Injections> ParseInjections(const std::vector<std::string>& args, const std::vector<std::string>& allowed);
 
 }  // namespace rimodo::service

@@ -3,6 +3,7 @@
 // as the simulated time reaches them (5 ms steps on the steady clock), and it obeys the
 // DBW_LONG_CMD / DBW_STEER_CMD frames it receives. At the end it prints what the car did against
 // the truth, one JSON object, for the three-process vcan test (simulator, rimodo run, rimodo control).
+// Its sensors can be made faulty (--inject swap-wheels@15, gyro-zero:left@15: stream_fault_injector.h).
 // It runs in the daemons' shell (service/daemon/daemon_shell.h): one channel, the 5 ms tick, SIGINT/SIGTERM.
 #include <chrono>
 #include <cmath>
@@ -14,6 +15,7 @@
 #include "service/daemon/daemon_shell.h"
 #include "service/node/databases.h"
 #include "service/simulation/sim_commands.h"
+#include "service/simulation/stream_fault_injector.h"
 #include "sim/dbw_car.h"
 #include "sim/scenario.h"
 
@@ -35,6 +37,14 @@ int RunSimLive(const SimLiveOptions& o) {
   co.brake_at_s = o.brake_at_s >= 0.0 ? o.standstill_s + o.brake_at_s : -1.0;
   co.nan_setpoint_at_s = o.nan_setpoint_at_s >= 0.0 ? o.standstill_s + o.nan_setpoint_at_s : -1.0;
   sim::DbwCar dbw(car, co, *rdb, *vdb);
+  // The sensors' faults, on the car's clock (START after engaging).
+  std::vector<sim::FaultSpec> sensor_faults = o.sensor_faults;
+  for (sim::FaultSpec& f : sensor_faults) f.start_s += o.standstill_s;
+  auto injector = StreamFaultInjector::Create((*dbs)->catalog, std::move(sensor_faults));
+  if (!injector) {
+    spdlog::error("{}", injector.error());
+    return ExitCode(injector.kind());
+  }
 
   DaemonShellOptions so;
   so.receive_on = {o.iface};
@@ -61,6 +71,9 @@ int RunSimLive(const SimLiveOptions& o) {
   for (double at : {o.brake_at_s, o.nan_setpoint_at_s, o.fault_at_s}) {
     if (at >= 0.0) first_fault = std::min(first_fault, o.standstill_s + at);
   }
+  for (const sim::FaultSpec& f : o.sensor_faults) first_fault = std::min(first_fault, o.standstill_s + f.start_s);
+  double max_speed_after_fault = 0.0, after_se = 0.0;
+  uint64_t after_n = 0;
   DaemonShellHooks hooks;
   hooks.on_frame = [&](const can::TimedFrame& f) {
     const bool before = dbw.commanded();
@@ -73,9 +86,9 @@ int RunSimLive(const SimLiveOptions& o) {
   hooks.tick_cadence = DaemonShellHooks::Cadence::kFixedRate;
   hooks.on_tick = [&] {
     const double t = std::min(sim_now(), t_end);
-    Status s = dbw.AdvanceTo(t, [&](double, const Expected<can::Frame>& f) -> Status {
+    Status s = dbw.AdvanceTo(t, [&](double ts, const Expected<can::Frame>& f) -> Status {
       if (!f) return MakeError(f.error());
-      shell.Send(*f);
+      shell.Send(injector->Apply(ts, *f));
       ++sent;
       return Status::Ok();
     });
@@ -88,6 +101,12 @@ int RunSimLive(const SimLiveOptions& o) {
       ++n;
     }
     if (stopped_at < 0.0 && t >= first_fault && st.speed_mps <= 0.0) stopped_at = t - first_fault;
+    if (t >= first_fault) max_speed_after_fault = std::max(max_speed_after_fault, st.speed_mps);
+    if (t >= first_fault + 2.0 && dbw.commanded()) {  // the exclusion's transient past, while commanded
+      const double e = st.speed_mps - o.set_speed_mps;
+      after_se += e * e;
+      ++after_n;
+    }
     if (t >= t_end) shell.Stop();
   };
   spdlog::info("rimodo sim --live on {}: the e2o at set speed {:.2f} m/s, engaging at {:.1f} s, for {:.0f} s", o.iface,
@@ -99,10 +118,14 @@ int RunSimLive(const SimLiveOptions& o) {
   const sim::TruthState& st = dbw.plant().state();
   std::printf("{\"frames_sent\": %llu, \"commands_received\": %llu, \"distance_m\": %.2f, \"final_speed_mps\": %.4f, "
               "\"speed_rms_error_mps\": %.5f, \"speed_peak_error_mps\": %.5f, \"commanded_at_end\": %s, "
-              "\"released_at_s\": %.3f, \"last_commanded_at_s\": %.3f, \"stopped_after_fault_s\": %.3f}\n",
+              "\"released_at_s\": %.3f, \"last_commanded_at_s\": %.3f, \"stopped_after_fault_s\": %.3f, "
+              "\"max_speed_after_fault_mps\": %.4f, \"speed_rms_error_after_fault_mps\": %.5f, "
+              "\"sensor_frames_changed\": %llu}\n",
               static_cast<unsigned long long>(sent), static_cast<unsigned long long>(commands), st.distance_m,
               st.speed_mps, n ? std::sqrt(se / static_cast<double>(n)) : -1.0, peak, dbw.commanded() ? "true" : "false",
-              released_at, last_engaged_at, stopped_at);
+              released_at, last_engaged_at, stopped_at, max_speed_after_fault,
+              after_n ? std::sqrt(after_se / static_cast<double>(after_n)) : -1.0,
+              static_cast<unsigned long long>(injector->frames_changed()));
   return 0;
 }
 
