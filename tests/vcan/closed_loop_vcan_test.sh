@@ -6,7 +6,13 @@
 #   1. cruise at 2 m/s: the car holds the set speed on rimodo's speed, commands enabled to the end;
 #   2. the driver's brake: the commands are released at once (within 0.1 s);
 #   3. rimodo stopped (its speed goes stale), 4. a RIMODO_SPEED with a bad CRC, 5. a NaN set point:
-#      each time the car is stopped within 3 s and control hands back, the reason in control's log.
+#      each time the car is stopped within 3 s and control hands back, the reason in control's log;
+#   6. the left and right wheel frames swapped 15 s after engaging (the car's sensors, re-signed):
+#      rimodo excludes both wheels, cruises on the speedometer, then withdraws the speed (SOURCE none,
+#      STATE fault); control hands back, the reason in its log, the car never faster than the set speed;
+#   7. the left gyro reads 0 rad/s 15 s after engaging: rimodo excludes the left wheel and its speed
+#      stays VALID from the right wheel and the speedometer (SOURCE one_wheel_fused): control keeps
+#      the set speed on it, by design (a cross-checked source; issue 16: one wheel lost, speed available).
 set -uo pipefail
 rimodo=$1
 work=$2
@@ -75,4 +81,49 @@ check_stop crc "rimodo input corrupt"
 echo "== 5. a NaN set point 15 s after engaging =="
 drive nan --set-speed 2 --duration 22 --inject nan@15
 check_stop nan "not a number"
-echo "PASS: the loop closed on vcan by three processes; every disengagement cause handled"
+# The rimodo frames of a run as `rimodo decode --json` lines: SOURCE and VALID of RIMODO_SPEED a
+# second (100 frames) before the record's end (clear of the inputs stopping at the car's end), and
+# whether a RIMODO_STATUS page 0 said SPEED_FAULT $2.
+last_speed() { grep '"RIMODO_SPEED"' "$1" | tail -n 100 | head -n 1 | sed -nE 's/.*"SOURCE": ([0-9]+), "VALID": ([0-9]+).*/\1 \2/p'; }
+said_fault() { grep '"RIMODO_STATUS"' "$1" | grep -q "\"SPEED_FAULT\": $2[,}]"; }
+# As drive, with rimodo's RIMODO_SPEED (0x300) and RIMODO_STATUS (0x304) recorded and decoded
+# (candump first in pids: cleanup stops it first, as the car ends).
+drive_recorded() {
+  local name=$1
+  candump -L vcan0,300:7FF,304:7FF > "$work/${name}_rimodo.log" 2>/dev/null &
+  local dump=$!
+  pids+=($dump)
+  drive "$@"
+  "$rimodo" decode --dbc "$root/dbc/rimodo.dbc" --json "$work/${name}_rimodo.log" > "$work/${name}_rimodo.json" 2>/dev/null
+}
+
+echo "== 6. the left and right wheel frames swapped 15 s after engaging =="
+drive_recorded swap --set-speed 2 --duration 28 --inject swap-wheels@15
+j=$work/swap.json
+echo "   $(cat "$j")"
+ok "$(field sensor_frames_changed "$j") > 1000" || fail "swap: the frames were not swapped"
+grep -q "integrity: both wheels excluded" "$work/swap_run.log" || fail "swap: rimodo did not exclude the wheels"
+said_fault "$work/swap_rimodo.json" 3 || fail "swap: no RIMODO_STATUS SPEED_FAULT both_wheels_excluded"
+[ "$(field commanded_at_end "$j")" = false ] || fail "swap: still commanded at the end"
+ok "$(field released_at_s "$j") >= 15 && $(field released_at_s "$j") < 27" || fail "swap: released at $(field released_at_s "$j") s"
+grep -qE "disengaged: (rimodo speed has no source|rimodo STATE fault)" "$work/swap_control.log" ||
+  fail "swap: no 'no source' or 'STATE fault' hand back in control's log"
+ok "$(field max_speed_after_fault_mps "$j") < 2.3" || fail "swap: $(field max_speed_after_fault_mps "$j") m/s after the swap"
+[ "$(last_speed "$work/swap_rimodo.json")" = "0 0" ] || fail "swap: rimodo's last speed SOURCE/VALID $(last_speed "$work/swap_rimodo.json")"
+
+echo "== 7. the left gyro reads 0 rad/s from 15 s after engaging =="
+drive_recorded gyro --set-speed 2 --duration 22 --inject gyro-zero:left@15
+j=$work/gyro.json
+echo "   $(cat "$j")"
+ok "$(field sensor_frames_changed "$j") > 1000" || fail "gyro: the gyro frames were not changed"
+grep -q "integrity: left wheel excluded" "$work/gyro_run.log" || fail "gyro: rimodo did not exclude the left wheel"
+said_fault "$work/gyro_rimodo.json" 1 || fail "gyro: no RIMODO_STATUS SPEED_FAULT left_wheel_excluded"
+[ "$(last_speed "$work/gyro_rimodo.json")" = "4 1" ] ||
+  fail "gyro: rimodo's last speed SOURCE/VALID $(last_speed "$work/gyro_rimodo.json") (want one_wheel_fused, VALID)"
+[ "$(field commanded_at_end "$j")" = true ] || fail "gyro: the commands were released"
+# (the DBW state goes stale as the car stops at the end: only rimodo's reasons count)
+if grep -qE "(disengaged|ramping down): rimodo" "$work/gyro_control.log"; then fail "gyro: control ended or ramped down"; fi
+ok "$(field speed_rms_error_after_fault_mps "$j") >= 0 && $(field speed_rms_error_after_fault_mps "$j") < 0.1" ||
+  fail "gyro: RMS speed error $(field speed_rms_error_after_fault_mps "$j") m/s after the fault"
+ok "$(field max_speed_after_fault_mps "$j") < 2.2" || fail "gyro: $(field max_speed_after_fault_mps "$j") m/s after the fault"
+echo "PASS: the loop closed on vcan by three processes; every disengagement cause handled; faulty wheel sensors caught"
