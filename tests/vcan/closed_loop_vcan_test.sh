@@ -8,8 +8,10 @@
 #   3. rimodo stopped (its speed goes stale), 4. a RIMODO_SPEED with a bad CRC, 5. a NaN set point:
 #      each time the car is stopped within 3 s and control hands back, the reason in control's log;
 #   6. the left and right wheel frames swapped 15 s after engaging (the car's sensors, re-signed):
-#      rimodo excludes both wheels, cruises on the speedometer, then withdraws the speed (SOURCE none,
-#      STATE fault); control hands back, the reason in its log, the car never faster than the set speed;
+#      rimodo excludes both wheels at once and its speed comes from the speedometer alone (control:
+#      limited); within seconds it withdraws the speed (SPEED_STD_MPS up, or SOURCE none / STATE
+#      fault once the GNSS course shows the sign wrong) and control ramps down or hands back, the
+#      reason in its log, the car never faster than the set speed;
 #   7. the left gyro reads 0 rad/s 15 s after engaging: rimodo excludes the left wheel and its speed
 #      stays VALID from the right wheel and the speedometer (SOURCE one_wheel_fused): control keeps
 #      the set speed on it, by design (a cross-checked source; issue 16: one wheel lost, speed available).
@@ -26,7 +28,11 @@ field() { sed -nE "s/.*\"$1\": \"?([-0-9.a-z]+)\"?.*/\1/p" "$2"; }
 ok() { awk "BEGIN { exit !($*) }"; }
 
 { cat "$root/tests/bench/e2o.toml"; printf '\n[can]\ninterfaces = ["vcan0"]\noutput_interface = "vcan0"\n'; } > "$work/rimodo.toml"
-printf '[can]\ninterfaces = ["vcan0"]\noutput_interface = "vcan0"\n\n[control]\nset_speed_mps = 2.0\n' > "$work/control.toml"
+# control.max_dbw_age_s 0.5 and max_input_age_s 0.3 (not 0.1): in user-mode Linux (one CPU) on a
+# loaded host a process can stall for more than 100 ms (seen: "ramping down: DBW state stale" and
+# "rimodo input stale" on clean drives while other builds ran); these cases test the causes, not
+# the ages' margins (case 3 still needs its stale speed noticed and the car stopped within 3 s).
+printf '[can]\ninterfaces = ["vcan0"]\noutput_interface = "vcan0"\n\n[control]\nset_speed_mps = 2.0\nmax_dbw_age_s = 0.5\nmax_input_age_s = 0.3\n' > "$work/control.toml"
 
 # One run: estimator and controllers in the background, the car in front; $1 names it, the rest
 # goes to the simulator. Between runs everything is stopped (a fresh estimator, a fresh controller).
@@ -85,7 +91,7 @@ check_stop nan "not a number"
 # second (100 frames) before the record's end (clear of the inputs stopping at the car's end), and
 # whether a RIMODO_STATUS page 0 said SPEED_FAULT $2.
 last_speed() { grep '"RIMODO_SPEED"' "$1" | tail -n 100 | head -n 1 | sed -nE 's/.*"SOURCE": ([0-9]+), "VALID": ([0-9]+).*/\1 \2/p'; }
-said_fault() { grep '"RIMODO_STATUS"' "$1" | grep -q "\"SPEED_FAULT\": $2[,}]"; }
+said_fault() { grep -qE "\"RIMODO_STATUS\".*\"SPEED_FAULT\": $2[,}]" "$1"; }
 # As drive, with rimodo's RIMODO_SPEED (0x300) and RIMODO_STATUS (0x304) recorded and decoded
 # (candump first in pids: cleanup stops it first, as the car ends).
 drive_recorded() {
@@ -98,18 +104,19 @@ drive_recorded() {
 }
 
 echo "== 6. the left and right wheel frames swapped 15 s after engaging =="
-drive_recorded swap --set-speed 2 --duration 28 --inject swap-wheels@15
+drive_recorded swap --set-speed 2 --duration 30 --inject swap-wheels@15
 j=$work/swap.json
 echo "   $(cat "$j")"
 ok "$(field sensor_frames_changed "$j") > 1000" || fail "swap: the frames were not swapped"
 grep -q "integrity: both wheels excluded" "$work/swap_run.log" || fail "swap: rimodo did not exclude the wheels"
 said_fault "$work/swap_rimodo.json" 3 || fail "swap: no RIMODO_STATUS SPEED_FAULT both_wheels_excluded"
+grep -qE '"SOURCE": 2, "VALID": 1, "SPEED_MPS": [1-9]' "$work/swap_rimodo.json" || fail "swap: rimodo never moved on to the speedometer"
+grep -q "control: limited: rimodo speed from one sensor only" "$work/swap_control.log" || fail "swap: control not limited on the speedometer"
 [ "$(field commanded_at_end "$j")" = false ] || fail "swap: still commanded at the end"
-ok "$(field released_at_s "$j") >= 15 && $(field released_at_s "$j") < 27" || fail "swap: released at $(field released_at_s "$j") s"
-grep -qE "disengaged: (rimodo speed has no source|rimodo STATE fault)" "$work/swap_control.log" ||
-  fail "swap: no 'no source' or 'STATE fault' hand back in control's log"
+ok "$(field released_at_s "$j") >= 15" || fail "swap: released at $(field released_at_s "$j") s, before the swap"
+grep -qE "disengaged: rimodo (speed has no source|STATE fault|speed too uncertain|input invalid)" "$work/swap_control.log" ||
+  fail "swap: no hand back or ramp's end for rimodo's speed in control's log"
 ok "$(field max_speed_after_fault_mps "$j") < 2.3" || fail "swap: $(field max_speed_after_fault_mps "$j") m/s after the swap"
-[ "$(last_speed "$work/swap_rimodo.json")" = "0 0" ] || fail "swap: rimodo's last speed SOURCE/VALID $(last_speed "$work/swap_rimodo.json")"
 
 echo "== 7. the left gyro reads 0 rad/s from 15 s after engaging =="
 drive_recorded gyro --set-speed 2 --duration 22 --inject gyro-zero:left@15
