@@ -135,9 +135,9 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   };
   hooks.on_stats = [&] {
     const ControlNodeCounters& c = node.counters();
-    spdlog::info("control: frames in {} used {} bad E2E {} unprotected {} repeated {} counter jumps {} lost {}; "
+    spdlog::info("control: frames in {} used {} bad E2E {} unprotected {} repeated {} counter jumps {} new sequence {} lost {}; "
                  "commands out {}; engagements {}, rejected set points {}",
-                 c.frames_in, c.frames_used, c.bad_e2e, c.unprotected, c.repeated, c.counter_jumps, c.frames_lost,
+                 c.frames_in, c.frames_used, c.bad_e2e, c.unprotected, c.repeated, c.counter_jumps, c.syncing, c.frames_lost,
                  c.commands_out, node.loop().engagements(), node.loop().rejected_setpoints());
   };
   spdlog::info("rimodo control {} running: {} speed, set speed {:.2f} m/s, {}; commands on {}", RIMODO_VERSION,

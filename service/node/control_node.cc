@@ -26,7 +26,7 @@ static_assert(static_cast<int>(RimodoState::kDegraded) == static_cast<int>(Estim
 static_assert(static_cast<int>(RimodoState::kFault) == static_cast<int>(EstimatorState::kFault));
 
 // What a decoded frame of a wanted message is worth to the controllers (see control_node.h).
-enum class Receipt { kUse, kCorrupt, kUnprotected, kRepeated, kJump };
+enum class Receipt { kUse, kCorrupt, kUnprotected, kRepeated, kJump, kSyncing };
 }  // namespace
 
 const char* ToString(ControlInput input) {
@@ -137,6 +137,7 @@ void ControlNode::OnFrame(const can::TimedFrame& tf) {
     case can::FrameVerdict::kTooLong: receipt = Receipt::kCorrupt; break;
     case can::FrameVerdict::kRepeated: receipt = Receipt::kRepeated; break;
     case can::FrameVerdict::kWrongSequence: receipt = Receipt::kJump; break;
+    case can::FrameVerdict::kSyncing: receipt = Receipt::kSyncing; break;
   }
   // Only the car's speedometer may come without E2E (CatalogOptions::require_e2e checked the rest
   // at start-up; this holds should a codec ever not find the layout).
@@ -149,6 +150,7 @@ void ControlNode::OnFrame(const can::TimedFrame& tf) {
     case Receipt::kUnprotected: ++counters_.unprotected; break;
     case Receipt::kRepeated: ++counters_.repeated; return;  // discarded: nothing new
     case Receipt::kJump: ++counters_.counter_jumps; return;  // discarded until in sequence again
+    case Receipt::kSyncing: ++counters_.syncing; return;     // a new sequence, used from its health.sync_frames-th frame
   }
   const bool ok = receipt == Receipt::kUse;
   if (ok) ++counters_.frames_used;

@@ -53,6 +53,7 @@ struct ControlNodeCounters {
   uint64_t unprotected = 0;       // a protected message without E2E: refused
   uint64_t repeated = 0;          // COUNTER repeated: discarded
   uint64_t counter_jumps = 0;     // COUNTER beyond health.max_delta_counter (or re-synchronising): discarded
+  uint64_t syncing = 0;           // a new COUNTER sequence (first frames, after a silence) not yet confirmed: held back
   uint64_t frames_lost = 0;       // frames missing before a used one (tolerated gaps)
   uint64_t commands_out = 0, encode_errors = 0;
 };

@@ -314,7 +314,8 @@ TEST_F(ControlNodeOnFrames, JudgesItsInputsByTheEstimatorsRulesAndCountsThem) {
   bad.data[0] ^= 0xFF;  // its CRC
   node.OnFrame({200 * kMs, "can0", bad});
   const auto& speed = node.inputs().counts(static_cast<size_t>(ControlInput::kSpeed));
-  EXPECT_EQ(speed.good, 10u);
+  EXPECT_EQ(speed.syncing, 1u);  // the first frame: a new COUNTER sequence is used from its second
+  EXPECT_EQ(speed.good, 9u);
   EXPECT_EQ(speed.bad_crc, 1u);
   EXPECT_EQ(node.inputs().Health(static_cast<size_t>(ControlInput::kSpeed), 200 * kMs), can::InputHealth::kOk);
   EXPECT_EQ(node.inputs().Health(static_cast<size_t>(ControlInput::kPose), 200 * kMs), can::InputHealth::kAbsent);
