@@ -82,6 +82,9 @@ Status OdometryEstimator::Options::Check() const {
   if (!(saturation_settle_s >= 0.0 && saturation_settle_s <= 10.0)) {
     return MakeError("sensor.saturation_settle_s: must be 0..10 s, got " + std::to_string(saturation_settle_s));
   }
+  if (!(slip_std_per_mps2 >= 0.0 && slip_std_per_mps2 <= 0.05)) {
+    return MakeError("wheels.slip_std_per_mps2: must be 0..0.05, got " + std::to_string(slip_std_per_mps2));
+  }
   if (!(restart_settle_s >= 0.0 && restart_settle_s <= 10.0)) {
     return MakeError("estimator.restart_settle_s: must be 0..10 s, got " + std::to_string(restart_settle_s));
   }
@@ -517,6 +520,11 @@ SpeedEstimate OdometryEstimator::Speed(TimeNs now_ns) const {
   // half of it. Beyond the paper, which has one wheel and trusts it.
   const double lr = 0.5 * integrity_.wheel_residual_mps(now_ns);
   if (wheels == SpeedFusion::Wheels::kBoth && lr > 0.0) out.speed_std_mps = std::hypot(out.speed_std_mps, lr);
+  // The wheels' slip while accelerating or braking (e2o: 0.045 m/s at 1.5 m/s^2 and 9 m/s, with a
+  // std of 0.006 before this term).
+  if (wheels != SpeedFusion::Wheels::kNone) {
+    out.speed_std_mps = std::hypot(out.speed_std_mps, options_.slip_std_per_mps2 * o.accel_mps2 * o.speed_mps);
+  }
   // VALID only when the sources agree (or one is left) and the speed has settled after a restart.
   out.valid = integrity_.speed_trusted() && (!settled_after_ns_ || now_ns >= *settled_after_ns_);
   return out;

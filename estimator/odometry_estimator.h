@@ -130,6 +130,10 @@ class OdometryEstimator {
     // After saturation a wheel's speed is off by up to 0.7 % for about a second (measured on the
     // e2o drives, beyond the published std): it is used again only after this.
     double saturation_settle_s = 1.0;
+    // Longitudinal slip: a wheel pulling or braking at a m/s^2 rolls up to this share of the
+    // speed per m/s^2 off the car's speed (a tyre's slip stiffness: ~0.3 %/(m/s^2) on a driven
+    // wheel). Not modelled by the paper; the published std carries slip_std_per_mps2 |a| |v|.
+    double slip_std_per_mps2 = 0.003;
     SpeedFusion::Options fusion;
     // The redundancy checks (speed_integrity.h); its track, scale range and rounding are taken
     // from track_m and fusion.

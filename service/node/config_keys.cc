@@ -74,6 +74,7 @@ const ConfigKey kKeys[] = {
     KEY("wheels.ratio_prior_std", estimator.wheel_ratio.prior_std, "", R::Positive()),
     KEY("wheels.disagree_sigma", estimator.wheel_ratio.disagree_sigma, "", R::PositiveAtMost(20.0)),
     KEY("wheels.disagree_time_s", estimator.wheel_ratio.disagree_time_s, "s", R::PositiveAtMost(10.0)),
+    KEY("wheels.slip_std_per_mps2", estimator.slip_std_per_mps2, "1/(m/s^2)", R::Closed(0.0, 0.05)),
     // [sensor]
     KEY("sensor.gyro_rate_hz", estimator.gyro_rate_hz, "Hz", R::Positive()),
     KEY("sensor.gyro_noise_density_radps_sqrt_hz", estimator.gyro_noise_density_radps_sqrt_hz, "rad/s/sqrt(Hz)", R::Positive()),

@@ -13,7 +13,8 @@
 // max_output_delay_ms, the daemon's timer is played (a replay has none): outputs go on.
 //
 // Definitions (per run; a row pools the seeds):
-//   alarm        any of: RIMODO_SPEED VALID=0; RIMODO_STATUS STATE other than running; a HEALTH_*
+//   alarm        any of: RIMODO_SPEED VALID=0; RIMODO_STATUS STATE other than running (but degraded
+//                with SPEED_FAULT none while SATURATED_L/R, and 1.5 s after: the gyro's range); a HEALTH_*
 //                stale or invalid; WHEELS_DISAGREE or SPEEDO_DISAGREE set; DROPPED_FRAMES rising
 //   detected     the first output frame from onset to 1 s after the fault's end (for one-shot kinds
 //                10 s + 1 s; the config fault: to the log's end) that raises an alarm the last frame
@@ -72,6 +73,8 @@ constexpr double kGraceS = 0.3;         // misleading frames count from onset + 
 constexpr double kDetectTargetS = 0.3;  // detection p95 target
 constexpr double kTargetSpeedMps = 2.0; // the detection target applies from this speed at onset
 constexpr double kOneShotWindowS = 10.0;
+// sensor.saturation_settle_s (1 s) plus the status page 3 period (0.5 s).
+constexpr can::TimeNs kSaturationSettleNs = 1'500'000'000;
 constexpr double kDetectAfterS = 1.0;    // an alarm this long after the fault's end still detects it
 constexpr const char* kConfigFault = "config: e2o with the Husky's config";
 
@@ -188,7 +191,13 @@ class Scorer {
       Set(kInvalid, !s->valid);
     } else if (auto h = catalog_.Decode<messages::RimodoStatusHealth>(*d)) {
       state_ = h->state;
-      Set(kState, h->state != static_cast<int>(estimator::EstimatorState::kRunning));
+      // A degraded STATE with nothing found (SPEED_FAULT none) while a wheel gyro is saturated, or
+      // within the settle time after, is the sensor's range (the speed runs on the other sources),
+      // not an alarm.
+      const bool saturation = h->state == static_cast<int>(estimator::EstimatorState::kDegraded) &&
+                              h->speed_fault == 0 && last_saturated_ns_ &&
+                              bus_ns - *last_saturated_ns_ <= kSaturationSettleNs;
+      Set(kState, h->state != static_cast<int>(estimator::EstimatorState::kRunning) && !saturation);
       Set(kHealthGyroL, Alarming(h->health_gyro_l));
       Set(kHealthGyroR, Alarming(h->health_gyro_r));
       Set(kHealthSpeedo, Alarming(h->health_speedometer));
@@ -197,6 +206,7 @@ class Scorer {
       Set(kDropped, dropped_ >= 0.0 && h->dropped_frames > dropped_);
       dropped_ = h->dropped_frames;
     } else if (auto p = catalog_.Decode<messages::RimodoStatusSpeed>(*d)) {
+      if (p->saturated_l || p->saturated_r) last_saturated_ns_ = bus_ns;
       Set(kWheelsDisagree, p->wheels_disagree);
       Set(kSpeedoDisagree, p->speedo_disagree);
     }
@@ -275,6 +285,7 @@ class Scorer {
   CaseKind kind_;
   can::TimeNs onset_ns_, window_end_ns_, detect_end_ns_;
   bool receiver_alarms_;
+  std::optional<can::TimeNs> last_saturated_ns_;  // the newest status page 3 with SATURATED_L or _R
   Run* run_;
   uint32_t mask_ = 0;
   std::optional<uint32_t> baseline_;
