@@ -43,6 +43,12 @@ Status Localizer::Options::Check() const {
     return MakeError("localization.gate_chi2: must be <= 1000 (a wider gate lets any fix in), got " + std::to_string(gate_chi2));
   }
   if (gate_reacquire_fixes < 1) return MakeError("localization.gate_reacquire_fixes: must be >= 1");
+  if (gate_dispute_fixes < 1 || gate_dispute_fixes > gate_reacquire_fixes) {
+    return MakeError("localization.gate_dispute_fixes: must be 1..localization.gate_reacquire_fixes");
+  }
+  if (!(odometry_gap_s > 0.0) || !(max_speed_mps > 0.0) || !std::isfinite(max_speed_mps)) {
+    return MakeError("Localizer::Options::odometry_gap_s, max_speed_mps (not config keys): must be > 0");
+  }
   if (!std::isfinite(compass_declination_rad)) return MakeError("heading.compass_declination_deg: must be finite");
   return Status::Ok();
 }
@@ -133,8 +139,17 @@ void Localizer::AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen
     step_yaw_rate_radps_ = dtheta_rad / ToSeconds(t_ns - *last_step_t_ns_);
     if (ds_m != 0.0) step_forward_ = ds_m > 0.0;
   }
+  const double gap_s = last_step_t_ns_ ? ToSeconds(t_ns - *last_step_t_ns_) : 0.0;
   last_step_t_ns_ = t_ns;
   if (!preintegrator_.started()) return;  // before the first node nothing is anchored
+  if (gap_s > options_.odometry_gap_s) {
+    // Beyond the paper: across a silence the car may have gone anywhere; the chain of nodes is
+    // kept (the receiver's bias goes on) but says nothing of that motion, so the fixes after the
+    // gap place the car (before: e2o after 10 s of silence, 15 m off for a minute with a 2.5 m std).
+    const double reach_m = options_.max_speed_mps * gap_s;
+    preintegrator_.AddUnknownMotion(reach_m * reach_m, M_PI * M_PI);
+    ++counters_.odometry_gaps;
+  }
   preintegrator_.Add(t_ns, ds_m, dtheta_rad, Q);
   if (pending_fix_ && preintegrator_.t_ns() >= pending_fix_->first.t_ns) {
     auto [fix, p] = *pending_fix_;
@@ -304,8 +319,13 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     if (can_gate && d2 > options_.gate_chi2 && consecutive_gated_ < options_.gate_reacquire_fixes) {
       ++consecutive_gated_;
       ++counters_.fixes_gated;
+      if (consecutive_gated_ >= options_.gate_dispute_fixes) disputed_ = true;
     } else {
-      if (can_gate && d2 > options_.gate_chi2) ++counters_.fixes_reacquired;
+      if (can_gate && d2 > options_.gate_chi2) {
+        ++counters_.fixes_reacquired;  // still disputed: the solution has yet to take it
+      } else {
+        disputed_ = false;
+      }
       consecutive_gated_ = 0;
       cmd.gnss = std::pair{p_local, R};
       ++counters_.fixes_used;

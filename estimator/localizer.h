@@ -46,6 +46,7 @@ struct LocalizedPose {
 
 struct LocalizerCounters {
   uint64_t fixes = 0, fixes_used = 0, fixes_gated = 0, fixes_reacquired = 0, fixes_late = 0, fixes_decimated = 0;
+  uint64_t odometry_gaps = 0;  // silences of the odometry taken as unknown motion
   uint64_t fixes_bad = 0;  // outside the frame's zone, or invalid
   uint64_t fixes_aligning = 0;  // before the graph starts, while the heading is found from the motion
   uint64_t headings_used = 0;
@@ -62,6 +63,14 @@ class Localizer {
     double gnss_white_std_m = 0.5;          // the fix-to-fix noise; the slow part is the graph's beta
     double gate_chi2 = 13.8;                // 2 dof, 99.9 %
     int gate_reacquire_fixes = 50;          // 10 s at 5 Hz: longer than a multipath episode
+    // This many fixes in a row beyond the gate: the receiver and the pose disagree by more than
+    // the pose's std says it can be off; one of them is wrong and the pose may be, so it is
+    // disputed (Pose().disputed, RIMODO_POSE VALID=0) until a fix passes the gate again.
+    int gate_dispute_fixes = 2;
+    // Odometry silent this long (a lost bus, a clock step): the motion over the gap is unknown,
+    // up to max_speed_mps in any direction and any turn (not config keys).
+    double odometry_gap_s = 1.0;
+    double max_speed_mps = 70.0;
     double gate_max_prediction_s = 120.0;   // gate only on a solution at most this old (outages included)
     double min_node_spacing_s = 0.1;
     double max_node_gap_s = 1.0;            // without fixes, an odometry-only node this often
@@ -101,6 +110,9 @@ class Localizer {
   const std::optional<LocalFrame>& frame() const { return frame_; }
   // Fixes have come but the graph waits for the motion to give the heading (no compass).
   bool aligning() const { return align_anchor_.has_value(); }
+  // The fixes and the pose disagree (Options::gate_dispute_fixes): the pose may be off by more
+  // than its covariance says.
+  bool disputed() const { return disputed_; }
   LocalizerCounters counters() const;
 
   // Solver side. The nodes and factors queued since the last call (empty if none), oldest first:
@@ -143,6 +155,7 @@ class Localizer {
   std::map<uint64_t, OdometryIncrement> increments_;  // node id -> increment from the previous node
   std::optional<HeadingMeasurement> heading_;
   int consecutive_gated_ = 0;
+  bool disputed_ = false;  // gate_dispute_fixes in a row gated, and none passed the gate since
   std::vector<Command> queue_;
   std::optional<Solution> solution_;
   LocalizerCounters counters_;

@@ -94,10 +94,6 @@ Status OdometryEstimator::Options::Check() const {
 }
 
 namespace {
-// A heading step faster than this is not a car turning (a passenger car at its tightest radius,
-// ~5 m, turns at 1 rad/s at 5 m/s; lateral grip ends it beyond).
-constexpr double kMaxCompassYawRateRadps = 2.0;
-
 Localizer::Options LocalizerOptions(const OdometryEstimator::Options& o) {
   Localizer::Options l = o.localization;
   l.compass_declination_rad = o.compass_declination_rad;  // one declination for the estimator
@@ -379,22 +375,29 @@ void OdometryEstimator::UpdateVehicleSpeed(TimeNs t_ns) {
   }
   if (!l && !r) return;
   // One wheel: v = v_l + (b/2) w or v = v_r - (b/2) w. |w| from that wheel's x/y axes; its sign
-  // from the compass when there is one; without, the correction's size becomes noise.
+  // is the one whose speed the state (kept by the speedometer and, until now, both wheels) expects,
+  // when the two candidates lie clearly apart as seen from it; else the compass's, when its rate is
+  // the size the x/y axes see; else the correction's size becomes noise. Beyond the paper (one
+  // wheel): a wrong sign is an error of b |w| (0.9 m/s on e2o's turns) that no std would cover.
   const WheelState& w = l ? wheels_[0] : wheels_[1];
   const double half_b = 0.5 * options_.track_m;
   double z = w.speed_mps, var = w.speed_var_mps2;
   const double sg = options_.gyro_noise_std_radps();
-  // The compass gives only the sign, and only when its own rate is the size the x/y axes see: a
-  // compass that says otherwise (a corrupt heading, a gap) would flip the correction, an error of
-  // b |w| with a std that does not cover it.
+  const double c = half_b * w.gyro_yaw_rate_radps;  // the correction's size
+  const double side = l ? 1.0 : -1.0;               // its sign for a left turn (w > 0)
+  const SpeedFusion::Output prior = fusion_.OutputAt(t_ns);
+  const double d_left = std::abs(z + side * c - prior.speed_mps), d_right = std::abs(z - side * c - prior.speed_mps);
   const auto compass_rate = CompassYawRate(t_ns);
-  if (compass_rate && std::abs(*compass_rate) > 0.02 &&
-      std::abs(std::abs(*compass_rate) - w.gyro_yaw_rate_radps) <= 0.5 * w.gyro_yaw_rate_radps + 0.05) {
-    const double yaw_rate = std::copysign(w.gyro_yaw_rate_radps, *compass_rate);
-    z += (l ? 1.0 : -1.0) * half_b * yaw_rate;
+  const bool compass = compass_rate && std::abs(*compass_rate) > 0.02 &&
+                       std::abs(std::abs(*compass_rate) - w.gyro_yaw_rate_radps) <= 0.5 * w.gyro_yaw_rate_radps + 0.05;
+  if (c > 0.0 && std::abs(d_left - d_right) > 3.0 * prior.speed_std_mps + 0.1) {
+    z += (d_left < d_right ? side : -side) * c;
+    var += half_b * half_b * 4.0 * sg * sg;
+  } else if (c > 0.0 && compass) {
+    z += (*compass_rate > 0.0 ? side : -side) * c;
     var += half_b * half_b * 4.0 * sg * sg;
   } else {
-    var += half_b * half_b * (w.gyro_yaw_rate_radps * w.gyro_yaw_rate_radps + 4.0 * sg * sg);
+    var += c * c + half_b * half_b * 4.0 * sg * sg;
   }
   fusion_.AddWheels(t_ns, z, var, SpeedFusion::Wheels::kOne);
 }
@@ -455,12 +458,6 @@ void OdometryEstimator::Add(const HeadingMeasurement& heading) {
     const double dt = ToSeconds(heading.t_ns - heading_->t_ns);
     if (dt > 0.0 && dt < 0.5) {
       const double rate = std::remainder(heading.yaw_rad - heading_->yaw_rad, 2.0 * M_PI) / dt;
-      if (std::abs(rate) > kMaxCompassYawRateRadps) {
-        // No car turns this fast: one of the two headings is not a compass's. Start again.
-        compass_yaw_rate_radps_.reset();
-        heading_ = heading;
-        return;
-      }
       const double alpha = dt / (0.5 + dt);  // 0.5 s low-pass: the compass is noisy, only the sign is used
       compass_yaw_rate_radps_ = compass_yaw_rate_radps_ ? *compass_yaw_rate_radps_ + alpha * (rate - *compass_yaw_rate_radps_)
                                                         : rate;
@@ -556,6 +553,9 @@ PoseEstimate OdometryEstimator::Pose(TimeNs now_ns) const {
   out.t_ns = l.t_ns;
   out.pose = l.pose;
   out.covariance = l.covariance;
+  // The receiver says the pose is further off than its covariance allows: not VALID until a fix
+  // agrees again (beyond the paper; e2o: 190 m off with a std of 5 m after both wheels saturated).
+  if (localizer_.disputed()) out.valid = false;
   return out;
 }
 

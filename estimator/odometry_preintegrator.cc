@@ -42,6 +42,15 @@ void OdometryPreintegrator::Add(TimeNs t_ns, double ds_m, double dtheta_rad, con
   t_ns_ = t_ns;
 }
 
+void OdometryPreintegrator::AddUnknownMotion(double position_var_m2, double yaw_var_rad2) {
+  assert(started_ && position_var_m2 >= 0.0 && yaw_var_rad2 >= 0.0);
+  if (have_last_) {
+    dr_.StepUnicycle(last_.ds, last_.dtheta, last_.Q);
+    last_ = Step{t_ns_, t_ns_, 0.0, 0.0, Eigen::Matrix2d::Zero()};  // an empty step still to split
+  }
+  dr_.Reset(dr_.pose(), dr_.covariance() + Eigen::Vector3d(position_var_m2, position_var_m2, yaw_var_rad2).asDiagonal().toDenseMatrix());
+}
+
 OdometryIncrement OdometryPreintegrator::Finish(const DeadReckoning& dr, TimeNs t0, TimeNs t1) const {
   OdometryIncrement inc;
   inc.t0_ns = t0;

@@ -49,6 +49,9 @@ class OdometryPreintegrator {
   TimeNs t_ns() const { return t_ns_; }  // end of the last step added
   // One step of eq. (16) over (t_ns(), t_ns]: distance ds, heading change dtheta, their covariance Q.
   void Add(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen::Matrix2d& Q);
+  // Motion nobody measured (the odometry was silent, or its clock stepped): the increment's
+  // covariance grows by position_var_m2 in x and y and yaw_var_rad2 in the heading, at t_ns().
+  void AddUnknownMotion(double position_var_m2, double yaw_var_rad2);
   // Closes the increment at t_cut_ns <= t_ns() and starts the next one there: the last step is
   // split linearly at t_cut (the paper's interpolation). t_cut before the last step's start is
   // clamped to it (counted by the caller as a late fix).

@@ -40,11 +40,15 @@ for trial in trial02 trial04; do
     fail "$trial: a NaN or Inf in the output"
   fi
   # Once running (after the first 20 s), the speed is valid; the pose once the heading is aligned
-  # from the motion (no compass in WID: the first 20 m of driving), so from 60 s on.
+  # from the motion (no compass in WID: the first 20 m of driving), so from 60 s on, but while the
+  # fixes dispute it (localization.gate_dispute_fixes: about 3 s as the solution settles after the
+  # alignment): at least 95 % of the time.
   awk -v t0="$(head -n 1 "$out/out.log" | cut -c2-18)" '/RIMODO_SPEED\(/ || /RIMODO_POSE\(/ {
-      t = substr($1, 2, 17) + 0; if (t - t0 < ($0 ~ /RIMODO_POSE/ ? 60 : 20)) next; n++; if ($0 ~ /VALID: 0/) bad++ }
-    END { if (n == 0 || bad > 0) { print "FAIL: " bad + 0 " of " n " outputs after 20 s not VALID"; exit 1 } }' "$out/decoded.txt" ||
-    fail "$trial: outputs not valid"
+      t = substr($1, 2, 17) + 0; pose = $0 ~ /RIMODO_POSE/; if (t - t0 < (pose ? 60 : 20)) next
+      if (pose) { np++; if ($0 ~ /VALID: 0/) badp++ } else { n++; if ($0 ~ /VALID: 0/) bad++ } }
+    END { if (n == 0 || bad > 0) { print "FAIL: " bad + 0 " of " n " speed outputs after 20 s not VALID"; exit 1 }
+          if (np == 0 || badp > 0.05 * np) { print "FAIL: " badp + 0 " of " np " pose outputs after 60 s not VALID"; exit 1 } }' \
+    "$out/decoded.txt" || fail "$trial: outputs not valid"
   "$rimodo" eval --truth "$out/truth.csv" "$out/out.log" > "$out/eval.txt" 2>&1 || { cat "$out/eval.txt"; fail "$trial: eval"; }
   speed=$(awk '/speed RMSE/ {print $3}' "$out/eval.txt")
   pose=$(awk '/position RMSE/ {print $3}' "$out/eval.txt")

@@ -122,6 +122,7 @@ const ConfigKey kKeys[] = {
     KEY("localization.gnss_bias_time_s", estimator.localization.graph.gnss_bias_time_s, "s", R::Positive()),
     KEY("localization.gate_chi2", estimator.localization.gate_chi2, "", R::PositiveAtMost(1000.0)),
     KEY("localization.gate_reacquire_fixes", estimator.localization.gate_reacquire_fixes, "fixes", R::Closed(1, kIntMax)),
+    KEY("localization.gate_dispute_fixes", estimator.localization.gate_dispute_fixes, "fixes", R::Closed(1, 1000)),
     // Below the localizer's max_node_gap_s (1 s), the interval of odometry-only nodes.
     KEY("localization.min_node_spacing_s", estimator.localization.min_node_spacing_s, "s", (R{0.0, 1.0, true, true})),
     CHOICE("localization.odometry_noise", odometry_noise, "propagated, paper"),

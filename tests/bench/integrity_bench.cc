@@ -14,7 +14,8 @@
 //
 // Definitions (per run; a row pools the seeds):
 //   alarm        any of: RIMODO_SPEED VALID=0; RIMODO_STATUS STATE other than running (but degraded
-//                with SPEED_FAULT none while SATURATED_L/R, and 1.5 s after: the gyro's range); a HEALTH_*
+//                with SPEED_FAULT none within 1.5 s of an input gyro sample flagged SATURATED: the
+//                gyro's range, not a fault); a HEALTH_*
 //                stale or invalid; WHEELS_DISAGREE or SPEEDO_DISAGREE set; DROPPED_FRAMES rising
 //   detected     the first output frame from onset to 1 s after the fault's end (for one-shot kinds
 //                10 s + 1 s; the config fault: to the log's end) that raises an alarm the last frame
@@ -36,7 +37,9 @@
 // Targets (--check): 0 misleading frames in every row; detection p95 <= 0.3 s where the car moves at
 // >= 2 m/s at onset (not husky-loop, which cruises at 1.5 m/s), for every kind but compass-stuck (a
 // stuck compass cannot be told from a straight road until the car turns, and it does not touch the
-// speed); clean drives: no false alarm and VALID=1 on >= 99.9 % of the frames after initialisation.
+// speed); clean drives: no false alarm and VALID=1 on >= 99.9 % of the frames after initialisation;
+// the pose: no RIMODO_POSE with VALID=1 whose x or y error exceeds max(3 std, 0.1 m) (RIMODO_POSE_STD),
+// scored as the speed is (from onset + 0.3 s; clean: from initialisation).
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
@@ -73,8 +76,9 @@ constexpr double kGraceS = 0.3;         // misleading frames count from onset + 
 constexpr double kDetectTargetS = 0.3;  // detection p95 target
 constexpr double kTargetSpeedMps = 2.0; // the detection target applies from this speed at onset
 constexpr double kOneShotWindowS = 10.0;
-// sensor.saturation_settle_s (1 s) plus the status page 3 period (0.5 s).
+// sensor.saturation_settle_s (1 s) plus the status page 0 period (0.5 s).
 constexpr can::TimeNs kSaturationSettleNs = 1'500'000'000;
+constexpr double kGyroFullScaleRadps = 2000.0 * M_PI / 180.0;  // the wheel gyro's (rimodo.dbc SATURATED)
 constexpr double kDetectAfterS = 1.0;    // an alarm this long after the fault's end still detects it
 constexpr const char* kConfigFault = "config: e2o with the Husky's config";
 
@@ -116,6 +120,10 @@ struct Run {
   uint64_t false_alarms = 0;
   std::string first_false_alarm;
   uint64_t frames_after_init = 0, valid_after_init = 0;
+  // RIMODO_POSE, scored from onset + grace (clean: from initialisation) against the truth in the
+  // frame RIMODO_ORIGIN names: misleading when VALID=1 and |x or y error| > max(3 std, 0.1 m).
+  uint64_t pose_frames = 0, pose_valid = 0, pose_misleading = 0;
+  double pose_max_error_m = 0.0;  // horizontal, while VALID=1
   bool initialised = false;
   std::string error;  // the run could not be made
 };
@@ -178,7 +186,13 @@ class Scorer {
 
   void OnOutput(can::TimeNs bus_ns, const can::Frame& frame) {
     const auto id = catalog_.Identify(messages::Bus::kRimodo, frame.id, frame.extended);
-    if (!id || (*id != messages::MessageId::kRimodoSpeed && *id != messages::MessageId::kRimodoStatus)) return;
+    if (!id) return;
+    if (*id == messages::MessageId::kRimodoPose || *id == messages::MessageId::kRimodoPoseStd ||
+        *id == messages::MessageId::kRimodoOrigin) {
+      if (auto d = codec_.Decode(frame)) OnPose(bus_ns, *id, *d);
+      return;
+    }
+    if (*id != messages::MessageId::kRimodoSpeed && *id != messages::MessageId::kRimodoStatus) return;
     auto d = codec_.Decode(frame);
     if (!d) return;
     const uint32_t before = mask_;
@@ -206,7 +220,6 @@ class Scorer {
       Set(kDropped, dropped_ >= 0.0 && h->dropped_frames > dropped_);
       dropped_ = h->dropped_frames;
     } else if (auto p = catalog_.Decode<messages::RimodoStatusSpeed>(*d)) {
-      if (p->saturated_l || p->saturated_r) last_saturated_ns_ = bus_ns;
       Set(kWheelsDisagree, p->wheels_disagree);
       Set(kSpeedoDisagree, p->speedo_disagree);
     }
@@ -279,13 +292,62 @@ class Scorer {
     if (Misleading(*speed, e)) ++run_->misleading;
   }
 
+ public:
+  // An input frame: a wheel gyro sample at its full scale (SATURATED or within 3 %, intact) starts the time in
+  // which a degraded STATE is the sensor's range.
+  void OnInput(can::TimeNs bus_ns, const can::Frame& frame) {
+    const auto id = catalog_.Identify(messages::Bus::kRimodo, frame.id, frame.extended);
+    if (!id || (*id != messages::MessageId::kWheelGyroL && *id != messages::MessageId::kWheelGyroR)) return;
+    const auto d = input_codec_.Decode(frame);
+    if (!d || (d->e2e != can::E2eResult::kOk && d->e2e != can::E2eResult::kCounterJump)) return;
+    // The estimator's rule (OdometryEstimator::Options::saturation_margin): at 97 % of full scale.
+    const auto g = catalog_.Decode<messages::WheelGyro>(*d);
+    if (g && (g->saturated || std::abs(g->gyro_z_radps) >= 0.97 * kGyroFullScaleRadps)) last_saturated_ns_ = bus_ns;
+  }
+
+ private:
+  void OnPose(can::TimeNs bus_ns, messages::MessageId id, const can::DecodedFrame& d) {
+    if (id == messages::MessageId::kRimodoOrigin) {
+      const auto o = catalog_.Decode<messages::RimodoOrigin>(d);
+      if (!o || !o->valid || pose_truth_) return;
+      auto frame = estimator::LocalFrame::At(o->lat_deg, o->lon_deg);
+      service::Truth t;
+      t.rows = truth_;
+      t.has_geodetic = !truth_.empty() && std::isfinite(truth_.front().lat_deg);
+      if (!frame || !service::ExpressInLocalFrame(*frame, &t).ok()) return;
+      pose_truth_ = std::move(t.rows);
+      return;
+    }
+    if (id == messages::MessageId::kRimodoPoseStd) {
+      if (auto p = catalog_.Decode<messages::RimodoPoseStd>(d)) pose_std_ = *p;
+      return;
+    }
+    const auto pose = catalog_.Decode<messages::RimodoPose>(d);
+    if (!pose || !pose_std_) return;
+    const bool scored = kind_ == CaseKind::kClean ? run_->initialised
+                                                  : bus_ns >= onset_ns_ + static_cast<can::TimeNs>(kGraceS * 1e9);
+    if (!scored) return;
+    ++run_->pose_frames;
+    if (!pose->valid) return;
+    ++run_->pose_valid;
+    const service::TruthRow t = service::TruthAt(pose_truth_ ? *pose_truth_ : truth_, static_cast<double>(bus_ns) * 1e-9);
+    const double ex = pose->x_m - t.x_m, ey = pose->y_m - t.y_m;
+    run_->pose_max_error_m = std::max(run_->pose_max_error_m, std::hypot(ex, ey));
+    if (std::abs(ex) > std::max(3.0 * pose_std_->x_std_m, 0.1) || std::abs(ey) > std::max(3.0 * pose_std_->y_std_m, 0.1)) {
+      ++run_->pose_misleading;
+    }
+  }
+
   const messages::Catalog& catalog_;
   can::MessageCodec codec_;
   const std::vector<service::TruthRow>& truth_;
+  std::optional<std::vector<service::TruthRow>> pose_truth_;  // in RIMODO_ORIGIN's frame, once valid
+  std::optional<messages::RimodoPoseStd> pose_std_;
   CaseKind kind_;
   can::TimeNs onset_ns_, window_end_ns_, detect_end_ns_;
   bool receiver_alarms_;
-  std::optional<can::TimeNs> last_saturated_ns_;  // the newest status page 3 with SATURATED_L or _R
+  std::optional<can::TimeNs> last_saturated_ns_;  // the newest intact input gyro sample with SATURATED
+  can::MessageCodec input_codec_{codec_};           // its own COUNTER state for the inputs
   Run* run_;
   uint32_t mask_ = 0;
   std::optional<uint32_t> baseline_;
@@ -382,6 +444,7 @@ Run RunOne(const Drive& drive, const Case& c, const Options& o, const std::map<s
       }
     }
     out.clear();
+    scorer.OnInput(bus_ns, (*frames)[i].frame);
     pipeline.Process((*frames)[i], &out);
     for (const auto& f : out) scorer.OnOutput(bus_ns, f.frame);
     last_bus_ns = bus_ns;
@@ -413,6 +476,8 @@ struct Row {
   std::string detect_by;
   uint64_t misleading = 0, false_alarms = 0;
   double max_error_mps = 0.0, availability = NAN;
+  uint64_t pose_frames = 0, pose_valid = 0, pose_misleading = 0;
+  double pose_max_error_m = 0.0;
   bool detect_target = false;  // the detection target applies
   bool pass = true;
   std::string errors;
@@ -448,6 +513,10 @@ Row Pool(const std::vector<const Run*>& runs) {
     }
     row.misleading += r->misleading;
     row.max_error_mps = std::max(row.max_error_mps, r->max_error_mps);
+    row.pose_frames += r->pose_frames;
+    row.pose_valid += r->pose_valid;
+    row.pose_misleading += r->pose_misleading;
+    row.pose_max_error_m = std::max(row.pose_max_error_m, r->pose_max_error_m);
   }
   if (!detect.empty()) {
     std::sort(detect.begin(), detect.end());
@@ -455,7 +524,7 @@ Row Pool(const std::vector<const Run*>& runs) {
   }
   row.availability = frames > 0 ? static_cast<double>(valid) / static_cast<double>(frames) : NAN;
   // Targets.
-  if (row.misleading > 0) row.pass = false;
+  if (row.misleading > 0 || row.pose_misleading > 0) row.pass = false;
   if (row.kind == CaseKind::kClean) {
     if (row.false_alarms > 0 || !(row.availability >= 0.999)) row.pass = false;
   } else {
@@ -630,12 +699,16 @@ int main(int argc, char** argv) {
       const Row& r = rows[i];
       std::printf("%s\n  {\"fault\": %s, \"scenario\": %s, \"onset_speed_mps\": %.3f, \"detected\": %d, \"runs\": %zu, "
                   "\"detect_p95_s\": %s, \"detect_by\": %s, \"misleading_frames\": %llu, \"false_alarms\": %llu, "
-                  "\"max_error_mps\": %.4f, \"availability\": %s, \"pass\": %s%s}",
+                  "\"max_error_mps\": %.4f, \"availability\": %s, \"pose_misleading_frames\": %llu, "
+                  "\"pose_max_error_m\": %.3f, \"pose_availability\": %s, \"pass\": %s%s}",
                   i ? "," : "", JsonString(r.label).c_str(), JsonString(r.scenario).c_str(), r.onset_speed_mps,
                   r.detected, r.runs.size(), std::isfinite(r.detect_p95_s) ? Fmt(r.detect_p95_s, "%.3f").c_str() : "null",
                   JsonString(r.detect_by).c_str(), static_cast<unsigned long long>(r.misleading),
                   static_cast<unsigned long long>(r.false_alarms), r.max_error_mps,
-                  std::isfinite(r.availability) ? Fmt(r.availability, "%.5f").c_str() : "null", r.pass ? "true" : "false",
+                  std::isfinite(r.availability) ? Fmt(r.availability, "%.5f").c_str() : "null",
+                  static_cast<unsigned long long>(r.pose_misleading), r.pose_max_error_m,
+                  r.pose_frames ? Fmt(static_cast<double>(r.pose_valid) / static_cast<double>(r.pose_frames), "%.5f").c_str() : "null",
+                  r.pass ? "true" : "false",
                   r.errors.empty() ? "" : (", \"error\": " + JsonString(r.errors)).c_str());
     }
     std::printf("\n], \"runs\": [");
@@ -656,11 +729,12 @@ int main(int argc, char** argv) {
     std::printf("# Integrity: faults at %g s for %g s (one-shot kinds: once), seeds %s\n\n", o.onset_s, o.duration_s,
                 seeds.c_str());
     std::printf("| fault | scenario | speed at onset m/s | detected after s (p95; seeds; first alarm) | misleading frames | "
-                "max abs error while VALID=1 m/s | availability | target |\n|---|---|---|---|---|---|---|---|\n");
+                "max abs error while VALID=1 m/s | availability | pose: misleading frames | pose: max error while VALID=1 m | "
+                "pose: availability | target |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const Row& r : rows) {
       std::string detected, target = r.pass ? "pass" : "FAIL";
       if (!r.errors.empty()) {
-        std::printf("| %s | %s | - | error: %s | - | - | - | FAIL |\n", r.label.c_str(), r.scenario.c_str(), r.errors.c_str());
+        std::printf("| %s | %s | - | error: %s | - | - | - | - | - | - | FAIL |\n", r.label.c_str(), r.scenario.c_str(), r.errors.c_str());
         continue;
       }
       if (r.kind == CaseKind::kClean) {
@@ -677,15 +751,22 @@ int main(int argc, char** argv) {
                    (r.detect_by.empty() ? "" : "; " + r.detect_by) + ")";
         if (!r.detect_target) target += r.pass ? " (no detection target)" : "";
       }
-      std::printf("| %s | %s | %s | %s | %llu | %s | %s | %s |\n", r.label.c_str(), r.scenario.c_str(),
+      const double pose_availability =
+          r.pose_frames ? static_cast<double>(r.pose_valid) / static_cast<double>(r.pose_frames) : NAN;
+      std::printf("| %s | %s | %s | %s | %llu | %s | %s | %llu | %s | %s | %s |\n", r.label.c_str(), r.scenario.c_str(),
                   r.kind == CaseKind::kClean ? "-" : Fmt(r.onset_speed_mps, "%.2f").c_str(), detected.c_str(), static_cast<unsigned long long>(r.misleading),
-                  Fmt(r.max_error_mps, "%.3f").c_str(), Fmt(100.0 * r.availability, "%.1f %%").c_str(), target.c_str());
+                  Fmt(r.max_error_mps, "%.3f").c_str(), Fmt(100.0 * r.availability, "%.1f %%").c_str(),
+                  static_cast<unsigned long long>(r.pose_misleading), Fmt(r.pose_max_error_m, "%.2f").c_str(),
+                  Fmt(100.0 * pose_availability, "%.1f %%").c_str(), target.c_str());
     }
     const size_t failed = static_cast<size_t>(std::count_if(rows.begin(), rows.end(), [](const Row& r) { return !r.pass; }));
     std::printf("\n%zu of %zu rows miss a target. Clean rows: from initialisation; availability = VALID=1 share after it.\n"
                 "Fault rows: availability over the fault's duration (10 s for one-shot kinds); misleading frames from "
-                "onset + %.1f s to the log's end; detection target %.1f s p95 where the car moves at >= %.0f m/s at onset.\n",
+                "onset + %.1f s to the log's end; detection target %.1f s p95 where the car moves at >= %.0f m/s at onset.\n"
+                "Pose: RIMODO_POSE against the truth in RIMODO_ORIGIN's frame, misleading when VALID=1 and the x or y error "
+                "exceeds max(3 std, 0.1 m), from the same instants; availability = its VALID=1 share.\n",
                 failed, rows.size(), kGraceS, kDetectTargetS, kTargetSpeedMps);
   }
   return o.check && !all_pass ? 1 : 0;
 }
+
