@@ -148,6 +148,7 @@ void Localizer::AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen
     // gap place the car (before: e2o after 10 s of silence, 15 m off for a minute with a 2.5 m std).
     const double reach_m = options_.max_speed_mps * gap_s;
     preintegrator_.AddUnknownMotion(reach_m * reach_m, M_PI * M_PI);
+    gap_pending_ = true;
     ++counters_.odometry_gaps;
   }
   preintegrator_.Add(t_ns, ds_m, dtheta_rad, Q);
@@ -313,6 +314,12 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     const Eigen::Vector2d nu = p_local - pred.pose.head<2>() - phi * solution_->gnss_bias;
     const Eigen::Matrix2d S = pred.covariance.topLeftCorner<2, 2>() + R + q * Eigen::Matrix2d::Identity();
     const double d2 = nu.dot(S.ldlt().solve(nu));
+    if (gap_pending_) {
+      // After a silence: the node starts at the fix less the bias, its yaw the compass's if any.
+      cmd.initial_pose = Eigen::Vector3d(p_local.x() - phi * solution_->gnss_bias.x(), p_local.y() - phi * solution_->gnss_bias.y(),
+                                         cmd.heading ? cmd.heading->first : pred.pose[2]);
+      gap_pending_ = false;
+    }
     // Only a fresh solution predicts well enough to gate (batch mode never solves on the way: there
     // the robust loss alone deals with outliers).
     const bool can_gate = options_.graph.window_s > 0.0 && dt <= options_.gate_max_prediction_s;
@@ -372,3 +379,4 @@ LocalizerCounters Localizer::counters() const {
 }
 
 }  // namespace rimodo::estimator
+

@@ -156,6 +156,7 @@ class Localizer {
   std::optional<HeadingMeasurement> heading_;
   int consecutive_gated_ = 0;
   bool disputed_ = false;  // gate_dispute_fixes in a row gated, and none passed the gate since
+  bool gap_pending_ = false;  // the odometry was silent: the next node with a fix starts at the fix
   std::vector<Command> queue_;
   std::optional<Solution> solution_;
   LocalizerCounters counters_;

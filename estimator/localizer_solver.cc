@@ -19,7 +19,7 @@ LocalizerSolution LocalizerSolver::Solve(const LocalizerWork& work) {
       graph_.AddFirstNode(c.t_ns, c.id, c.first_pose, c.first_covariance);
     } else {
       if (graph_.empty()) continue;  // cannot happen: the first node is queued first
-      graph_.AddNode(c.id, c.odometry);
+      graph_.AddNode(c.id, c.odometry, c.initial_pose ? &*c.initial_pose : nullptr);
     }
     if (c.gnss) graph_.AddGnss(c.gnss->first, c.gnss->second);
     if (c.heading) graph_.AddHeading(c.heading->first, c.heading->second);

@@ -37,6 +37,9 @@ struct LocalizerCommand {
   Eigen::Matrix3d first_covariance = Eigen::Matrix3d::Zero();
   std::optional<std::pair<Eigen::Vector2d, Eigen::Matrix2d>> gnss;
   std::optional<std::pair<double, double>> heading;  // yaw_grid, std
+  // kNode after a silence of the odometry: the node starts here (the fix less the receiver's bias),
+  // not at the composed prediction, which the robust GNSS loss would hold on to.
+  std::optional<Eigen::Vector3d> initial_pose;
 };
 // What the front end queued since the last batch was taken, oldest first.
 using LocalizerWork = std::vector<LocalizerCommand>;

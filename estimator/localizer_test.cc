@@ -106,6 +106,61 @@ TEST(Localizer, LetsA30MetreMultipathJumpMoveTheEstimateByLessThanAMetre) {
   EXPECT_GE(jump.counters().fixes_gated, clean.counters().fixes_gated + 20);  // most of the 25 jumped fixes
 }
 
+TEST(Localizer, IsDisputedWhileTheFixesJumpAwayAndNotOnceOneAgreesAgain) {
+  Drive d;
+  d.gnss_error = [](double t, const Eigen::Vector2d& w) {
+    return t >= 60.0 && t < 65.0 ? Eigen::Vector2d(w + Eigen::Vector2d(30.0, 0.0)) : w;
+  };
+  Localizer l(WhiteGnss(2.0));
+  bool before = false, during = false, after = false;
+  d.Run(l, 80.0, [&](TimeNs t, const Eigen::Vector3d&) {
+    const double ts = ToSeconds(t);
+    if (ts > 30.0 && ts < 60.0) before |= l.disputed();
+    if (ts > 61.0 && ts < 65.0) during |= l.disputed();
+    if (ts > 70.0) after |= l.disputed();
+  });
+  EXPECT_FALSE(before);
+  EXPECT_TRUE(during);  // the jump is gated: receiver and pose disagree, the pose may be the wrong one
+  EXPECT_FALSE(after);
+}
+
+TEST(Localizer, TakesTheFixesAfterASilenceOfTheOdometryAndIsBackWithinThreeSigmaInFiveSeconds) {
+  // 10 s without odometry (nor fixes) while the car drives on, 50 m with turns. Before the gap
+  // was taken as unknown motion, the fixes after it were gated for 10 s (the pose stood still)
+  // and the pose was 50 m off for a minute.
+  Drive d;
+  Localizer l(WhiteGnss(2.0));
+  int late_bad = 0, checked = 0;
+  uint64_t gated_before = 0;
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::Vector3d truth = d.truth;
+  for (TimeNs t = 0; t <= 120'000 * kMs; t += 10 * kMs) {
+    const double ts = ToSeconds(t);
+    if (t > 0) PropagateUnicycle(truth.data(), d.v * 0.01, d.yaw_rate(ts) * 0.01, truth.data());
+    if (ts > 60.0 && ts < 70.0) continue;  // the bus is silent
+    if (ts == 60.0) gated_before = l.counters().fixes_gated;
+    if (t > 0) l.AddStep(t, d.v * 0.01, d.yaw_rate(ts) * 0.01, Eigen::Vector2d(1e-8, 1e-6).asDiagonal());
+    if (t % (200 * kMs) == 0) {
+      const Eigen::Vector2d ll = *d.frame.ToGeodetic(truth.head<2>() + Eigen::Vector2d(2.0 * n(rng), 2.0 * n(rng)));
+      l.AddGnss(GnssFix{t + 2 * kMs, ll[0], ll[1], 2.0, 3});
+      const double gamma = *d.frame.ConvergenceRad(kLat0, kLon0);
+      l.AddHeading(HeadingMeasurement{t + 1 * kMs, truth[2] - gamma + 0.02 * n(rng), 0.02});
+    }
+    if (ts >= 75.0 && t % (100 * kMs) == 0) {
+      const LocalizedPose p = l.Pose(t);
+      const Eigen::Vector2d e = p.pose.head<2>() - truth.head<2>();
+      ++checked;
+      late_bad += std::abs(e.x()) > std::max(3.0 * std::sqrt(p.covariance(0, 0)), 1.0) ||
+                  std::abs(e.y()) > std::max(3.0 * std::sqrt(p.covariance(1, 1)), 1.0);
+    }
+  }
+  EXPECT_EQ(l.counters().odometry_gaps, 1u);
+  EXPECT_LE(l.counters().fixes_gated - gated_before, 2u);
+  EXPECT_GT(checked, 400);
+  EXPECT_EQ(late_bad, 0) << "of " << checked << " poses from 5 s after the silence";
+}
+
 TEST(Localizer, DuringAMinuteWithoutGnssDriftsNoFasterThanItsDeadReckoning) {
   Drive d;
   d.gyro_std = 1e-4;  // a good heading: over 60 s its random walk costs ~1 m

@@ -41,6 +41,23 @@ TEST(OdometryPreintegrator, IntegratesEquationSixteenInTheFirstNodesFrame) {
   EXPECT_GT(inc.covariance(2, 2), n * 1e-8 * 0.99);
 }
 
+TEST(OdometryPreintegrator, MotionNobodyMeasuredWidensTheIncrementButDoesNotMoveIt) {
+  OdometryPreintegrator p(OdometryPreintegrator::Options{});
+  const Eigen::Matrix2d Q = Eigen::Vector2d(1e-6, 1e-6).asDiagonal();
+  p.Start(0);
+  p.Add(10 * kMs, 0.10, 0.0, Q);
+  const OdometryIncrement before = p.Current();
+  p.AddUnknownMotion(100.0, 1.0);
+  const OdometryIncrement after = p.Current();
+  EXPECT_NEAR((after.delta - before.delta).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(after.covariance(0, 0) - before.covariance(0, 0), 100.0, 1e-9);
+  EXPECT_NEAR(after.covariance(1, 1) - before.covariance(1, 1), 100.0, 1e-9);
+  EXPECT_NEAR(after.covariance(2, 2) - before.covariance(2, 2), 1.0, 1e-9);
+  // Driving on with an unknown heading: the lateral position becomes unknown too.
+  p.Add(1010 * kMs, 10.0, 0.0, Q);
+  EXPECT_GT(p.Current().covariance(1, 1), 100.0 + 50.0);
+}
+
 TEST(OdometryPreintegrator, GivesThePapersTenPercentRuleWhenAskedTo) {
   OdometryPreintegrator::Options o;
   o.noise = OdometryNoise::kPaperTenPercent;

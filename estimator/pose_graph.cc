@@ -165,7 +165,7 @@ void PoseGraph::AddFirstNode(TimeNs t_ns, uint64_t id, const Eigen::Vector3d& po
   nodes_.push_back(std::move(n));
 }
 
-void PoseGraph::AddNode(uint64_t id, const OdometryIncrement& odometry) {
+void PoseGraph::AddNode(uint64_t id, const OdometryIncrement& odometry, const Eigen::Vector3d* initial_pose) {
   assert(!nodes_.empty());
   const Node& prev = *nodes_.back();
   auto n = std::make_unique<Node>();
@@ -173,6 +173,9 @@ void PoseGraph::AddNode(uint64_t id, const OdometryIncrement& odometry) {
   n->id = id;
   const double d[3] = {scale_ * odometry.delta[0], scale_ * odometry.delta[1], odometry.delta[2]};
   ComposePose(prev.pose, d, n->pose);
+  if (initial_pose != nullptr) {
+    for (int k = 0; k < 3; ++k) n->pose[k] = (*initial_pose)[k];
+  }
   const double dt = ToSeconds(odometry.t1_ns - prev.t_ns);
   const double phi = std::exp(-std::max(dt, 0.0) / options_.gnss_bias_time_s);
   n->gnss_bias[0] = phi * prev.gnss_bias[0];

@@ -74,8 +74,9 @@ class PoseGraph {
 
   // The first node, with a prior on it (and on s and b).
   void AddFirstNode(TimeNs t_ns, uint64_t id, const Eigen::Vector3d& pose, const Eigen::Matrix3d& covariance);
-  // A node at the increment's end, initialised by composing the newest node with it.
-  void AddNode(uint64_t id, const OdometryIncrement& odometry);
+  // A node at the increment's end, initialised by composing the newest node with it (or at
+  // `initial_pose`, when given).
+  void AddNode(uint64_t id, const OdometryIncrement& odometry, const Eigen::Vector3d* initial_pose = nullptr);
   // Factors on the newest node.
   void AddGnss(const Eigen::Vector2d& p_local_m, const Eigen::Matrix2d& covariance);
   void AddHeading(double yaw_grid_rad, double std_rad);
