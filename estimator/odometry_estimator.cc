@@ -556,6 +556,9 @@ PoseEstimate OdometryEstimator::Pose(TimeNs now_ns) const {
   // The receiver says the pose is further off than its covariance allows: not VALID until a fix
   // agrees again (beyond the paper; e2o: 190 m off with a std of 5 m after both wheels saturated).
   if (localizer_.disputed()) out.valid = false;
+  // While the checks exclude a wheel, the odometry that moved this pose since the last fix was
+  // that wheel's (it was wrong before it was found): not VALID until the fault is over.
+  if (!integrity_.wheel_ok(Wheel::kLeft) || !integrity_.wheel_ok(Wheel::kRight)) out.valid = false;
   return out;
 }
 

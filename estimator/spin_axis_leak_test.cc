@@ -22,16 +22,21 @@ struct TiltedWheel {
   }
 };
 
+// A minute of driving at 20-60 km/h on a 0.29 m wheel, turning both ways.
+void DriveAMinute(SpinAxisLeak& leak, TiltedWheel& wheel) {
+  const double dt = 1.0 / 120.0;
+  for (int k = 0; k < 120 * 60; ++k) {
+    const double t = k * dt;
+    const double omega = 15.0 + 8.0 * std::sin(0.2 * t);
+    leak.Update(wheel.Sample(omega, 0.3 * std::sin(0.05 * t), dt), omega, dt);
+  }
+}
+
 TEST(SpinAxisLeak, LearnsTheTiltAndLeavesTheYawRate) {
   SpinAxisLeak leak;
   TiltedWheel wheel;
   const double dt = 1.0 / 120.0;
-  for (int k = 0; k < 120 * 60; ++k) {
-    const double t = k * dt;
-    const double omega = 15.0 + 8.0 * std::sin(0.2 * t);        // 20-60 km/h on a 0.29 m wheel
-    const double yaw_rate = 0.3 * std::sin(0.05 * t);            // turns both ways
-    leak.Update(wheel.Sample(omega, yaw_rate, dt), omega, dt);
-  }
+  DriveAMinute(leak, wheel);
   EXPECT_NEAR(leak.leak().x(), wheel.m.x(), 0.002);
   EXPECT_NEAR(leak.leak().y(), wheel.m.y(), 0.002);
   // At 20 rad/s the tilt alone fakes |m| * 20 = 1.4 rad/s of yaw; corrected, a 0.2 rad/s turn is 0.2.
@@ -43,12 +48,7 @@ TEST(SpinAxisLeak, LearnsTheTiltAndLeavesTheYawRate) {
 TEST(SpinAxisLeak, OneSampleAfterASilenceWeighsAsOneSampleNotAsTheGap) {
   SpinAxisLeak leak;
   TiltedWheel wheel;
-  const double dt = 1.0 / 120.0;
-  for (int k = 0; k < 120 * 60; ++k) {
-    const double t = k * dt;
-    const double omega = 15.0 + 8.0 * std::sin(0.2 * t);
-    leak.Update(wheel.Sample(omega, 0.3 * std::sin(0.05 * t), dt), omega, dt);
-  }
+  DriveAMinute(leak, wheel);
   // 10 s of silence, then a sample in a hard turn (0.5 rad/s of yaw in x/y): the fit keeps the tilt.
   leak.Update(wheel.Sample(20.0, 0.5, 10.0), 20.0, 10.0);
   EXPECT_NEAR(leak.leak().x(), wheel.m.x(), 0.003);
