@@ -29,6 +29,7 @@ TEST(DaemonShell, TicksAtAFixedRateUntilSigintStopsItCleanly) {
   EXPECT_TRUE(shell.channels().empty());
   std::vector<steady_clock::time_point> ticks;
   int stops = 0;
+  size_t ticks_at_stop = 0;
   DaemonShellHooks hooks;
   hooks.tick_period = milliseconds(2);
   hooks.tick_cadence = DaemonShellHooks::Cadence::kFixedRate;
@@ -36,10 +37,17 @@ TEST(DaemonShell, TicksAtAFixedRateUntilSigintStopsItCleanly) {
     ticks.push_back(steady_clock::now());
     if (ticks.size() == 5) std::raise(SIGINT);  // caught by the shell's signal set, not the default handler
   };
-  hooks.on_stop = [&] { ++stops; };
+  hooks.on_stop = [&] {
+    ++stops;
+    ticks_at_stop = ticks.size();
+  };
   const Status s = shell.Run(std::move(hooks));
   EXPECT_TRUE(s.ok()) << s.message();
-  EXPECT_EQ(ticks.size(), 5u);  // none after the stop
+  // The signal is handled on the loop: on a loaded machine a tick that was already due may come
+  // between raise() and the handler (seen in CI), but none comes after the stop.
+  EXPECT_GE(ticks_at_stop, 5u);
+  EXPECT_LE(ticks_at_stop, 7u);
+  EXPECT_EQ(ticks.size(), ticks_at_stop);
   EXPECT_EQ(stops, 1);
   for (size_t k = 0; k < ticks.size(); ++k) {
     EXPECT_GE(ticks[k], shell.started() + milliseconds(2) * static_cast<int>(k + 1));  // start + k period
