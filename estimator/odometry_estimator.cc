@@ -385,12 +385,14 @@ void OdometryEstimator::UpdateVehicleSpeed(TimeNs t_ns) {
   const double sg = options_.gyro_noise_std_radps();
   const double c = half_b * w.gyro_yaw_rate_radps;  // the correction's size
   const double side = l ? 1.0 : -1.0;               // its sign for a left turn (w > 0)
-  const SpeedFusion::Output prior = fusion_.OutputAt(t_ns);
+  // (No state yet after a restart: the first measurement initialises it, the sign then not known.)
+  const bool have_prior = fusion_.initialized();
+  const SpeedFusion::Output prior = have_prior ? fusion_.OutputAt(t_ns) : SpeedFusion::Output{};
   const double d_left = std::abs(z + side * c - prior.speed_mps), d_right = std::abs(z - side * c - prior.speed_mps);
   const auto compass_rate = CompassYawRate(t_ns);
   const bool compass = compass_rate && std::abs(*compass_rate) > 0.02 &&
                        std::abs(std::abs(*compass_rate) - w.gyro_yaw_rate_radps) <= 0.5 * w.gyro_yaw_rate_radps + 0.05;
-  if (c > 0.0 && std::abs(d_left - d_right) > 3.0 * prior.speed_std_mps + 0.1) {
+  if (have_prior && c > 0.0 && std::abs(d_left - d_right) > 3.0 * prior.speed_std_mps + 0.1) {
     z += (d_left < d_right ? side : -side) * c;
     var += half_b * half_b * 4.0 * sg * sg;
   } else if (c > 0.0 && compass) {
