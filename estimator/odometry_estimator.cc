@@ -224,7 +224,8 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
   // wheels); m, the spin that leaks into x/y through a tilted sensor, is fitted as it drives.
   const Eigen::Vector2d gxy_biased = sample.rate_radps.head<2>() - static_bias_[i].head<2>();
   const double spin = gz - kf_[i].bias_radps();
-  if (!saturated) spin_leak_[i].Update(gxy_biased, spin, dt);
+  // The fit learns only from a wheel the checks believe, when everything has agreed for a while.
+  if (!saturated && !w.excluded && integrity_.calibration_ok(sample.t_ns)) spin_leak_[i].Update(gxy_biased, spin, dt);
   const Eigen::Vector2d gxy = spin_leak_[i].Correct(gxy_biased, spin);
   const double noise2 = 2.0 * options_.gyro_noise_std_radps() * options_.gyro_noise_std_radps();
   const double mag = std::sqrt(std::max(0.0, gxy.squaredNorm() - noise2));
@@ -243,6 +244,13 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
   w.speed_var_mps2 = wo.radius_m * wo.radius_m * (sg * sg + sb * sb);
   // The redundancy checks see every unsaturated sample (speed_integrity.h); a wheel they do not
   // believe is not used for the speed, and its distance is the fused speed's, as when saturated.
+  // Frozen (beyond the paper): a moving wheel's gyro never repeats its three axes exactly for
+  // long; a stuck sensor or gateway does (gyro-stuck on long-cruise was 0.8 m/s off while VALID once
+  // the car slowed, 3 s after it froze). Standing, a quiet gyro may well repeat: no check there.
+  w.repeats = sample.rate_radps == w.last_rate_radps ? w.repeats + 1 : 0;
+  w.last_rate_radps = sample.rate_radps;
+  const bool moving = fusion_.initialized() && std::abs(fusion_.filter_speed_mps()) > 1.0;
+  if (running_ && moving && w.repeats + 1 >= options_.integrity.frozen_samples) integrity_.WheelFrozen(sample.wheel);
   if (saturated) {
     integrity_.DropWheel(sample.wheel);
   } else if (running_) {
@@ -314,7 +322,8 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
     const double v_raw = 0.5 * (wheels_[0].raw_speed_mps + wheels_[1].raw_speed_mps);
     const double fake = (std::abs(wheel_ratio_.ratio_error()) + 3.0 * wheel_ratio_.ratio_error_std()) * std::abs(v_raw);
     const bool unambiguous = mag == 0.0 || options_.track_m * mag > 4.0 * fake;
-    if (n == 2.0 && unambiguous && !wheels_[0].saturated && !wheels_[1].saturated && !wheels_[0].still) {
+    if (n == 2.0 && unambiguous && !wheels_[0].saturated && !wheels_[1].saturated && !wheels_[0].still &&
+        integrity_.calibration_ok(t_ns)) {
       const double raw_yaw = (wheels_[1].raw_speed_mps - wheels_[0].raw_speed_mps) / options_.track_m;
       // The floor at 3 sigma leaves up to that much unseen: count it as the measurement's noise.
       const double yaw_std = 2.0 * options_.gyro_noise_std_radps() / std::sqrt(n);
@@ -369,7 +378,7 @@ void OdometryEstimator::UpdateVehicleSpeed(TimeNs t_ns) {
       // The Doppler scale compares against the configured radii (left/right corrected).
       const double vl = wheel_ratio_.CorrectLeft(wheels_[0].raw_speed_mps);
       const double vr = wheel_ratio_.CorrectRight(wheels_[1].raw_speed_mps);
-      gnss_speed_.AddWheels(t_ns, 0.5 * (vl + vr), (vr - vl) / options_.track_m);
+      if (integrity_.calibration_ok(t_ns)) gnss_speed_.AddWheels(t_ns, 0.5 * (vl + vr), (vr - vl) / options_.track_m);
     }
     return;
   }
@@ -420,7 +429,7 @@ void OdometryEstimator::Add(const SpeedometerReading& reading) {
   const SpeedometerCalibration& k = fusion_.calibration();
   // The fusion takes only a reading the redundancy checks believe.
   if (integrity_.AddSpeedometer(reading.t_ns, reading.speed_kph, k.scale(), k.scale_std(), k.delay_s())) {
-    fusion_.AddSpeedometer(reading.t_ns, reading.speed_kph);
+    fusion_.AddSpeedometer(reading.t_ns, reading.speed_kph, integrity_.calibration_ok(reading.t_ns));
   }
 }
 
@@ -434,7 +443,9 @@ void OdometryEstimator::Add(const GnssFix& fix) {
 void OdometryEstimator::Add(const GnssVelocity& velocity) {
   integrity_.AddGnssSpeed(velocity);
   if (options_.localization_enabled) localizer_.AddGnssVelocity(velocity);
-  if (options_.radius_scale_from_gnss_speed && gnss_speed_.Add(velocity)) ApplyGnssRadiusScale();
+  if (options_.radius_scale_from_gnss_speed && integrity_.calibration_ok(velocity.t_ns) && gnss_speed_.Add(velocity)) {
+    ApplyGnssRadiusScale();
+  }
 }
 
 // The GNSS hook of the speed fusion: the graph's wheel scale or the Doppler's, the more certain,
@@ -526,6 +537,9 @@ SpeedEstimate OdometryEstimator::Speed(TimeNs now_ns) const {
   }
   // VALID only when the sources agree (or one is left) and the speed has settled after a restart.
   out.valid = integrity_.speed_trusted() && (!settled_after_ns_ || now_ns >= *settled_after_ns_);
+  // The result's own plausibility (beyond the paper): a std no controller can use is a state that
+  // measurements the vote had not yet caught pulled away.
+  if (out.speed_std_mps > options_.integrity.max_valid_std_mps) out.valid = false;
   return out;
 }
 

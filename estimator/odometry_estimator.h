@@ -19,6 +19,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <limits>
 #include <optional>
 
 #include "common/expected.h"
@@ -209,6 +210,8 @@ class OdometryEstimator {
     double speed_var_mps2 = 0.0;
     double gyro_yaw_rate_radps = 0.0;  // unsigned magnitude from x/y
     bool excluded = false;             // the integrity checks do not believe it
+    Eigen::Vector3d last_rate_radps = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    int repeats = 0;                   // samples in a row with last_rate_radps exactly
     std::optional<TimeNs> unsaturated_t_ns;  // when it last came out of saturation
   };
   const WheelOptions& WheelOpts(Wheel w) const { return w == Wheel::kLeft ? options_.left : options_.right; }

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <optional>
+
 #include <functional>
 #include <random>
 
@@ -104,6 +106,7 @@ struct CarDrive {
   std::function<bool(double)> right_on = [](double) { return true; };
   std::function<bool(double)> speedometer_on = [](double) { return true; };
   std::function<bool(double)> saturated = [](double) { return false; };
+  std::function<bool(double)> left_frozen = [](double) { return false; };  // the left gyro repeats its last sample
   bool gnss_velocity = false;  // a receiver's Doppler speed at 5 Hz, 0.05 m/s noise
   OdometryEstimator::Options Options() const {
     OdometryEstimator::Options o;
@@ -111,6 +114,7 @@ struct CarDrive {
     o.track_m = 1.3;
     return o;
   }
+  std::optional<Eigen::Vector3d> last_left;
   void Run(OdometryEstimator& est, double from_s, double until_s) {
     std::mt19937 rng(7);
     std::normal_distribution<double> n(0.0, 1e-3);
@@ -129,8 +133,10 @@ struct CarDrive {
         const double gz = sat ? 34.9 : omega;
         est.Add(WheelAccelSample{tw, static_cast<Wheel>(w),
                                  Eigen::Vector3d(9.81 * std::sin(angle) + 0.02 * n(rng), 9.81 * std::cos(angle), 0.0)});
-        est.Add(WheelGyroSample{tw, static_cast<Wheel>(w),
-                                Eigen::Vector3d(n(rng), n(rng), (w == 0 ? 1.0 : -1.0) * gz + 0.01 + n(rng)), sat});
+        Eigen::Vector3d g(n(rng), n(rng), (w == 0 ? 1.0 : -1.0) * gz + 0.01 + n(rng));
+        if (w == 0 && left_frozen(ts) && last_left) g = *last_left;
+        if (w == 0) last_left = g;
+        est.Add(WheelGyroSample{tw, static_cast<Wheel>(w), g, sat});
       }
     }
   }
@@ -225,6 +231,70 @@ TEST(OdometryEstimatorFusion, FallsBackToTheSpeedometerWhenBothWheelsAreLost) {
   EXPECT_EQ(s.source, SpeedSource::kSpeedometer);
   EXPECT_NEAR(s.speed_mps, 9.0, 0.15);
   EXPECT_GT(s.speed_std_mps, 0.03);  // and says it is worse
+}
+
+TEST(OdometryEstimatorFusion, ExcludesAGyroThatFreezesWhileMovingEvenAtTheRightValueAndGoesOnWithOneWheel) {
+  // Frozen at 9 m/s cruise: its value is right until the car slows, which is too late to notice.
+  CarDrive d;
+  d.left_frozen = [](double t) { return t >= 12.0 && t < 16.0; };
+  OdometryEstimator est(d.Options());
+  d.Run(est, 0.0, 11.995);
+  EXPECT_TRUE(est.integrity().wheel_ok(Wheel::kLeft));
+  d.Run(est, 12.0, 12.2);  // 20 repeats at 200 Hz: 0.1 s
+  EXPECT_FALSE(est.integrity().wheel_ok(Wheel::kLeft));
+  EXPECT_EQ(est.integrity().counters().frozen, 1u);
+  const SpeedEstimate s = est.Speed(12'200'000'000);
+  ASSERT_TRUE(s.valid);
+  EXPECT_EQ(s.source, SpeedSource::kOneWheelFused);
+  EXPECT_NEAR(s.speed_mps, 9.0, 0.03);
+  d.Run(est, 12.205, 20.0);  // moving again at 16 s, back after agreeing for recover_s
+  EXPECT_TRUE(est.integrity().wheel_ok(Wheel::kLeft));
+  EXPECT_EQ(est.Speed(20'000'000'000).source, SpeedSource::kFused);
+}
+
+TEST(OdometryEstimatorFusion, DoesNotCallAQuietGyroFrozenWhileTheCarStands) {
+  CarDrive d;
+  d.speed = [](double t) { return t < 12.0 ? 0.0 : 2.0; };
+  d.left_frozen = [](double t) { return t >= 6.0 && t < 10.0; };
+  OdometryEstimator est(d.Options());
+  d.Run(est, 0.0, 11.0);
+  EXPECT_TRUE(est.integrity().wheel_ok(Wheel::kLeft));
+  EXPECT_EQ(est.integrity().counters().frozen, 0u);
+}
+
+TEST(OdometryEstimatorFusion, LearnsNoSpeedometerEdgeWhileASourceIsOutAndForCalibrationQuietSAfter) {
+  // Accelerating slowly: an edge of the speedometer every 0.55 s.
+  CarDrive d;
+  d.speed = [](double t) { return t < 3.0 ? 0.0 : std::min(20.0, 0.5 * (t - 3.0)); };
+  d.left_frozen = [](double t) { return t >= 10.0 && t < 12.0; };
+  OdometryEstimator::Options o = d.Options();
+  o.integrity.calibration_quiet_s = 5.0;
+  OdometryEstimator est(o);
+  d.Run(est, 0.0, 10.0);
+  const uint64_t before = est.SpeedCalibrationState().speedometer_edges;
+  EXPECT_GT(before, 5u);
+  // Out at 10.1 s, back at 14 s (moving at 12 s, then recover_s), quiet until 19 s.
+  d.Run(est, 10.005, 18.5);
+  EXPECT_FALSE(est.integrity().calibration_ok(18'500'000'000));
+  EXPECT_EQ(est.SpeedCalibrationState().speedometer_edges, before);
+  d.Run(est, 18.505, 22.0);
+  EXPECT_TRUE(est.integrity().calibration_ok(22'000'000'000));
+  EXPECT_GT(est.SpeedCalibrationState().speedometer_edges, before);
+}
+
+TEST(OdometryEstimatorFusion, IsNotValidWhenItsStdIsWiderThanMaxValidStd) {
+  CarDrive d;
+  d.left_on = d.right_on = [](double t) { return t < 15.0; };
+  OdometryEstimator::Options o = d.Options();
+  o.integrity.max_valid_std_mps = 0.19;  // above the wheels' 0.18 (their radius), below the speedometer's alone
+  OdometryEstimator est(o);
+  d.Run(est, 0.0, 14.0);
+  EXPECT_TRUE(est.Speed(14'000'000'000).valid) << est.Speed(14'000'000'000).speed_std_mps;
+  d.Run(est, 14.005, 20.0);
+  const SpeedEstimate s = est.Speed(20'000'000'000);
+  EXPECT_EQ(s.source, SpeedSource::kSpeedometer);
+  EXPECT_GT(s.speed_std_mps, 0.19) << s.speed_std_mps;
+  EXPECT_FALSE(s.valid);
 }
 
 }  // namespace

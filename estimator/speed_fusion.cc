@@ -222,7 +222,7 @@ void SpeedFusion::AddZeroVelocity(TimeNs t_ns) {
   last_wheels_ = Wheels::kBoth;
 }
 
-void SpeedFusion::AddSpeedometer(TimeNs t_ns, double speed_kph) {
+void SpeedFusion::AddSpeedometer(TimeNs t_ns, double speed_kph, bool calibrate) {
   if (!std::isfinite(speed_kph) || speed_kph < 0.0) return;
   const double q = std::round(speed_kph);
   const double k = calibration_.scale();
@@ -245,7 +245,7 @@ void SpeedFusion::AddSpeedometer(TimeNs t_ns, double speed_kph) {
     // (E) the reading stepped between the two samples: at their middle the delayed speed was on the edge.
     const double edge_kph = StepEdgeKph(std::min(q, q_prev), options_.rounding);
     const TimeNs t_mid = t_ns - static_cast<TimeNs>(0.5 * period * 1e9);
-    if (const auto v_imu = WheelSpeedAt(t_mid)) calibration_.AddEdge(t_mid, edge_kph, *v_imu, 0.003, x_[1]);
+    if (const auto v_imu = WheelSpeedAt(t_mid); v_imu && calibrate) calibration_.AddEdge(t_mid, edge_kph, *v_imu, 0.003, x_[1]);
     const double age = ToSeconds(t_ns - t_mid) + d;
     const Eigen::RowVector2d h(1.0, -age);
     const double edge_mps = sign * edge_kph * kKphToMps / k;

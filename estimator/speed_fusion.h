@@ -74,8 +74,9 @@ class SpeedFusion {
   void AddWheels(TimeNs t_ns, double z_mps, double var_mps2, Wheels wheels);
   // (Z)
   void AddZeroVelocity(TimeNs t_ns);
-  // (Q)/(E): a speedometer reading.
-  void AddSpeedometer(TimeNs t_ns, double speed_kph);
+  // (Q)/(E): a speedometer reading; at an edge the calibration (k, delay) learns from it only if
+  // `calibrate` (the redundancy checks have seen every source agree for a while).
+  void AddSpeedometer(TimeNs t_ns, double speed_kph, bool calibrate = true);
   // The GNSS hook: the wheel IMUs' scale relative to the configured radius and its std (1, 0 until
   // the localisation fixes it). The fused speed and the calibration are in the configured scale.
   void SetRadiusScale(double scale, double scale_std);

@@ -53,6 +53,9 @@ Status SpeedIntegrity::Options::Check() const {
                           in(max_wheel_accel_mps2, 5.0, 200.0, "integrity.max_wheel_accel_mps2"),
                           in(max_scale_error, 0.0, 0.5, "fusion.max_scale_error"),
                           in(recover_s, 0.1, 60.0, "integrity.recover_s"),
+                          in(calibration_quiet_s, 0.0, 600.0, "integrity.calibration_quiet_s"),
+                          in(max_valid_std_mps, 0.05, 6.0, "integrity.max_valid_std_mps"),
+                          in(frozen_samples, 3, 10000, "integrity.frozen_samples"),
                           in(sign_epochs, 1, 50, "integrity.sign_epochs (not a config key)"),
                           in(sign_min_speed_mps, 0.1, 10.0, "integrity.sign_min_speed_mps (not a config key)"),
                           in(startup_speed_mps, 0.1, 10.0, "integrity.startup_speed_mps"),
@@ -96,6 +99,17 @@ double SpeedIntegrity::YawMag() const {
     if (w.present) m = std::max(m, w.yaw_mag_radps);
   }
   return m;
+}
+
+void SpeedIntegrity::WheelFrozen(Wheel wheel) {
+  const int i = static_cast<int>(wheel);
+  if (!excluded_[i]) {
+    ++counters_.exclusions;
+    ++counters_.frozen;
+  }
+  excluded_[i] = true;
+  ambiguous_[i] = false;
+  agree_since_[i].reset();
 }
 
 bool SpeedIntegrity::AddWheel(TimeNs t_ns, Wheel wheel, double v_mps, double raw_v_mps, double yaw_rate_mag_radps) {
@@ -344,6 +358,9 @@ void SpeedIntegrity::Evaluate(TimeNs t_ns) {
     else fault_ = SpeedFault::kNone;
     if (fault_ == SpeedFault::kNoAgreement && before != SpeedFault::kNoAgreement) ++counters_.no_agreement;
   }
+  bool any_excluded = fault_ != SpeedFault::kNone;
+  for (int s = 0; s < kSources; ++s) any_excluded |= present_[s] && excluded_[s];
+  if (any_excluded) disturbed_ns_ = t_ns;
   StartupCheck(t_ns, all_agree);
   last_eval_ns_ = t_ns;
 }

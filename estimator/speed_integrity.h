@@ -70,6 +70,20 @@ class SpeedIntegrity {
     double max_wheel_accel_mps2 = 40.0;    // [integrity] max_wheel_accel_mps2: faster is a step, not a car
     double max_scale_error = 0.10;         // the speedometer's k within 1 +- this (fusion.max_scale_error)
     double recover_s = 2.0;                // [integrity] recover_s
+    // The calibrations (the x/y spin leak, the left/right ratio, the speedometer's k and delay, the
+    // radius scale from the GNSS speed) learn only after this long with every source agreeing: a
+    // fault's values, even the few that passed the vote, would stay in them long after it ended
+    // (forged payloads on e2o: the x/y leak fit learned them, and the ratio then drifted 0.8 %).
+    double calibration_quiet_s = 5.0;      // [integrity] calibration_quiet_s
+    // The result's own plausibility: a speed whose std is wider than this says nothing a controller
+    // can use: not VALID (forged payloads on e2o, in the 30 ms before the vote had them: 61 m/s
+    // with VALID=1 at a std of 6.55 m/s, the field's end). The acceleration is no such test: the
+    // estimate reads 20 m/s^2 for a sample at a step of the yaw rate (clean e2o) or a bump (WID).
+    double max_valid_std_mps = 2.0;        // [integrity] max_valid_std_mps
+    // A moving wheel's gyro whose three axes repeat exactly for this many samples in a row is
+    // frozen (a stuck sensor, gateway or buffer), not a wheel: the simulated gyros repeat at most 6
+    // times, the WID car's twice (both while standing, where no check is made).
+    int frozen_samples = 20;               // [integrity] frozen_samples
     int sign_epochs = 2;                   // GNSS epochs of the other sign that exclude the wheels
     double sign_min_speed_mps = 1.5;       // GNSS speed above which its sign is believed
     double startup_speed_mps = 2.0;        // the start-up check's speed
@@ -86,6 +100,9 @@ class SpeedIntegrity {
   bool AddWheel(TimeNs t_ns, Wheel wheel, double v_mps, double raw_v_mps, double yaw_rate_mag_radps);
   // The wheel is saturated or lost: not a source until it speaks again.
   void DropWheel(Wheel wheel);
+  // The wheel's gyro stream is frozen (its owner counts the repeats): excluded at once, back after
+  // agreeing for recover_s once it moves again.
+  void WheelFrozen(Wheel wheel);
   // A speedometer reading, with the calibration the fusion holds (k, its std, the delay). Returns
   // whether the fusion may take it.
   bool AddSpeedometer(TimeNs t_ns, double speed_kph, double k, double k_std, double delay_s);
@@ -107,11 +124,17 @@ class SpeedIntegrity {
   // and in use): half of it is what their mean may be off by, so the published std holds it.
   double wheel_residual_mps(TimeNs now_ns) const;
   SpeedFault fault() const { return fault_; }
+  // The calibrations may learn from the sources now: no fault, nothing excluded, and none for the
+  // last calibration_quiet_s (a saturated or lost wheel is no fault: it is simply not a source).
+  bool calibration_ok(TimeNs t_ns) const {
+    return fault_ == SpeedFault::kNone &&
+           (!disturbed_ns_ || t_ns - *disturbed_ns_ >= static_cast<TimeNs>(options_.calibration_quiet_s * 1e9));
+  }
   // The start-up check: passed, and, if it failed, why (a sentence naming the likely cause).
   bool startup_verified() const { return startup_verified_; }
   const std::string& configuration_error() const { return configuration_error_; }
   struct Counters {
-    uint64_t evaluations = 0, exclusions = 0, wheel_steps = 0, speedometer_steps = 0, sign_faults = 0, no_agreement = 0;
+    uint64_t evaluations = 0, exclusions = 0, wheel_steps = 0, frozen = 0, speedometer_steps = 0, sign_faults = 0, no_agreement = 0;
   };
   const Counters& counters() const { return counters_; }
 
@@ -164,6 +187,7 @@ class SpeedIntegrity {
   bool signed_gnss_seen_ = false;
   double startup_moving_s_ = 0.0;
   std::optional<TimeNs> last_eval_ns_;
+  std::optional<TimeNs> disturbed_ns_;  // the last evaluation with a fault or a source excluded
   std::optional<TimeNs> lr_disagree_since_;
   double lr_residual_mps_ = 0.0;
   TimeNs lr_residual_t_ns_ = 0;

@@ -61,6 +61,32 @@ TEST(SpeedIntegrity, ExcludesAWheelWhoseGyroReadsZeroAndKeepsTheSpeedTrusted) {
   EXPECT_GE(d.integrity.counters().wheel_steps, 1u);
 }
 
+TEST(SpeedIntegrity, LetsTheCalibrationsLearnOnlyAfterEverySourceHasAgreedForCalibrationQuietS) {
+  Drive d;
+  d.Clean(5.0, 8.0);
+  EXPECT_TRUE(d.integrity.calibration_ok(d.t));
+  d.Run(1.0, [](TimeNs) { return 8.0; }, [](TimeNs, double) { return 0.0; }, Drive::Same(), Drive::Speedometer());
+  EXPECT_FALSE(d.integrity.calibration_ok(d.t));
+  d.Clean(4.0, 8.0);  // back after recover_s (2 s), quiet for 2 s of the 5
+  EXPECT_TRUE(d.integrity.wheel_ok(Wheel::kLeft));
+  EXPECT_FALSE(d.integrity.calibration_ok(d.t));
+  d.Clean(3.5, 8.0);
+  EXPECT_TRUE(d.integrity.calibration_ok(d.t));
+}
+
+TEST(SpeedIntegrity, ExcludesAFrozenWheelAtOnceAndLetsItBackAfterAgreeingForRecoverS) {
+  Drive d;
+  d.Clean(5.0, 8.0);
+  d.integrity.WheelFrozen(Wheel::kRight);
+  EXPECT_FALSE(d.integrity.wheel_ok(Wheel::kRight));
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kNone);  // named at the next evaluation
+  d.Clean(0.1, 8.0);
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kRightWheel);
+  EXPECT_EQ(d.integrity.counters().frozen, 1u);
+  d.Clean(2.5, 8.0);
+  EXPECT_TRUE(d.integrity.wheel_ok(Wheel::kRight));
+}
+
 TEST(SpeedIntegrity, ExcludesAWheelThatDriftsAwayOnlyOnceItDisagreesAndLetsItBackAfterAgreeingForRecoverS) {
   Drive d;
   d.Clean(5.0, 8.0);
