@@ -309,7 +309,8 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
     // A saturated wheel's speed is the speedometer's, the same on both sides: then the sign comes
     // from the compass's yaw rate when it turns clearly, and is otherwise counted as noise.
     double sign_from = wheel_yaw_rate, ambiguous_var = 0.0;
-    if (wheels_[0].saturated || wheels_[1].saturated) {
+    // So is an excluded wheel's (the fused speed too).
+    if (wheels_[0].saturated || wheels_[1].saturated || wheels_[0].excluded || wheels_[1].excluded) {
       if (const auto cr = CompassYawRate(t_ns); cr && std::abs(*cr) > 0.02) sign_from = *cr;
       else ambiguous_var = mag * mag;
     }
@@ -350,7 +351,15 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
     const double sl = k * dl * k_s, sr = k * dr * k_s;
     Eigen::Matrix2d A;
     A << 0.5, 0.5, -1.0 / b, 1.0 / b;
-    const Eigen::Matrix2d Qw = A * Eigen::Vector2d(sl * sl, sr * sr).asDiagonal() * A.transpose();
+    Eigen::Matrix2d Qw = A * Eigen::Vector2d(sl * sl, sr * sr).asDiagonal() * A.transpose();
+    if (wheels_[0].excluded || wheels_[1].excluded) {
+      // An excluded wheel's distance is the fused speed's, the same on both sides: the difference
+      // says nothing of the turn. Unknown up to any car's yaw rate, so that the fixes and the
+      // compass place the heading (swapped wheels on e2o's turns: the graph held 10 s of them as
+      // straight with a tight std, the pose 25 m off while VALID after the fault).
+      constexpr double kMaxYawRateRadps = 1.0;
+      Qw(1, 1) += kMaxYawRateRadps * kMaxYawRateRadps * dt * dt;
+    }
     localizer_.AddStep(t_ns, ds * k_s, (dr - dl) / b, Qw);
   }
   pose_t_ns_ = t_ns;
@@ -401,6 +410,7 @@ void OdometryEstimator::UpdateVehicleSpeed(TimeNs t_ns) {
   const auto compass_rate = CompassYawRate(t_ns);
   const bool compass = compass_rate && std::abs(*compass_rate) > 0.02 &&
                        std::abs(std::abs(*compass_rate) - w.gyro_yaw_rate_radps) <= 0.5 * w.gyro_yaw_rate_radps + 0.05;
+  double unresolved = 0.0;
   if (have_prior && c > 0.0 && std::abs(d_left - d_right) > 3.0 * prior.speed_std_mps + 0.1) {
     z += (d_left < d_right ? side : -side) * c;
     var += half_b * half_b * 4.0 * sg * sg;
@@ -409,12 +419,20 @@ void OdometryEstimator::UpdateVehicleSpeed(TimeNs t_ns) {
     var += half_b * half_b * 4.0 * sg * sg;
   } else {
     var += c * c + half_b * half_b * 4.0 * sg * sg;
+    unresolved = c;
   }
+  // An unresolved sign is the same error sample after sample, which the filter's std averages
+  // away: the published std carries it whole (Speed()).
+  one_wheel_unresolved_mps_ = unresolved;
   fusion_.AddWheels(t_ns, z, var, SpeedFusion::Wheels::kOne);
 }
 
 std::optional<double> OdometryEstimator::CompassYawRate(TimeNs t_ns) const {
   if (!heading_ || !compass_yaw_rate_radps_ || ToSeconds(t_ns - heading_->t_ns) > 0.2) return std::nullopt;
+  // Only once the low-pass has settled (two time constants): it starts at one difference of two
+  // noisy headings (2 deg each on e2o: 0.5 rad/s of noise; after a silence it read -3.9 rad/s in
+  // a left turn, flipped the one-wheel correction and put the speed 0.9 m/s off while VALID).
+  if (!compass_rate_since_ns_ || ToSeconds(t_ns - *compass_rate_since_ns_) < 1.0) return std::nullopt;
   return compass_yaw_rate_radps_;
 }
 
@@ -474,8 +492,10 @@ void OdometryEstimator::Add(const HeadingMeasurement& heading) {
       const double alpha = dt / (0.5 + dt);  // 0.5 s low-pass: the compass is noisy, only the sign is used
       compass_yaw_rate_radps_ = compass_yaw_rate_radps_ ? *compass_yaw_rate_radps_ + alpha * (rate - *compass_yaw_rate_radps_)
                                                         : rate;
+      if (!compass_rate_since_ns_) compass_rate_since_ns_ = heading.t_ns;
     } else {
       compass_yaw_rate_radps_.reset();
+      compass_rate_since_ns_.reset();
     }
   }
   heading_ = heading;
@@ -530,6 +550,22 @@ SpeedEstimate OdometryEstimator::Speed(TimeNs now_ns) const {
   // half of it. Beyond the paper, which has one wheel and trusts it.
   const double lr = 0.5 * integrity_.wheel_residual_mps(now_ns);
   if (wheels == SpeedFusion::Wheels::kBoth && lr > 0.0) out.speed_std_mps = std::hypot(out.speed_std_mps, lr);
+  if (wheels == SpeedFusion::Wheels::kOne) out.speed_std_mps = std::hypot(out.speed_std_mps, one_wheel_unresolved_mps_);
+  // Before the start-up check has passed, the configured radii are not yet confirmed by the data:
+  // the wheels are only as good as the speedometer vouches for them, through any k the check
+  // allows. The std covers their distance to the reading's interval (beyond the timing slack of
+  // the delay) plus half a step (e2o replayed with the Husky's radii: 1.0 m/s off at a std of 0.02
+  // while pulling away, below the speed at which the check can tell).
+  if (!integrity_.startup_verified() && wheels != SpeedFusion::Wheels::kNone && speedometer_ &&
+      std::abs(o.speed_mps) > 0.05) {
+    const SpeedometerCalibration& k = fusion_.calibration();
+    const SpeedInterval in = ReadingInterval(std::round(speedometer_->speed_kph), options_.fusion.rounding);
+    const double e = options_.fusion.max_scale_error;
+    const double v = std::abs(o.speed_mps);
+    const double slack = std::abs(o.accel_mps2) * (std::max(0.0, k.delay_s()) + 0.05);
+    const double distance = std::max({0.0, in.lo_mps / (1.0 + e) - v - slack, v - in.hi_mps / (1.0 - e) - slack});
+    out.speed_std_mps = std::hypot(out.speed_std_mps, distance + 0.5 * (in.hi_mps - in.lo_mps));
+  }
   // The wheels' slip while accelerating or braking (e2o: 0.045 m/s at 1.5 m/s^2 and 9 m/s, with a
   // std of 0.006 before this term).
   if (wheels != SpeedFusion::Wheels::kNone) {

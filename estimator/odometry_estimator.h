@@ -241,6 +241,8 @@ class OdometryEstimator {
   std::optional<SpeedometerReading> speedometer_;
   std::optional<HeadingMeasurement> heading_;
   std::optional<double> compass_yaw_rate_radps_;  // low-passed difference of the compass
+  std::optional<TimeNs> compass_rate_since_ns_;   // ... in a row since
+  double one_wheel_unresolved_mps_ = 0.0;         // the one-wheel correction whose sign is unknown
   SpeedFusion fusion_;
   SpeedIntegrity integrity_;
   std::optional<TimeNs> settled_after_ns_;  // after a restart: not VALID before this

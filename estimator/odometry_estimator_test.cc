@@ -284,17 +284,17 @@ TEST(OdometryEstimatorFusion, LearnsNoSpeedometerEdgeWhileASourceIsOutAndForCali
 
 TEST(OdometryEstimatorFusion, IsNotValidWhenItsStdIsWiderThanMaxValidStd) {
   CarDrive d;
-  d.left_on = d.right_on = [](double t) { return t < 15.0; };
   OdometryEstimator::Options o = d.Options();
-  o.integrity.max_valid_std_mps = 0.19;  // above the wheels' 0.18 (their radius), below the speedometer's alone
   OdometryEstimator est(o);
   d.Run(est, 0.0, 14.0);
-  EXPECT_TRUE(est.Speed(14'000'000'000).valid) << est.Speed(14'000'000'000).speed_std_mps;
-  d.Run(est, 14.005, 20.0);
-  const SpeedEstimate s = est.Speed(20'000'000'000);
-  EXPECT_EQ(s.source, SpeedSource::kSpeedometer);
-  EXPECT_GT(s.speed_std_mps, 0.19) << s.speed_std_mps;
-  EXPECT_FALSE(s.valid);
+  const SpeedEstimate s = est.Speed(14'000'000'000);
+  EXPECT_TRUE(s.valid);
+  o.integrity.max_valid_std_mps = 0.8 * s.speed_std_mps;
+  OdometryEstimator strict(o);
+  d.Run(strict, 0.0, 14.0);
+  const SpeedEstimate t = strict.Speed(14'000'000'000);
+  EXPECT_DOUBLE_EQ(t.speed_std_mps, s.speed_std_mps);
+  EXPECT_FALSE(t.valid);
 }
 
 }  // namespace
