@@ -141,8 +141,10 @@ void Localizer::AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen
   }
   const double gap_s = last_step_t_ns_ ? ToSeconds(t_ns - *last_step_t_ns_) : 0.0;
   last_step_t_ns_ = t_ns;
+  const bool skipped = skipped_;
+  skipped_ = false;
   if (!preintegrator_.started()) return;  // before the first node nothing is anchored
-  if (gap_s > options_.odometry_gap_s) {
+  if (gap_s > options_.odometry_gap_s || skipped) {
     // Beyond the paper: across a silence the car may have gone anywhere; the chain of nodes is
     // kept (the receiver's bias goes on) but says nothing of that motion, so the fixes after the
     // gap place the car (before: e2o after 10 s of silence, 15 m off for a minute with a 2.5 m std).
@@ -165,6 +167,12 @@ void Localizer::AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen
              ToSeconds(preintegrator_.t_ns() - *last_node_t_ns_) >= options_.max_node_gap_s) {
     AddOdometryNode();
   }
+}
+
+void Localizer::SkipStep(TimeNs t_ns) {
+  (void)t_ns;  // the gap runs from the last believed step (last_step_t_ns_) to the next
+  skipped_ = true;
+  ++counters_.skipped_steps;
 }
 
 void Localizer::AddOdometryNode() {

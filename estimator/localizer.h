@@ -46,7 +46,8 @@ struct LocalizedPose {
 
 struct LocalizerCounters {
   uint64_t fixes = 0, fixes_used = 0, fixes_gated = 0, fixes_reacquired = 0, fixes_late = 0, fixes_decimated = 0;
-  uint64_t odometry_gaps = 0;  // silences of the odometry taken as unknown motion
+  uint64_t odometry_gaps = 0;  // silences of the odometry (or skipped steps) taken as unknown motion
+  uint64_t skipped_steps = 0;  // SkipStep: odometry the speed's checks did not believe
   uint64_t fixes_bad = 0;  // outside the frame's zone, or invalid
   uint64_t fixes_aligning = 0;  // before the graph starts, while the heading is found from the motion
   uint64_t headings_used = 0;
@@ -102,6 +103,11 @@ class Localizer {
 
   // Front end. A dead-reckoning step over (previous, t_ns] at the configured radius.
   void AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen::Matrix2d& Q);
+  // A step whose odometry is not to be believed (the speed's checks found a fault): left out, and
+  // the motion from the last believed step to the next is unknown, as across a silence, however
+  // short (forged payloads on long-cruise: their 10 s of distances had taught the graph a wheel
+  // scale 4.5 % off, which the receiver's bias then hid: the pose 50 m off while VALID).
+  void SkipStep(TimeNs t_ns);
   void AddGnss(const GnssFix& fix);
   void AddHeading(const HeadingMeasurement& heading);
   // The receiver's velocity: its course becomes a yaw factor on the node of the fix it came with.
@@ -113,6 +119,9 @@ class Localizer {
   // The fixes and the pose disagree (Options::gate_dispute_fixes): the pose may be off by more
   // than its covariance says.
   bool disputed() const { return disputed_; }
+  // The odometry since the last believed step is unknown (SkipStep, or a silence not yet closed by
+  // a fix): the pose is where the car was, not where it is.
+  bool odometry_unknown() const { return skipped_ || gap_pending_; }
   LocalizerCounters counters() const;
 
   // Solver side. The nodes and factors queued since the last call (empty if none), oldest first:
@@ -156,6 +165,7 @@ class Localizer {
   std::optional<HeadingMeasurement> heading_;
   int consecutive_gated_ = 0;
   bool disputed_ = false;  // gate_dispute_fixes in a row gated, and none passed the gate since
+  bool skipped_ = false;      // SkipStep since the last AddStep
   bool gap_pending_ = false;  // the odometry was silent: the next node with a fix starts at the fix
   std::vector<Command> queue_;
   std::optional<Solution> solution_;

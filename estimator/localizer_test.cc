@@ -161,6 +161,58 @@ TEST(Localizer, TakesTheFixesAfterASilenceOfTheOdometryAndIsBackWithinThreeSigma
   EXPECT_EQ(late_bad, 0) << "of " << checked << " poses from 5 s after the silence";
 }
 
+TEST(Localizer, TakesSkippedStepsAsUnknownMotionIsNotBelievedUntilAFixAndKeepsItsScale) {
+  // 3 s of odometry its owner does not believe (a fault's distances: here three times too long),
+  // skipped while the car drives on and the fixes go on. Fed as steps they would teach the scale.
+  for (const bool skip : {true, false}) {
+    Drive d;
+    Localizer l(WhiteGnss(2.0));
+    std::mt19937 rng(9);
+    std::normal_distribution<double> n(0.0, 1.0);
+    Eigen::Vector3d truth = d.truth;
+    bool unknown_while_skipping = true, believed_later = false;
+    int late_bad = 0, checked = 0;
+    for (TimeNs t = 0; t <= 120'000 * kMs; t += 10 * kMs) {
+      const double ts = ToSeconds(t);
+      if (t > 0) PropagateUnicycle(truth.data(), d.v * 0.01, d.yaw_rate(ts) * 0.01, truth.data());
+      const bool faulty = ts > 60.0 && ts <= 63.0;
+      if (t > 0 && faulty && skip) {
+        l.SkipStep(t);
+        unknown_while_skipping &= l.odometry_unknown();
+      } else if (t > 0) {
+        const double k = faulty ? 3.0 : 1.0;
+        l.AddStep(t, k * d.v * 0.01 / d.true_scale, d.yaw_rate(ts) * 0.01, Eigen::Vector2d(1e-8, 1e-6).asDiagonal());
+      }
+      if (t % (200 * kMs) == 0) {
+        const Eigen::Vector2d ll = *d.frame.ToGeodetic(truth.head<2>() + Eigen::Vector2d(2.0 * n(rng), 2.0 * n(rng)));
+        l.AddGnss(GnssFix{t + 2 * kMs, ll[0], ll[1], 2.0, 3});
+        const double gamma = *d.frame.ConvergenceRad(kLat0, kLon0);
+        l.AddHeading(HeadingMeasurement{t + 1 * kMs, truth[2] - gamma + 0.02 * n(rng), 0.02});
+      }
+      if (ts > 64.0 && !l.odometry_unknown()) believed_later = true;
+      if (ts >= 68.0 && t % (100 * kMs) == 0) {
+        const LocalizedPose p = l.Pose(t);
+        const Eigen::Vector2d e = p.pose.head<2>() - truth.head<2>();
+        ++checked;
+        late_bad += std::abs(e.x()) > std::max(3.0 * std::sqrt(p.covariance(0, 0)), 1.0) ||
+                    std::abs(e.y()) > std::max(3.0 * std::sqrt(p.covariance(1, 1)), 1.0);
+      }
+    }
+    if (!skip) {
+      // The contrast: the same distances believed move the scale.
+      EXPECT_GT(std::abs(l.calibration().scale - d.true_scale), 0.01);
+      continue;
+    }
+    EXPECT_TRUE(unknown_while_skipping);
+    EXPECT_TRUE(believed_later);
+    EXPECT_EQ(l.counters().skipped_steps, 300u);
+    EXPECT_EQ(l.counters().odometry_gaps, 1u);
+    EXPECT_NEAR(l.calibration().scale, d.true_scale, 0.01);
+    EXPECT_GT(checked, 400);
+    EXPECT_EQ(late_bad, 0) << "of " << checked << " poses from 5 s after the skipped steps";
+  }
+}
+
 TEST(Localizer, DuringAMinuteWithoutGnssDriftsNoFasterThanItsDeadReckoning) {
   Drive d;
   d.gyro_std = 1e-4;  // a good heading: over 60 s its random walk costs ~1 m

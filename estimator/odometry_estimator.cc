@@ -293,6 +293,9 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
   } else {
     dead_reckoning_[1].Step(dl, dr);
   }
+  // The graph takes only odometry whose speed is VALID; the rest is unknown motion to it (its
+  // scale would learn a fault's distances).
+  const bool odometry_believed = !options_.localization_enabled || Speed(t_ns).valid;
   // (c) beyond the paper: the yaw rate seen by the wheel gyros' x/y axes, its sign from the wheels.
   double n = 0.0, mag = 0.0;
   for (const auto& w : wheels_) {
@@ -339,8 +342,12 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
       // The graph takes distances at the configured radius: its scale variable is the radius scale.
       const double k_s = 1.0 / radius_scale_;
       const double v_var = 0.25 * (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2);
-      localizer_.AddStep(t_ns, ds * k_s, yaw_rate * dt,
-                         Eigen::Vector2d((Q(0, 0) + v_var * dt * dt) * k_s * k_s, Q(1, 1)).asDiagonal());
+      if (odometry_believed) {
+        localizer_.AddStep(t_ns, ds * k_s, yaw_rate * dt,
+                           Eigen::Vector2d((Q(0, 0) + v_var * dt * dt) * k_s * k_s, Q(1, 1)).asDiagonal());
+      } else {
+        localizer_.SkipStep(t_ns);
+      }
     }
   } else {
     dead_reckoning_[2].Step(dl, dr);
@@ -360,7 +367,8 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
       constexpr double kMaxYawRateRadps = 1.0;
       Qw(1, 1) += kMaxYawRateRadps * kMaxYawRateRadps * dt * dt;
     }
-    localizer_.AddStep(t_ns, ds * k_s, (dr - dl) / b, Qw);
+    if (odometry_believed) localizer_.AddStep(t_ns, ds * k_s, (dr - dl) / b, Qw);
+    else localizer_.SkipStep(t_ns);
   }
   pose_t_ns_ = t_ns;
   for (auto& ws : wheels_) {
@@ -608,6 +616,7 @@ PoseEstimate OdometryEstimator::Pose(TimeNs now_ns) const {
   // The receiver says the pose is further off than its covariance allows: not VALID until a fix
   // agrees again (beyond the paper; e2o: 190 m off with a std of 5 m after both wheels saturated).
   if (localizer_.disputed()) out.valid = false;
+  if (localizer_.odometry_unknown()) out.valid = false;
   // While the checks exclude a wheel, the odometry that moved this pose since the last fix was
   // that wheel's (it was wrong before it was found): not VALID until the fault is over.
   if (!integrity_.wheel_ok(Wheel::kLeft) || !integrity_.wheel_ok(Wheel::kRight)) out.valid = false;

@@ -128,11 +128,11 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     const estimator::LocalizerCounters l = pipeline.estimator().localizer().counters();
     const auto cal = pipeline.estimator().localizer().calibration();
     spdlog::info("localizer: {} fixes, {} used, {} gated ({} taken again), {} while aligning the heading, {} late, "
-                 "{} bad, {} courses; {} nodes ({} without a fix), {} odometry gaps, {} solves, {} solver failures; "
-                 "wheel scale {:.4f} +- {:.4f}",
+                 "{} bad, {} courses; {} nodes ({} without a fix), {} odometry gaps ({} steps not believed), {} solves, "
+                 "{} solver failures; wheel scale {:.4f} +- {:.4f}",
                  l.fixes, l.fixes_used, l.fixes_gated, l.fixes_reacquired, l.fixes_aligning, l.fixes_late, l.fixes_bad,
                  l.courses_used,
-                 l.nodes, l.odometry_nodes, l.odometry_gaps, l.solves, l.solver_failures, cal.scale, cal.scale_std);
+                 l.nodes, l.odometry_nodes, l.odometry_gaps, l.skipped_steps, l.solves, l.solver_failures, cal.scale, cal.scale_std);
   }
   if (config->estimator.radius_scale_from_gnss_speed) {
     const estimator::GnssSpeedScale& g = pipeline.estimator().gnss_speed_scale();
