@@ -346,6 +346,15 @@ void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
     // An input that was there and is now stale or invalid degrades the service.
     any_lost |= h[i] == Health::kInvalid || (h[i] == Health::kStale);
   }
+  // A receiver that speaks but is wrong: its fixes disputed by the graph (two in a row beyond its
+  // gate) or its Doppler speed outvoted by the wheels and the speedometer. Its frames are fine,
+  // its data are not (a fix 50 m or 10 km away was gated while HEALTH_GNSS said ok).
+  constexpr size_t kGnssHealth = static_cast<size_t>(Input::kGnss);
+  if (h[kGnssHealth] == Health::kOk &&
+      (estimator_.localizer().disputed() || estimator_.integrity().fault() == estimator::SpeedFault::kGnssSpeed)) {
+    h[kGnssHealth] = Health::kInvalid;
+    any_lost = true;
+  }
   // So does an interface that is down or a controller in bus-off.
   any_lost |= io_.link_down || WorstBusState() == can::BusState::kBusOff;
   if (state == estimator::EstimatorState::kRunning && any_lost) state = estimator::EstimatorState::kDegraded;

@@ -17,12 +17,15 @@
 //                with SPEED_FAULT none within 1.5 s of an input gyro sample flagged SATURATED: the
 //                gyro's range, not a fault); a HEALTH_*
 //                stale or invalid; WHEELS_DISAGREE or SPEEDO_DISAGREE set; DROPPED_FRAMES rising
-//   detected     the first output frame from onset to 1 s after the fault's end (for one-shot kinds
+//   detected     the first output frame from the first input frame the fault changed (not before
+//                onset; a GNSS fault during one of the simulated receiver's own outages changes
+//                nothing until it speaks again) to 1 s after the fault's end (for one-shot kinds
 //                10 s + 1 s; the config fault: to the log's end) that raises an alarm the last frame
-//                before onset did not have; unless the fault hits the receiver (gnss, compass,
+//                before it did not have (a fault on the receiver that finds its HEALTH_* already
+//                stale is flagged: those count though the frame before had them); unless the fault hits the receiver (gnss, compass,
 //                inputs), HEALTH_GNSS, HEALTH_HEADING and a degraded STATE while one of them is not
 //                ok do not count (the simulated receiver has real outages). "detected after" is its
-//                time minus the onset's (the row shows the seeds' p95 by nearest rank, "never" if a
+//                time minus that first changed frame's (the row shows the seeds' p95 by nearest rank, "never" if a
 //                seed never detected it, and what raised the alarm first)
 //   misleading   RIMODO_SPEED with VALID=1 and |SPEED_MPS - truth| > max(3 SPEED_STD_MPS, 0.05 m/s),
 //                counted from onset + 0.3 s to the log's end
@@ -249,12 +252,17 @@ class Scorer {
 
   void Faulty(can::TimeNs bus_ns, double bus_s, uint32_t before, const std::optional<messages::RimodoSpeed>& speed) {
     if (bus_ns < onset_ns_) return;
-    if (!baseline_) baseline_ = before;
-    uint32_t fresh = mask_ & ~*baseline_;
-    if (!receiver_alarms_) fresh = WithoutReceiver(fresh);
-    if (std::isnan(run_->detect_s) && fresh != 0 && bus_ns <= detect_end_ns_) {
-      run_->detect_s = static_cast<double>(bus_ns - onset_ns_) * 1e-9;
-      run_->detect_by = AlarmName(fresh, state_);
+    if (bus_ns >= detect_from_ns_) {
+      if (!baseline_) baseline_ = before;
+      // A fault on the receiver that finds it already flagged (stale in one of its real outages)
+      // is flagged: its HEALTH_* count even if the frame before had them.
+      const uint32_t base = receiver_alarms_ ? WithoutReceiver(*baseline_) : *baseline_;
+      uint32_t fresh = mask_ & ~base;
+      if (!receiver_alarms_) fresh = WithoutReceiver(fresh);
+      if (std::isnan(run_->detect_s) && fresh != 0 && bus_ns <= detect_end_ns_) {
+        run_->detect_s = static_cast<double>(bus_ns - std::max(onset_ns_, detect_from_ns_)) * 1e-9;
+        run_->detect_by = AlarmName(fresh, state_);
+      }
     }
     if (!speed) return;
     if (bus_ns < window_end_ns_) {
@@ -346,6 +354,7 @@ class Scorer {
   CaseKind kind_;
   can::TimeNs onset_ns_, window_end_ns_, detect_end_ns_;
   bool receiver_alarms_;
+  can::TimeNs detect_from_ns_ = std::numeric_limits<can::TimeNs>::min();
   std::optional<can::TimeNs> last_saturated_ns_;  // the newest intact input gyro sample with SATURATED
   can::MessageCodec input_codec_{codec_};           // its own COUNTER state for the inputs
   Run* run_;
@@ -358,6 +367,8 @@ class Scorer {
 
  public:
   void SetLogStart(can::TimeNs t0_ns) { t0_ns_ = t0_ns; }
+  // The detection clock starts at the first frame the fault changed (not before the onset).
+  void SetFirstChangedFrame(can::TimeNs t_ns) { detect_from_ns_ = std::max(onset_ns_, t_ns); }
 };
 
 struct Options {
@@ -427,6 +438,9 @@ Run RunOne(const Drive& drive, const Case& c, const Options& o, const std::map<s
   Scorer scorer(pipeline.catalog(), pipeline.rimodo_dbc(), drive.truth, c.kind, onset_ns, window_end_ns, detect_end_ns,
                 receiver_alarms, &run);
   scorer.SetLogStart(t0_ns);
+  if (c.kind == CaseKind::kFault && !injected.effects.empty() && std::isfinite(injected.effects.front().first_s)) {
+    scorer.SetFirstChangedFrame(t0_ns + static_cast<can::TimeNs>(std::llround(injected.effects.front().first_s * 1e9)));
+  }
   std::vector<can::TimedFrame> out;
   // rimodo run's timer (service/daemon/run.cc): every max_output_delay_ms / 2 it sends the outputs
   // due max_output_delay_ms ago that no input carried. A replay has no timer; without it a silent
