@@ -7,6 +7,7 @@ add_library(rimodo_estimator
   rls_rate_filter.cc
   zero_velocity_detector.cc
   spin_axis_leak.cc
+  gravity_phase_check.cc
   wheel_odometry.cc
   speedometer_model.cc
   speed_fusion.cc
@@ -27,4 +28,5 @@ rimodo_add_unit_test(estimator_test
           odometry_estimator_test.cc interval_update_test.cc speedometer_model_test.cc speed_fusion_test.cc speed_integrity_test.cc
           wheel_ratio_estimator_test.cc local_frame_test.cc localizer_test.cc odometry_preintegrator_test.cc
           pose_graph_test.cc spin_axis_leak_test.cc gnss_speed_scale_test.cc options_check_test.cc
+          gravity_phase_check_test.cc
   LIBS rimodo_estimator)
