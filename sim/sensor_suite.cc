@@ -90,8 +90,10 @@ Status SensorSuite::WheelSample(int w, const TruthState& st, double t, const Sin
   const double rs = so.gyro.sensor_radius_m;
   const double fs = so.gyro.accel_full_scale_mps2;
   auto clamp_fs = [&](double a) { return std::clamp(a, -fs, fs); };
-  const double ax = clamp_fs(-omega * omega * rs + kGravity * std::sin(wh.wheel_angle) + so.gyro.accel_noise_mps2 * unit(wh.rng));
-  const double ay = clamp_fs(st.accel_mps2 / wh.radius_m * rs + kGravity * std::cos(wh.wheel_angle) +
+  // In the sensor's axes the wheel turns by axle_sign * wheel_angle (the right gyro's z reads -omega).
+  const double ax = clamp_fs(-omega * omega * rs + kGravity * std::sin(axle_sign * wh.wheel_angle) +
+                             so.gyro.accel_noise_mps2 * unit(wh.rng));
+  const double ay = clamp_fs(axle_sign * st.accel_mps2 / wh.radius_m * rs + kGravity * std::cos(axle_sign * wh.wheel_angle) +
                              so.gyro.accel_noise_mps2 * unit(wh.rng));
   const double az = clamp_fs(so.gyro.accel_noise_mps2 * unit(wh.rng));
   return sink(t + jitter + 50e-6, frames_.Accel({SideOf(w), ax, ay, az, counter}));
