@@ -7,11 +7,13 @@
 // Real WID wheels (both sides, sensor axes): |phasor| 9.4-10.2 m/s^2, drifting 0.04-0.2 rad/s.
 //
 // The sensor-fixed terms (centripetal -omega^2 r_s on the radial axis, ~100 m/s^2 at 30 rad/s with
-// r_s = 0.12 m; the tangential alpha r_s) are removed before demodulating: a slow fit of z in the
-// sensor frame on (1, omega_gyro^2), in which gravity averages out because it rotates there. The
-// demodulated phasor is then low-passed, and its phase rate measured over at least window_s,
-// stretched to whole turns of the gyro's angle so that what the fit left of the sensor-fixed terms
-// (it turns once per gyro revolution in the phasor) cancels.
+// r_s = 0.12 m; the tangential alpha r_s) are removed before demodulating: a slow least-squares fit
+// of z in the sensor frame on (1, omega_gyro^2, exp(-i theta)) whose first two terms are taken out
+// (gravity modelled, so that it does not leak into them after standing). When that fit leaves more
+// than gravity could be (a gyro gone to zero or scaled spoils its omega^2 term), a faster plain mean
+// of z, which needs no gyro, is taken out instead. The demodulated phasor is then low-passed, and its
+// phase rate measured over at least window_s, stretched to whole turns of the gyro's angle so that
+// what is left of the sensor-fixed terms (it turns once per gyro turn in the phasor) cancels.
 //
 // Pure: time comes only from the samples' stamps; fixed-size state, no allocation per sample.
 #pragma once
