@@ -16,6 +16,11 @@
 // what is left of the sensor-fixed terms (it turns once per gyro turn in the phasor) cancels.
 //
 // Pure: time comes only from the samples' stamps; fixed-size state, no allocation per sample.
+//
+// Not yet a voter of SpeedIntegrity: on clean drives 0.04-0.5 % of its verdicts disagree (WID
+// trial02's right wheel 0.49 %, the simulated e2o 0.5-0.6 %, around the ends of saturation and at
+// steps of the acceleration), so it needs a persistence rule, measured on the bench's clean rows,
+// before it may exclude a wheel.
 #pragma once
 
 #include <array>
