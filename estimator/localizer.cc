@@ -169,9 +169,8 @@ void Localizer::AddStep(TimeNs t_ns, double ds_m, double dtheta_rad, const Eigen
   }
 }
 
-void Localizer::SkipStep(TimeNs t_ns) {
-  (void)t_ns;  // the gap runs from the last believed step (last_step_t_ns_) to the next
-  skipped_ = true;
+void Localizer::SkipStep() {
+  skipped_ = true;  // the gap runs from the last believed step (last_step_t_ns_) to the next
   ++counters_.skipped_steps;
 }
 

@@ -107,7 +107,7 @@ class Localizer {
   // the motion from the last believed step to the next is unknown, as across a silence, however
   // short (forged payloads on long-cruise: their 10 s of distances had taught the graph a wheel
   // scale 4.5 % off, which the receiver's bias then hid: the pose 50 m off while VALID).
-  void SkipStep(TimeNs t_ns);
+  void SkipStep();
   void AddGnss(const GnssFix& fix);
   void AddHeading(const HeadingMeasurement& heading);
   // The receiver's velocity: its course becomes a yaw factor on the node of the fix it came with.

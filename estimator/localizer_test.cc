@@ -177,7 +177,7 @@ TEST(Localizer, TakesSkippedStepsAsUnknownMotionIsNotBelievedUntilAFixAndKeepsIt
       if (t > 0) PropagateUnicycle(truth.data(), d.v * 0.01, d.yaw_rate(ts) * 0.01, truth.data());
       const bool faulty = ts > 60.0 && ts <= 63.0;
       if (t > 0 && faulty && skip) {
-        l.SkipStep(t);
+        l.SkipStep();
         unknown_while_skipping &= l.odometry_unknown();
       } else if (t > 0) {
         const double k = faulty ? 3.0 : 1.0;

@@ -346,7 +346,7 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
         localizer_.AddStep(t_ns, ds * k_s, yaw_rate * dt,
                            Eigen::Vector2d((Q(0, 0) + v_var * dt * dt) * k_s * k_s, Q(1, 1)).asDiagonal());
       } else {
-        localizer_.SkipStep(t_ns);
+        localizer_.SkipStep();
       }
     }
   } else {
@@ -368,7 +368,7 @@ void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
       Qw(1, 1) += kMaxYawRateRadps * kMaxYawRateRadps * dt * dt;
     }
     if (odometry_believed) localizer_.AddStep(t_ns, ds * k_s, (dr - dl) / b, Qw);
-    else localizer_.SkipStep(t_ns);
+    else localizer_.SkipStep();
   }
   pose_t_ns_ = t_ns;
   for (auto& ws : wheels_) {

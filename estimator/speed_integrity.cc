@@ -101,15 +101,17 @@ double SpeedIntegrity::YawMag() const {
   return m;
 }
 
-void SpeedIntegrity::WheelFrozen(Wheel wheel) {
-  const int i = static_cast<int>(wheel);
-  if (!excluded_[i]) {
-    ++counters_.exclusions;
-    ++counters_.frozen;
-  }
+void SpeedIntegrity::ExcludeAtOnce(int i) {
+  if (!excluded_[i]) ++counters_.exclusions;
   excluded_[i] = true;
   ambiguous_[i] = false;
   agree_since_[i].reset();
+}
+
+void SpeedIntegrity::WheelFrozen(Wheel wheel) {
+  const int i = static_cast<int>(wheel);
+  if (!excluded_[i]) ++counters_.frozen;
+  ExcludeAtOnce(i);
 }
 
 bool SpeedIntegrity::AddWheel(TimeNs t_ns, Wheel wheel, double v_mps, double raw_v_mps, double yaw_rate_mag_radps) {
@@ -123,10 +125,7 @@ bool SpeedIntegrity::AddWheel(TimeNs t_ns, Wheel wheel, double v_mps, double raw
     const double dt = Seconds(t_ns, *w.t_ns);
     const double yaw_step = 0.5 * options_.track_m * std::abs(yaw_rate_mag_radps - w.yaw_mag_radps);
     if (dt <= 0.2 && std::abs(raw_v_mps - w.raw_v_mps) > options_.max_wheel_accel_mps2 * dt + 0.05 + yaw_step) {
-      if (!excluded_[i]) ++counters_.exclusions;
-      excluded_[i] = true;
-      ambiguous_[i] = false;
-      agree_since_[i].reset();
+      ExcludeAtOnce(i);
       ++counters_.wheel_steps;
       if (raw_v_mps * w.raw_v_mps < 0.0 && std::min(std::abs(raw_v_mps), std::abs(w.raw_v_mps)) > 0.5) {
         sign_doubt_[i] = w.raw_v_mps > 0.0 ? 1 : -1;

@@ -159,6 +159,8 @@ class SpeedIntegrity {
   double YawMag() const;
   void Evaluate(TimeNs t_ns);
   void StartupCheck(TimeNs t_ns, bool all_agree);
+  // A source out now, whatever the vote says (a step, a frozen gyro); back after agreeing recover_s.
+  void ExcludeAtOnce(int source);
   void ConfigurationFault(const std::string& why);
 
   Options options_;
