@@ -47,6 +47,7 @@ void GravityPhaseCheck::ResetAccelSide() {
   have_accel_ = false;
   last_accel_t_ns_ = 0;
   accel_start_t_ns_ = 0;
+  last_shock_t_ns_.reset();
   normal_.setZero();
   rhs_.setZero();
   slope_ = 0.0;
@@ -203,6 +204,9 @@ void GravityPhaseCheck::AddAccel(TimeNs t_ns, double ax, double ay) {
   }
   const std::complex<double> fixed = use_fit_ ? fit : mean_z;
 
+  // A shock is far from both (the fit alone would call a scaled gyro's centripetal error one).
+  if (std::min(std::abs(z - fit), std::abs(z - mean_z)) > options_.shock_mps2) last_shock_t_ns_ = t_ns;
+
   // Demodulate with the gyro's angle and low-pass: steady if the gyro turns as gravity does.
   const std::complex<double> p = (z - fixed) * std::polar(1.0, theta);
   const double keep_p = std::exp(-dt / options_.phasor_time_constant_s);
@@ -228,6 +232,7 @@ void GravityPhaseCheck::Judge(const PhasePoint& now, double magnitude) {
   rate_error_radps_.reset();
   gravity_mps2_.reset();
   if (ToSeconds(now.t_ns - accel_start_t_ns_) < options_.settle_s) return;
+  if (last_shock_t_ns_ && ToSeconds(now.t_ns - *last_shock_t_ns_) < options_.shock_hold_s) return;
   if (use_fit_ && normal_(0, 0).real() < kSettleWeight * options_.mean_time_constant_s) return;
 
   // The newest stored point at least window_s old.

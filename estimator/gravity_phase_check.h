@@ -17,10 +17,10 @@
 //
 // Pure: time comes only from the samples' stamps; fixed-size state, no allocation per sample.
 //
-// Not yet a voter of SpeedIntegrity: on clean drives 0.04-0.5 % of its verdicts disagree (WID
-// trial02's right wheel 0.49 %, the simulated e2o 0.5-0.6 %, around the ends of saturation and at
-// steps of the acceleration), so it needs a persistence rule, measured on the bench's clean rows,
-// before it may exclude a wheel.
+// A voter of SpeedIntegrity through OdometryEstimator: a wheel whose every verdict disagrees for
+// integrity.gravity_persist_s (0.3 s) is excluded. On clean drives 0.04-0.6 % of its verdicts
+// disagree (around the ends of saturation, at steps of the acceleration), at most 0.135 s in a row
+// on the bench's clean drives and 0.009 s on the WID trials once shocks hold the verdict.
 #pragma once
 
 #include <array>
@@ -59,6 +59,12 @@ class GravityPhaseCheck {
     double phasor_time_constant_s = 0.05;
     // No verdict until the accelerometer side has run this long since a (re)start.
     double settle_s = 1.0;
+    // A rim-plane reading this far from the fixed terms is a shock (a pothole, a kerb), not
+    // gravity and the car's acceleration: no verdict for shock_hold_s after it, while it is in the
+    // low-passed phasor and the span. WID trial02's right wheel read 96 m/s^2 at a bump and its
+    // phasor ran 20 rad/s off for 0.21 s after.
+    double shock_mps2 = 30.0;
+    double shock_hold_s = 0.6;
 
     Status Check() const {  // set in code only: no config key
       auto positive = [](double v) { return v > 0.0 && std::isfinite(v); };
@@ -95,6 +101,12 @@ class GravityPhaseCheck {
       }
       if (!non_negative(settle_s)) {
         return MakeError("GravityPhaseCheck::Options::settle_s (not a config key): must be >= 0");
+      }
+      if (!(shock_mps2 > max_gravity_mps2) || !std::isfinite(shock_mps2)) {
+        return MakeError("GravityPhaseCheck::Options::shock_mps2 (not a config key): must be > max_gravity_mps2");
+      }
+      if (!non_negative(shock_hold_s)) {
+        return MakeError("GravityPhaseCheck::Options::shock_hold_s (not a config key): must be >= 0");
       }
       return Status::Ok();
     }
@@ -157,6 +169,7 @@ class GravityPhaseCheck {
   // Accelerometer side.
   bool have_accel_ = false;
   TimeNs last_accel_t_ns_ = 0;
+  std::optional<TimeNs> last_shock_t_ns_;
   TimeNs accel_start_t_ns_ = 0;
   // The fit z ~ c + a * u + G exp(-i theta), u = omega^2, with forgetting: its normal equations.
   Eigen::Matrix3cd normal_ = Eigen::Matrix3cd::Zero();

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <complex>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -78,6 +79,8 @@ struct SyntheticWheel {
   // Stamps whose samples are lost (a gap).
   std::function<bool(double t)> gyro_lost = [](double) { return false; };
   std::function<bool(double t)> accel_lost = [](double) { return false; };
+  // Added to the accelerometer's rim-plane reading at t (a bump); none by default.
+  std::function<std::complex<double>(double t)> shock = [](double) { return std::complex<double>(); };
   uint32_t seed = 3;
 
   std::vector<Record> Run(GravityPhaseCheck& check) const {
@@ -110,7 +113,7 @@ struct SyntheticWheel {
       const std::complex<double> z = world * std::polar(1.0, -theta) +
                                      std::complex<double>(-omega * omega * sensor_radius_m,
                                                           axle_sign * accel * alpha_scale) +
-                                     accel_noise_mps2 * std::complex<double>(unit(rng), unit(rng));
+                                     accel_noise_mps2 * std::complex<double>(unit(rng), unit(rng)) + shock(e.t_s);
       check.AddAccel(Ns(e.t_s), z.real(), z.imag());
       out.push_back({e.t_s, omega, check.verdict(), check.rate_error_radps()});
     }
@@ -232,6 +235,36 @@ TEST(GravityPhaseCheck, DisagreesWithAGyroReadingZeroWhileTheAccelerometerTurns)
     // Gyro rate minus the true one: minus the spin, in sensor axes.
     EXPECT_NEAR(MedianError(records, fault_s + 0.5, 9.5), -sign * 30.0, 3.0);
   }
+}
+
+// A pothole under a right gyro, as on WID trial02's right wheel (96 m/s^2 in the rim plane, its
+// phasor 20 rad/s off for 0.21 s after): 60 ms of +-90 m/s^2 while cruising at 30 rad/s.
+TEST(GravityPhaseCheck, HoldsItsVerdictOverABumpInsteadOfDisagreeingWithARightGyro) {
+  SyntheticWheel wheel;
+  std::mt19937 bump_rng(11);
+  std::uniform_real_distribution<double> bump(-90.0, 90.0);
+  wheel.shock = [&](double t) {
+    return t >= 7.0 && t < 7.06 ? std::complex<double>(bump(bump_rng), bump(bump_rng)) : std::complex<double>();
+  };
+  GravityPhaseCheck check;
+  const auto records = wheel.Run(check);
+  const Counts over = Count(records, 7.0, 7.0 + GravityPhaseCheck::Options().shock_hold_s);
+  const Counts after = Count(records, 7.06 + GravityPhaseCheck::Options().shock_hold_s, 9.5);
+  std::printf("bump: %d disagree, %d unknown over it; %d agree, %d disagree after\n", over.disagree, over.unknown,
+              after.agree, after.disagree);
+  EXPECT_EQ(over.disagree + over.agree, 0);
+  EXPECT_EQ(after.disagree, 0);
+  EXPECT_GE(after.agree, 0.97 * static_cast<double>(after.agree + after.unknown));
+
+  // Without the hold, the same bump is taken for a wrong gyro.
+  GravityPhaseCheck::Options no_hold;
+  no_hold.shock_mps2 = 1e9;
+  ASSERT_TRUE(no_hold.Check().ok());
+  GravityPhaseCheck unguarded(no_hold);
+  bump_rng.seed(11);
+  const Counts unguarded_over = Count(wheel.Run(unguarded), 7.0, 7.7);
+  std::printf("bump without the hold: %d disagree\n", unguarded_over.disagree);
+  EXPECT_GT(unguarded_over.disagree, 0);
 }
 
 TEST(GravityPhaseCheck, GivesNoVerdictBelowTheMinimumRateNorStanding) {

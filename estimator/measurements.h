@@ -54,6 +54,15 @@ struct GnssVelocity {
   double course_rad = std::numeric_limits<double>::quiet_NaN();  // ENU yaw of the velocity; NaN: none
 };
 
+// The drive-by-wire command's longitudinal acceleration (DBW_LONG_CMD): while the car follows it
+// (enabled, the DBW ECU engaged, no driver override) a witness of how the speed changes, not of
+// its value.
+struct AccelerationCommand {
+  TimeNs t_ns = 0;
+  double accel_mps2 = 0.0;
+  bool followed = false;
+};
+
 // A compass / INS heading, already converted to ENU yaw (counter-clockwise from east).
 struct HeadingMeasurement {
   TimeNs t_ns = 0;

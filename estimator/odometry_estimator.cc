@@ -168,13 +168,32 @@ void OdometryEstimator::StartRunning() {
 }
 
 void OdometryEstimator::Add(const WheelAccelSample& sample) {
-  zero_velocity_[static_cast<int>(sample.wheel)].AddAccel(sample.t_ns, sample.accel_mps2);
+  const int i = static_cast<int>(sample.wheel);
+  zero_velocity_[i].AddAccel(sample.t_ns, sample.accel_mps2);
+  GravityPhaseCheck& g = gravity_[i];
+  g.AddAccel(sample.t_ns, sample.accel_mps2.x(), sample.accel_mps2.y());
+  const WheelState& w = wheels_[i];
+  const double persist_s = options_.integrity.gravity_persist_s;
+  const bool settled = !w.saturated && (!w.unsaturated_t_ns || ToSeconds(sample.t_ns - *w.unsaturated_t_ns) >=
+                                                                  options_.saturation_settle_s + persist_s);
+  auto& since = gravity_disagree_since_[i];
+  if (!running_ || !settled || g.verdict() != GravityPhaseCheck::Verdict::kDisagree) {
+    since.reset();
+    return;
+  }
+  // A gyro that does not turn as its wheel's gravity does in every verdict for gravity_persist_s:
+  // on clean drives the check alone disagrees in 0.04-0.6 % of its verdicts, near steps of the
+  // acceleration and the ends of saturation, for at most 0.135 s in a row (the bench's clean
+  // drives, the WID trials).
+  if (!since) since = sample.t_ns;
+  if (ToSeconds(sample.t_ns - *since) >= persist_s) integrity_.WheelDisagreesWithItsAccelerometer(sample.wheel);
 }
 
 void OdometryEstimator::Add(const WheelGyroSample& sample) {
   const int i = static_cast<int>(sample.wheel);
   WheelState& w = wheels_[i];
   zero_velocity_[i].AddGyro(sample.t_ns, sample.rate_radps.z());
+  if (started_[i]) gravity_[i].AddGyro(sample.t_ns, sample.rate_radps.z() - kf_[i].bias_radps());
   const double gz = sample.rate_radps.z();
   const bool saturated =
       sample.saturated || std::abs(gz) >= options_.saturation_margin * options_.gyro_full_scale_radps;
@@ -204,6 +223,16 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
   }
   const bool still = zero_velocity_[i].Standstill(sample.t_ns, SpeedometerState(sample.t_ns));
   w.still = still;
+  // Into saturation by a step (beyond the paper): a wheel reaches full scale by accelerating, a
+  // sample at a time; one that jumps there from well below steps faster than any car, as the
+  // step check of speed_integrity.h says, which sees no saturated sample: a gyro scaled, a stream
+  // that changed its source (wheel-slip x1.3 at 8.27 m/s on long-cruise jumped from 27.6 rad/s
+  // into the margin in one sample and was only "saturated", never flagged).
+  if (saturated && !w.saturated && dt <= 0.2) {
+    const double bound = options_.saturation_margin * options_.gyro_full_scale_radps;
+    const double step_mps = WheelOpts(sample.wheel).radius_m * (bound - std::abs(w.last_rate_radps.z()));
+    if (step_mps > options_.integrity.max_wheel_accel_mps2 * dt + 0.05) integrity_.WheelStepped(sample.wheel);
+  }
   if (w.saturated && !saturated) {
     kf_[i].Reset(gz - kf_[i].bias_radps(), kf_[i].bias_radps());  // restart at the rate
     w.unsaturated_t_ns = sample.t_ns;

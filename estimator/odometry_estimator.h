@@ -25,6 +25,7 @@
 #include "common/expected.h"
 #include "estimator/dead_reckoning.h"
 #include "estimator/gnss_speed_scale.h"
+#include "estimator/gravity_phase_check.h"
 #include "estimator/local_frame.h"
 #include "estimator/localizer.h"
 #include "estimator/measurements.h"
@@ -168,6 +169,9 @@ class OdometryEstimator {
   void Add(const SpeedometerReading& reading);
   void Add(const GnssFix& fix);
   void Add(const GnssVelocity& velocity);
+  // The drive-by-wire command's acceleration: a witness of the speed's change for the redundancy
+  // checks only (speed_integrity.h, C).
+  void Add(const AccelerationCommand& command) { integrity_.AddCommand(command); }
   void Add(const HeadingMeasurement& heading);
 
   SpeedEstimate Speed(TimeNs now_ns) const;
@@ -231,6 +235,10 @@ class OdometryEstimator {
   std::array<bool, 2> started_{false, false};
   std::array<Eigen::Vector3d, 2> static_bias_{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   std::array<SpinAxisLeak, 2> spin_leak_;
+  // Each wheel's gyro against its rim accelerometer's turning gravity (beyond the paper), and the
+  // first disagreeing verdict since the last agreeing one.
+  std::array<GravityPhaseCheck, 2> gravity_;
+  std::array<std::optional<TimeNs>, 2> gravity_disagree_since_;
   std::array<RateKalmanFilter, 2> kf_;
   std::array<RlsRateFilter, 2> rls_;
   std::array<ZeroVelocityDetector, 2> zero_velocity_;

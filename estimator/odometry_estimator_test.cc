@@ -107,6 +107,7 @@ struct CarDrive {
   std::function<bool(double)> speedometer_on = [](double) { return true; };
   std::function<bool(double)> saturated = [](double) { return false; };
   std::function<bool(double)> left_frozen = [](double) { return false; };  // the left gyro repeats its last sample
+  std::function<double(double)> left_gyro_scale = [](double) { return 1.0; };  // the left gyro's z reads this much of its spin
   bool gnss_velocity = false;  // a receiver's Doppler speed at 5 Hz, 0.05 m/s noise
   OdometryEstimator::Options Options() const {
     OdometryEstimator::Options o;
@@ -115,12 +116,15 @@ struct CarDrive {
     return o;
   }
   std::optional<Eigen::Vector3d> last_left;
+  double wheel_angle = 0.0;
   void Run(OdometryEstimator& est, double from_s, double until_s) {
     std::mt19937 rng(7);
     std::normal_distribution<double> n(0.0, 1e-3);
-    for (TimeNs t = static_cast<TimeNs>(from_s * 1e9); t <= static_cast<TimeNs>(until_s * 1e9); t += 5'000'000) {
+    // Stamps on the 5 ms grid (a from_s like 12.205 is 12204999999.99... ns as a double).
+    for (TimeNs t = std::llround(from_s * 200.0) * 5'000'000; t <= std::llround(until_s * 200.0) * 5'000'000; t += 5'000'000) {
       const double ts = ToSeconds(t), v = speed(ts), omega = v / kRadius;
-      const double angle = omega * ts;
+      wheel_angle += omega * 0.005;  // the integral of the spin (a frozen gyro does not stop the wheel)
+      const double angle = wheel_angle;
       if (gnss_velocity && t % 200'000'000 == 0) est.Add(GnssVelocity{t + 1'000'000, std::abs(v) + 0.05 * n(rng) * 1e3, 0.05});
       if (t % 20'000'000 == 0 && speedometer_on(ts)) {
         const double shown = std::abs(v) * 3.6 * 1.02;
@@ -131,9 +135,11 @@ struct CarDrive {
         const TimeNs tw = t + w * 2'000'000;
         const bool sat = saturated(ts);
         const double gz = sat ? 34.9 : omega;
+        // Gravity turns with the sensor's z angle: the right wheel's gyro reads -omega.
+        const double theta = (w == 0 ? 1.0 : -1.0) * angle;
         est.Add(WheelAccelSample{tw, static_cast<Wheel>(w),
-                                 Eigen::Vector3d(9.81 * std::sin(angle) + 0.02 * n(rng), 9.81 * std::cos(angle), 0.0)});
-        Eigen::Vector3d g(n(rng), n(rng), (w == 0 ? 1.0 : -1.0) * gz + 0.01 + n(rng));
+                                 Eigen::Vector3d(9.81 * std::sin(theta) + 0.02 * n(rng), 9.81 * std::cos(theta), 0.0)});
+        Eigen::Vector3d g(n(rng), n(rng), (w == 0 ? left_gyro_scale(ts) : -1.0) * gz + 0.01 + n(rng));
         if (w == 0 && left_frozen(ts) && last_left) g = *last_left;
         if (w == 0) last_left = g;
         est.Add(WheelGyroSample{tw, static_cast<Wheel>(w), g, sat});
@@ -199,6 +205,29 @@ TEST(OdometryEstimatorFusion, FollowsTheSpeedometerWhileTheGyrosSaturate) {
   EXPECT_NEAR(est.Speed(25'000'000'000).speed_mps, 9.0, 0.02);
 }
 
+TEST(OdometryEstimatorFusion, FlagsAGyroThatJumpsIntoSaturationNotAWheelThatAcceleratesIntoIt) {
+  {  // 2 m/s^2 to 10 m/s: 33.9 rad/s, the saturation margin, at 9.5 m/s
+    CarDrive d;
+    d.speed = [](double t) { return t < 3.0 ? 0.0 : std::min(10.0, 2.0 * (t - 3.0)); };
+    OdometryEstimator est(d.Options());
+    d.Run(est, 0.0, 9.0);
+    EXPECT_TRUE(est.Calibration(Wheel::kLeft).saturated);
+    EXPECT_EQ(est.integrity().counters().wheel_steps, 0u);
+    EXPECT_EQ(est.integrity().fault(), SpeedFault::kNone);
+  }
+  {  // cruising at 9 m/s (32.1 rad/s), the left gyro reads 10 % more from 12 s: into the margin at once
+    CarDrive d;
+    d.left_gyro_scale = [](double t) { return t >= 12.0 ? 1.1 : 1.0; };
+    OdometryEstimator est(d.Options());
+    d.Run(est, 0.0, 12.1);
+    EXPECT_TRUE(est.Calibration(Wheel::kLeft).saturated);
+    EXPECT_EQ(est.integrity().counters().wheel_steps, 1u);
+    EXPECT_FALSE(est.integrity().wheel_ok(Wheel::kLeft));
+    EXPECT_EQ(est.integrity().fault(), SpeedFault::kLeftWheel);
+    EXPECT_TRUE(est.Speed(12'100'000'000).valid);
+  }
+}
+
 TEST(OdometryEstimatorFusion, GoesOnWithOneWheelAndSaysSo) {
   CarDrive d;
   d.right_on = [](double t) { return t < 15.0; };
@@ -250,6 +279,50 @@ TEST(OdometryEstimatorFusion, ExcludesAGyroThatFreezesWhileMovingEvenAtTheRightV
   d.Run(est, 12.205, 20.0);  // moving again at 16 s, back after agreeing for recover_s
   EXPECT_TRUE(est.integrity().wheel_ok(Wheel::kLeft));
   EXPECT_EQ(est.Speed(20'000'000'000).source, SpeedSource::kFused);
+}
+
+TEST(OdometryEstimatorFusion, ExcludesALoneWheelWhoseGyroScaleDriftsWithinTheSpeedometersToleranceByItsAccelerometer) {
+  // The right wheel silent from 8 s; the left gyro's scale drifts from 1 to 1.08 over 12-14.7 s at
+  // 6 m/s (21 rad/s): too slow for the step check. The speedometer's interval disagrees with it,
+  // but two sources that disagree are a tie; only the left rim's gravity can tell which is wrong.
+  auto run = [](double gravity_persist_s, double& max_err_valid_mps, uint64_t& gravity_exclusions, SpeedSource& source,
+                double& valid_share) {
+    CarDrive d;
+    d.speed = [](double t) { return t < 3.0 ? 0.0 : std::min(6.0, 2.0 * (t - 3.0)); };
+    d.right_on = [](double t) { return t < 8.0; };
+    d.left_gyro_scale = [](double t) { return 1.0 + 0.03 * std::clamp(t - 12.0, 0.0, 8.0 / 3.0); };
+    OdometryEstimator::Options o = d.Options();
+    o.integrity.gravity_persist_s = gravity_persist_s;
+    OdometryEstimator est(o);
+    d.Run(est, 0.0, 11.995);
+    EXPECT_TRUE(est.integrity().wheel_ok(Wheel::kLeft));
+    max_err_valid_mps = 0.0;
+    int valid = 0, frames = 0;
+    for (double t = 12.0; t < 20.0; t += 0.1) {
+      d.Run(est, t, t + 0.095);
+      const SpeedEstimate s = est.Speed(static_cast<TimeNs>(std::llround((t + 0.095) * 1e9)));
+      if (s.valid) max_err_valid_mps = std::max(max_err_valid_mps, std::abs(s.speed_mps - 6.0) - 3.0 * s.speed_std_mps);
+      ++frames;
+      valid += s.valid ? 1 : 0;
+    }
+    gravity_exclusions = est.integrity().counters().gravity;
+    source = est.Speed(20'000'000'000).source;
+    valid_share = static_cast<double>(valid) / frames;
+  };
+  double err = 0.0, err_without = 0.0;
+  uint64_t n = 0, n_without = 0;
+  SpeedSource source{}, source_without{};
+  double share = 0.0, share_without = 0.0;
+  run(0.3, err, n, source, share);
+  run(1e3 / 100.0, err_without, n_without, source_without, share_without);  // the longest persistence allowed: never in 8 s
+  std::printf("scale drift 1 -> 1.08: worst |error| - 3 std while VALID %.3f m/s with the check (%llu exclusions), "
+              "%.3f m/s without; VALID %.0f %% of 12-20 s\n", err, static_cast<unsigned long long>(n), err_without, 100.0 * share);
+  EXPECT_EQ(n, 1u);
+  EXPECT_EQ(source, SpeedSource::kSpeedometer);
+  EXPECT_LE(err, 0.0);  // within 3 std wherever VALID
+  EXPECT_GE(share, 0.95);  // the speedometer carries on at once: the excluded wheel did not vote
+  EXPECT_EQ(n_without, 0u);
+  EXPECT_GT(err_without, 0.0);  // without it, the drifted gyro is believed beyond its std
 }
 
 TEST(OdometryEstimatorFusion, DoesNotCallAQuietGyroFrozenWhileTheCarStands) {

@@ -14,6 +14,8 @@ constexpr double kGnssFreshS = 0.6;
 constexpr double kPairLifeLrS = 0.05;     // how long a pair's verdict stands without a new one
 constexpr double kPairLifeSpeedometerS = 0.12;
 constexpr double kPairLifeGnssS = 0.6;
+constexpr double kPairLifeCommandS = 0.1;  // commands come at 50 Hz
+constexpr double kCommandFreshS = 0.1;
 constexpr double kStartupBadS = 0.5;      // a configuration-like disagreement this long at start-up is a fault
 constexpr double kStartupNoSignS = 10.0;  // without a signed GNSS speed the start-up check passes after this
 
@@ -56,6 +58,11 @@ Status SpeedIntegrity::Options::Check() const {
                           in(calibration_quiet_s, 0.0, 600.0, "integrity.calibration_quiet_s"),
                           in(max_valid_std_mps, 0.05, 6.0, "integrity.max_valid_std_mps"),
                           in(frozen_samples, 3, 10000, "integrity.frozen_samples"),
+                          in(gravity_persist_s, 0.01, 10.0, "integrity.gravity_persist_s"),
+                          in(command_window_s, 0.2, 1.0, "integrity.command_window_s"),
+                          in(command_delay_s, 0.0, 1.0, "integrity.command_delay_s"),
+                          in(command_margin_mps2, 0.3, 5.0, "integrity.command_margin_mps2"),
+                          in(command_min_speed_mps, 0.5, 20.0, "integrity.command_min_speed_mps (not a config key)"),
                           in(sign_epochs, 1, 50, "integrity.sign_epochs (not a config key)"),
                           in(sign_min_speed_mps, 0.1, 10.0, "integrity.sign_min_speed_mps (not a config key)"),
                           in(startup_speed_mps, 0.1, 10.0, "integrity.startup_speed_mps"),
@@ -70,7 +77,7 @@ SpeedIntegrity::SpeedIntegrity(const Options& options) : options_(options) {}
 void SpeedIntegrity::History::Add(TimeNs t, double v_mps) {
   if (size > 0) {
     const auto& last = v[(head + v.size() - 1) % v.size()];
-    if (t - last.first < 5'000'000) return;  // >= 5 ms apart: 64 points hold >= 0.3 s
+    if (t - last.first < 5'000'000) return;  // >= 5 ms apart: 256 points hold >= 1.28 s
   }
   v[head] = {t, v_mps};
   head = (head + 1) % v.size();
@@ -114,6 +121,17 @@ void SpeedIntegrity::WheelFrozen(Wheel wheel) {
   ExcludeAtOnce(i);
 }
 
+void SpeedIntegrity::WheelStepped(Wheel wheel) {
+  ExcludeAtOnce(static_cast<int>(wheel));
+  ++counters_.wheel_steps;
+}
+
+void SpeedIntegrity::WheelDisagreesWithItsAccelerometer(Wheel wheel) {
+  const int i = static_cast<int>(wheel);
+  if (!excluded_[i]) ++counters_.gravity;
+  ExcludeAtOnce(i);
+}
+
 bool SpeedIntegrity::AddWheel(TimeNs t_ns, Wheel wheel, double v_mps, double raw_v_mps, double yaw_rate_mag_radps) {
   const int i = static_cast<int>(wheel);
   WheelState& w = wheels_[i];
@@ -140,6 +158,7 @@ bool SpeedIntegrity::AddWheel(TimeNs t_ns, Wheel wheel, double v_mps, double raw
   w.yaw_mag_radps = yaw_rate_mag_radps;
   w.present = true;
   w.history.Add(t_ns, v_mps);
+  w.yaw_history.Add(t_ns, yaw_rate_mag_radps);
   const WheelState& o = wheels_[1 - i];
   if (o.present && o.t_ns && Seconds(t_ns, *o.t_ns) <= kPairLifeLrS) {
     // (LR): the wheels' difference against the yaw rate their x/y axes see, by the wheel whose
@@ -181,14 +200,12 @@ bool SpeedIntegrity::AddSpeedometer(TimeNs t_ns, double speed_kph, double k, dou
     // a step of its resolution) is not a speedometer (a forged or corrupt stream).
     const double dt = Seconds(t_ns, last_reading_->first);
     if (std::abs(q - last_reading_->second) > options_.max_wheel_accel_mps2 * dt / kKphToMps + 1.5) {
-      if (!excluded_[kS]) ++counters_.exclusions;
-      excluded_[kS] = true;
-      ambiguous_[kS] = false;
-      agree_since_[kS].reset();
+      ExcludeAtOnce(kS);
       ++counters_.speedometer_steps;
     }
   }
   last_reading_ = {t_ns, q};
+  speedometer_history_.Add(t_ns, q);
   const SpeedInterval in = ReadingInterval(q, options_.rounding);
   const double m = options_.speedometer_margin_kph * kKphToMps;
   const double lo = in.lo_mps - m, hi = in.hi_mps + m;
@@ -215,6 +232,7 @@ bool SpeedIntegrity::AddSpeedometer(TimeNs t_ns, double speed_kph, double k, dou
   last_reading_hi_mps_ = hi;
   last_k_lo_ = k_lo;
   last_k_hi_ = k_hi;
+  speedometer_k_lo_ = k_lo;
   Evaluate(t_ns);
   return !excluded_[kS];
 }
@@ -276,6 +294,64 @@ void SpeedIntegrity::AddGnssSpeed(const GnssVelocity& g) {
   Evaluate(g.t_ns);
 }
 
+void SpeedIntegrity::AddCommand(const AccelerationCommand& c) {
+  if (!std::isfinite(c.accel_mps2) || (command_t_ns_ && c.t_ns <= *command_t_ns_)) return;
+  if (command_t_ns_) {
+    const double dt = Seconds(c.t_ns, *command_t_ns_);
+    if (dt > kCommandFreshS) command_followed_since_.reset();  // a silence breaks the window
+    command_integral_mps_ += command_accel_mps2_ * dt;          // each command holds until the next
+  }
+  command_t_ns_ = c.t_ns;
+  command_accel_mps2_ = c.accel_mps2;
+  command_integral_.Add(c.t_ns, command_integral_mps_);
+  if (!c.followed) {
+    command_followed_since_.reset();
+    Evaluate(c.t_ns);
+    return;
+  }
+  if (!command_followed_since_) command_followed_since_ = c.t_ns;
+  const double window_s = options_.command_window_s;
+  if (Seconds(c.t_ns, *command_followed_since_) < window_s + options_.command_delay_s) return;
+  auto ns = [](double s) { return static_cast<TimeNs>(std::llround(s * 1e9)); };
+  const TimeNs t1 = c.t_ns, t0 = t1 - ns(window_s);
+  const auto i1 = command_integral_.At(t1 - ns(options_.command_delay_s));
+  const auto i0 = command_integral_.At(t0 - ns(options_.command_delay_s));
+  if (!i1 || !i0) return;
+  const double dv_command = *i1 - *i0;  // the change the command asks for over the window
+  const double margin = options_.command_margin_mps2 * window_s;
+  const double v_min = options_.command_min_speed_mps;
+  bool compared = false;
+  for (int i = 0; i < 2; ++i) {
+    const WheelState& w = wheels_[i];
+    if (!w.present) continue;
+    const auto v1 = w.history.At(t1), v0 = w.history.At(t0);
+    const auto y1 = w.yaw_history.At(t1), y0 = w.yaw_history.At(t0);
+    if (!v1 || !v0 || !y1 || !y0) continue;
+    // Forward only (the command's sign in reverse is the DBW kit's business).
+    if (*v1 < v_min || *v0 < v_min) continue;
+    const double yaw_change = 0.5 * options_.track_m * (*y1 + *y0);  // the (b/2) w part may have come or gone
+    const bool agree = std::abs((*v1 - *v0) - dv_command) <= margin + yaw_change + WheelMargin(*v1);
+    pair(i, kC) = agree ? Pair::kAgree : Pair::kDisagree;
+    pair_t_ns_[i * kSources + kC] = t1;
+    compared = true;
+  }
+  if (speedometer_t_ns_ && Seconds(t1, *speedometer_t_ns_) <= kSpeedometerFreshS) {
+    // The readings lag the car by the speedometer's delay as the car lags the command: both are
+    // within the command's margin at the accelerations a car makes.
+    const auto q1 = speedometer_history_.At(t1), q0 = speedometer_history_.At(t0);
+    if (q1 && q0 && *q1 * kKphToMps >= v_min && *q0 * kKphToMps >= v_min) {
+      const double dv = (*q1 - *q0) * kKphToMps / speedometer_k_lo_;
+      const double step = 1.0 * kKphToMps / speedometer_k_lo_;  // each end within a step of its resolution
+      const bool agree = std::abs(dv - dv_command) <= margin + step;
+      pair(kS, kC) = agree ? Pair::kAgree : Pair::kDisagree;
+      pair_t_ns_[kS * kSources + kC] = t1;
+      compared = true;
+    }
+  }
+  if (compared) ++counters_.command_checks;
+  Evaluate(t1);
+}
+
 void SpeedIntegrity::Evaluate(TimeNs t_ns) {
   ++counters_.evaluations;
   for (int i = 0; i < 2; ++i) {
@@ -285,19 +361,31 @@ void SpeedIntegrity::Evaluate(TimeNs t_ns) {
   }
   present_[kS] = speedometer_t_ns_ && Seconds(t_ns, *speedometer_t_ns_) <= kSpeedometerFreshS;
   present_[kG] = gnss_t_ns_ && Seconds(t_ns, *gnss_t_ns_) <= kGnssFreshS;
+  present_[kC] = command_followed_since_ && command_t_ns_ && Seconds(t_ns, *command_t_ns_) <= kCommandFreshS &&
+                 Seconds(t_ns, *command_followed_since_) >= options_.command_window_s + options_.command_delay_s;
   // Verdicts expire: a pair not compared lately says nothing.
   for (int a = 0; a < kSources; ++a) {
     for (int b = a + 1; b < kSources; ++b) {
-      const double life = (a == kL && b == kR) ? kPairLifeLrS : (b == kG ? kPairLifeGnssS : kPairLifeSpeedometerS);
+      const double life = (a == kL && b == kR) ? kPairLifeLrS
+                          : b == kC           ? kPairLifeCommandS
+                          : b == kG           ? kPairLifeGnssS
+                                              : kPairLifeSpeedometerS;
       if (pair(a, b) != Pair::kUnknown && Seconds(t_ns, pair_t_ns_[a * kSources + b]) > life) pair(a, b) = Pair::kUnknown;
     }
   }
   // The largest sets of present sources that agree pairwise; keep what is in all of them.
   size_t best = 0;
   unsigned kept = 0, any = 0;  // in all largest sets, in some
-  unsigned present_mask = 0;
-  for (int s = 0; s < kSources; ++s) present_mask |= present_[s] ? 1u << s : 0u;
-  for (unsigned set = present_mask;; set = (set - 1) & present_mask) {
+  // A source out by its own check (a step, a frozen gyro, its accelerometer) or outvoted does not
+  // vote: it cannot tie with the source it disagrees with (a stuck speedometer, outvoted while the
+  // command showed the car braking, would tie with the wheel again once the car cruises).
+  unsigned present_mask = 0, out_mask = 0;
+  for (int s = 0; s < kSources; ++s) {
+    present_mask |= present_[s] ? 1u << s : 0u;
+    out_mask |= present_[s] && excluded_[s] && !ambiguous_[s] ? 1u << s : 0u;
+  }
+  const unsigned vote_mask = present_mask & ~out_mask;
+  for (unsigned set = vote_mask;; set = (set - 1) & vote_mask) {
     bool consistent = true;
     for (int a = 0; a < kSources && consistent; ++a) {
       for (int b = a + 1; b < kSources && consistent; ++b) {
@@ -316,12 +404,21 @@ void SpeedIntegrity::Evaluate(TimeNs t_ns) {
     }
     if (set == 0) break;
   }
+  // A source that does not vote is kept (on its way back) only while it agrees with all kept.
+  for (int s = 0; s < kSources; ++s) {
+    if (!(out_mask >> s & 1u) || kept == 0) continue;
+    bool agrees = true;
+    for (int b = 0; b < kSources && agrees; ++b) {
+      if ((kept >> b & 1u) && pair(std::min(s, b), std::max(s, b)) == Pair::kDisagree) agrees = false;
+    }
+    if (agrees) kept |= 1u << s;
+  }
   if (sign_excluded_) kept &= ~((1u << kL) | (1u << kR));
   for (int s = 0; s < kSources; ++s) {
     if (!present_[s]) continue;
     if (!(kept >> s & 1u)) {
       if (!excluded_[s]) {
-        ++counters_.exclusions;
+        ++(s == kC ? counters_.command_outvoted : counters_.exclusions);
         ambiguous_[s] = (any >> s & 1u) != 0;
       } else if (!(any >> s & 1u)) {
         ambiguous_[s] = false;  // now outvoted
@@ -344,7 +441,10 @@ void SpeedIntegrity::Evaluate(TimeNs t_ns) {
   const bool carriers_present = present_[kL] || present_[kR] || present_[kS];
   const bool carrier_kept = (present_[kL] && !excluded_[kL]) || (present_[kR] && !excluded_[kR]) ||
                             (present_[kS] && !excluded_[kS]);
-  const bool all_agree = kept == present_mask && !excluded_[kL] && !excluded_[kR] && !excluded_[kS];
+  // The command is no speed source: its being outvoted (a hill, a driver's foot) is no fault.
+  const unsigned speed_sources = ~(1u << kC);
+  const bool all_agree = (kept & speed_sources) == (present_mask & speed_sources) && !excluded_[kL] &&
+                         !excluded_[kR] && !excluded_[kS];
   if (fault_ != SpeedFault::kConfiguration) {
     const SpeedFault before = fault_;
     if (carriers_present && !carrier_kept) fault_ = SpeedFault::kNoAgreement;
@@ -358,7 +458,7 @@ void SpeedIntegrity::Evaluate(TimeNs t_ns) {
     if (fault_ == SpeedFault::kNoAgreement && before != SpeedFault::kNoAgreement) ++counters_.no_agreement;
   }
   bool any_excluded = fault_ != SpeedFault::kNone;
-  for (int s = 0; s < kSources; ++s) any_excluded |= present_[s] && excluded_[s];
+  for (int s = 0; s < kSources; ++s) any_excluded |= s != kC && present_[s] && excluded_[s];
   if (any_excluded) disturbed_ns_ = t_ns;
   StartupCheck(t_ns, all_agree);
   last_eval_ns_ = t_ns;

@@ -6,14 +6,21 @@
 //   L, R: a wheel's speed v_w = v -+ (b / 2) w (w the yaw rate), signed;
 //   S:    the speedometer reading q: k |v(t - d)| in I(q) (speedometer_model.h), unsigned;
 //   G:    the GNSS Doppler speed |v| (+- its s_acc), signed when the compass is fresh: the velocity's
-//         course against the heading says forward or reverse.
+//         course against the heading says forward or reverse;
+//   C:    the drive-by-wire command's acceleration a_c while the car follows it: the change of v
+//         over a window, v(t) - v(t - W) ~ integral of a_c over [t - W - d, t - d] (d its lag).
 // Pairwise agreement, each with its own margin:
 //   (LR)  | |v_r - v_l| - b |w_xy| | <= m_abs + m_rel |v|, |w_xy| the yaw rate the wheel gyros'
 //         x/y axes see (either wheel's: the one that explains the difference best, so that one bad
 //         wheel cannot hide behind its own axes);
 //   (wS)  k |v_w(t - d) -+ (b/2) w_xy| within I(q) widened by the margin, for any k in its range;
 //   (wG)  |v_w(t_g) -+ (b/2) w_xy| within |v_g| +- (margin + 3 s_acc);
-//   (SG)  the GNSS speed through k inside I(q) widened by both margins.
+//   (SG)  the GNSS speed through k inside I(q) widened by both margins;
+//   (wC)  |(v_w(t) - v_w(t - W)) - integral of a_c| <= command_margin_mps2 W + the wheel's margin
+//         and the change of its (b/2) w_xy; (SC) the same for the speedometer, plus a step of
+//         its resolution. C carries no speed: it only breaks ties (one wheel left against the
+//         speedometer: which one moves as commanded), and an outvoted C is no speed fault (the car
+//         on a hill, a driver's foot).
 // A wheel whose speed steps faster than any car accelerates is out at once (a frame stream that
 // changed its source: a swap, a gyro reading 0).
 // Voting: the largest sets of sources that all agree pairwise are found (four sources: sixteen
@@ -84,6 +91,16 @@ class SpeedIntegrity {
     // frozen (a stuck sensor, gateway or buffer), not a wheel: the simulated gyros repeat at most 6
     // times, the WID car's twice (both while standing, where no check is made).
     int frozen_samples = 20;               // [integrity] frozen_samples
+    // A wheel's gyro whose rim accelerometer's gravity turns otherwise, with no agreeing verdict
+    // for this long, is excluded (estimator/gravity_phase_check.h).
+    double gravity_persist_s = 0.3;        // [integrity] gravity_persist_s
+    // The commanded acceleration (C): the window, its lag behind the command (actuator and
+    // powertrain: the simulated car's 0.1 s delay and its response), and the margin for what the
+    // command does not know (a grade: 1.5 m/s^2 is 15 %, the drag, the controller's model).
+    double command_window_s = 1.0;         // [integrity] command_window_s
+    double command_delay_s = 0.3;          // [integrity] command_delay_s
+    double command_margin_mps2 = 1.5;      // [integrity] command_margin_mps2
+    double command_min_speed_mps = 2.0;    // below, a stopping car cannot follow a braking command
     int sign_epochs = 2;                   // GNSS epochs of the other sign that exclude the wheels
     double sign_min_speed_mps = 1.5;       // GNSS speed above which its sign is believed
     double startup_speed_mps = 2.0;        // the start-up check's speed
@@ -103,14 +120,23 @@ class SpeedIntegrity {
   // The wheel's gyro stream is frozen (its owner counts the repeats): excluded at once, back after
   // agreeing for recover_s once it moves again.
   void WheelFrozen(Wheel wheel);
+  // The wheel's gyro does not turn as its rim accelerometer's gravity does: excluded at once, as
+  // frozen.
+  void WheelDisagreesWithItsAccelerometer(Wheel wheel);
+  // The wheel stepped into saturation faster than a car accelerates (its owner sees the
+  // saturated samples this class does not): excluded at once, as a step.
+  void WheelStepped(Wheel wheel);
   // A speedometer reading, with the calibration the fusion holds (k, its std, the delay). Returns
   // whether the fusion may take it.
   bool AddSpeedometer(TimeNs t_ns, double speed_kph, double k, double k_std, double delay_s);
   void AddGnssSpeed(const GnssVelocity& v);
   void AddHeading(const HeadingMeasurement& h);
+  void AddCommand(const AccelerationCommand& c);
 
   bool wheel_ok(Wheel wheel) const { return !excluded_[static_cast<int>(wheel)]; }
   bool speedometer_ok() const { return !excluded_[kS]; }
+  // The commanded acceleration is followed (long enough for a window) and agrees with what is kept.
+  bool command_ok() const { return present_[kC] && !excluded_[kC]; }
   // The published speed may be VALID (no fault that takes it away).
   // Before the start-up check has passed, both wheels or the speedometer excluded may as well be
   // the configuration's fault (a radius, an axle_sign): not trusted then. One wheel out while the
@@ -134,15 +160,17 @@ class SpeedIntegrity {
   bool startup_verified() const { return startup_verified_; }
   const std::string& configuration_error() const { return configuration_error_; }
   struct Counters {
-    uint64_t evaluations = 0, exclusions = 0, wheel_steps = 0, frozen = 0, speedometer_steps = 0, sign_faults = 0, no_agreement = 0;
+    uint64_t evaluations = 0, exclusions = 0, wheel_steps = 0, frozen = 0, gravity = 0, speedometer_steps = 0, sign_faults = 0, no_agreement = 0;
+    uint64_t command_checks = 0;    // commands compared with a source's change of speed
+    uint64_t command_outvoted = 0;  // the car did not move as commanded while the others agreed (not in exclusions)
   };
   const Counters& counters() const { return counters_; }
 
  private:
-  enum Source { kL = 0, kR = 1, kS = 2, kG = 3, kSources = 4 };
+  enum Source { kL = 0, kR = 1, kS = 2, kG = 3, kC = 4, kSources = 5 };
   enum class Pair : uint8_t { kUnknown, kAgree, kDisagree };
   struct History {
-    std::array<std::pair<TimeNs, double>, 64> v{};  // (t, v) every >= 5 ms
+    std::array<std::pair<TimeNs, double>, 256> v{};  // (t, v) every >= 5 ms: >= 1.28 s
     size_t size = 0, head = 0;
     void Add(TimeNs t, double v_mps);
     std::optional<double> At(TimeNs t) const;  // linear between samples; nullopt outside
@@ -152,6 +180,7 @@ class SpeedIntegrity {
     double v_mps = 0.0, raw_v_mps = 0.0, yaw_mag_radps = 0.0;
     bool present = false;
     History history;
+    History yaw_history;  // yaw_mag_radps, for the command's window
   };
   Pair& pair(int a, int b) { return pairs_[a < b ? a * kSources + b : b * kSources + a]; }
   Pair pair(int a, int b) const { return pairs_[a < b ? a * kSources + b : b * kSources + a]; }
@@ -165,15 +194,22 @@ class SpeedIntegrity {
 
   Options options_;
   std::array<WheelState, 2> wheels_;
-  std::array<bool, kSources> present_{false, false, false, false};
-  std::array<bool, kSources> excluded_{false, false, false, false};
+  std::array<bool, kSources> present_{};
+  std::array<bool, kSources> excluded_{};
   // Out only because the vote was a tie (it is in some largest agreeing set, not all): back as soon
   // as the vote keeps it; a source in no largest set was outvoted and waits recover_s.
-  std::array<bool, kSources> ambiguous_{false, false, false, false};
+  std::array<bool, kSources> ambiguous_{};
   std::array<std::optional<TimeNs>, kSources> agree_since_;  // for the way back
   std::array<Pair, kSources * kSources> pairs_{};
   std::array<TimeNs, kSources * kSources> pair_t_ns_{};
   std::optional<TimeNs> speedometer_t_ns_, gnss_t_ns_;
+  History speedometer_history_;  // the readings (km/h) at their stamps
+  double speedometer_k_lo_ = 1.0;
+  // The command: its integral (m/s) at each command's stamp, the last one, and since when it is
+  // followed without a break.
+  History command_integral_;
+  std::optional<TimeNs> command_t_ns_, command_followed_since_;
+  double command_accel_mps2_ = 0.0, command_integral_mps_ = 0.0;
   std::optional<HeadingMeasurement> heading_;
   int wrong_sign_epochs_ = 0;
   // A wheel whose speed stepped to the other sign (a swap, a flipped sensor) stays out until its

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 
 namespace rimodo::estimator {
 namespace {
@@ -15,6 +17,9 @@ struct Drive {
   SpeedIntegrity integrity{SpeedIntegrity::Options{}};
   TimeNs t = 0;
   bool gnss = true;
+  bool right = true;
+  // The DBW command's acceleration at t (50 Hz, followed), when there is one.
+  std::function<double(TimeNs)> command;
   // Run for `seconds` with the truth v(t) and what each sensor reports of it.
   template <typename Truth, typename Left, typename Right, typename Speedo>
   void Run(double seconds, Truth v, Left left, Right right, Speedo speedo) {
@@ -22,7 +27,8 @@ struct Drive {
     for (; t < end; t += 5 * kMs) {
       const double vt = v(t);
       integrity.AddWheel(t, Wheel::kLeft, left(t, vt), left(t, vt), 0.0);
-      integrity.AddWheel(t + kMs, Wheel::kRight, right(t, vt), right(t, vt), 0.0);
+      if (this->right) integrity.AddWheel(t + kMs, Wheel::kRight, right(t, vt), right(t, vt), 0.0);
+      if (command && t % (20 * kMs) == 0) integrity.AddCommand({t + 4 * kMs, command(t), true});
       if (t % (20 * kMs) == 0) integrity.AddSpeedometer(t + 2 * kMs, speedo(t, vt), 1.0, 0.002, 0.0);
       if (gnss && t % (200 * kMs) == 0) {
         integrity.AddHeading({t + 3 * kMs, 0.3, 0.01});
@@ -178,6 +184,65 @@ TEST(SpeedIntegrity, SaysNoTwoSourcesAgreeWhenWheelsAndSpeedometerAllDiffer) {
         [](TimeNs, double) { return 50.0; });
   EXPECT_EQ(d.integrity.fault(), SpeedFault::kNoAgreement);
   EXPECT_FALSE(d.integrity.speed_trusted());
+}
+
+// One wheel left (the right one lost) and the speedometer stuck at 54 km/h while the car brakes at
+// 3 m/s^2 from 15 m/s, no GNSS: two sources that disagree are a tie. The DBW command's braking
+// (the car follows it 0.2 s later) says which one moves as commanded.
+struct BrakingOnOneWheel {
+  static double Accel(TimeNs t) { return t >= 9'000 * kMs && t < 11'000 * kMs ? -3.0 : 0.0; }
+  static double Speed(TimeNs t) {  // the command's integral, 0.2 s later
+    const double s = std::clamp(static_cast<double>(t) * 1e-9 - 0.2, 9.0, 11.0) - 9.0;
+    return 15.0 - 3.0 * s;
+  }
+  // Up to `until_s`.
+  static void Run(Drive& d, double until_s) {
+    if (d.t == 0) {
+      d.Clean(8.0, 15.0);  // the start-up check passes (with the GNSS)
+      ASSERT_TRUE(d.integrity.startup_verified());
+      d.gnss = false;
+      d.right = false;
+    }
+    d.Run(until_s - static_cast<double>(d.t) * 1e-9, Speed, Drive::Same(), Drive::Same(),
+          [](TimeNs t, double v) { return t >= 9'000 * kMs ? 54.0 : std::floor(v * 3.6); });
+  }
+};
+
+TEST(SpeedIntegrity, BreaksALoneWheelAgainstAStuckSpeedometerTieByTheCommandedBraking) {
+  Drive without;
+  BrakingOnOneWheel::Run(without, 10.6);
+  EXPECT_EQ(without.integrity.fault(), SpeedFault::kNoAgreement);  // a tie: neither may be believed
+  EXPECT_FALSE(without.integrity.speed_trusted());
+
+  Drive with;
+  with.command = BrakingOnOneWheel::Accel;
+  BrakingOnOneWheel::Run(with, 10.6);  // 1.4 s into the braking, 2.2 m/s below the stuck reading
+  EXPECT_TRUE(with.integrity.wheel_ok(Wheel::kLeft));
+  EXPECT_FALSE(with.integrity.speedometer_ok());
+  EXPECT_TRUE(with.integrity.command_ok());
+  EXPECT_EQ(with.integrity.fault(), SpeedFault::kSpeedometer);
+  EXPECT_TRUE(with.integrity.speed_trusted());
+  // Cruising again, the command cannot tell the two apart, but the speedometer, outvoted, does not
+  // vote until it agrees again.
+  BrakingOnOneWheel::Run(with, 14.0);
+  EXPECT_TRUE(with.integrity.wheel_ok(Wheel::kLeft));
+  EXPECT_FALSE(with.integrity.speedometer_ok());
+  EXPECT_TRUE(with.integrity.speed_trusted());
+}
+
+TEST(SpeedIntegrity, ACommandTheCarDoesNotFollowIsOutvotedAndIsNoFault) {
+  // The car gains 2.5 m/s^2 for 3 s that the command's 0 does not ask for (a driver's foot the DBW
+  // ECU does not report, a steep hill): every source agrees with the others, none with the command.
+  Drive d;
+  d.command = [](TimeNs) { return 0.0; };
+  d.Clean(4.0, 10.0);
+  const auto downhill = [](TimeNs t) { return 10.0 + 2.5 * std::clamp(static_cast<double>(t) * 1e-9 - 4.0, 0.0, 3.0); };
+  d.Run(3.0, downhill, Drive::Same(), Drive::Same(), Drive::Speedometer());
+  EXPECT_FALSE(d.integrity.command_ok());
+  EXPECT_GE(d.integrity.counters().command_outvoted, 1u);
+  EXPECT_EQ(d.integrity.counters().exclusions, 0u);
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kNone);
+  EXPECT_TRUE(d.integrity.calibration_ok(d.t + 10'000 * kMs));
 }
 
 TEST(SpeedIntegrityOptions, RefusesMarginsThatWouldLetAnyFaultThroughByTheirKey) {

@@ -22,6 +22,7 @@ const char* ToString(Input input) {
     case Input::kHeading: return "heading";
     case Input::kAccelLeft: return "accel_left";
     case Input::kAccelRight: return "accel_right";
+    case Input::kCommand: return "command";
     case Input::kCount: break;
   }
   return "?";
@@ -63,6 +64,8 @@ Pipeline::Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc,
   route(MessageId::kGnssVel, Input::kGnss);  // optional: a DBC without it still works
   route(MessageId::kInsHeading, Input::kHeading);
   route(MessageId::kSpeedometer, Input::kSpeedometer);
+  route(MessageId::kDbwLongCmd, Input::kCommand);  // in the vehicle DBC when the car is drive-by-wire
+  route(MessageId::kDbwState, Input::kCommand);
   speed_.period_ns = static_cast<int64_t>(std::llround(1e9 / config.speed_rate_hz));
   pose_.period_ns = static_cast<int64_t>(std::llround(1e9 / config.pose_rate_hz));
   status_.period_ns = static_cast<int64_t>(std::llround(1e9 / config.status_rate_hz));
@@ -238,6 +241,21 @@ bool Pipeline::Use(const Route& route, const can::DecodedFrame& decoded, can::Ti
       }
       return true;
     }
+    case MessageId::kDbwState: {
+      auto s = catalog_.Decode<messages::DbwState>(decoded);
+      if (!s) return false;
+      dbw_state_ = *s;
+      return true;
+    }
+    case MessageId::kDbwLongCmd: {
+      auto c = catalog_.Decode<messages::DbwLongCmd>(decoded);
+      if (!c) return false;
+      // Followed: enabled, and (when the DBW ECU reports) engaged without a driver's override.
+      const bool ecu_follows = !dbw_state_ || (dbw_state_->engaged && !dbw_state_->fault && !dbw_state_->brake_pedal &&
+                                               !dbw_state_->accel_pedal);
+      estimator_.Add(estimator::AccelerationCommand{t, c->accel_cmd_mps2, c->enable && ecu_follows});
+      return true;
+    }
     default:
       return false;  // not an input (not routed)
   }
@@ -344,6 +362,7 @@ void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
   for (size_t i = 0; i < h.size(); ++i) {
     h[i] = InputHealth(static_cast<Input>(i), t_ns);
     // An input that was there and is now stale or invalid degrades the service.
+    if (static_cast<Input>(i) == Input::kCommand) continue;
     any_lost |= h[i] == Health::kInvalid || (h[i] == Health::kStale);
   }
   // A receiver that speaks but is wrong: its fixes disputed by the graph (two in a row beyond its

@@ -24,7 +24,9 @@
 
 namespace rimodo::service {
 
-enum class Input { kGyroLeft = 0, kGyroRight, kSpeedometer, kGnss, kHeading, kAccelLeft, kAccelRight, kCount };
+// kCommand: DBW_LONG_CMD and DBW_STATE, optional (no controller, no command); not published and
+// never a lost input (a controller that stops is no fault of rimodo's inputs).
+enum class Input { kGyroLeft = 0, kGyroRight, kSpeedometer, kGnss, kHeading, kAccelLeft, kAccelRight, kCommand, kCount };
 using Health = can::InputHealth;  // RIMODO_STATUS HEALTH_*
 using can::ToString;
 const char* ToString(Input input);
@@ -158,6 +160,7 @@ class Pipeline {
   can::InputMonitor inputs_;
   std::optional<int> gnss_fix_type_;
   std::optional<double> gnss_h_acc_m_;
+  std::optional<messages::DbwState> dbw_state_;  // the last DBW_STATE: does the car follow DBW_LONG_CMD
   Schedule speed_, pose_, status_, origin_;
   std::optional<can::TimeNs> newest_ns_;  // the newest frame's stamp taken so far
   int future_run_ = 0;                    // frames in a row stamped beyond kFutureLimitNs

@@ -153,6 +153,23 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   double last_pose_ct = 0.0, remaining_m = 1e18;
 
   const int steps = static_cast<int>(std::ceil(t_end / kStep));
+  // A frame on the bus into rimodo, and rimodo's outputs to the controller, with the injected faults.
+  auto through_rimodo = [&](const can::TimedFrame& tf, double ts) {
+    outs.clear();
+    pipeline.Process(tf, &outs);
+    for (can::TimedFrame& out : outs) {
+      said(out, ts);
+      if (out.frame.id == speed_msg->id) {
+        if (fault_on(o.stale_speed_at_s, ts)) {
+          deliver(out);
+          continue;  // it never reaches the controller
+        }
+        if (fault_on(o.bad_crc_at_s, ts)) out.frame.data[0] ^= 0x5A;  // the CRC byte
+      }
+      deliver(out);
+      node.OnFrame(out);
+    }
+  };
   for (int k = 1; k <= steps; ++k) {
     const double t = k * kStep;
     // The car's frames of this step (sensors, DBW state, set point), in time order, through rimodo;
@@ -163,20 +180,7 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
       const can::TimedFrame tf{Stamp(ts), "can0", injector->Apply(ts, *f)};
       deliver(tf);
       node.OnFrame(tf);
-      outs.clear();
-      pipeline.Process(tf, &outs);
-      for (can::TimedFrame& out : outs) {
-        said(out, ts);
-        if (out.frame.id == speed_msg->id) {
-          if (fault_on(o.stale_speed_at_s, ts)) {
-            deliver(out);
-            continue;  // it never reaches the controller
-          }
-          if (fault_on(o.bad_crc_at_s, ts)) out.frame.data[0] ^= 0x5A;  // the CRC byte
-        }
-        deliver(out);
-        node.OnFrame(out);
-      }
+      through_rimodo(tf, ts);
       return Status::Ok();
     });
     if (!s.ok()) return MakeError(s.kind(), s.message());
@@ -188,6 +192,8 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
         c.iface = "can0";
         deliver(c);
       }
+      // rimodo reads the commands too: the car's acceleration as commanded is one of its checks.
+      for (const can::TimedFrame& c : cmds) through_rimodo(c, t);
       for (const can::TimedFrame& c : cmds) dbw_car.OnFrame(c.frame, t);
       const control::Pedals pedals = dbw_car.commanded() ? ctl.longitudinal.pedals : control::Pedals{};
       if (ctl.disengaged != control::Disengagement::kNone) res.disengagements.push_back({t - t_engage, ctl.disengaged});
@@ -241,6 +247,8 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
       res.max_speed_after_fault_mps = std::max(res.max_speed_after_fault_mps, st.speed_mps);
     }
   }
+  res.rimodo_command_checks = pipeline.estimator().integrity().counters().command_checks;
+  res.rimodo_command_outvoted = pipeline.estimator().integrity().counters().command_outvoted;
   if (bus) {
     if (Status s = bus->Close(); !s.ok()) return MakeError(s.kind(), s.message());
   }

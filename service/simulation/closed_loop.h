@@ -54,6 +54,9 @@ struct ClosedLoopResult {
   double cross_track_rms_m = 0.0, cross_track_max_m = 0.0;
   double pose_cross_track_rms_m = 0.0, pose_cross_track_max_m = 0.0;
   double distance_m = 0.0;
+  // rimodo's check of the speed's change against DBW_LONG_CMD: windows compared, and how often the
+  // car did not move as commanded while the other sources agreed.
+  uint64_t rimodo_command_checks = 0, rimodo_command_outvoted = 0;
   std::vector<ClosedLoopEvent> disengagements;
   bool engaged_at_end = false;
   double final_speed_mps = 0.0;

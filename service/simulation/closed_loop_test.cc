@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <unistd.h>
@@ -143,6 +144,20 @@ TEST(ClosedLoop, SwappedWheelFramesFromTheStartNeverLetTheControllerDrive) {
 // stays available from the right wheel and the speedometer (SOURCE one_wheel_fused, VALID=1 with
 // an honest std: issue 16's "one wheel lost"). That source is still cross-checked (a wheel against
 // the speedometer), so by design control neither caps nor ramps down: it keeps the set speed.
+TEST(ClosedLoop, TheCarMovesAsTheControllerCommandsInEveryWindowRimodoCompares) {
+  // From standstill to 8 m/s and cruising: the car lags its commands (actuator delay, mass and drag
+  // its controller does not know), within integrity.command_margin_mps2.
+  ClosedLoopOptions o;
+  o.duration_s = 30.0;
+  o.set_speed_mps = 8.0;
+  const ClosedLoopResult r = Drive(o);
+  SCOPED_TRACE(Describe(r));
+  std::printf("command windows compared %llu, outvoted %llu\n", static_cast<unsigned long long>(r.rimodo_command_checks),
+              static_cast<unsigned long long>(r.rimodo_command_outvoted));
+  EXPECT_GT(r.rimodo_command_checks, 1000u);  // 50 Hz above 2 m/s for most of the 30 s
+  EXPECT_EQ(r.rimodo_command_outvoted, 0u);
+}
+
 TEST(ClosedLoop, ALeftGyroReadingZeroMidDriveLeavesTheCruiseOnTheOtherWheel) {
   ClosedLoopOptions o;
   o.duration_s = 40.0;

@@ -142,9 +142,10 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   {
     const estimator::SpeedIntegrity& ig = pipeline.estimator().integrity();
     const auto& n = ig.counters();
-    spdlog::info("integrity: {} exclusions ({} wheel steps, {} frozen gyros, {} sign faults, {} times no agreement), "
-                 "{} restarts; now: {}; start-up check {}",
-                 n.exclusions, n.wheel_steps, n.frozen, n.sign_faults, n.no_agreement, pipeline.estimator().restarts(),
+    spdlog::info("integrity: {} exclusions ({} wheel steps, {} frozen gyros, {} against their accelerometer, {} sign faults, {} times no agreement), "
+                 "{} restarts; the DBW command compared {} times, outvoted {} times; now: {}; start-up check {}",
+                 n.exclusions, n.wheel_steps, n.frozen, n.gravity, n.sign_faults, n.no_agreement, pipeline.estimator().restarts(),
+                 n.command_checks, n.command_outvoted,
                  estimator::ToString(ig.fault()), ig.startup_verified() ? "passed" : "not passed");
     if (!ig.configuration_error().empty()) {
       spdlog::error("configuration check: {}", ig.configuration_error());
