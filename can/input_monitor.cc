@@ -58,6 +58,9 @@ Status InputMonitorOptions::Check() const {
   if (!(timeout_periods >= 1.0 && timeout_periods <= 100.0)) {
     return MakeError("health.timeout_periods: must be 1..100, got " + std::to_string(timeout_periods));
   }
+  if (!(max_timeout_s >= 0.05 && max_timeout_s <= 10.0)) {
+    return MakeError("health.max_timeout_s: must be 0.05..10 s, got " + std::to_string(max_timeout_s));
+  }
   if (max_bad_frames < 1 || max_bad_frames > 100) {
     return MakeError("health.max_bad_frames: must be 1..100, got " + std::to_string(max_bad_frames));
   }
@@ -153,7 +156,9 @@ InputHealth InputMonitor::Health(size_t input, TimeNs now_ns) const {
   const State& st = inputs_[input];
   if (st.bad >= options_.max_bad_frames) return InputHealth::kInvalid;
   if (!st.last_ns) return InputHealth::kAbsent;
-  if (static_cast<double>(now_ns - *st.last_ns) * 1e-9 > options_.timeout_periods * st.period_s) {
+  const double timeout_s =
+      std::min(options_.timeout_periods * st.period_s, std::max(options_.max_timeout_s, 1.5 * st.period_s));
+  if (static_cast<double>(now_ns - *st.last_ns) * 1e-9 > timeout_s) {
     return InputHealth::kStale;
   }
   return InputHealth::kOk;

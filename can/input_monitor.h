@@ -7,7 +7,8 @@
 // against it too, but the frame itself is intact; an intact frame counts for it (-1, floor 0,
 // except right after a jump: it does not pay its own jump back). An input is invalid while its
 // net count is >= max_bad_frames, stale when its newest good frame is older than timeout_periods
-// of its cycle time (the DBC's GenMsgCycleTime), absent before its first good frame.
+// of its cycle time (the DBC's GenMsgCycleTime) or max_timeout_s (the shorter, but at least 1.5
+// cycles), absent before its first good frame.
 //
 // The COUNTER after AUTOSAR E2E profile 1's receiver (Sequence()): a repeated COUNTER (gap 0, the
 // same frame again) is discarded; a gap of 2..max_delta_counter (frames lost) is used; a larger
@@ -50,6 +51,10 @@ inline bool Usable(FrameVerdict v) { return v == FrameVerdict::kOk || v == Frame
 
 struct InputMonitorOptions {
   double timeout_periods = 10.0;  // [health] timeout_periods
+  // Stale no later than this after the newest good frame, whatever the cycle time (but never
+  // before 1.5 cycles): a 5 Hz GNSS was stale only after 2 s of silence with timeout_periods 10.
+  // The COUNTER's new-sequence rule keeps the cycle-based timeout (its wrap is in cycles).
+  double max_timeout_s = 0.3;     // [health] max_timeout_s
   int max_bad_frames = 5;         // [health] max_bad_frames
   int max_delta_counter = 2;      // [health] max_delta_counter: the largest COUNTER gap used (2: one frame lost)
   int sync_frames = 2;            // [health] sync_frames: frames in sequence that end a wrong sequence

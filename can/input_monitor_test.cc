@@ -17,6 +17,18 @@ TEST(InputMonitor, AnInputIsAbsentUntilItsFirstGoodFrameThenOkThenStaleAfterTenC
   EXPECT_EQ(m.Health(1, 1101 * kMs), InputHealth::kAbsent);
 }
 
+TEST(InputMonitor, ASlowInputIsStaleAfterMaxTimeoutSButNeverBeforeOneAndAHalfCycles) {
+  InputMonitor m(2, {});  // timeout_periods 10, max_timeout_s 0.3
+  m.SetPeriod(0, 0.200);  // a 5 Hz GNSS: 10 cycles would be 2 s
+  m.SetPeriod(1, 0.500);  // 2 Hz: 1.5 cycles are longer than max_timeout_s
+  m.OnFrame(0, FrameVerdict::kOk, 1000 * kMs);
+  m.OnFrame(1, FrameVerdict::kOk, 1000 * kMs);
+  EXPECT_EQ(m.Health(0, 1299 * kMs), InputHealth::kOk);  // one fix late by half a cycle
+  EXPECT_EQ(m.Health(0, 1301 * kMs), InputHealth::kStale);
+  EXPECT_EQ(m.Health(1, 1749 * kMs), InputHealth::kOk);
+  EXPECT_EQ(m.Health(1, 1751 * kMs), InputHealth::kStale);
+}
+
 TEST(InputMonitor, FiveNetBadFramesMakeAnInputInvalidAndGoodOnesHealIt) {
   InputMonitor m(1, {.timeout_periods = 10.0, .max_bad_frames = 5});
   m.OnFrame(0, FrameVerdict::kOk, 0);
@@ -77,6 +89,7 @@ TEST(InputMonitorOptions, ATimeoutOrBadFrameLimitOutsideItsSafeRangeIsRefusedByI
   EXPECT_TRUE(InputMonitorOptions{}.Check().ok());
   // Bounded above too: a timeout or a bad-frame limit that large would never flag an input.
   EXPECT_FALSE(InputMonitorOptions{.timeout_periods = 1e9}.Check().ok());
+  EXPECT_NE(InputMonitorOptions{.max_timeout_s = 1e9}.Check().message().find("health.max_timeout_s"), std::string::npos);
   EXPECT_FALSE(InputMonitorOptions{.max_bad_frames = 1000000}.Check().ok());
   EXPECT_NE(InputMonitorOptions{.max_delta_counter = 15}.Check().message().find("health.max_delta_counter"),
             std::string::npos);

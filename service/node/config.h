@@ -39,12 +39,14 @@ struct ServiceConfig {
   double max_output_delay_ms = 25.0;
   // [health]
   double timeout_periods = 10.0;   // an input is stale after this many of its cycle times
+  double max_timeout_s = 0.3;      // ... or this long, the shorter (at least 1.5 cycle times)
   int max_bad_frames = 5;          // an input is invalid after this many bad CRCs / counters (net)
   int max_delta_counter = 2;       // E2E profile 1: the largest COUNTER gap used (2: one lost frame)
   int sync_frames = 2;             // frames in sequence that end a wrong COUNTER sequence
   // The [health] rules as the input monitor takes them (rimodo run and rimodo control).
   can::InputMonitorOptions HealthOptions() const {
-    return {timeout_periods, max_bad_frames, max_delta_counter, sync_frames};
+    return {.timeout_periods = timeout_periods, .max_timeout_s = max_timeout_s, .max_bad_frames = max_bad_frames,
+            .max_delta_counter = max_delta_counter, .sync_frames = sync_frames};
   }
   // [log]
   std::string log_level = "info";

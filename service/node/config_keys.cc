@@ -184,6 +184,7 @@ const ConfigKey kKeys[] = {
     KEY("output.max_output_delay_ms", max_output_delay_ms, "ms", R::Closed(1.0, 1000.0)),
     // [health]
     KEY("health.timeout_periods", timeout_periods, "cycle times", R::Closed(1.0, 100.0)),
+    KEY("health.max_timeout_s", max_timeout_s, "s", R::Closed(0.05, 10.0)),
     KEY("health.max_bad_frames", max_bad_frames, "frames", R::Closed(1, 100)),
     KEY("health.max_delta_counter", max_delta_counter, "", R::Closed(1, 14)),
     KEY("health.sync_frames", sync_frames, "frames", R::Closed(1, 15)),
