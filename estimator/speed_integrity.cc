@@ -384,6 +384,10 @@ void SpeedIntegrity::Evaluate(TimeNs t_ns) {
     present_mask |= present_[s] ? 1u << s : 0u;
     out_mask |= present_[s] && excluded_[s] && !ambiguous_[s] ? 1u << s : 0u;
   }
+  // But with no source left to carry the speed among the voters (every wheel and the speedometer
+  // out: a clock step, forged frames), all present vote, or none could ever come back.
+  constexpr unsigned kCarriers = (1u << kL) | (1u << kR) | (1u << kS);
+  if ((present_mask & ~out_mask & kCarriers) == 0) out_mask = 0;
   const unsigned vote_mask = present_mask & ~out_mask;
   for (unsigned set = vote_mask;; set = (set - 1) & vote_mask) {
     bool consistent = true;

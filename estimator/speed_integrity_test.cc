@@ -245,6 +245,24 @@ TEST(SpeedIntegrity, ACommandTheCarDoesNotFollowIsOutvotedAndIsNoFault) {
   EXPECT_TRUE(d.integrity.calibration_ok(d.t + 10'000 * kMs));
 }
 
+TEST(SpeedIntegrity, SourcesAllOutByTheirOwnChecksComeBackOnceTheyAgreeAgain) {
+  // Both wheels frozen and the speedometer stepping (as after forged frames), no GNSS: none is
+  // left to vote, so all do, and they come back after agreeing for recover_s.
+  Drive d;
+  d.Clean(5.0, 8.0);
+  d.gnss = false;
+  d.integrity.WheelFrozen(Wheel::kLeft);
+  d.integrity.WheelFrozen(Wheel::kRight);
+  d.Run(0.1, [](TimeNs) { return 8.0; }, Drive::Same(), Drive::Same(), [](TimeNs, double) { return 90.0; });
+  EXPECT_FALSE(d.integrity.speedometer_ok());
+  EXPECT_FALSE(d.integrity.speed_trusted());
+  d.Clean(SpeedIntegrity::Options{}.recover_s + 1.0, 8.0);
+  EXPECT_TRUE(d.integrity.wheel_ok(Wheel::kLeft));
+  EXPECT_TRUE(d.integrity.wheel_ok(Wheel::kRight));
+  EXPECT_TRUE(d.integrity.speedometer_ok());
+  EXPECT_EQ(d.integrity.fault(), SpeedFault::kNone);
+}
+
 TEST(SpeedIntegrityOptions, RefusesMarginsThatWouldLetAnyFaultThroughByTheirKey) {
   EXPECT_TRUE(SpeedIntegrity::Options{}.Check().ok());
   SpeedIntegrity::Options o;
