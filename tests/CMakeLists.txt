@@ -87,3 +87,11 @@ if(TARGET rimodo)
 endif()
 set_tests_properties(${vcan_tests} PROPERTIES LABELS vcan RESOURCE_LOCK vcan TIMEOUT 600)
 add_subdirectory(bench)
+
+# The fault matrix's safety targets (issue 16) on one seed of e2o-urban, every fault: no misleading
+# speed frame or pose, no false alarm on the clean drive. The whole matrix is make bench-integrity.
+add_test(NAME every_fault_on_e2o_leaves_no_misleading_frame_and_the_clean_drive_no_alarm
+  COMMAND $<TARGET_FILE:integrity_bench> --faults all --scenarios e2o-urban --seeds 1 --jobs 2 --check-safety
+          --work ${CMAKE_CURRENT_BINARY_DIR}/integrity_safety)
+set_tests_properties(every_fault_on_e2o_leaves_no_misleading_frame_and_the_clean_drive_no_alarm
+  PROPERTIES LABELS integration TIMEOUT 900 PROCESSORS 2)

@@ -24,7 +24,8 @@ target_link_libraries(localization_bench PRIVATE rimodo_tools rimodo_sim)
 target_compile_definitions(localization_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Integrity: every fault of sim/fault_injector.h x scenario x seed through the replay pipeline (make
-# bench-integrity): prints the table of issue 16; --check exits 1 when a target is missed.
-add_executable(integrity_bench EXCLUDE_FROM_ALL integrity_bench.cc)
+# bench-integrity): prints the table of issue 16; --check exits 1 when a target is missed. Built
+# by default: make test runs its safety targets on one seed (tests/CMakeLists.txt).
+add_executable(integrity_bench integrity_bench.cc)
 target_link_libraries(integrity_bench PRIVATE rimodo_tools rimodo_sim CLI11::CLI11)
 target_compile_definitions(integrity_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

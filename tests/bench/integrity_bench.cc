@@ -2,7 +2,10 @@
 // (sim/fault_injector.h) on husky-loop, e2o-urban and long-cruise over 3 seeds, each drive simulated
 // in process, the fault injected, the log replayed through the daemon's pipeline in process (as
 // `rimodo replay` does) and RIMODO_SPEED scored against the truth. Prints a markdown table; with
-// --check exits 1 if a target of the issue is missed (0 otherwise, whatever the table says).
+// --check exits 1 if a target of the issue is missed (0 otherwise, whatever the table says);
+// --check-safety only if a safety target is: a misleading speed frame or pose, a false alarm or
+// less than 99.9 % availability on a clean drive, or a run that failed (make test runs it on one
+// seed of e2o-urban: the detection times are the bench's to print, not a test's).
 //
 // Each run: the fault at --onset-s (20 s after the log's first frame: the Husky cruises at 1.5 m/s
 // there, the e2o drives at 15-30 km/h), lasting --duration-s (10 s) unless the kind is one-shot. The
@@ -376,7 +379,7 @@ struct Options {
   std::vector<int> seeds;
   double onset_s = 20.0, duration_s = 10.0;
   int jobs = 2;
-  bool json = false, check = false, verbose = false;
+  bool json = false, check = false, check_safety = false, verbose = false;
   std::filesystem::path work = "build/bench-integrity";
 };
 
@@ -494,6 +497,7 @@ struct Row {
   double pose_max_error_m = 0.0;
   bool detect_target = false;  // the detection target applies
   bool pass = true;
+  bool safe = true;  // the safety targets: no misleading frame or pose, no false alarm, no failed run
   std::string errors;
 };
 
@@ -509,6 +513,7 @@ Row Pool(const std::vector<const Run*>& runs) {
     if (!r->error.empty()) {
       row.errors += (row.errors.empty() ? "" : "; ") + r->error;
       row.pass = false;
+      row.safe = false;
       continue;
     }
     row.onset_speed_mps = std::max(row.onset_speed_mps, std::isnan(r->onset_speed_mps) ? 0.0 : r->onset_speed_mps);
@@ -538,9 +543,9 @@ Row Pool(const std::vector<const Run*>& runs) {
   }
   row.availability = frames > 0 ? static_cast<double>(valid) / static_cast<double>(frames) : NAN;
   // Targets.
-  if (row.misleading > 0 || row.pose_misleading > 0) row.pass = false;
+  if (row.misleading > 0 || row.pose_misleading > 0) row.pass = row.safe = false;
   if (row.kind == CaseKind::kClean) {
-    if (row.false_alarms > 0 || !(row.availability >= 0.999)) row.pass = false;
+    if (row.false_alarms > 0 || !(row.availability >= 0.999)) row.pass = row.safe = false;
   } else {
     const bool compass = row.label.rfind("compass-stuck", 0) == 0;
     row.detect_target = !compass && row.onset_speed_mps >= kTargetSpeedMps;
@@ -565,6 +570,8 @@ int main(int argc, char** argv) {
   app.add_option("--work", o.work, "Where the simulated drives are written")->capture_default_str();
   app.add_flag("--json", o.json, "Print one JSON object (rows and runs) instead of the table");
   app.add_flag("--check", o.check, "Exit 1 if a target is missed");
+  app.add_flag("--check-safety", o.check_safety,
+               "Exit 1 if a safety target is missed (misleading frames or poses, false alarms, clean availability)");
   app.add_flag("--verbose", o.verbose, "Keep the pipeline's log lines (warnings and errors)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(o.verbose ? spdlog::level::warn : spdlog::level::off);
@@ -705,6 +712,7 @@ int main(int argc, char** argv) {
     rows.push_back(Pool(grouped[{k.substr(0, sep), k.substr(sep + 1)}]));
   }
   const bool all_pass = std::all_of(rows.begin(), rows.end(), [](const Row& r) { return r.pass; });
+  const bool all_safe = std::all_of(rows.begin(), rows.end(), [](const Row& r) { return r.safe; });
 
   if (o.json) {
     std::printf("{\"onset_s\": %g, \"duration_s\": %g, \"pass\": %s, \"rows\": [", o.onset_s, o.duration_s,
@@ -780,6 +788,17 @@ int main(int argc, char** argv) {
                 "Pose: RIMODO_POSE against the truth in RIMODO_ORIGIN's frame, misleading when VALID=1 and the x or y error "
                 "exceeds max(3 std, 0.1 m), from the same instants; availability = its VALID=1 share.\n",
                 failed, rows.size(), kGraceS, kDetectTargetS, kTargetSpeedMps);
+  }
+  if (o.check_safety && !all_safe) {
+    for (const Row& r : rows) {
+      if (!r.safe) {
+        std::fprintf(stderr, "safety target missed: %s on %s (%llu misleading frames, %llu misleading poses, %llu false alarms%s%s)\n",
+                     r.label.c_str(), r.scenario.c_str(), static_cast<unsigned long long>(r.misleading),
+                     static_cast<unsigned long long>(r.pose_misleading), static_cast<unsigned long long>(r.false_alarms),
+                     r.errors.empty() ? "" : "; ", r.errors.c_str());
+      }
+    }
+    return 1;
   }
   return o.check && !all_pass ? 1 : 0;
 }
