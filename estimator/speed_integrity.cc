@@ -232,7 +232,6 @@ bool SpeedIntegrity::AddSpeedometer(TimeNs t_ns, double speed_kph, double k, dou
   last_reading_hi_mps_ = hi;
   last_k_lo_ = k_lo;
   last_k_hi_ = k_hi;
-  speedometer_k_lo_ = k_lo;
   Evaluate(t_ns);
   return !excluded_[kS];
 }
@@ -340,8 +339,8 @@ void SpeedIntegrity::AddCommand(const AccelerationCommand& c) {
     // within the command's margin at the accelerations a car makes.
     const auto q1 = speedometer_history_.At(t1), q0 = speedometer_history_.At(t0);
     if (q1 && q0 && *q1 * kKphToMps >= v_min && *q0 * kKphToMps >= v_min) {
-      const double dv = (*q1 - *q0) * kKphToMps / speedometer_k_lo_;
-      const double step = 1.0 * kKphToMps / speedometer_k_lo_;  // each end within a step of its resolution
+      const double dv = (*q1 - *q0) * kKphToMps / last_k_lo_;
+      const double step = 1.0 * kKphToMps / last_k_lo_;  // each end within a step of its resolution
       const bool agree = std::abs(dv - dv_command) <= margin + step;
       pair(kS, kC) = agree ? Pair::kAgree : Pair::kDisagree;
       pair_t_ns_[kS * kSources + kC] = t1;

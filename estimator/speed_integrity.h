@@ -204,7 +204,6 @@ class SpeedIntegrity {
   std::array<TimeNs, kSources * kSources> pair_t_ns_{};
   std::optional<TimeNs> speedometer_t_ns_, gnss_t_ns_;
   History speedometer_history_;  // the readings (km/h) at their stamps
-  double speedometer_k_lo_ = 1.0;
   // The command: its integral (m/s) at each command's stamp, the last one, and since when it is
   // followed without a break.
   History command_integral_;
