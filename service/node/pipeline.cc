@@ -245,14 +245,18 @@ bool Pipeline::Use(const Route& route, const can::DecodedFrame& decoded, can::Ti
       auto s = catalog_.Decode<messages::DbwState>(decoded);
       if (!s) return false;
       dbw_state_ = *s;
+      dbw_state_t_ns_ = t;
       return true;
     }
     case MessageId::kDbwLongCmd: {
       auto c = catalog_.Decode<messages::DbwLongCmd>(decoded);
       if (!c) return false;
-      // Followed: enabled, and (when the DBW ECU reports) engaged without a driver's override.
-      const bool ecu_follows = !dbw_state_ || (dbw_state_->engaged && !dbw_state_->fault && !dbw_state_->brake_pedal &&
-                                               !dbw_state_->accel_pedal);
+      // Followed: enabled, and (when the DBW ECU reports) engaged without a driver's override, by
+      // a DBW_STATE of the last 0.1 s (50 Hz): a silent ECU's last "engaged" says nothing now.
+      constexpr can::TimeNs kDbwStateFreshNs = 100'000'000;
+      const bool ecu_follows =
+          !dbw_state_ || (t - dbw_state_t_ns_ <= kDbwStateFreshNs && dbw_state_->engaged && !dbw_state_->fault &&
+                          !dbw_state_->brake_pedal && !dbw_state_->accel_pedal);
       estimator_.Add(estimator::AccelerationCommand{t, c->accel_cmd_mps2, c->enable && ecu_follows});
       return true;
     }

@@ -161,6 +161,7 @@ class Pipeline {
   std::optional<int> gnss_fix_type_;
   std::optional<double> gnss_h_acc_m_;
   std::optional<messages::DbwState> dbw_state_;  // the last DBW_STATE: does the car follow DBW_LONG_CMD
+  can::TimeNs dbw_state_t_ns_ = 0;
   Schedule speed_, pose_, status_, origin_;
   std::optional<can::TimeNs> newest_ns_;  // the newest frame's stamp taken so far
   int future_run_ = 0;                    // frames in a row stamped beyond kFutureLimitNs
