@@ -283,7 +283,20 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
   if (saturated) {
     integrity_.DropWheel(sample.wheel);
   } else if (running_) {
+    // The wheels' disagreement before this sample (the one that may exclude this wheel): while both
+    // fed the state, their mean was off by up to half of it, and the published std said so
+    // (Speed()). Once one is out that share stays in the state until the sources left correct it:
+    // the state's variance takes the whole disagreement (gyro-drift:left=0.2 on long-cruise: 0.19
+    // m/s off at a std of 0.029, VALID, for 0.2 s after both wheels were excluded).
+    // (The exclusion may have come between two samples, from the speedometer or the GNSS: the
+    // residual is the last one seen with both wheels in.)
+    if (!wheels_[0].excluded && !wheels_[1].excluded) last_wheel_residual_mps_ = integrity_.wheel_residual_mps(sample.t_ns);
+    const bool was_excluded = w.excluded;
     w.excluded = !integrity_.AddWheel(sample.t_ns, sample.wheel, v, raw, w.gyro_yaw_rate_radps);
+    if (w.excluded && !was_excluded && fusion_.initialized()) {
+      fusion_.AddContamination(0.25 * last_wheel_residual_mps_ * last_wheel_residual_mps_);
+      last_wheel_residual_mps_ = 0.0;
+    }
   }
   if ((saturated || w.excluded) && fusion_.initialized()) {
     // A saturated gyro reads full scale, not the wheel's rate: the distance comes from the fused

@@ -250,6 +250,7 @@ class OdometryEstimator {
   std::optional<HeadingMeasurement> heading_;
   std::optional<double> compass_yaw_rate_radps_;  // low-passed difference of the compass
   std::optional<TimeNs> compass_rate_since_ns_;   // ... in a row since
+  double last_wheel_residual_mps_ = 0.0;          // the left/right residual while both wheels were in
   double one_wheel_unresolved_mps_ = 0.0;         // the one-wheel correction whose sign is unknown
   SpeedFusion fusion_;
   SpeedIntegrity integrity_;

@@ -207,6 +207,12 @@ void SpeedFusion::AddWheels(TimeNs t_ns, double z_mps, double var_mps2, Wheels w
   last_wheels_ = wheels;
 }
 
+void SpeedFusion::AddContamination(double var_mps2) {
+  assert(std::isfinite(var_mps2) && var_mps2 >= 0.0);
+  if (!t_ns_) return;
+  P_(0, 0) += var_mps2;
+}
+
 void SpeedFusion::AddZeroVelocity(TimeNs t_ns) {
   const double r = options_.zero_velocity_std_mps * options_.zero_velocity_std_mps;
   if (!t_ns_) {

@@ -77,6 +77,12 @@ class SpeedFusion {
   // (Q)/(E): a speedometer reading; at an edge the calibration (k, delay) learns from it only if
   // `calibrate` (the redundancy checks have seen every source agree for a while).
   void AddSpeedometer(TimeNs t_ns, double speed_kph, bool calibrate = true);
+  // A source that fed the state was found wrong (the redundancy checks excluded it): the state
+  // holds its share of that source's error, which no measurement told the covariance. Adds var to
+  // the speed's variance (a process-noise step at the current time), so the published std covers
+  // what the state still carries and the sources left pull it back at their own weight. Beyond
+  // the paper, which has no exclusion.
+  void AddContamination(double var_mps2);
   // The GNSS hook: the wheel IMUs' scale relative to the configured radius and its std (1, 0 until
   // the localisation fixes it). The fused speed and the calibration are in the configured scale.
   void SetRadiusScale(double scale, double scale_std);

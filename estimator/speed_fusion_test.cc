@@ -101,6 +101,28 @@ TEST(SpeedFusion, KeepsTheWheelsSignInReverseWhereTheSpeedometerShowsOnlyZero) {
   EXPECT_LT(d.max_err, 0.02);
 }
 
+TEST(SpeedFusion, WidensItsStdByAContaminationAndLetsTheSourcesLeftPullTheStateBack) {
+  // 6 m/s, wheels only; then the state is told it carries 0.2 m/s of an excluded source's error.
+  SpeedFusion f({});
+  Drive d;
+  d.speedometer = false;
+  d.speed = [](double) { return 6.0; };
+  d.Run(f, 5.0);
+  const double std_before = f.speed_std_mps();
+  f.AddContamination(0.2 * 0.2);
+  EXPECT_NEAR(f.speed_std_mps(), std::hypot(std_before, 0.2), 1e-9);
+  // The same wheel measurement 0.1 m/s away moves a contaminated state most of the way (an
+  // uncontaminated one, a few percent: its std is mm/s against the wheels' 3 mm/s noise).
+  SpeedFusion g({});
+  d.Run(g, 5.0);
+  const double x = f.filter_speed_mps(), y = g.filter_speed_mps();
+  f.AddWheels(5'006 * kMs, x + 0.1, 0.003 * 0.003, SpeedFusion::Wheels::kBoth);
+  g.AddWheels(5'006 * kMs, y + 0.1, 0.003 * 0.003, SpeedFusion::Wheels::kBoth);
+  EXPECT_GT(f.filter_speed_mps() - x, 0.09);
+  EXPECT_LT(g.filter_speed_mps() - y, 0.5 * (f.filter_speed_mps() - x));
+  EXPECT_LT(f.speed_std_mps(), 0.01);  // and its std is the measurement's again
+}
+
 TEST(SpeedFusion, GoesOnWithTheWheelsAloneWhenTheSpeedometerIsLost) {
   SpeedFusion f({});
   Drive d;

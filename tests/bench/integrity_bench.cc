@@ -85,6 +85,8 @@ constexpr double kOneShotWindowS = 10.0;
 // sensor.saturation_settle_s (1 s) plus the status page 0 period (0.5 s).
 constexpr can::TimeNs kSaturationSettleNs = 1'500'000'000;
 constexpr double kGyroFullScaleRadps = 2000.0 * M_PI / 180.0;  // the wheel gyro's (rimodo.dbc SATURATED)
+// The largest left/right residual on the clean simulated drives (speed_integrity.h, wheel_margin_mps).
+constexpr double kCleanLrResidualMps = 0.07;
 constexpr double kDetectAfterS = 1.0;    // an alarm this long after the fault's end still detects it
 constexpr const char* kConfigFault = "config: e2o with the Husky's config";
 
@@ -120,6 +122,9 @@ struct Run {
   double onset_speed_mps = NAN;
   double detect_s = NAN;  // NaN: never
   std::string detect_by;
+  // From the first changed frame to the fault's error exceeding the checks' minimal detectable
+  // error (ObservableAfter); NaN: it never did while the fault lasted.
+  double observable_s = 0.0;
   uint64_t misleading = 0;
   double max_error_mps = 0.0;
   uint64_t window_frames = 0, window_valid = 0;
@@ -383,6 +388,54 @@ struct Options {
   std::filesystem::path work = "build/bench-integrity";
 };
 
+// The minimal detectable error (MDB, after Baarda) of the checks a gradual fault meets first, and
+// when the fault's own error first exceeds it: the error beyond which the check must fire whatever
+// the noise, from speed_integrity.cc's margins (the k band taken at its narrowest, 0.5 %, and the
+// yaw-rate and timing terms at 0, so the bound is the smallest it can be). Below it a fault cannot
+// be told from the drive by any witness the car has: the bench then owes no detection, and the
+// published std must cover the error (misleading frames are counted throughout, as for any fault).
+//   gyro-drift on a wheel: error m (t - start) r against the left/right check's margin
+//     wheel_margin_mps + wheel_margin_rel |v| plus what the yaw-rate term b |w_xy| may explain of
+//     it: its noise, the largest left/right residual of the clean drives (0.07 m/s,
+//     SpeedIntegrity::Options);
+//   speedo-scale: |v| m / 100, and speedo-stuck: |v(t) - v(first frame)|, in km/h, against the
+//     wheel/speedometer check's: the reading's step (1 km/h) + speedometer_margin_kph + the wheel's
+//     margin + 0.5 % of |v|.
+// Seconds from from_ns; 0 for every other kind (its first changed frame is already wrong beyond
+// any margin: a zero, a swap, a step); NaN if the error stays below the MDB until end_ns.
+double ObservableAfter(const Case& c, const Drive& drive, const service::ServiceConfig& config, can::TimeNs from_ns,
+                       can::TimeNs end_ns) {
+  const sim::FaultKind kind = c.spec.kind;
+  if (c.kind != CaseKind::kFault ||
+      (kind != sim::FaultKind::kGyroDrift && kind != sim::FaultKind::kSpeedoScale && kind != sim::FaultKind::kSpeedoStuck)) {
+    return 0.0;
+  }
+  const estimator::SpeedIntegrity::Options io = config.estimator.IntegrityOptions();
+  const double magnitude = std::isnan(c.spec.magnitude) ? sim::DefaultMagnitude(kind) : c.spec.magnitude;
+  const double t0_s = static_cast<double>(drive.log.front().t_ns) * 1e-9;
+  const double from_s = static_cast<double>(from_ns) * 1e-9, end_s = static_cast<double>(end_ns) * 1e-9;
+  const double v_first_mps = std::abs(service::TruthAt(drive.truth, from_s).speed_mps);
+  double radius_m = config.estimator.left.radius_m;
+  if (c.spec.target == sim::FaultTarget::kRight) radius_m = config.estimator.right.radius_m;
+  if (c.spec.target == sim::FaultTarget::kWheels) radius_m = std::max(radius_m, config.estimator.right.radius_m);
+  for (const service::TruthRow& row : drive.truth) {
+    if (row.t_s < from_s) continue;
+    if (row.t_s > end_s) break;
+    const double v_mps = std::abs(row.speed_mps);
+    const double wheel_mdb_mps = io.wheel_margin_mps + io.wheel_margin_rel * v_mps;
+    double error = 0.0, mdb = 0.0;
+    if (kind == sim::FaultKind::kGyroDrift) {
+      error = std::abs(magnitude) * (row.t_s - t0_s - c.spec.start_s) * radius_m;
+      mdb = wheel_mdb_mps + kCleanLrResidualMps;
+    } else {
+      error = (kind == sim::FaultKind::kSpeedoScale ? v_mps * std::abs(magnitude) / 100.0 : std::abs(v_mps - v_first_mps)) * 3.6;
+      mdb = 1.0 + io.speedometer_margin_kph + (wheel_mdb_mps + 0.005 * v_mps) * 3.6;
+    }
+    if (error > mdb) return row.t_s - from_s;
+  }
+  return NAN;
+}
+
 // One run: inject (or not), replay in process, score.
 Run RunOne(const Drive& drive, const Case& c, const Options& o, const std::map<std::string, service::ServiceConfig>& configs) {
   Run run;
@@ -442,7 +495,9 @@ Run RunOne(const Drive& drive, const Case& c, const Options& o, const std::map<s
                 receiver_alarms, &run);
   scorer.SetLogStart(t0_ns);
   if (c.kind == CaseKind::kFault && !injected.effects.empty() && std::isfinite(injected.effects.front().first_s)) {
-    scorer.SetFirstChangedFrame(t0_ns + static_cast<can::TimeNs>(std::llround(injected.effects.front().first_s * 1e9)));
+    const can::TimeNs first_ns = t0_ns + static_cast<can::TimeNs>(std::llround(injected.effects.front().first_s * 1e9));
+    scorer.SetFirstChangedFrame(first_ns);
+    run.observable_s = ObservableAfter(c, drive, config, std::max(onset_ns, first_ns), window_end_ns);
   }
   std::vector<can::TimedFrame> out;
   // rimodo run's timer (service/daemon/run.cc): every max_output_delay_ms / 2 it sends the outputs
@@ -490,6 +545,8 @@ struct Row {
   double onset_speed_mps = 0.0;
   double detect_p95_s = NAN;  // inf: some seed never detected it
   int detected = 0;
+  int below_mdb = 0;              // runs whose fault stayed below the checks' MDB (no detection owed)
+  double observable_max_s = 0.0;  // the latest MDB crossing after the first changed frame
   std::string detect_by;
   uint64_t misleading = 0, false_alarms = 0;
   double max_error_mps = 0.0, availability = NAN;
@@ -518,7 +575,13 @@ Row Pool(const std::vector<const Run*>& runs) {
     }
     row.onset_speed_mps = std::max(row.onset_speed_mps, std::isnan(r->onset_speed_mps) ? 0.0 : r->onset_speed_mps);
     if (row.kind != CaseKind::kClean) {
-      detect.push_back(std::isnan(r->detect_s) ? INFINITY : r->detect_s);
+      // Owed from the MDB crossing (an alarm before it counts as 0 s); a run below the MDB owes none.
+      if (std::isnan(r->observable_s)) {
+        ++row.below_mdb;
+      } else {
+        row.observable_max_s = std::max(row.observable_max_s, r->observable_s);
+        detect.push_back(std::isnan(r->detect_s) ? INFINITY : std::max(0.0, r->detect_s - r->observable_s));
+      }
       if (!std::isnan(r->detect_s)) {
         ++row.detected;
         if (row.detect_by.empty()) row.detect_by = r->detect_by;
@@ -548,7 +611,7 @@ Row Pool(const std::vector<const Run*>& runs) {
     if (row.false_alarms > 0 || !(row.availability >= 0.999)) row.pass = row.safe = false;
   } else {
     const bool compass = row.label.rfind("compass-stuck", 0) == 0;
-    row.detect_target = !compass && row.onset_speed_mps >= kTargetSpeedMps;
+    row.detect_target = !compass && row.onset_speed_mps >= kTargetSpeedMps && !detect.empty();
     if (row.detect_target && !(row.detect_p95_s <= kDetectTargetS)) row.pass = false;
   }
   return row;
@@ -583,6 +646,10 @@ int main(int argc, char** argv) {
   if (std::find(wanted.begin(), wanted.end(), "all") != wanted.end()) {
     wanted = {"clean"};
     for (sim::FaultKind k : sim::AllFaultKinds()) wanted.push_back(sim::ToString(k));
+    // The gradual kinds at their defaults stay below the checks' MDB on these drives (see
+    // ObservableAfter): the same kinds grown past it show that it is then detected.
+    wanted.push_back("gyro-drift=0.2");
+    wanted.push_back("speedo-scale=20");
     wanted.push_back("config");
   }
   for (const std::string& w : wanted) {
@@ -594,16 +661,19 @@ int main(int argc, char** argv) {
       config_row = true;
       continue;
     }
-    char spec_text[128];
-    auto probe = sim::ParseFaultSpec(w + "@0");
+    char spec_text[160];
+    // KIND[:TARGET][=MAGNITUDE]: the magnitude goes after the times.
+    const size_t eq = w.find('=');
+    const std::string head = w.substr(0, eq), magnitude = eq == std::string::npos ? "" : w.substr(eq);
+    auto probe = sim::ParseFaultSpec(head + "@0" + magnitude);
     if (!probe) {
       std::fprintf(stderr, "--faults: %s\n", probe.error().c_str());
       return 2;
     }
     if (sim::IsOneShot(probe->kind)) {
-      std::snprintf(spec_text, sizeof(spec_text), "%s@%g", w.c_str(), o.onset_s);
+      std::snprintf(spec_text, sizeof(spec_text), "%s@%g%s", head.c_str(), o.onset_s, magnitude.c_str());
     } else {
-      std::snprintf(spec_text, sizeof(spec_text), "%s@%g:%g", w.c_str(), o.onset_s, o.duration_s);
+      std::snprintf(spec_text, sizeof(spec_text), "%s@%g:%g%s", head.c_str(), o.onset_s, o.duration_s, magnitude.c_str());
     }
     auto spec = sim::ParseFaultSpec(spec_text);
     if (!spec) {
@@ -720,11 +790,11 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < rows.size(); ++i) {
       const Row& r = rows[i];
       std::printf("%s\n  {\"fault\": %s, \"scenario\": %s, \"onset_speed_mps\": %.3f, \"detected\": %d, \"runs\": %zu, "
-                  "\"detect_p95_s\": %s, \"detect_by\": %s, \"misleading_frames\": %llu, \"false_alarms\": %llu, "
+                  "\"below_mdb\": %d, \"detect_p95_s\": %s, \"detect_by\": %s, \"misleading_frames\": %llu, \"false_alarms\": %llu, "
                   "\"max_error_mps\": %.4f, \"availability\": %s, \"pose_misleading_frames\": %llu, "
                   "\"pose_max_error_m\": %.3f, \"pose_availability\": %s, \"pass\": %s%s}",
                   i ? "," : "", JsonString(r.label).c_str(), JsonString(r.scenario).c_str(), r.onset_speed_mps,
-                  r.detected, r.runs.size(), std::isfinite(r.detect_p95_s) ? Fmt(r.detect_p95_s, "%.3f").c_str() : "null",
+                  r.detected, r.runs.size(), r.below_mdb, std::isfinite(r.detect_p95_s) ? Fmt(r.detect_p95_s, "%.3f").c_str() : "null",
                   JsonString(r.detect_by).c_str(), static_cast<unsigned long long>(r.misleading),
                   static_cast<unsigned long long>(r.false_alarms), r.max_error_mps,
                   std::isfinite(r.availability) ? Fmt(r.availability, "%.5f").c_str() : "null",
@@ -736,11 +806,11 @@ int main(int argc, char** argv) {
     std::printf("\n], \"runs\": [");
     for (size_t i = 0; i < runs.size(); ++i) {
       const Run& r = runs[i];
-      std::printf("%s\n  {\"fault\": %s, \"scenario\": %s, \"seed\": %d, \"detect_s\": %s, \"detect_by\": %s, "
+      std::printf("%s\n  {\"fault\": %s, \"scenario\": %s, \"seed\": %d, \"observable_s\": %s, \"detect_s\": %s, \"detect_by\": %s, "
                   "\"misleading_frames\": %llu, \"max_error_mps\": %.4f, \"window_frames\": %llu, \"window_valid\": %llu, "
                   "\"false_alarms\": %llu, \"first_false_alarm\": %s, \"frames_after_init\": %llu, \"valid_after_init\": %llu}",
                   i ? "," : "", JsonString(r.label).c_str(), JsonString(r.scenario).c_str(), r.seed,
-                  std::isnan(r.detect_s) ? "null" : Fmt(r.detect_s, "%.3f").c_str(), JsonString(r.detect_by).c_str(),
+                  std::isnan(r.observable_s) ? "null" : Fmt(r.observable_s, "%.3f").c_str(), std::isnan(r.detect_s) ? "null" : Fmt(r.detect_s, "%.3f").c_str(), JsonString(r.detect_by).c_str(),
                   static_cast<unsigned long long>(r.misleading), r.max_error_mps,
                   static_cast<unsigned long long>(r.window_frames), static_cast<unsigned long long>(r.window_valid),
                   static_cast<unsigned long long>(r.false_alarms), JsonString(r.first_false_alarm).c_str(),
@@ -768,10 +838,13 @@ int main(int argc, char** argv) {
           }
         }
       } else {
-        detected = (std::isfinite(r.detect_p95_s) ? Fmt(r.detect_p95_s, "%.2f") : std::string("never")) + " (" +
-                   std::to_string(r.detected) + "/" + std::to_string(r.runs.size()) +
+        const bool all_below = r.below_mdb == static_cast<int>(r.runs.size());
+        detected = (std::isfinite(r.detect_p95_s) ? Fmt(r.detect_p95_s, "%.2f") : std::string(all_below ? "-" : "never")) +
+                   " (" + std::to_string(r.detected) + "/" + std::to_string(r.runs.size()) +
                    (r.detect_by.empty() ? "" : "; " + r.detect_by) + ")";
-        if (!r.detect_target) target += r.pass ? " (no detection target)" : "";
+        if (r.observable_max_s > 0.0) detected += "; from the MDB crossing, <= " + Fmt(r.observable_max_s, "%.1f") + " s in";
+        if (r.below_mdb > 0) detected += "; " + std::to_string(r.below_mdb) + "/" + std::to_string(r.runs.size()) + " below the MDB";
+        if (!r.detect_target && r.pass) target += all_below ? " (below the MDB: no detection owed)" : " (no detection target)";
       }
       const double pose_availability =
           r.pose_frames ? static_cast<double>(r.pose_valid) / static_cast<double>(r.pose_frames) : NAN;
@@ -784,7 +857,9 @@ int main(int argc, char** argv) {
     const size_t failed = static_cast<size_t>(std::count_if(rows.begin(), rows.end(), [](const Row& r) { return !r.pass; }));
     std::printf("\n%zu of %zu rows miss a target. Clean rows: from initialisation; availability = VALID=1 share after it.\n"
                 "Fault rows: availability over the fault's duration (10 s for one-shot kinds); misleading frames from "
-                "onset + %.1f s to the log's end; detection target %.1f s p95 where the car moves at >= %.0f m/s at onset.\n"
+                "onset + %.1f s to the log's end; detection target %.1f s p95 where the car moves at >= %.0f m/s at onset,\n"
+                "for gradual faults (gyro-drift, speedo-scale, speedo-stuck) from when their error exceeds the checks' "
+                "minimal detectable error (MDB); a run that stays below it owes no detection.\n"
                 "Pose: RIMODO_POSE against the truth in RIMODO_ORIGIN's frame, misleading when VALID=1 and the x or y error "
                 "exceeds max(3 std, 0.1 m), from the same instants; availability = its VALID=1 share.\n",
                 failed, rows.size(), kGraceS, kDetectTargetS, kTargetSpeedMps);
