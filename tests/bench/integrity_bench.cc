@@ -40,6 +40,10 @@
 //                availability
 //   config row   the e2o-urban drive replayed with the Husky's config (deploy/rimodo.toml: radius
 //                0.165 m for 0.28 m, track 0.555 m for 1.3 m); onset = when the car first moves
+//   gradual kinds gyro-drift, speedo-scale and speedo-stuck: "detected after" counts from when
+//                their error first exceeds the checks' minimal detectable error (ObservableAfter;
+//                an alarm before counts as 0 s); a run that stays below it owes no detection
+//                (shown as "-"), its misleading frames count as any run's
 // Targets (--check): 0 misleading frames in every row; detection p95 <= 0.3 s where the car moves at
 // >= 2 m/s at onset (not husky-loop, which cruises at 1.5 m/s), for every kind but compass-stuck (a
 // stuck compass cannot be told from a straight road until the car turns, and it does not touch the
