@@ -30,6 +30,17 @@ void ComposePose(const T* a, const T* d, T* out) {
   out[2] = a[2] + d[2];
 }
 
+// The inverse pose: a (+) InversePose(a) = 0.
+template <typename T>
+void InversePose(const T* a, T* out) {
+  using std::cos;
+  using std::sin;
+  const T c = cos(a[2]), s = sin(a[2]);
+  out[0] = -c * a[0] - s * a[1];
+  out[1] = s * a[0] - c * a[1];
+  out[2] = -a[2];
+}
+
 // One step of eq. (16) as a pose increment in the step's start frame: ds along the mid-step heading.
 template <typename T>
 void UnicycleIncrement(const T& ds_m, const T& dtheta_rad, T* d) {
@@ -94,6 +105,7 @@ class DeadReckoning {
     pose_ = pose;
     covariance_ = covariance;
     distance_m_ = 0.0;
+    last_step_ = {};
   }
 
   // A step of eq. (16) from the two wheels' distances.
@@ -126,7 +138,16 @@ class DeadReckoning {
     covariance_ = F * covariance_ * F.transpose() + G * Q * G.transpose();
     pose_ = next;
     distance_m_ += std::abs(ds_m);
+    last_step_ = {ds_m, dtheta_rad, Q};
   }
+
+  // The last StepUnicycle's (or Step's) [ds, dtheta] and their covariance: another dead reckoning
+  // may take the same step (the odom frame, which starts at (0, 0, 0) with no uncertainty).
+  struct StepRecord {
+    double ds_m = 0.0, dtheta_rad = 0.0;
+    Eigen::Matrix2d Q = Eigen::Matrix2d::Zero();
+  };
+  const StepRecord& last_step() const { return last_step_; }
 
   // Replaces the heading (the paper's use of the compass: theta_n is the INS's yaw), with its variance.
   void SetHeading(double yaw_rad, double yaw_var) {
@@ -146,6 +167,7 @@ class DeadReckoning {
   Eigen::Vector3d pose_ = Eigen::Vector3d::Zero();  // yaw kept unwrapped internally
   Eigen::Matrix3d covariance_ = Eigen::Matrix3d::Zero();
   double distance_m_ = 0.0;
+  StepRecord last_step_;
 };
 
 }  // namespace rimodo::estimator

@@ -82,5 +82,18 @@ TEST(WrapAngle, MapsAnglesIntoMinusPiExclusiveToPiInclusive) {
   EXPECT_NEAR(WrapAngle(2 * M_PI + 0.25), 0.25, 1e-12);
 }
 
+TEST(ComposePose, UndoesAPoseWithItsInverse) {
+  const double a[3] = {3.0, -2.0, 2.5}, b[3] = {0.7, 1.1, -0.4};
+  double inv[3], zero[3], ab[3], back[3];
+  InversePose(a, inv);
+  ComposePose(a, inv, zero);
+  EXPECT_NEAR(zero[0], 0.0, 1e-12);
+  EXPECT_NEAR(zero[1], 0.0, 1e-12);
+  EXPECT_NEAR(zero[2], 0.0, 1e-12);
+  ComposePose(a, b, ab);
+  ComposePose(inv, ab, back);  // a^-1 (+) (a (+) b) = b
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(back[i], b[i], 1e-12);
+}
+
 }  // namespace
 }  // namespace rimodo::estimator

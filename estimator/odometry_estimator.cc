@@ -112,6 +112,7 @@ OdometryEstimator::OdometryEstimator(const Options& options)
       dead_reckoning_{DeadReckoning({options.track_m, options.distance_noise_ratio}),
                       DeadReckoning({options.track_m, options.distance_noise_ratio}),
                       DeadReckoning({options.track_m, options.distance_noise_ratio})},
+      odom_({options.track_m, options.distance_noise_ratio}),
       fusion_(options.fusion),
       integrity_(options.IntegrityOptions()),
       wheel_ratio_(options.wheel_ratio),
@@ -160,6 +161,7 @@ void OdometryEstimator::StartRunning() {
   }
   cov(2, 2) = yaw_std * yaw_std;
   for (auto& dr : dead_reckoning_) dr.Reset(Eigen::Vector3d(0.0, 0.0, yaw), cov);
+  odom_.Reset(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero());  // REP-105: the odom frame is the start pose
   for (auto& w : wheels_) {
     w.pending_ds_m = 0.0;
     w.pending_dt_s = 0.0;
@@ -320,6 +322,40 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
 }
 
 void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
+  StepDeadReckoningSources(t_ns);
+  // The odom frame takes the step of the dead reckoning it follows (OdomSource()).
+  const DeadReckoning::StepRecord& step = dead_reckoning_[static_cast<int>(OdomSource())].last_step();
+  odom_.StepUnicycle(step.ds_m, step.dtheta_rad, step.Q);
+}
+
+HeadingSource OdometryEstimator::OdomSource() const {
+  // Continuous by construction: the configured heading unless it is the compass, whose samples
+  // replace the heading (a 2 deg noise would step the frame); then the wheel gyros' x/y axes.
+  return options_.heading == HeadingSource::kCompass ? HeadingSource::kWheelGyro : options_.heading;
+}
+
+PoseEstimate OdometryEstimator::Odom(TimeNs now_ns) const {
+  PoseEstimate out;
+  out.t_ns = running_ ? pose_t_ns_ : now_ns;
+  out.pose = odom_.pose();
+  out.covariance = odom_.covariance();
+  out.distance_m = odom_.distance_m();
+  out.valid = running_ && (Fresh(wheels_[0], now_ns) || Fresh(wheels_[1], now_ns)) && integrity_.speed_trusted();
+  return out;
+}
+
+std::optional<Eigen::Vector3d> OdometryEstimator::MapFromOdom(TimeNs now_ns) const {
+  // T_map_odom = T_map_base (+) inverse(T_odom_base): a path in odom is moved into the map by it.
+  const PoseEstimate map = Pose(now_ns);
+  if (!options_.localization_enabled || !localizer_.frame() || !map.valid || !running_) return std::nullopt;
+  const Eigen::Vector3d o = odom_.pose();
+  double inverse[3], out[3];
+  InversePose(o.data(), inverse);
+  ComposePose(map.pose.data(), inverse, out);
+  return Eigen::Vector3d(out[0], out[1], WrapAngle(out[2]));
+}
+
+void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
   const double dl = wheels_[0].pending_ds_m, dr = wheels_[1].pending_ds_m;
   const double dt = 0.5 * (wheels_[0].pending_dt_s + wheels_[1].pending_dt_s);
   // (a) heading from the wheel difference, eq. (16) as written.

@@ -178,6 +178,13 @@ class OdometryEstimator {
   WheelsEstimate Wheels(TimeNs now_ns) const;
   PoseEstimate Pose(TimeNs now_ns) const;  // with the configured heading source
   PoseEstimate Pose(TimeNs now_ns, HeadingSource source) const;
+  // The odom frame (REP-105, issue 17): the dead reckoning of OdomSource() from (0, 0, 0) at the
+  // start, continuous (no fix or compass sample moves it), its covariance growing with distance.
+  PoseEstimate Odom(TimeNs now_ns) const;
+  HeadingSource OdomSource() const;
+  // The map pose of the odom frame's origin, T_map_odom = T_map_base (+) T_odom_base^-1, while the
+  // map pose is VALID (none without the localisation or before its frame).
+  std::optional<Eigen::Vector3d> MapFromOdom(TimeNs now_ns) const;
   EstimatorState State(TimeNs now_ns) const;
   WheelCalibration Calibration(Wheel wheel) const;
   SpeedCalibration SpeedCalibrationState() const;
@@ -225,6 +232,7 @@ class OdometryEstimator {
   void StartWheel(int i);
   void UpdateVehicleSpeed(TimeNs t_ns);
   void StepDeadReckoning(TimeNs t_ns);
+  void StepDeadReckoningSources(TimeNs t_ns);
   ZeroVelocityDetector::Speedometer SpeedometerState(TimeNs t_ns) const;
   std::optional<double> CompassYawRate(TimeNs t_ns) const;
   void ApplyGnssRadiusScale();
@@ -244,6 +252,7 @@ class OdometryEstimator {
   std::array<ZeroVelocityDetector, 2> zero_velocity_;
   std::array<WheelState, 2> wheels_;
   std::array<DeadReckoning, 3> dead_reckoning_;  // by HeadingSource
+  DeadReckoning odom_;                           // the odom frame (Odom())
   bool running_ = false;
   TimeNs pose_t_ns_ = 0;
   std::optional<SpeedometerReading> speedometer_;

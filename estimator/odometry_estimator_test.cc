@@ -55,6 +55,28 @@ TEST_F(StraightDrive, EstimatesBiasAndTravelsTheTrueDistance) {
   EXPECT_EQ(est.State(now), EstimatorState::kRunning);
 }
 
+TEST_F(StraightDrive, StartsTheOdomFrameAtZeroAndCarriesNoneOfTheStartHeadingsUncertainty) {
+  OdometryEstimator::Options o;
+  o.heading = HeadingSource::kWheels;
+  OdometryEstimator est(o);
+  est.Add(HeadingMeasurement{0, M_PI / 2, 0.05});  // heading north, 3 deg uncertain
+  Run(est, 13.0);
+  const TimeNs now = static_cast<TimeNs>(13.0 * 1e9);
+  const PoseEstimate dr = est.Pose(now), odom = est.Odom(now);
+  ASSERT_TRUE(odom.valid);
+  // The same path, turned from north into the start's x axis.
+  EXPECT_NEAR(odom.pose.x(), dr.pose.y(), 1e-9);
+  EXPECT_NEAR(odom.pose.y(), -dr.pose.x(), 1e-9);
+  EXPECT_NEAR(odom.pose.z(), dr.pose.z() - M_PI / 2, 1e-9);
+  EXPECT_NEAR(odom.distance_m, kDistance13s, 0.15);
+  // Its covariance grows with the distance only: across the path, the start heading's 0.05 rad
+  // over 14 m (0.7 m) is in the dead reckoning's and not in the odom's.
+  EXPECT_GT(odom.covariance(1, 1), 0.0);
+  EXPECT_LT(std::sqrt(odom.covariance(1, 1)), 0.5 * std::sqrt(dr.covariance(0, 0)));
+  EXPECT_NEAR(std::sqrt(odom.covariance(2, 2)), std::sqrt(dr.covariance(2, 2) - 0.05 * 0.05), 1e-9);
+  EXPECT_FALSE(est.MapFromOdom(now));  // no localisation fix, no map
+}
+
 TEST_F(StraightDrive, IsCalibratingUntilBothWheelsHaveABias) {
   OdometryEstimator est({});
   Run(est, 1.0);
