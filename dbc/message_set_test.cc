@@ -45,7 +45,12 @@ TEST(MessageSet, LoadsWithoutWarnings) {
     EXPECT_FALSE(db->messages().empty()) << path;
   }
   const Database rimodo = LoadStrict(kRimodoDbc);
-  EXPECT_EQ(rimodo.messages().size(), 14u);
+  EXPECT_EQ(rimodo.messages().size(), 18u);
+  // The odom pose for a classic-CAN kit: 8 bytes, no CAN FD.
+  for (const char* name : {"RIMODO_ODOM", "RIMODO_ODOM_YAW", "RIMODO_ODOM_COV"}) {
+    ASSERT_NE(rimodo.FindMessage(name), nullptr) << name;
+    EXPECT_EQ(rimodo.FindMessage(name)->length, 8u) << name;
+  }
   EXPECT_THAT(rimodo.nodes(), ElementsAre("WHEEL_GATEWAY", "NAV_UNIT", "RIMODO"));
   // The pose's origin: 1e-7 deg latitude and longitude need a 12-byte CAN FD frame.
   const Message* origin = rimodo.FindMessage("RIMODO_ORIGIN");
@@ -82,7 +87,7 @@ TEST(MessageSet, MergesTheVehicleFileIntoRimodos) {
   Database db = LoadStrict(kRimodoDbc);
   const Status merged = db.Merge(LoadStrict(kVehicleDbc));
   ASSERT_TRUE(merged.ok()) << merged.message();
-  EXPECT_EQ(db.messages().size(), 19u);
+  EXPECT_EQ(db.messages().size(), 23u);
   ASSERT_NE(db.FindMessage(512, false), nullptr);
   EXPECT_EQ(db.FindMessage(512, false)->name, "VEHICLE_SPEED");
   EXPECT_NE(db.FindMessage("WHEEL_GYRO_L"), nullptr);

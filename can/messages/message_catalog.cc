@@ -45,6 +45,15 @@ const std::vector<const char*> kWheelsSignals = {"LEFT_MPS", "RIGHT_MPS", "YAW_R
 enum OriginField { kOrgValid, kOrgZone, kOrgNorthp, kOrgLat, kOrgLon };
 const std::vector<const char*> kOriginSignals = {"VALID", "ZONE", "NORTHP", "LAT_DEG", "LON_DEG"};
 
+enum OdomField { kOdomX, kOdomY, kOdomValid };
+const std::vector<const char*> kOdomSignals = {"X_M", "Y_M", "VALID"};
+
+enum OdomYawField { kOdomYaw, kOdomYawStd, kOdomDistance, kOdomYawValid };
+const std::vector<const char*> kOdomYawSignals = {"YAW_RAD", "YAW_STD_RAD", "DISTANCE_M", "VALID"};
+
+enum OdomCovField { kOdomCovX, kOdomCovY, kOdomCovRhoXy, kOdomCovRhoXYaw, kOdomCovRhoYYaw };
+const std::vector<const char*> kOdomCovSignals = {"X_STD_M", "Y_STD_M", "RHO_XY", "RHO_X_YAW", "RHO_Y_YAW"};
+
 enum StatusField {
   kStaPage,
   // page 0
@@ -107,6 +116,10 @@ std::array<Spec, kMessageCount> Schema(const CatalogOptions& o) {
       {Bus::kRimodo, "RIMODO_WHEELS", Need::kRequired, kWheelsSignals},
       {Bus::kRimodo, "RIMODO_ORIGIN", Need::kRequired, kOriginSignals},
       {Bus::kRimodo, "RIMODO_STATUS", Need::kRequired, kStatusSignals},
+      {Bus::kRimodo, "RIMODO_ODOM", Need::kRequired, kOdomSignals},
+      {Bus::kRimodo, "RIMODO_ODOM_YAW", Need::kRequired, kOdomYawSignals},
+      {Bus::kRimodo, "RIMODO_ODOM_COV", Need::kRequired, kOdomCovSignals},
+      {Bus::kRimodo, "RIMODO_MAP_ODOM", Need::kRequired, kPoseSignals},
       {Bus::kVehicle, o.speedometer_message, Need::kRequired, {o.speedometer_signal.c_str()}},
       {Bus::kVehicle, "DBW_STATE", Need::kDbw, kDbwStateSignals},
       {Bus::kVehicle, "DBW_LONG_CMD", Need::kDbw, kLongCmdSignals},
@@ -312,6 +325,62 @@ struct Traits<RimodoPoseStd> : Single<MessageId::kRimodoPoseStd> {
     v->Set(kPoseStdX, m.x_std_m);
     v->Set(kPoseStdY, m.y_std_m);
     v->Set(kPoseStdYaw, m.yaw_std_rad);
+  }
+};
+
+template <>
+struct Traits<RimodoOdom> : Single<MessageId::kRimodoOdom> {
+  static bool From(MessageId, Fields& f, RimodoOdom* m) {
+    return f.Read(kOdomX, &m->x_m) && f.Read(kOdomY, &m->y_m) && f.Read(kOdomValid, &m->valid);
+  }
+  static void To(const RimodoOdom& m, Values* v) {
+    v->Set(kOdomX, m.x_m);
+    v->Set(kOdomY, m.y_m);
+    v->Set(kOdomValid, m.valid);
+  }
+};
+
+template <>
+struct Traits<RimodoOdomYaw> : Single<MessageId::kRimodoOdomYaw> {
+  static bool From(MessageId, Fields& f, RimodoOdomYaw* m) {
+    return f.Read(kOdomYaw, &m->yaw_rad) && f.Read(kOdomYawStd, &m->yaw_std_rad) &&
+           f.Read(kOdomDistance, &m->distance_m) && f.Read(kOdomYawValid, &m->valid);
+  }
+  static void To(const RimodoOdomYaw& m, Values* v) {
+    v->Set(kOdomYaw, m.yaw_rad);
+    v->Set(kOdomYawStd, m.yaw_std_rad);
+    v->Set(kOdomDistance, m.distance_m);
+    v->Set(kOdomYawValid, m.valid);
+  }
+};
+
+template <>
+struct Traits<RimodoOdomCov> : Single<MessageId::kRimodoOdomCov> {
+  static bool From(MessageId, Fields& f, RimodoOdomCov* m) {
+    return f.Read(kOdomCovX, &m->x_std_m) && f.Read(kOdomCovY, &m->y_std_m) && f.Read(kOdomCovRhoXy, &m->rho_xy) &&
+           f.Read(kOdomCovRhoXYaw, &m->rho_x_yaw) && f.Read(kOdomCovRhoYYaw, &m->rho_y_yaw);
+  }
+  static void To(const RimodoOdomCov& m, Values* v) {
+    v->Set(kOdomCovX, m.x_std_m);
+    v->Set(kOdomCovY, m.y_std_m);
+    v->Set(kOdomCovRhoXy, m.rho_xy);
+    v->Set(kOdomCovRhoXYaw, m.rho_x_yaw);
+    v->Set(kOdomCovRhoYYaw, m.rho_y_yaw);
+  }
+};
+
+// RIMODO_MAP_ODOM has RIMODO_POSE's signals.
+template <>
+struct Traits<RimodoMapOdom> : Single<MessageId::kRimodoMapOdom> {
+  static bool From(MessageId, Fields& f, RimodoMapOdom* m) {
+    return f.Read(kPoseX, &m->x_m) && f.Read(kPoseY, &m->y_m) && f.Read(kPoseYaw, &m->yaw_rad) &&
+           f.Read(kPoseValid, &m->valid);
+  }
+  static void To(const RimodoMapOdom& m, Values* v) {
+    v->Set(kPoseX, m.x_m);
+    v->Set(kPoseY, m.y_m);
+    v->Set(kPoseYaw, m.yaw_rad);
+    v->Set(kPoseValid, m.valid);
   }
 };
 
@@ -605,6 +674,10 @@ RIMODO_MESSAGE_TYPE(RimodoPose)
 RIMODO_MESSAGE_TYPE(RimodoPoseStd)
 RIMODO_MESSAGE_TYPE(RimodoWheels)
 RIMODO_MESSAGE_TYPE(RimodoOrigin)
+RIMODO_MESSAGE_TYPE(RimodoOdom)
+RIMODO_MESSAGE_TYPE(RimodoOdomYaw)
+RIMODO_MESSAGE_TYPE(RimodoOdomCov)
+RIMODO_MESSAGE_TYPE(RimodoMapOdom)
 RIMODO_MESSAGE_TYPE(RimodoStatusHealth)
 RIMODO_MESSAGE_TYPE(RimodoStatusWheel)
 RIMODO_MESSAGE_TYPE(RimodoStatusSpeed)

@@ -89,6 +89,29 @@ struct RimodoOrigin {
   double lat_deg = 0.0, lon_deg = 0.0;
 };
 
+// RIMODO_ODOM (20 ms, classic CAN): x, y in the odom frame (REP-105: the start pose).
+struct RimodoOdom {
+  double x_m = 0.0, y_m = 0.0;
+  bool valid = false;
+};
+
+// RIMODO_ODOM_YAW (20 ms): the odom yaw, its std and the distance since the start.
+struct RimodoOdomYaw {
+  double yaw_rad = 0.0, yaw_std_rad = 0.0, distance_m = 0.0;
+  bool valid = false;
+};
+
+// RIMODO_ODOM_COV (20 ms): the odom pose's x and y stds and the correlations of x, y and yaw.
+struct RimodoOdomCov {
+  double x_std_m = 0.0, y_std_m = 0.0, rho_xy = 0.0, rho_x_yaw = 0.0, rho_y_yaw = 0.0;
+};
+
+// RIMODO_MAP_ODOM (1 s, CAN FD): T_map_odom, the odom frame's origin in the map frame.
+struct RimodoMapOdom {
+  double x_m = 0.0, y_m = 0.0, yaw_rad = 0.0;
+  bool valid = false;
+};
+
 // RIMODO_STATUS (100 ms), multiplexed by PAGE: one struct per page.
 // Page 0: state and input health.
 struct RimodoStatusHealth {

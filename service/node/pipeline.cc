@@ -333,9 +333,34 @@ void Pipeline::EmitPose(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
                                valid ? std::sqrt(std::max(0.0, p.covariance(1, 1))) : big,
                                valid ? std::sqrt(std::max(0.0, p.covariance(2, 2))) : big},
        t_ns, out);
+  EmitOdom(t_ns, out);
+}
+
+void Pipeline::EmitOdom(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
+  const estimator::PoseEstimate o = estimator_.Odom(t_ns);
+  // RIMODO_ODOM's 24-bit fields end at 16.7 km from the start: beyond, it is not VALID (a
+  // classic frame has no room for more at 2 mm).
+  constexpr double kMaxOdomM = 16777.0;
+  const bool valid = o.valid && o.pose.allFinite() && o.covariance.allFinite() && std::abs(o.pose.x()) < kMaxOdomM &&
+                     std::abs(o.pose.y()) < kMaxOdomM;
+  Emit(messages::RimodoOdom{valid ? o.pose.x() : 0.0, valid ? o.pose.y() : 0.0, valid}, t_ns, out);
+  const double sx = std::sqrt(std::max(0.0, o.covariance(0, 0))), sy = std::sqrt(std::max(0.0, o.covariance(1, 1)));
+  const double syaw = std::sqrt(std::max(0.0, o.covariance(2, 2)));
+  // The correlations, within the field's [-1, 127/128] (0 where a std is 0: nothing to correlate).
+  auto rho = [](double c, double a, double b) { return a > 0.0 && b > 0.0 ? std::clamp(c / (a * b), -1.0, 0.9921875) : 0.0; };
+  Emit(messages::RimodoOdomYaw{valid ? o.pose.z() : 0.0, valid ? std::min(syaw, 6.5535) : 6.5535,
+                               valid ? std::min(o.distance_m, 65535.0) : 0.0, valid},
+       t_ns, out);
+  Emit(messages::RimodoOdomCov{valid ? std::min(sx, 81.915) : 81.915, valid ? std::min(sy, 81.915) : 81.915,
+                               valid ? rho(o.covariance(0, 1), sx, sy) : 0.0, valid ? rho(o.covariance(0, 2), sx, syaw) : 0.0,
+                               valid ? rho(o.covariance(1, 2), sy, syaw) : 0.0},
+       t_ns, out);
 }
 
 void Pipeline::EmitOrigin(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
+  const auto map_odom = estimator_.MapFromOdom(t_ns);
+  Emit(map_odom ? messages::RimodoMapOdom{map_odom->x(), map_odom->y(), map_odom->z(), true} : messages::RimodoMapOdom{},
+       t_ns, out);
   const auto& f = estimator_.frame();
   if (!f) {
     Emit(messages::RimodoOrigin{}, t_ns, out);

@@ -143,6 +143,7 @@ class Pipeline {
   void Emit(const T& message, can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitSpeed(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitPose(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
+  void EmitOdom(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);  // with RIMODO_POSE, at its rate
   void EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void EmitOrigin(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void Judged(Input input, can::FrameVerdict verdict, can::TimeNs t_ns);

@@ -69,6 +69,61 @@ dbc::Database* PipelineOnASimulatedDrive::vehicle_ = nullptr;
 std::filesystem::path* PipelineOnASimulatedDrive::dir_ = nullptr;
 double PipelineOnASimulatedDrive::duration_s_ = 0.0;
 
+TEST_F(PipelineOnASimulatedDrive, PublishesAnOdomPoseThatNeverStepsAndThatTheMapOdomMessageMovesOntoThePose) {
+  auto p_made = Pipeline::Create(ServiceConfig{}, *rimodo_, *vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
+  const auto out = Replay(p);
+  const messages::Catalog& catalog = p.catalog();
+  can::MessageCodec codec(*rimodo_);
+  std::optional<messages::RimodoOdom> odom, last_odom;
+  std::optional<messages::RimodoOdomYaw> yaw;
+  std::optional<messages::RimodoPose> pose;
+  std::optional<can::TimeNs> last_t;
+  double max_step_m = 0.0, max_speed_mps = 0.0, max_map_error_m = 0.0;
+  int valid = 0, compared = 0;
+  for (const auto& f : out) {
+    auto d = codec.Decode(f.frame);
+    ASSERT_TRUE(d) << d.error();
+    const auto id = catalog.Identify(messages::Bus::kRimodo, f.frame.id, f.frame.extended);
+    if (!id) continue;
+    if (*id == messages::MessageId::kRimodoSpeed) {
+      if (auto s = catalog.Decode<messages::RimodoSpeed>(*d); s && s->valid) max_speed_mps = std::max(max_speed_mps, std::abs(s->speed_mps));
+    } else if (*id == messages::MessageId::kRimodoPose) {
+      if (auto m = catalog.Decode<messages::RimodoPose>(*d)) pose = *m;
+    } else if (*id == messages::MessageId::kRimodoOdom) {
+      auto m = catalog.Decode<messages::RimodoOdom>(*d);
+      ASSERT_TRUE(m);
+      odom = *m;
+      if (m->valid) {
+        ++valid;
+        if (last_odom && last_odom->valid && last_t) {
+          // A 20 ms frame moves at most the speed's distance (plus the 2 mm field).
+          const double step = std::hypot(m->x_m - last_odom->x_m, m->y_m - last_odom->y_m);
+          max_step_m = std::max(max_step_m, step - 1.5 * max_speed_mps * static_cast<double>(f.t_ns - *last_t) * 1e-9);
+        }
+        last_t = f.t_ns;
+      }
+      last_odom = *m;
+    } else if (*id == messages::MessageId::kRimodoOdomYaw) {
+      if (auto m = catalog.Decode<messages::RimodoOdomYaw>(*d)) yaw = *m;
+    } else if (*id == messages::MessageId::kRimodoMapOdom) {
+      auto m = catalog.Decode<messages::RimodoMapOdom>(*d);
+      ASSERT_TRUE(m);
+      if (!m->valid || !odom || !odom->valid || !yaw || !pose || !pose->valid) continue;
+      // T_map_odom (+) odom = the map pose (both of this instant's frames).
+      const double c = std::cos(m->yaw_rad), s = std::sin(m->yaw_rad);
+      const double x = m->x_m + c * odom->x_m - s * odom->y_m, y = m->y_m + s * odom->x_m + c * odom->y_m;
+      max_map_error_m = std::max(max_map_error_m, std::hypot(x - pose->x_m, y - pose->y_m));
+      ++compared;
+    }
+  }
+  EXPECT_GT(valid, static_cast<int>(40.0 * duration_s_));
+  EXPECT_LE(max_step_m, 0.004);
+  ASSERT_GT(compared, 3);
+  EXPECT_LT(max_map_error_m, 0.05);  // the fields' resolution, the yaw's 1e-4 rad over the odom's reach
+}
+
 TEST_F(PipelineOnASimulatedDrive, PublishesEachOutputAtItsRateWithValidE2e) {
   auto p_made = Pipeline::Create(ServiceConfig{}, *rimodo_, *vehicle_);
   ASSERT_TRUE(p_made) << p_made.error();
@@ -88,6 +143,11 @@ TEST_F(PipelineOnASimulatedDrive, PublishesEachOutputAtItsRateWithValidE2e) {
   EXPECT_NEAR(count["RIMODO_POSE_STD"], 50.0 * duration_s_, 2.0);
   EXPECT_NEAR(count["RIMODO_STATUS"], 5 * 10.0 * duration_s_, 5.0);  // five pages at 10 Hz
   EXPECT_NEAR(count["RIMODO_ORIGIN"], 1.0 * duration_s_, 1.0);
+  EXPECT_NEAR(count["RIMODO_ODOM"], 50.0 * duration_s_, 2.0);
+  EXPECT_NEAR(count["RIMODO_ODOM_YAW"], 50.0 * duration_s_, 2.0);
+  EXPECT_NEAR(count["RIMODO_ODOM_COV"], 50.0 * duration_s_, 2.0);
+  EXPECT_NEAR(count["RIMODO_MAP_ODOM"], 1.0 * duration_s_, 1.0);
+  EXPECT_EQ(p.counters().encode_errors, 0u);
   EXPECT_EQ(p.counters().bad_crc, 0u);
   EXPECT_EQ(p.counters().unknown_id, 0u);
   // Every frame is either used or a known message rimodo does not need (the accelerometers), but
