@@ -334,12 +334,14 @@ HeadingSource OdometryEstimator::OdomSource() const {
   return options_.heading == HeadingSource::kCompass ? HeadingSource::kWheelGyro : options_.heading;
 }
 
-PoseEstimate OdometryEstimator::Odom(TimeNs now_ns) const {
+PoseEstimate OdometryEstimator::Odom(TimeNs now_ns) const { return DeadReckoned(odom_, now_ns); }
+
+PoseEstimate OdometryEstimator::DeadReckoned(const DeadReckoning& dr, TimeNs now_ns) const {
   PoseEstimate out;
   out.t_ns = running_ ? pose_t_ns_ : now_ns;
-  out.pose = odom_.pose();
-  out.covariance = odom_.covariance();
-  out.distance_m = odom_.distance_m();
+  out.pose = dr.pose();
+  out.covariance = dr.covariance();
+  out.distance_m = dr.distance_m();
   out.valid = running_ && (Fresh(wheels_[0], now_ns) || Fresh(wheels_[1], now_ns)) && integrity_.speed_trusted();
   return out;
 }
@@ -702,14 +704,7 @@ PoseEstimate OdometryEstimator::Pose(TimeNs now_ns) const {
 }
 
 PoseEstimate OdometryEstimator::Pose(TimeNs now_ns, HeadingSource source) const {
-  const DeadReckoning& dr = dead_reckoning_[static_cast<int>(source)];
-  PoseEstimate out;
-  out.t_ns = running_ ? pose_t_ns_ : now_ns;
-  out.pose = dr.pose();
-  out.covariance = dr.covariance();
-  out.distance_m = dr.distance_m();
-  out.valid = running_ && (Fresh(wheels_[0], now_ns) || Fresh(wheels_[1], now_ns)) && integrity_.speed_trusted();
-  return out;
+  return DeadReckoned(dead_reckoning_[static_cast<int>(source)], now_ns);
 }
 
 EstimatorState OdometryEstimator::State(TimeNs now_ns) const {

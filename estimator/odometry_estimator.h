@@ -233,6 +233,7 @@ class OdometryEstimator {
   void UpdateVehicleSpeed(TimeNs t_ns);
   void StepDeadReckoning(TimeNs t_ns);
   void StepDeadReckoningSources(TimeNs t_ns);
+  PoseEstimate DeadReckoned(const DeadReckoning& dr, TimeNs now_ns) const;  // Pose(source) and Odom()
   ZeroVelocityDetector::Speedometer SpeedometerState(TimeNs t_ns) const;
   std::optional<double> CompassYawRate(TimeNs t_ns) const;
   void ApplyGnssRadiusScale();
