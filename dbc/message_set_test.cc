@@ -87,7 +87,7 @@ TEST(MessageSet, MergesTheVehicleFileIntoRimodos) {
   Database db = LoadStrict(kRimodoDbc);
   const Status merged = db.Merge(LoadStrict(kVehicleDbc));
   ASSERT_TRUE(merged.ok()) << merged.message();
-  EXPECT_EQ(db.messages().size(), 23u);
+  EXPECT_EQ(db.messages().size(), 24u);
   ASSERT_NE(db.FindMessage(512, false), nullptr);
   EXPECT_EQ(db.FindMessage(512, false)->name, "VEHICLE_SPEED");
   EXPECT_NE(db.FindMessage("WHEEL_GYRO_L"), nullptr);

@@ -15,6 +15,12 @@ inline double ToSeconds(TimeNs t_ns) { return static_cast<double>(t_ns) * 1e-9; 
 
 enum class Wheel { kLeft = 0, kRight = 1 };
 
+// One sample of the car's yaw-rate sensor (the ESC's), counter-clockwise positive (ISO 8855 z up).
+struct YawRateSample {
+  TimeNs t_ns = 0;
+  double yaw_rate_radps = 0.0;
+};
+
 // One sample of a wheel-rim gyro, in the sensor's axes (z along the axle, out of the wheel).
 struct WheelGyroSample {
   TimeNs t_ns = 0;

@@ -34,6 +34,7 @@ Status OdometryEstimator::Options::Check() const {
   if (Status s = right.Check("wheels.right"); !s.ok()) return s;
   if (Status s = rls.Check(); !s.ok()) return s;
   if (Status s = zero_velocity.Check(); !s.ok()) return s;
+  if (Status s = yaw_rate.Check(); !s.ok()) return s;
   if (Status s = localization.Check(); !s.ok()) return s;
   auto positive = [](double v, const char* name) -> Status {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
@@ -111,7 +112,9 @@ OdometryEstimator::OdometryEstimator(const Options& options)
       zero_velocity_{ZeroVelocityDetector(options.zero_velocity), ZeroVelocityDetector(options.zero_velocity)},
       dead_reckoning_{DeadReckoning({options.track_m, options.distance_noise_ratio}),
                       DeadReckoning({options.track_m, options.distance_noise_ratio}),
+                      DeadReckoning({options.track_m, options.distance_noise_ratio}),
                       DeadReckoning({options.track_m, options.distance_noise_ratio})},
+      yaw_rate_(options.yaw_rate),
       odom_({options.track_m, options.distance_noise_ratio}),
       fusion_(options.fusion),
       integrity_(options.IntegrityOptions()),
@@ -432,7 +435,30 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
   } else {
     dead_reckoning_[2].Step(dl, dr);
   }
-  if (options_.localization_enabled && (n == 0.0 || options_.heading != HeadingSource::kWheelGyro)) {
+  // (d) beyond the paper: the car's yaw-rate sensor, bias-corrected; while it is silent, the step
+  // (c) took (the wheel gyros' or the wheels').
+  bool yaw_rate_step = false;
+  if (const auto w = yaw_rate_.RateAt(t_ns)) {
+    Eigen::Matrix2d Q = Qds;
+    Q(1, 1) = yaw_rate_.StepVariance(dt);
+    dead_reckoning_[3].StepUnicycle(ds, *w * dt, Q);
+    yaw_rate_step = true;
+    if (options_.localization_enabled && options_.heading == HeadingSource::kYawRate) {
+      const double k_s = 1.0 / radius_scale_;
+      const double v_var = 0.25 * (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2);
+      if (odometry_believed) {
+        localizer_.AddStep(t_ns, ds * k_s, *w * dt, Eigen::Vector2d((Q(0, 0) + v_var * dt * dt) * k_s * k_s, Q(1, 1)).asDiagonal());
+      } else {
+        localizer_.SkipStep();
+      }
+    }
+  } else {
+    const DeadReckoning::StepRecord& c = dead_reckoning_[2].last_step();
+    dead_reckoning_[3].StepUnicycle(c.ds_m, c.dtheta_rad, c.Q);
+  }
+  const bool graph_has_step = (options_.heading == HeadingSource::kWheelGyro && n > 0.0) ||
+                              (options_.heading == HeadingSource::kYawRate && yaw_rate_step);
+  if (options_.localization_enabled && !graph_has_step) {
     // Heading change from the wheel difference: [ds, dtheta] = A [ds_l, ds_r].
     const double k_s = 1.0 / radius_scale_, b = options_.track_m;
     const double sl = k * dl * k_s, sr = k * dr * k_s;
@@ -568,6 +594,22 @@ void OdometryEstimator::ApplyGnssRadiusScale() {
     best = {c.scale, c.scale_std};
   }
   if (best) SetRadiusScale(best->first, best->second);
+}
+
+void OdometryEstimator::Add(const YawRateSample& sample) {
+  // Standing: both wheels' zero-velocity detectors, or, where a wheel's noise keeps its detector
+  // from ever saying so (WID's left hub sensor: never in trial02), a speedometer at 0 and both
+  // wheels' speeds (the bias-corrected gyros) within a few cm/s of 0.
+  bool standing = wheels_[0].still && wheels_[1].still;
+  if (!standing && SpeedometerState(sample.t_ns) == ZeroVelocityDetector::Speedometer::kZero) {
+    constexpr double kStandingMps = 0.03;
+    standing = true;
+    for (const auto& w : wheels_) {
+      standing = standing && w.last_t_ns && ToSeconds(sample.t_ns - *w.last_t_ns) <= options_.wheel_timeout_s &&
+                 std::abs(w.speed_mps) < kStandingMps;
+    }
+  }
+  yaw_rate_.Add(sample, running_ && standing);
 }
 
 void OdometryEstimator::Add(const HeadingMeasurement& heading) {

@@ -38,6 +38,7 @@
 #include "estimator/static_bias_estimator.h"
 #include "estimator/wheel_odometry.h"
 #include "estimator/wheel_ratio_estimator.h"
+#include "estimator/yaw_rate_sensor.h"
 #include "estimator/zero_velocity_detector.h"
 
 namespace rimodo::estimator {
@@ -53,7 +54,9 @@ enum class SpeedSource {
 };
 enum class EstimatorState { kInit = 0, kCalibrating = 1, kRunning = 2, kDegraded = 3, kFault = 4 };
 enum class RateFilterKind { kKalman, kRls, kRaw };
-enum class HeadingSource { kWheels = 0, kCompass = 1, kWheelGyro = 2 };
+// kYawRate: the car's own yaw-rate sensor (yaw_rate_sensor.h), beyond the paper.
+enum class HeadingSource { kWheels = 0, kCompass = 1, kWheelGyro = 2, kYawRate = 3 };
+inline constexpr int kHeadingSources = 4;
 enum class BiasMethod { kMean, kPaper };
 
 struct SpeedEstimate {
@@ -120,6 +123,7 @@ class OdometryEstimator {
     RlsRateFilter::Options rls;
     ZeroVelocityDetector::Options zero_velocity;
     HeadingSource heading = HeadingSource::kWheelGyro;
+    YawRateSensor::Options yaw_rate;  // the car's yaw-rate sensor, when it has one on CAN
     double compass_declination_rad = 0.0;
     double radius_rel_std = 0.02;             // relative uncertainty of the nominal rolling radius
     double distance_noise_ratio = 0.01;       // dead-reckoning distance noise per metre
@@ -173,6 +177,9 @@ class OdometryEstimator {
   // checks only (speed_integrity.h, C).
   void Add(const AccelerationCommand& command) { integrity_.AddCommand(command); }
   void Add(const HeadingMeasurement& heading);
+  // The car's yaw-rate sensor: its bias learnt at standstill; HeadingSource::kYawRate.
+  void Add(const YawRateSample& sample);
+  const YawRateSensor& yaw_rate_sensor() const { return yaw_rate_; }
 
   SpeedEstimate Speed(TimeNs now_ns) const;
   WheelsEstimate Wheels(TimeNs now_ns) const;
@@ -252,7 +259,8 @@ class OdometryEstimator {
   std::array<RlsRateFilter, 2> rls_;
   std::array<ZeroVelocityDetector, 2> zero_velocity_;
   std::array<WheelState, 2> wheels_;
-  std::array<DeadReckoning, 3> dead_reckoning_;  // by HeadingSource
+  std::array<DeadReckoning, kHeadingSources> dead_reckoning_;  // by HeadingSource
+  YawRateSensor yaw_rate_;
   DeadReckoning odom_;                           // the odom frame (Odom())
   bool running_ = false;
   TimeNs pose_t_ns_ = 0;

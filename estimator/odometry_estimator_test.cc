@@ -272,6 +272,34 @@ TEST(OdometryEstimatorFusion, GoesOnWithTheWheelsWhenTheSpeedometerIsLost) {
   EXPECT_NEAR(s.speed_mps, 9.0, 0.02);
 }
 
+TEST(OdometryEstimatorYawRate, TakesTheHeadingFromTheCarsYawRateSensorWithItsStandstillBiasRemoved) {
+  // The car stands 3 s, then drives a 0.1 rad/s left circle at 9 m/s; the wheels see the turn
+  // only in their difference; the yaw-rate sensor (50 Hz, 0.01 deg/s steps) reads 0.005 rad/s high.
+  CarDrive d;
+  OdometryEstimator::Options o = d.Options();
+  o.heading = HeadingSource::kYawRate;
+  o.yaw_rate.quantum_radps = 0.01 * M_PI / 180.0;
+  OdometryEstimator est(o);
+  const double bias = 0.005, turn = 0.1;
+  auto rate = [&](double t) { return t < 3.0 ? 0.0 : turn * std::min(1.0, (t - 3.0) / 4.5); };  // the turn grows with the speed
+  for (double t = 0.0; t < 20.0; t += 0.02) {
+    d.Run(est, t, t + 0.015);
+    const double q = o.yaw_rate.quantum_radps;
+    est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), std::round((rate(t) + bias) / q) * q});
+  }
+  EXPECT_NEAR(est.yaw_rate_sensor().bias_radps(), bias, 0.0002);
+  // Heading after 20 s: the integral of the turn (0.1 rad/s from 7.5 s, ramping in over 3-7.5 s).
+  const double expected = turn * (20.0 - 7.5) + 0.5 * turn * 4.5;
+  const PoseEstimate p = est.Pose(20'000'000'000);
+  ASSERT_TRUE(p.valid);
+  EXPECT_NEAR(p.pose.z(), WrapAngle(expected), 0.01);  // the wheels say 0: they roll straight here
+  EXPECT_GT(std::sqrt(p.covariance(2, 2)), 0.0);
+  // Silent: the heading goes on with the wheel gyros' steps.
+  d.Run(est, 20.0, 21.0);
+  EXPECT_FALSE(est.yaw_rate_sensor().RateAt(21'000'000'000));
+  EXPECT_TRUE(est.Pose(21'000'000'000).valid);
+}
+
 TEST(OdometryEstimatorFusion, FallsBackToTheSpeedometerWhenBothWheelsAreLost) {
   CarDrive d;
   d.left_on = d.right_on = [](double t) { return t < 15.0; };

@@ -33,6 +33,9 @@ class SensorFrames {
   Expected<can::Frame> Accel(const messages::WheelAccel& m) { return Encode(m, true); }
   Expected<can::Frame> Speedometer(double kph) { return Encode(messages::Speedometer{kph}, false); }
   Expected<can::Frame> Heading(const messages::InsHeading& m) { return Encode(m, false); }
+  // The car's yaw-rate sensor (the vehicle DBC's YAW_RATE), in the signal's unit (deg/s), clamped
+  // to its range; an error if the vehicle DBC has no such message.
+  Expected<can::Frame> YawRate(double value) { return Encode(messages::YawRate{value}, true); }
   // One receiver epoch as a consumer receiver sends it: GNSS_FIX at t_s, GNSS_STATUS 0.5 ms after
   // (a 3D fix with the model's satellites and reported accuracy), and, if given, GNSS_VEL (speed,
   // course clockwise from north) 1 ms after.
@@ -43,7 +46,8 @@ class SensorFrames {
   template <typename T>
   Expected<can::Frame> Encode(const T& m, bool clamp) {
     if (!status_.ok()) return MakeError(status_.message());
-    can::MessageCodec& codec = std::is_same_v<T, messages::Speedometer> ? vehicle_codec_ : codec_;
+    constexpr bool vehicle = std::is_same_v<T, messages::Speedometer> || std::is_same_v<T, messages::YawRate>;
+    can::MessageCodec& codec = vehicle ? vehicle_codec_ : codec_;
     return catalog_.Encode(m, codec, {clamp ? dbc::RangePolicy::kClamp : dbc::RangePolicy::kError});
   }
   messages::Catalog catalog_;

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <vector>
@@ -185,6 +186,34 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
     }
   }
 
+  // The chassis sensor (body.csv, z up) as the car's ESC yaw-rate sensor on the vehicle CAN: its
+  // z rate as the ESC would send it, at 50 Hz, each frame the newest good sample
+  // yaw_rate_latency_s old, quantised by the DBC (0.01 deg/s). Its bias is the sensor's own
+  // (about 0.0045 rad/s): nothing is added. Older trials without body.csv have none.
+  const bool have_body = std::filesystem::exists(trial_dir / "body.csv");
+  if (have_body) {
+    auto body = ReadCsv(trial_dir / "body.csv");
+    if (!body) return MakeError(body.error());
+    auto tc = body->Col("t_s"), gz = body->Col("gz_radps"), fl = body->Col("flag");
+    if (!tc) return MakeError(tc.error());
+    if (!gz) return MakeError(gz.error());
+    if (!fl) return MakeError(fl.error());
+    size_t next = 0;
+    std::optional<double> newest;
+    for (uint32_t k = 0;; ++k) {
+      const double t = 0.007 + k * 0.02;
+      if (t > t_end) break;
+      for (; next < body->rows.size() && body->rows[next][*tc] <= t - options.yaw_rate_latency_s; ++next) {
+        const auto& row = body->rows[next];
+        if (row[*fl] == 0.0 && std::isfinite(row[*gz])) newest = row[*gz];
+      }
+      if (!newest) continue;
+      Status s = push(t, frames.YawRate(*newest * 180.0 / M_PI));
+      if (!s.ok()) return MakeError(s.message());
+      ++summary.yaw_rate_frames;
+    }
+  }
+
   // The speedometer the car does not have in the dataset: the RTK speed, delayed, scaled high and
   // truncated, at 50 Hz (the simulator's SpeedometerModel, with a +1..+3 % scale).
   {
@@ -273,9 +302,11 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
          << "[wheels.left]\nradius_m = " << options.nominal_radius_m << "\naxle_sign = 1\n\n"
          << "[wheels.right]\nradius_m = " << options.nominal_radius_m << "\naxle_sign = -1\n\n"
          << "# Xsens DOT at 120 Hz.\n[sensor]\ngyro_rate_hz = 120.0\n\n"
-         << "# No compass in the dataset: the heading from the rear wheels' difference (eq. 16). The wheel\n"
-         << "# gyros' x/y yaw rate is worse on these hub sensors (their tilt leaks the spin into x/y).\n"
-         << "[heading]\nsource = \"wheels\"\n\n"
+         << (have_body ? "# No compass in the dataset: the heading from the car's yaw-rate sensor (body.csv as YAW_RATE).\n"
+                       "[heading]\nsource = \"yaw_rate\"\n\n"
+                     : "# No compass in the dataset: the heading from the rear wheels' difference (eq. 16). The wheel\n"
+                       "# gyros' x/y yaw rate is worse on these hub sensors (their tilt leaks the spin into x/y).\n"
+                       "[heading]\nsource = \"wheels\"\n\n")
          << "[localization]\nuse_compass = false\n";
     toml.flush();
     if (!toml) return MakeError("write error on " + (out_dir / "rimodo.toml").string());

@@ -38,6 +38,8 @@ struct WidImportOptions {
   // The car, from its specification (not from the dataset's fit): 185/60 R15 tyres, rear track.
   double nominal_radius_m = 0.30;
   double nominal_track_m = 1.46;
+  // The ESC's yaw rate on CAN lags the sensor by this much (filtering and the bus cycle).
+  double yaw_rate_latency_s = 0.02;
 };
 
 struct WidImportSummary {
@@ -47,6 +49,7 @@ struct WidImportSummary {
   uint64_t samples = 0;             // wheel rows
   uint64_t samples_left_out = 0;    // per wheel: corrupt or lost (flag 1 or 2), summed
   uint64_t fixes = 0;
+  uint64_t yaw_rate_frames = 0;     // from body.csv, when the trial has one
   double speedometer_scale = 1.0;
   double speedometer_delay_s = 0.0;
   uint64_t gnss_multipath_events = 0;

@@ -77,6 +77,7 @@ const std::vector<const char*> kStatusSignals = {
     "BUS_STATE", "LINK_DOWN", "LINK_OUTAGES", "KERNEL_DROPPED", "TX_DROPPED"};
 
 enum SpeedoField { kSpeedoKph };
+enum YawRateField { kYawRateValue };
 
 enum DbwStateField { kDbwEngaged, kDbwBrake, kDbwAccel, kDbwSteerOverride, kDbwFault, kDbwFaultCode, kDbwSteerAngle };
 const std::vector<const char*> kDbwStateSignals = {"ENGAGED",        "BRAKE_PEDAL", "ACCEL_PEDAL",    "STEER_OVERRIDE",
@@ -121,6 +122,7 @@ std::array<Spec, kMessageCount> Schema(const CatalogOptions& o) {
       {Bus::kRimodo, "RIMODO_ODOM_COV", Need::kRequired, kOdomCovSignals},
       {Bus::kRimodo, "RIMODO_MAP_ODOM", Need::kRequired, kPoseSignals},
       {Bus::kVehicle, o.speedometer_message, Need::kRequired, {o.speedometer_signal.c_str()}},
+      {Bus::kVehicle, o.yaw_rate_message, Need::kOptional, {o.yaw_rate_signal.c_str()}},
       {Bus::kVehicle, "DBW_STATE", Need::kDbw, kDbwStateSignals},
       {Bus::kVehicle, "DBW_LONG_CMD", Need::kDbw, kLongCmdSignals},
       {Bus::kVehicle, "DBW_STEER_CMD", Need::kDbw, kSteerCmdSignals},
@@ -285,6 +287,12 @@ template <>
 struct Traits<Speedometer> : Single<MessageId::kSpeedometer> {
   static bool From(MessageId, Fields& f, Speedometer* m) { return f.Read(kSpeedoKph, &m->speed_kph); }
   static void To(const Speedometer& m, Values* v) { v->Set(kSpeedoKph, m.speed_kph); }
+};
+
+template <>
+struct Traits<YawRate> : Single<MessageId::kYawRate> {
+  static bool From(MessageId, Fields& f, YawRate* m) { return f.Read(kYawRateValue, &m->value); }
+  static void To(const YawRate& m, Values* v) { v->Set(kYawRateValue, m.value); }
 };
 
 template <>
@@ -571,6 +579,7 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
     const dbc::Database& db = vehicle_bus ? vehicle : rimodo;
     const std::string& db_name = vehicle_bus ? options.vehicle_dbc_name : options.rimodo_dbc_name;
     const bool speedometer = static_cast<MessageId>(i) == MessageId::kSpeedometer;
+    const bool yaw_rate = static_cast<MessageId>(i) == MessageId::kYawRate;
     const dbc::Message* m = db.FindMessage(spec.name);
     if (m == nullptr) {
       const bool needed = spec.need == Need::kRequired || (spec.need == Need::kDbw && options.require_dbw);
@@ -586,9 +595,9 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
     for (size_t field = 0; field < spec.signals.size(); ++field) {
       const dbc::Signal* s = m->FindSignal(spec.signals[field]);
       if (s == nullptr) {
-        if (speedometer) {
-          return MakeError(ErrorKind::kConfig, "vehicle.speedometer_signal: message " + spec.name + " in " + db_name + " has no signal " +
-                           spec.signals[field]);
+        if (speedometer || yaw_rate) {
+          return MakeError(ErrorKind::kConfig, std::string(speedometer ? "vehicle.speedometer_signal" : "vehicle.yaw_rate_signal") +
+                           ": message " + spec.name + " in " + db_name + " has no signal " + spec.signals[field]);
         }
         return MakeError(ErrorKind::kConfig, db_name + ": message " + spec.name + " has no signal " + spec.signals[field]);
       }
@@ -597,7 +606,7 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
     // The contract's E2E is part of the schema: a DBC that drops it for one of these messages would
     // turn the CRC and COUNTER checks off without a word. (The car's speedometer is the car's DBC's:
     // its protection, if any, is its own.)
-    if (options.require_e2e && !speedometer && !dbc::FindE2eLayout(*m)) {
+    if (options.require_e2e && !speedometer && !yaw_rate && !dbc::FindE2eLayout(*m)) {
       return MakeError(ErrorKind::kConfig, db_name + ": message " + spec.name +
                                                " has no E2E protection (attribute E2EDataID with CRC and COUNTER "
                                                "signals): its frames could not be checked");
@@ -608,7 +617,7 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
 }
 
 Bus Catalog::bus(MessageId id) const {
-  return id >= MessageId::kDbwState || id == MessageId::kSpeedometer ? Bus::kVehicle : Bus::kRimodo;
+  return id >= MessageId::kDbwState || id == MessageId::kSpeedometer || id == MessageId::kYawRate ? Bus::kVehicle : Bus::kRimodo;
 }
 
 std::optional<MessageId> Catalog::Identify(const dbc::Message* message) const {
@@ -669,6 +678,7 @@ RIMODO_MESSAGE_TYPE(GnssStatus)
 RIMODO_MESSAGE_TYPE(GnssVel)
 RIMODO_MESSAGE_TYPE(InsHeading)
 RIMODO_MESSAGE_TYPE(Speedometer)
+RIMODO_MESSAGE_TYPE(YawRate)
 RIMODO_MESSAGE_TYPE(RimodoSpeed)
 RIMODO_MESSAGE_TYPE(RimodoPose)
 RIMODO_MESSAGE_TYPE(RimodoPoseStd)

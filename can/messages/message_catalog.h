@@ -46,6 +46,7 @@ enum class MessageId : uint8_t {
   kRimodoOdomCov,
   kRimodoMapOdom,
   kSpeedometer,
+  kYawRate,
   kDbwState,
   kDbwLongCmd,
   kDbwSteerCmd,
@@ -62,6 +63,9 @@ struct CatalogOptions {
   // speedometer_signal).
   std::string speedometer_message = kDefaultSpeedometerMessage;
   std::string speedometer_signal = kDefaultSpeedometerSignal;
+  // The car's yaw-rate sensor ([vehicle] yaw_rate_message, yaw_rate_signal): optional.
+  std::string yaw_rate_message = kDefaultYawRateMessage;
+  std::string yaw_rate_signal = kDefaultYawRateSignal;
   // The names the errors give the two DBCs (their files, or "builtin rimodo.dbc").
   std::string rimodo_dbc_name = "rimodo DBC";
   std::string vehicle_dbc_name = "vehicle DBC";

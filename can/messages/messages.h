@@ -15,6 +15,10 @@ enum class Side : uint8_t { kLeft = 0, kRight = 1 };
 // names its own ([vehicle] speedometer_message, speedometer_signal).
 inline constexpr const char* kDefaultSpeedometerMessage = "VEHICLE_SPEED";
 inline constexpr const char* kDefaultSpeedometerSignal = "SPEED_KPH";
+// The car's yaw-rate sensor (the ESC's; opendbc: YAW_RATE, ESP_Gierrate), named by [vehicle]
+// yaw_rate_message and yaw_rate_signal; optional.
+inline constexpr const char* kDefaultYawRateMessage = "YAW_RATE";
+inline constexpr const char* kDefaultYawRateSignal = "YAW_RATE_DEGPS";
 
 // WHEEL_GYRO_L / WHEEL_GYRO_R (10 ms): one sample of a wheel-rim gyro, sensor axes (z along the axle).
 struct WheelGyro {
@@ -56,6 +60,12 @@ struct InsHeading {
 // The car's speedometer (the vehicle DBC's message and signal named by the config).
 struct Speedometer {
   double speed_kph = 0.0;
+};
+
+// The car's yaw-rate sensor: the signal's physical value in the DBC's unit (the config's
+// vehicle.yaw_rate_scale turns it into rad/s, counter-clockwise positive).
+struct YawRate {
+  double value = 0.0;
 };
 
 // RIMODO_SPEED (10 ms): the fused longitudinal speed.

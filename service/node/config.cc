@@ -181,6 +181,12 @@ Status ServiceConfig::Check() const {
   }
   if (speedometer_message.empty()) return MakeError("vehicle.speedometer_message: must not be empty");
   if (speedometer_signal.empty()) return MakeError("vehicle.speedometer_signal: must not be empty");
+  if (yaw_rate_message.empty()) return MakeError("vehicle.yaw_rate_message: must not be empty");
+  if (yaw_rate_signal.empty()) return MakeError("vehicle.yaw_rate_signal: must not be empty");
+  if (!(yaw_rate_scale > 1e-6 && yaw_rate_scale < 10.0)) {
+    return MakeError("vehicle.yaw_rate_scale: must be in (1e-06, 10) rad/s per signal unit, got " + std::to_string(yaw_rate_scale));
+  }
+  if (yaw_rate_sign != 1 && yaw_rate_sign != -1) return MakeError("vehicle.yaw_rate_sign: must be 1 or -1, got " + std::to_string(yaw_rate_sign));
   for (auto [v, name] : {std::pair{speed_rate_hz, "output.speed_rate_hz"}, {pose_rate_hz, "output.pose_rate_hz"},
                          {status_rate_hz, "output.status_rate_hz"}}) {
     if (!(v >= 0.1 && v <= 1000.0)) return MakeError(std::string(name) + ": must be 0.1..1000 Hz, got " + std::to_string(v));
@@ -246,7 +252,8 @@ static Expected<ServiceConfig> ParseConfigText(std::string_view toml_text, const
   const std::pair<const char*, Adapt> adapts[] = {{"standstill", Adapt::kAtStandstill}, {"always", Adapt::kAlways}};
   const std::pair<const char*, BiasMethod> methods[] = {{"mean", BiasMethod::kMean}, {"paper", BiasMethod::kPaper}};
   const std::pair<const char*, HeadingSource> headings[] = {
-      {"wheels", HeadingSource::kWheels}, {"compass", HeadingSource::kCompass}, {"wheel_gyro", HeadingSource::kWheelGyro}};
+      {"wheels", HeadingSource::kWheels}, {"compass", HeadingSource::kCompass}, {"wheel_gyro", HeadingSource::kWheelGyro},
+      {"yaw_rate", HeadingSource::kYawRate}};
   const std::pair<const char*, estimator::RobustLoss> losses[] = {
       {"cauchy", estimator::RobustLoss::kCauchy}, {"huber", estimator::RobustLoss::kHuber}, {"none", estimator::RobustLoss::kNone}};
   const std::pair<const char*, estimator::OdometryNoise> noises[] = {

@@ -30,6 +30,13 @@ struct ServiceConfig {
   // [vehicle]
   std::string speedometer_message = messages::kDefaultSpeedometerMessage;
   std::string speedometer_signal = messages::kDefaultSpeedometerSignal;
+  // The car's yaw-rate sensor (optional; used when the DBC has the message): its signal's value
+  // times yaw_rate_scale times yaw_rate_sign is the yaw rate in rad/s, counter-clockwise positive
+  // (the default: a signal in deg/s, counter-clockwise positive). Its resolution is the DBC's.
+  std::string yaw_rate_message = messages::kDefaultYawRateMessage;
+  std::string yaw_rate_signal = messages::kDefaultYawRateSignal;
+  double yaw_rate_scale = M_PI / 180.0;
+  int yaw_rate_sign = 1;
   // [output]
   double speed_rate_hz = 100.0;
   double pose_rate_hz = 50.0;

@@ -65,6 +65,13 @@ const ConfigKey kKeys[] = {
     // [vehicle], [wheels]
     KEY("vehicle.speedometer_message", speedometer_message, "", R{}),
     KEY("vehicle.speedometer_signal", speedometer_signal, "", R{}),
+    KEY("vehicle.yaw_rate_message", yaw_rate_message, "", R{}),
+    KEY("vehicle.yaw_rate_signal", yaw_rate_signal, "", R{}),
+    KEY("vehicle.yaw_rate_scale", yaw_rate_scale, "rad/s per signal unit", (R{1e-6, 10.0, true, true})),
+    KEY("vehicle.yaw_rate_sign", yaw_rate_sign, "", R::Sign()),
+    KEY("vehicle.yaw_rate_noise_std_radps", estimator.yaw_rate.noise_std_radps, "rad/s", R::PositiveAtMost(1.0)),
+    KEY("vehicle.yaw_rate_bias_std_radps", estimator.yaw_rate.bias_prior_std_radps, "rad/s", R::PositiveAtMost(1.0)),
+    KEY("vehicle.yaw_rate_timeout_s", estimator.yaw_rate.timeout_s, "s", R::PositiveAtMost(1.0)),
     KEY("vehicle.track_m", estimator.track_m, "m", R::Positive()),
     KEY("wheels.left.radius_m", estimator.left.radius_m, "m", (R{0.01, 2.0, true, true})),
     KEY("wheels.left.axle_sign", estimator.left.axle_sign, "", R::Sign()),
@@ -161,7 +168,7 @@ const ConfigKey kKeys[] = {
     KEY("filter.wheel_accel_std_radps2", estimator.wheel_accel_std_radps2, "rad/s^2", R::Positive()),
     KEY("filter.rls_forgetting_factor", estimator.rls.forgetting_factor, "", (R{0.0, 1.0, true, true})),
     // [heading]
-    CHOICE("heading.source", heading_source, "wheels, compass, wheel_gyro"),
+    CHOICE("heading.source", heading_source, "wheels, compass, wheel_gyro, yaw_rate"),
     DEG("heading.compass_declination_deg", estimator.compass_declination_rad, "deg", R::Finite()),
     // [zero_velocity]
     KEY("zero_velocity.window_s", estimator.zero_velocity.window_s, "s", R::Positive()),

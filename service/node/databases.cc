@@ -23,6 +23,8 @@ messages::CatalogOptions CatalogOptionsFor(const ServiceConfig& config) {
   messages::CatalogOptions co;
   co.speedometer_message = config.speedometer_message;
   co.speedometer_signal = config.speedometer_signal;
+  co.yaw_rate_message = config.yaw_rate_message;
+  co.yaw_rate_signal = config.yaw_rate_signal;
   co.rimodo_dbc_name = config.rimodo_dbc.empty() ? "builtin rimodo.dbc" : config.rimodo_dbc;
   co.vehicle_dbc_name = config.vehicle_dbc.empty() ? "builtin e2o_dbw.dbc" : config.vehicle_dbc;
   return co;

@@ -23,16 +23,35 @@ const char* ToString(Input input) {
     case Input::kAccelLeft: return "accel_left";
     case Input::kAccelRight: return "accel_right";
     case Input::kCommand: return "command";
+    case Input::kYawRate: return "yaw_rate";
     case Input::kCount: break;
   }
   return "?";
 }
+
+namespace {
+
+// The estimator's options with what only the DBC knows: the yaw-rate signal's resolution.
+estimator::OdometryEstimator::Options EstimatorOptions(const ServiceConfig& config, const messages::Catalog& catalog) {
+  estimator::OdometryEstimator::Options o = config.estimator;
+  if (const dbc::Message* m = catalog.message(messages::MessageId::kYawRate)) {
+    if (const dbc::Signal* s = m->FindSignal(config.yaw_rate_signal)) o.yaw_rate.quantum_radps = std::abs(s->factor * config.yaw_rate_scale);
+  }
+  return o;
+}
+
+}  // namespace
 
 Expected<std::unique_ptr<Pipeline>> Pipeline::Create(const ServiceConfig& config, const dbc::Database& rimodo_dbc,
                                                      const dbc::Database& vehicle_dbc) {
   if (Status s = config.Check(); !s.ok()) return MakeError(ErrorKind::kConfig, s.message());
   auto catalog = messages::Catalog::Bind(rimodo_dbc, vehicle_dbc, CatalogOptionsFor(config));
   if (!catalog) return MakeError(catalog.kind(), catalog.error());
+  if (config.estimator.heading == estimator::HeadingSource::kYawRate && catalog->message(messages::MessageId::kYawRate) == nullptr) {
+    return MakeError(ErrorKind::kConfig, "heading.source = \"yaw_rate\": the vehicle DBC has no message " + config.yaw_rate_message +
+                                             " (vehicle.yaw_rate_message)");
+  }
+  if (Status s = EstimatorOptions(config, *catalog).yaw_rate.Check(); !s.ok()) return MakeError(ErrorKind::kConfig, s.message());
   return std::unique_ptr<Pipeline>(new Pipeline(config, rimodo_dbc, vehicle_dbc, std::move(catalog).value()));
 }
 
@@ -45,7 +64,7 @@ Pipeline::Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc,
       rx_rimodo_(rimodo_dbc),
       rx_vehicle_(vehicle_dbc),
       tx_(rimodo_dbc),
-      estimator_(config.estimator),
+      estimator_(EstimatorOptions(config, catalog_)),
       inputs_(static_cast<size_t>(Input::kCount), config.HealthOptions()) {
   using messages::MessageId;
   auto route = [&](MessageId id, Input input) {
@@ -64,6 +83,7 @@ Pipeline::Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc,
   route(MessageId::kGnssVel, Input::kGnss);  // optional: a DBC without it still works
   route(MessageId::kInsHeading, Input::kHeading);
   route(MessageId::kSpeedometer, Input::kSpeedometer);
+  route(MessageId::kYawRate, Input::kYawRate);  // optional: the car's DBC may have none
   route(MessageId::kDbwLongCmd, Input::kCommand);  // in the vehicle DBC when the car is drive-by-wire
   route(MessageId::kDbwState, Input::kCommand);
   speed_.period_ns = static_cast<int64_t>(std::llround(1e9 / config.speed_rate_hz));
@@ -206,6 +226,12 @@ bool Pipeline::Use(const Route& route, const can::DecodedFrame& decoded, can::Ti
       auto v = catalog_.Decode<messages::Speedometer>(decoded);
       if (!v) return false;
       estimator_.Add(estimator::SpeedometerReading{t, v->speed_kph});
+      return true;
+    }
+    case MessageId::kYawRate: {
+      auto y = catalog_.Decode<messages::YawRate>(decoded);
+      if (!y) return false;
+      estimator_.Add(estimator::YawRateSample{t, y->value * config_.yaw_rate_scale * config_.yaw_rate_sign});
       return true;
     }
     case MessageId::kInsHeading: {
@@ -391,7 +417,7 @@ void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
   for (size_t i = 0; i < h.size(); ++i) {
     h[i] = InputHealth(static_cast<Input>(i), t_ns);
     // An input that was there and is now stale or invalid degrades the service.
-    if (static_cast<Input>(i) == Input::kCommand) continue;
+    if (static_cast<Input>(i) == Input::kCommand || static_cast<Input>(i) == Input::kYawRate) continue;
     any_lost |= h[i] == Health::kInvalid || (h[i] == Health::kStale);
   }
   // A receiver that speaks but is wrong: its fixes disputed by the graph (two in a row beyond its

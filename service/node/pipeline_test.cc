@@ -152,8 +152,9 @@ TEST_F(PipelineOnASimulatedDrive, PublishesEachOutputAtItsRateWithValidE2e) {
   EXPECT_EQ(p.counters().unknown_id, 0u);
   // Every frame is either used or a known message rimodo does not need (the accelerometers), but
   // for the first frame of each input: a new COUNTER sequence is used from its second frame.
-  // Every input but the DBW command (the simulated drive has no controller) started a sequence.
-  EXPECT_EQ(p.counters().syncing, static_cast<uint64_t>(Input::kCount) - 1);
+  // Every input but the DBW command (the simulated drive has no controller) and the car's yaw-rate
+  // sensor (the simulator has none yet) started a sequence.
+  EXPECT_EQ(p.counters().syncing, static_cast<uint64_t>(Input::kCount) - 2);
   EXPECT_EQ(p.counters().frames_used + p.counters().not_needed + p.counters().syncing, p.counters().frames_in);
   EXPECT_GT(p.counters().frames_used, p.counters().frames_in / 2);
 }
@@ -429,6 +430,31 @@ TEST_F(PipelineWithHandMadeFrames, CannotBeMadeFromADbcLackingASignalItUsesAndNa
   auto q = Pipeline::Create(c, rimodo_, vehicle_);
   ASSERT_FALSE(q);
   EXPECT_NE(q.error().find("vehicle.speedometer_signal"), std::string::npos) << q.error();
+}
+
+TEST_F(PipelineWithHandMadeFrames, TakesTheCarsYawRateAsConfiguredAndRefusesAHeadingFromOneTheDbcLacks) {
+  ServiceConfig c;
+  c.estimator.heading = estimator::HeadingSource::kYawRate;
+  c.yaw_rate_message = "ESP_GIERRATE";
+  auto p = Pipeline::Create(c, rimodo_, vehicle_);
+  ASSERT_FALSE(p);
+  EXPECT_NE(p.error().find("vehicle.yaw_rate_message"), std::string::npos) << p.error();
+  EXPECT_NE(p.error().find("ESP_GIERRATE"), std::string::npos) << p.error();
+  // The built-in car's YAW_RATE (0.01 deg/s), clockwise positive on this one: the sign turns it.
+  c.yaw_rate_message = messages::kDefaultYawRateMessage;
+  c.yaw_rate_sign = -1;
+  auto q = Pipeline::Create(c, rimodo_, vehicle_);
+  ASSERT_TRUE(q) << q.error();
+  can::MessageCodec codec(vehicle_);
+  for (int i = 0; i < 3; ++i) {
+    auto f = codec.Encode("YAW_RATE", {{"YAW_RATE_DEGPS", 5.73}});
+    ASSERT_TRUE(f) << f.error();
+    (*q)->OnFrame(can::TimedFrame{1'000'000'000 + i * 20'000'000LL, "can0", *f});
+  }
+  const estimator::YawRateSensor& y = (*q)->estimator().yaw_rate_sensor();
+  EXPECT_EQ(y.samples(), 2u);  // the first frame starts the COUNTER sequence
+  ASSERT_TRUE(y.RateAt(1'040'000'000));
+  EXPECT_NEAR(*y.RateAt(1'040'000'000), -5.73 * M_PI / 180.0, 1e-9);
 }
 
 }  // namespace

@@ -139,6 +139,10 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     spdlog::info("gnss speed: {} used, {} left out (slow, accelerating, turning), {} rejected; radius scale {:.4f} +- {:.4f}",
                  g.updates(), g.skipped(), g.rejected(), g.scale(), g.scale_std());
   }
+  if (const estimator::YawRateSensor& y = pipeline.estimator().yaw_rate_sensor(); y.samples() > 0) {
+    spdlog::info("yaw-rate sensor: {} samples; bias {:.5f} +- {:.5f} rad/s, learnt from {} standstill samples", y.samples(),
+                 y.bias_radps(), y.bias_std_radps(), y.bias_updates());
+  }
   {
     const estimator::SpeedIntegrity& ig = pipeline.estimator().integrity();
     const auto& n = ig.counters();

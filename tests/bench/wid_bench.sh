@@ -5,8 +5,8 @@
 #   speed       RIMODO_SPEED against the RTK speed: RMSE, p95 (the radius found online)
 #   radius      the rolling radius rimodo ends with (RIMODO_STATUS pages 1-2) against the 0.2925 m
 #               fitted offline (meta.json; never given to rimodo)
-#   DR          dead reckoning without GNSS, heading from the wheel difference and from the wheel
-#               gyros' x/y yaw rate: final and maximum position error, % of the distance, after
+#   DR          dead reckoning without GNSS, heading from the wheel difference, from the wheel
+#               gyros' x/y yaw rate and from the car's yaw-rate sensor (body.csv as YAW_RATE): final and maximum position error, % of the distance, after
 #               turning the start onto the truth by the first 20 m (no compass: the start heading
 #               is unobservable); and, for reference only, with the offline radius
 #   pose        with the degraded GNSS (the RTK fix + the simulator's consumer-receiver error): RMSE;
@@ -19,8 +19,8 @@ rimodo=$build/bin/rimodo
 work=$build/bench-wid
 if [ ! -f "$wid/trial02/wheels.csv" ]; then echo "no WID data at $wid"; exit 1; fi
 mkdir -p "$work"
-printf '\n| trial | speed RMSE m/s | speed p95 m/s | radius L / R m (vs 0.2925) | DR wheels final / max %% | DR x/y gyro final / max %% | DR wheels, offline radius final / max %% | pose RMSE m | GNSS alone RMSE m |\n'
-printf '|---|---|---|---|---|---|---|---|---|\n'
+printf '\n| trial | speed RMSE m/s | speed p95 m/s | radius L / R m (vs 0.2925) | DR wheels final / max %% | DR x/y gyro final / max %% | DR yaw-rate sensor final / max %% | DR wheels, offline radius final / max %% | pose RMSE m | GNSS alone RMSE m |\n'
+printf '|---|---|---|---|---|---|---|---|---|---|\n'
 for trial in trial02 trial04; do
   d=$work/$trial
   "$rimodo" sim --from-wid "$wid/$trial" --seed 1 -o "$d" 2>/dev/null || { echo "$trial: sim --from-wid failed"; continue; }
@@ -44,8 +44,9 @@ for trial in trial02 trial04; do
   }
   dr_w=$(dr wheels 0.3)
   dr_g=$(dr wheel_gyro 0.3)
+  dr_y=$(dr yaw_rate 0.3)
   dr_ref=$(dr wheels 0.2925)
-  printf '| %s | %s | %s | %s | %s | %s | %s | %s | %s |\n' "$trial" "$speed" "$p95" "$radii" "$dr_w" "$dr_g" "$dr_ref" "$pose" "$gnss"
+  printf '| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n' "$trial" "$speed" "$p95" "$radii" "$dr_w" "$dr_g" "$dr_y" "$dr_ref" "$pose" "$gnss"
   if [ "${DOCS:-0}" = 1 ]; then
     "$rimodo" plot --truth "$d/truth.csv" --gnss "$d/input.log" --track "fused=$d/fused.log" --track "DR (wheels)=$d/dr_wheels_0.3.log" \
       --title "WID $trial: RTK reference, degraded GNSS, rimodo" -o "$root/docs/wid-$trial.svg" 2>/dev/null && echo "(plot: docs/wid-$trial.svg)"
