@@ -580,6 +580,7 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
     const std::string& db_name = vehicle_bus ? options.vehicle_dbc_name : options.rimodo_dbc_name;
     const bool speedometer = static_cast<MessageId>(i) == MessageId::kSpeedometer;
     const bool yaw_rate = static_cast<MessageId>(i) == MessageId::kYawRate;
+    c.bound_[i].bus = spec.bus;
     const dbc::Message* m = db.FindMessage(spec.name);
     if (m == nullptr) {
       const bool needed = spec.need == Need::kRequired || (spec.need == Need::kDbw && options.require_dbw);
@@ -604,8 +605,8 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
       b.field_of_signal[static_cast<size_t>(s - m->signals.data())] = static_cast<int>(field);
     }
     // The contract's E2E is part of the schema: a DBC that drops it for one of these messages would
-    // turn the CRC and COUNTER checks off without a word. (The car's speedometer is the car's DBC's:
-    // its protection, if any, is its own.)
+    // turn the CRC and COUNTER checks off without a word. (The car's speedometer and yaw-rate
+    // sensor are the car's DBC's: their protection, if any, is its own.)
     if (options.require_e2e && !speedometer && !yaw_rate && !dbc::FindE2eLayout(*m)) {
       return MakeError(ErrorKind::kConfig, db_name + ": message " + spec.name +
                                                " has no E2E protection (attribute E2EDataID with CRC and COUNTER "
@@ -616,9 +617,8 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
   return c;
 }
 
-Bus Catalog::bus(MessageId id) const {
-  return id >= MessageId::kDbwState || id == MessageId::kSpeedometer || id == MessageId::kYawRate ? Bus::kVehicle : Bus::kRimodo;
-}
+// The schema says which DBC each message is in (an enumerator's place in MessageId does not).
+Bus Catalog::bus(MessageId id) const { return bound_[static_cast<size_t>(id)].bus; }
 
 std::optional<MessageId> Catalog::Identify(const dbc::Message* message) const {
   if (message == nullptr) return std::nullopt;

@@ -111,6 +111,7 @@ class Catalog {
  private:
   struct Bound {
     std::string name;                       // the message's name in the schema
+    Bus bus = Bus::kRimodo;                 // the schema's DBC for it
     std::vector<std::string> signal_names;  // by field index
     // For each signal of the DBC message (by index), the schema's field index, or -1.
     std::vector<int> field_of_signal;
