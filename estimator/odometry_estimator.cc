@@ -291,7 +291,7 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
     // The wheels' disagreement before this sample (the one that may exclude this wheel): while both
     // fed the state, their mean was off by up to half of it, and the published std said so
     // (Speed()). Once one is out that share stays in the state until the sources left correct it:
-    // the state's variance takes the whole disagreement (gyro-drift:left=0.2 on long-cruise: 0.19
+    // the state's variance takes that half, as the std had it (gyro-drift:left=0.2 on long-cruise: 0.19
     // m/s off at a std of 0.029, VALID, for 0.2 s after both wheels were excluded).
     // (The exclusion may have come between two samples, from the speedometer or the GNSS: the
     // residual is the last one seen with both wheels in.)
@@ -337,7 +337,25 @@ HeadingSource OdometryEstimator::OdomSource() const {
   return options_.heading == HeadingSource::kCompass ? HeadingSource::kWheelGyro : options_.heading;
 }
 
-PoseEstimate OdometryEstimator::Odom(TimeNs now_ns) const { return DeadReckoned(odom_, now_ns); }
+PoseEstimate OdometryEstimator::Odom(TimeNs now_ns) const {
+  PoseEstimate out = DeadReckoned(odom_, now_ns);
+  // As the map pose (Pose()): while the checks exclude a wheel, the steps that moved the odom pose
+  // were that wheel's before it was found, and no covariance says by how much.
+  if (!integrity_.wheel_ok(Wheel::kLeft) || !integrity_.wheel_ok(Wheel::kRight)) out.valid = false;
+  return out;
+}
+
+void OdometryEstimator::AddGraphStep(TimeNs t_ns, double dt_s, double ds_m, double dtheta_rad, const Eigen::Matrix2d& Q,
+                                     bool believed) {
+  // The graph takes distances at the configured radius: its scale variable is the radius scale.
+  const double k_s = 1.0 / radius_scale_;
+  const double v_var = 0.25 * (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2);
+  if (believed) {
+    localizer_.AddStep(t_ns, ds_m * k_s, dtheta_rad, Eigen::Vector2d((Q(0, 0) + v_var * dt_s * dt_s) * k_s * k_s, Q(1, 1)).asDiagonal());
+  } else {
+    localizer_.SkipStep();
+  }
+}
 
 PoseEstimate OdometryEstimator::DeadReckoned(const DeadReckoning& dr, TimeNs now_ns) const {
   PoseEstimate out;
@@ -422,15 +440,7 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     Q(1, 1) = sigma * sigma + ambiguous_var * dt * dt;
     dead_reckoning_[2].StepUnicycle(ds, yaw_rate * dt, Q);
     if (options_.localization_enabled && options_.heading == HeadingSource::kWheelGyro) {
-      // The graph takes distances at the configured radius: its scale variable is the radius scale.
-      const double k_s = 1.0 / radius_scale_;
-      const double v_var = 0.25 * (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2);
-      if (odometry_believed) {
-        localizer_.AddStep(t_ns, ds * k_s, yaw_rate * dt,
-                           Eigen::Vector2d((Q(0, 0) + v_var * dt * dt) * k_s * k_s, Q(1, 1)).asDiagonal());
-      } else {
-        localizer_.SkipStep();
-      }
+      AddGraphStep(t_ns, dt, ds, yaw_rate * dt, Q, odometry_believed);
     }
   } else {
     dead_reckoning_[2].Step(dl, dr);
@@ -444,13 +454,7 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     dead_reckoning_[3].StepUnicycle(ds, *w * dt, Q);
     yaw_rate_step = true;
     if (options_.localization_enabled && options_.heading == HeadingSource::kYawRate) {
-      const double k_s = 1.0 / radius_scale_;
-      const double v_var = 0.25 * (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2);
-      if (odometry_believed) {
-        localizer_.AddStep(t_ns, ds * k_s, *w * dt, Eigen::Vector2d((Q(0, 0) + v_var * dt * dt) * k_s * k_s, Q(1, 1)).asDiagonal());
-      } else {
-        localizer_.SkipStep();
-      }
+      AddGraphStep(t_ns, dt, ds, *w * dt, Q, odometry_believed);
     }
   } else {
     const DeadReckoning::StepRecord& c = dead_reckoning_[2].last_step();

@@ -241,6 +241,9 @@ class OdometryEstimator {
   void StepDeadReckoning(TimeNs t_ns);
   void StepDeadReckoningSources(TimeNs t_ns);
   PoseEstimate DeadReckoned(const DeadReckoning& dr, TimeNs now_ns) const;  // Pose(source) and Odom()
+  // A gyro-heading step (the wheel gyros' or the yaw-rate sensor's) for the graph, or a skip when
+  // the odometry is not believed.
+  void AddGraphStep(TimeNs t_ns, double dt_s, double ds_m, double dtheta_rad, const Eigen::Matrix2d& Q, bool believed);
   ZeroVelocityDetector::Speedometer SpeedometerState(TimeNs t_ns) const;
   std::optional<double> CompassYawRate(TimeNs t_ns) const;
   void ApplyGnssRadiusScale();

@@ -326,8 +326,10 @@ TEST(OdometryEstimatorFusion, ExcludesAGyroThatFreezesWhileMovingEvenAtTheRightV
   ASSERT_TRUE(s.valid);
   EXPECT_EQ(s.source, SpeedSource::kOneWheelFused);
   EXPECT_NEAR(s.speed_mps, 9.0, 0.03);
+  EXPECT_FALSE(est.Odom(12'200'000'000).valid);  // the frozen wheel moved it before it was found
   d.Run(est, 12.205, 20.0);  // moving again at 16 s, back after agreeing for recover_s
   EXPECT_TRUE(est.integrity().wheel_ok(Wheel::kLeft));
+  EXPECT_TRUE(est.Odom(20'000'000'000).valid);
   EXPECT_EQ(est.Speed(20'000'000'000).source, SpeedSource::kFused);
 }
 
