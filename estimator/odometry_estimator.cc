@@ -467,10 +467,35 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     }
   }
   if (yaw_rate_check_.faulted()) w.reset();
-  if (w) {
+  if (!w) last_yaw_rate_radps_.reset();
+  if (w && wheels_[0].still && wheels_[1].still) {
+    // A car that stands does not turn (the sensor's offset is being learnt from it): no heading
+    // step and no doubt added.
+    dead_reckoning_[3].StepUnicycle(ds, 0.0, Qds);
+    last_yaw_rate_radps_.reset();
+    yaw_rate_step = true;
+    if (options_.localization_enabled && options_.heading == HeadingSource::kYawRate) {
+      Eigen::Matrix2d Q = Qds;
+      Q(1, 1) = yaw_rate_.StepVariance(dt);  // the graph's steps keep a floor (an information matrix)
+      AddGraphStep(t_ns, dt, ds, 0.0, Q, odometry_believed);
+    }
+  } else if (w) {
     Eigen::Matrix2d Q = Qds;
     Q(1, 1) = yaw_rate_.StepVariance(dt);
-    dead_reckoning_[3].StepUnicycle(ds, *w * dt, Q);
+    // The dead reckoning (and odom) on the sensor: its heading's variance with the bias's and the
+    // scale's errors accumulated, and the heading error the GNSS courses saw taken back, a little
+    // each step (yaw_rate_sensor.h).
+    Eigen::Matrix2d Q_dr = Qds;
+    Q_dr(1, 1) = yaw_rate_.TakeHeadingStep(dt, *w * dt);
+    const double max_take = yaw_rate_.options().course_heading_rate_radps * dt;
+    const double take = std::clamp(-yaw_rate_.HeadingError() - course_heading_taken_rad_, -max_take, max_take);
+    course_heading_taken_rad_ += take;
+    // Its frames are latency_s late: the heading at now is the integral's plus latency_s w, so each
+    // step adds latency_s times the rate's change (0 over any straight; 0.16 m a 90 deg turn at
+    // 5 m/s with 20 ms).
+    const double lead = last_yaw_rate_radps_ ? yaw_rate_.options().latency_s * (*w - *last_yaw_rate_radps_) : 0.0;
+    last_yaw_rate_radps_ = *w;
+    dead_reckoning_[3].StepUnicycle(ds, *w * dt + take + lead, Q_dr);
     yaw_rate_step = true;
     if (options_.localization_enabled && options_.heading == HeadingSource::kYawRate) {
       AddGraphStep(t_ns, dt, ds, *w * dt, Q, odometry_believed);

@@ -286,6 +286,8 @@ class OdometryEstimator {
   GnssSpeedScale gnss_speed_;
   std::optional<GnssFix> first_fix_;
   Localizer localizer_;
+  std::optional<double> last_yaw_rate_radps_;  // the rate of the last step on the sensor
+  double course_heading_taken_rad_ = 0.0;  // of the yaw-rate sensor's HeadingError(), into its dead reckoning
   std::optional<double> gyro_yaw_rate_;
   uint64_t integration_gaps_ = 0;
 };

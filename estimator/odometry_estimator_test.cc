@@ -132,6 +132,8 @@ struct CarDrive {
   std::function<double(double)> left_gyro_scale = [](double) { return 1.0; };  // the left gyro's z reads this much of its spin
   std::function<double(double)> yaw_rate = [](double) { return 0.0; };  // the car's turn: the wheels part by it
   bool gnss_velocity = false;  // a receiver's Doppler speed at 5 Hz, 0.05 m/s noise
+  bool gnss_course = false;    // ... and its course (the true yaw, 0.01 rad noise)
+  double true_yaw_rad = 0.0;   // the integral of yaw_rate
   OdometryEstimator::Options Options() const {
     OdometryEstimator::Options o;
     o.left.radius_m = o.right.radius_m = kRadius;
@@ -149,7 +151,12 @@ struct CarDrive {
       const double ts = ToSeconds(t), v = speed(ts), omega = v / kRadius;
       wheel_angle += omega * 0.005;  // the integral of the spin (a frozen gyro does not stop the wheel)
       const double angle = wheel_angle;
-      if (gnss_velocity && t % 200'000'000 == 0) est.Add(GnssVelocity{t + 1'000'000, std::abs(v) + 0.05 * n(rng) * 1e3, 0.05});
+      true_yaw_rad += yaw_rate(ts) * 0.005;
+      if (gnss_velocity && t % 200'000'000 == 0) {
+        GnssVelocity gv{t + 1'000'000, std::abs(v) + 0.05 * n(rng) * 1e3, 0.05};
+        if (gnss_course) gv.course_rad = std::remainder(true_yaw_rad + 10.0 * n(rng), 2.0 * M_PI);
+        est.Add(gv);
+      }
       if (t % 20'000'000 == 0 && speedometer_on(ts)) {
         const double shown = std::abs(v) * 3.6 * 1.02;
         est.Add(SpeedometerReading{t, shown < 1.0 ? 0.0 : std::floor(shown)});
@@ -337,6 +344,35 @@ TEST(OdometryEstimatorYawRate, FaultsAStuckYawRateSensorAgainstTheWheelsAndHeads
     EXPECT_LT(err, 0.15);
     EXPECT_LT(err, 3.0 * std::sqrt(p.covariance(2, 2))) << "the std covers what it missed";
   }
+}
+
+TEST(OdometryEstimatorYawRate, OdomTakesBackTheHeadingErrorTheCoursesSeeAndItsStdCoversWhatIsLeft) {
+  // The car stands 3 s, drives at 9 m/s, turns left a quarter circle in 10 s from 15 s, then goes
+  // straight to 60 s. The sensor reads 0.5 % more than the turn and its offset moved by 0.3 mrad/s
+  // since the standstill: 7.9 mrad from the turn and 16 mrad from the offset by the end.
+  auto run = [](bool courses) {
+    CarDrive d;
+    auto rate = [](double t) { return t >= 15.0 && t < 25.0 ? 0.25 * M_PI / 10.0 * 2.0 : 0.0; };
+    d.yaw_rate = rate;
+    d.gnss_velocity = true;
+    d.gnss_course = courses;
+    OdometryEstimator::Options o = d.Options();
+    o.heading = HeadingSource::kYawRate;
+    OdometryEstimator est(o);
+    for (double t = 0.0; t < 60.0; t += 0.02) {
+      d.Run(est, t, t + 0.015);
+      const double offset = t < 3.0 ? 0.004 : 0.0043;
+      est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), 1.005 * rate(t) + offset});
+    }
+    const PoseEstimate p = est.Odom(60'000'000'000);
+    EXPECT_TRUE(p.valid);
+    const double err = std::abs(WrapAngle(p.pose.z() - WrapAngle(d.true_yaw_rad)));
+    EXPECT_LT(err, 3.0 * std::sqrt(p.covariance(2, 2))) << (courses ? "with" : "without") << " courses: the std covers it";
+    return err;
+  };
+  const double without = run(false), with = run(true);
+  EXPECT_GT(without, 0.02);   // 24.6 mrad, std 29.6 (a std of 3 mrad before the doubt accumulated)
+  EXPECT_LT(with, 0.2 * without);  // 0.9 mrad
 }
 
 TEST(OdometryEstimatorFusion, FallsBackToTheSpeedometerWhenBothWheelsAreLost) {

@@ -19,11 +19,15 @@ Status YawRateSensor::Options::Check() const {
     return MakeError("vehicle.yaw_rate_signal: its resolution must be >= 0 rad/s, got " + std::to_string(quantum_radps));
   }
   if (!positive(timeout_s)) return MakeError("vehicle.yaw_rate_timeout_s: must be in (0, 1], got " + std::to_string(timeout_s));
+  if (!(latency_s >= 0.0 && latency_s <= 0.5)) {
+    return MakeError("vehicle.yaw_rate_latency_s: must be in [0, 0.5], got " + std::to_string(latency_s));
+  }
   if (min_still_samples < 1) return MakeError("min_still_samples: must be >= 1");
   for (auto [v, field] : {std::pair{bias_walk_radps_sqrt_s, "bias_walk_radps_sqrt_s"},
                           {scale_prior_std, "scale_prior_std"}, {scale_walk_per_sqrt_s, "scale_walk_per_sqrt_s"},
                           {course_min_speed_mps, "course_min_speed_mps"}, {course_max_turn_radps, "course_max_turn_radps"},
-                          {course_std_floor_rad, "course_std_floor_rad"}, {course_gate_sigma, "course_gate_sigma"}}) {
+                          {course_std_floor_rad, "course_std_floor_rad"}, {course_gate_sigma, "course_gate_sigma"},
+                          {course_heading_rate_radps, "course_heading_rate_radps"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) {
       return MakeError(std::string("YawRateSensor::Options::") + field + " (not a config key): must be > 0");
     }
@@ -80,11 +84,14 @@ void YawRateSensor::AddCourse(const GnssVelocity& v) {
   const double R = r_std * r_std;
   const double z = std::remainder(psi_rad_ - v.course_rad, 2.0 * M_PI);
   if (!course_started_) {
-    // The first course fixes c (the start heading is unknown, so this says nothing of the bias).
-    c_rad_ = z;
-    P_.row(0).setZero();
-    P_.col(0).setZero();
-    P_(0, 0) = R;
+    // The first course fixes c and c0 (the start heading is unknown, so this says nothing of the
+    // bias); they are one value now, so fully correlated.
+    c_rad_ = c0_rad_ = z;
+    for (int i : {0, 3}) {
+      P_.row(i).setZero();
+      P_.col(i).setZero();
+    }
+    P_(0, 0) = P_(3, 3) = P_(0, 3) = P_(3, 0) = R;
     course_t_ns_ = v.t_ns;
     dpsi_rad_ = 0.0;
     course_started_ = true;
@@ -93,10 +100,10 @@ void YawRateSensor::AddCourse(const GnssVelocity& v) {
   // Predict over the interval: c' = db + dk w (their means 0 after each reset); the white rate
   // noise integrates into c; db and dk walk.
   const double dt = std::max(0.0, static_cast<double>(v.t_ns - course_t_ns_) * 1e-9);
-  Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+  Eigen::Matrix4d F = Eigen::Matrix4d::Identity();
   F(0, 1) = dt;
   F(0, 2) = dpsi_rad_;
-  Eigen::Matrix3d Q = Eigen::Matrix3d::Zero();
+  Eigen::Matrix4d Q = Eigen::Matrix4d::Zero();
   Q(0, 0) = WhiteVariance() * period_s_ * dt;
   Q(1, 1) = options_.bias_walk_radps_sqrt_s * options_.bias_walk_radps_sqrt_s * dt;
   Q(2, 2) = options_.scale_walk_per_sqrt_s * options_.scale_walk_per_sqrt_s * dt;
@@ -111,17 +118,19 @@ void YawRateSensor::AddCourse(const GnssVelocity& v) {
     // Courses refused in a row: start again from the next (the heading and course parted for good,
     // a slide or a frame error; the bias keeps what it had).
     if (++refused_in_row_ >= 25) {
+      banked_error_rad_ += c_rad_ - c0_rad_;  // what this run saw stays seen
       course_started_ = false;
       refused_in_row_ = 0;  // the restarted filter gets its own 25
     }
     return;
   }
   refused_in_row_ = 0;
-  const Eigen::Vector3d K = P_.col(0) / S;
+  const Eigen::Vector4d K = P_.col(0) / S;
   c_rad_ += K(0) * nu;
   bias_radps_ += K(1) * nu;  // db = b - b^: folded into b^
   scale_ += K(2) * nu;       // dk = k - k^
-  const Eigen::RowVector3d h = P_.row(0);
+  c0_rad_ += K(3) * nu;
+  const Eigen::RowVector4d h = P_.row(0);
   P_ -= K * h;
   P_ = 0.5 * (P_ + P_.transpose());
   ++courses_used_;
@@ -134,6 +143,18 @@ std::optional<double> YawRateSensor::RateAt(TimeNs now_ns) const {
 
 double YawRateSensor::bias_std_radps() const {
   return std::sqrt(P_(1, 1));
+}
+
+double YawRateSensor::TakeHeadingStep(double dt_s, double dtheta_rad) {
+  const double dS = bias_std_radps() * dt_s + scale_std() * std::abs(dtheta_rad);
+  const double var = WhiteVariance() * dt_s * period_s_ + (2.0 * sys_std_rad_ + dS) * dS;
+  sys_std_rad_ += dS;
+  return var;
+}
+
+double YawRateSensor::HeadingError() const {
+  const double e = banked_error_rad_ + (course_started_ ? c_rad_ - c0_rad_ : 0.0);
+  return std::clamp(e, -3.0 * sys_std_rad_, 3.0 * sys_std_rad_);
 }
 
 double YawRateSensor::StepVariance(double dt_s) const {

@@ -20,6 +20,18 @@
 // reset to 0 (error state), the covariance kept: the rate changes by micro-rad/s, so the odom
 // frame stays continuous. Innovations beyond course_gate_sigma are refused and counted
 // (multipath, a skid).
+//
+// The heading the sensor has turned owes its error to the white noise and to the bias's and the
+// scale's errors, which do not average: over a time T they add up to e = integral(db dt + dk dpsi).
+// The heading's std takes them at their worst (fully correlated): S = integral(sigma_b dt +
+// sigma_k |dpsi|), var += 2 S dS + dS^2 per step (TakeHeadingStep), so a bias known to 0.1 mrad/s
+// adds 10 mrad over 100 s, not the 1 mrad that step-by-step white increments would give.
+// The filter also keeps c0, the value of c at the first course (a fourth state, never predicted):
+// c - c0 is then the heading error the sensor gathered since, seen by the courses. HeadingError()
+// gives it (clamped to 3 S: no course moves the heading beyond what the sensor's own doubt
+// allows), and the dead reckoning takes it back at course_heading_rate_radps at most, so the odom
+// heading never steps (beyond the paper; robot_localization's odom is likewise continuous, not
+// fixed).
 // Time is the samples'; nothing here reads a clock.
 #pragma once
 
@@ -41,6 +53,9 @@ class YawRateSensor {
     double bias_prior_std_radps = 0.0087;  // vehicle.yaw_rate_bias_std_radps
     double quantum_radps = 0.0;        // the signal's resolution (its DBC factor, in rad/s)
     double timeout_s = 0.1;            // older: no rate (vehicle.yaw_rate_timeout_s)
+    // How late its frames come after the turn they measure (its filter and the CAN cycle;
+    // vehicle.yaw_rate_latency_s): the heading is led by latency_s * rate (the simulator's 20 ms).
+    double latency_s = 0.02;
     int min_still_samples = 25;        // a standstill this long (0.5 s at 50 Hz) teaches the bias
     // Against the GNSS course: above this speed, below this turn rate (the antenna's course and
     // the axle's heading part in a turn), with this floor on the course's std.
@@ -48,10 +63,12 @@ class YawRateSensor {
     double bias_walk_radps_sqrt_s = 2e-5;
     double scale_prior_std = 0.01;          // the sensor's scale error before any course (1 %)
     double scale_walk_per_sqrt_s = 1e-6;
-    double course_min_speed_mps = 3.0;
+    double course_min_speed_mps = 1.0;
     double course_max_turn_radps = 0.05;
     double course_std_floor_rad = 0.01;
     double course_gate_sigma = 4.0;
+    // The fastest the heading error seen by the courses is taken back into the dead reckoning.
+    double course_heading_rate_radps = 0.002;
     Status Check() const;
   };
 
@@ -64,8 +81,17 @@ class YawRateSensor {
 
   // The bias-corrected rate at now_ns (the newest sample's), none if older than timeout_s.
   std::optional<double> RateAt(TimeNs now_ns) const;
-  // The variance of a heading step of dt_s (see the head).
+  // The variance of a heading step of dt_s with the bias and scale taken per step (the pose
+  // graph's between factors, whose fixes bound the heading anyway).
   double StepVariance(double dt_s) const;
+  // A step of a dead reckoning that follows the sensor, dt_s long and turning dtheta_rad: the
+  // variance to add to its heading, with the bias's and the scale's errors accumulated (see the
+  // head). Call once per step; it keeps S.
+  double TakeHeadingStep(double dt_s, double dtheta_rad);
+  // The heading error the courses have seen since the first (psi - psi_true, rad; see the head).
+  double HeadingError() const;
+  double heading_error_bound_rad() const { return sys_std_rad_; }  // S
+  const Options& options() const { return options_; }
   double bias_radps() const { return bias_radps_; }
   double scale_error() const { return scale_; }  // k^: the sensor reads (1 + k^) times the turn
   double scale_std() const { return std::sqrt(P_(2, 2)); }
@@ -90,7 +116,11 @@ class YawRateSensor {
   // The filter's covariance of [c, db, dk] (db's and dk's rows hold the standstill's and the
   // priors' before any course), the integrated heading, the heading turned since the last course,
   // and c.
-  Eigen::Matrix3d P_ = Eigen::Matrix3d::Zero();
+  // c0's row and column are the fourth.
+  Eigen::Matrix4d P_ = Eigen::Matrix4d::Zero();
+  double c0_rad_ = 0.0;
+  double banked_error_rad_ = 0.0;  // c - c0 of the runs before a restart
+  double sys_std_rad_ = 0.0;       // S
   double psi_rad_ = 0.0, dpsi_rad_ = 0.0;
   bool course_started_ = false;
   double c_rad_ = 0.0;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 #include <random>
 
 namespace rimodo::estimator {
@@ -96,6 +97,64 @@ TEST(YawRateSensor, TracksItsBiasAndScaleAgainstTheGnssCourseWhileDriving) {
   EXPECT_LT(max_bias_step + max_scale_step * o.course_max_turn_radps, 1e-3) << "rad/s in one course";
 }
 
+TEST(YawRateSensor, AccumulatesTheBiasDoubtOverTheWholeDriveNotAsIfEachStepHadItsOwnBias) {
+  YawRateSensor::Options o;
+  YawRateSensor s(o);
+  TimeNs t = 0;
+  for (int i = 0; i < 250; ++i, t += kPeriodNs) s.Add({t, 0.0}, true);  // 5 s still
+  const double sigma_b = s.bias_std_radps();
+  ASSERT_GT(sigma_b, 0.0);
+  // 100 s straight at 50 steps a second: the bias's doubt is sigma_b * 100 s in the heading.
+  double var = 0.0, per_step = 0.0;
+  for (int i = 0; i < 5000; ++i) {
+    var += s.TakeHeadingStep(0.02, 0.0);
+    per_step += s.StepVariance(0.02);
+  }
+  const double white = o.noise_std_radps * o.noise_std_radps * 0.02 * 100.0;
+  EXPECT_NEAR(var, sigma_b * sigma_b * 100.0 * 100.0 + white, 1e-9 * var);
+  EXPECT_NEAR(s.heading_error_bound_rad(), sigma_b * 100.0, 1e-12);
+  // Step by step (the graph's factors) the bias would count 5000 times less.
+  EXPECT_LT(per_step - white, 1e-3 * (var - white));
+  // A turn adds the scale's doubt on the angle turned: pi/2 at the 1 % prior, 15.7 mrad.
+  const double before = s.heading_error_bound_rad();
+  s.TakeHeadingStep(0.0, 0.5 * M_PI);
+  EXPECT_NEAR(s.heading_error_bound_rad() - before, o.scale_prior_std * 0.5 * M_PI, 1e-12);
+}
+
+// The bias moved by 0.3 mrad/s since the standstill; the courses (8 m/s, 5 Hz, 0.01 rad) see the
+// heading error it gathers. Each drive steps the sensor's own heading (TakeHeadingStep) as the
+// dead reckoning does.
+TEST(YawRateSensor, SeesTheHeadingErrorItsBiasGatheredAndNeverMoreThanItsOwnDoubtAllows) {
+  for (const bool stepped : {true, false}) {
+    YawRateSensor s({});
+    std::mt19937 rng(11);
+    std::normal_distribution<double> n(0.0, 0.0017), course_noise(0.0, 0.01);
+    TimeNs t = 0;
+    for (int i = 0; i < 250; ++i, t += kPeriodNs) s.Add({t, 0.002 + n(rng)}, true);
+    const double yaw0 = 0.7;  // the true heading, unknown to the sensor
+    double psi = 0.0;         // the sensor's heading as a dead reckoning integrates it
+    std::optional<double> err_at_first;
+    for (int i = 0; i < 50 * 30; ++i, t += kPeriodNs) {
+      s.Add({t, 0.0023 + n(rng)}, false);
+      const double w = *s.RateAt(t);
+      psi += w * 0.02;
+      if (stepped) s.TakeHeadingStep(0.02, w * 0.02);
+      if (i % 10 == 0) {
+        s.AddCourse({t, 8.0, 0.05, std::remainder(yaw0 + course_noise(rng), 2.0 * M_PI)});
+        if (!err_at_first) err_at_first = psi;  // the first course's instant: e counts from there
+      }
+    }
+    const double truth = psi - *err_at_first;  // the true heading stays yaw0
+    if (stepped) {
+      ASSERT_GT(std::abs(truth), 0.005) << "the bias gathered a visible error";
+      EXPECT_NEAR(s.HeadingError(), truth, 0.0025);  // 7.9 mrad gathered, 6.6 seen (seed 11)
+      EXPECT_LE(std::abs(s.HeadingError()), 3.0 * s.heading_error_bound_rad());
+    } else {
+      EXPECT_EQ(s.HeadingError(), 0.0) << "no doubt accumulated, so no course may turn the heading";
+    }
+  }
+}
+
 TEST(YawRateSensor, StartsAgainAfter25RefusedCoursesAndGivesTheNewStartItsOwn25) {
   YawRateSensor s({});
   TimeNs t = 0;
@@ -130,7 +189,7 @@ TEST(YawRateSensor, RefusesACourseThatDisagreesWithItsHeadingAndIgnoresSlowOrTur
   EXPECT_EQ(s.courses_refused(), 1u);
   EXPECT_NEAR(s.bias_radps(), 0.0, 1e-6);
   const uint64_t used = s.courses_used();
-  s.AddCourse({t, 1.0, 0.05, 0.0});  // too slow: the course says little
+  s.AddCourse({t, 0.5, 0.05, 0.0});  // too slow: the course says little
   s.Add({t += kPeriodNs, 0.3}, false);
   s.AddCourse({t, 8.0, 0.05, 0.0});  // in a turn
   s.AddCourse({t, 8.0, 0.05, NAN});  // no course

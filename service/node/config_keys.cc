@@ -72,6 +72,7 @@ const ConfigKey kKeys[] = {
     KEY("vehicle.yaw_rate_noise_std_radps", estimator.yaw_rate.noise_std_radps, "rad/s", R::PositiveAtMost(1.0)),
     KEY("vehicle.yaw_rate_bias_std_radps", estimator.yaw_rate.bias_prior_std_radps, "rad/s", R::PositiveAtMost(1.0)),
     KEY("vehicle.yaw_rate_timeout_s", estimator.yaw_rate.timeout_s, "s", R::PositiveAtMost(1.0)),
+    KEY("vehicle.yaw_rate_latency_s", estimator.yaw_rate.latency_s, "s", R::Closed(0.0, 0.5)),
     KEY("vehicle.track_m", estimator.track_m, "m", R::Positive()),
     KEY("wheels.left.radius_m", estimator.left.radius_m, "m", (R{0.01, 2.0, true, true})),
     KEY("wheels.left.axle_sign", estimator.left.axle_sign, "", R::Sign()),

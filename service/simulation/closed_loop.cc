@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <fstream>
+
+#include <GeographicLib/LocalCartesian.hpp>
 
 #include "can/candump_log.h"
 #include "can/message_codec.h"
@@ -126,6 +129,13 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
     auto w = can::CandumpWriter::Create(o.bus_log);
     if (!w) return MakeError(w.kind(), w.error());
     bus.emplace(std::move(*w));
+  }
+  std::ofstream truth_out;
+  const GeographicLib::LocalCartesian truth_enu(car.origin_lat_deg, car.origin_lon_deg, 0.0);
+  if (!o.truth_csv.empty()) {
+    truth_out.open(o.truth_csv, std::ios::trunc);
+    if (!truth_out) return MakeError(ErrorKind::kRuntime, "cannot create " + o.truth_csv.string());
+    truth_out << "t_s,x_m,y_m,yaw_rad,speed_mps,lat_deg,lon_deg\n";
   }
   const dbc::Message* speed_msg = pipeline.catalog().message(messages::MessageId::kRimodoSpeed);
   const dbc::Message* status_msg = pipeline.catalog().message(messages::MessageId::kRimodoStatus);
@@ -255,6 +265,16 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
     }
     // Scoring on the truth.
     const sim::TruthState& st = plant.state();
+    if (truth_out.is_open() && k % 2 == 0) {
+      double lat, lon, h;
+      truth_enu.Reverse(st.x_m, st.y_m, 0.0, lat, lon, h);
+      const int64_t ns = Stamp(t);
+      char line[200];
+      std::snprintf(line, sizeof(line), "%lld.%06lld,%.4f,%.4f,%.5f,%.4f,%.9f,%.9f\n",
+                    static_cast<long long>(ns / 1'000'000'000LL), static_cast<long long>((ns % 1'000'000'000LL) / 1000),
+                    st.x_m, st.y_m, std::remainder(st.yaw_rad, 2.0 * M_PI), st.speed_mps, lat, lon);
+      truth_out << line;
+    }
     if (truth_path) {
       const control::Path::Projection p = truth_path->Project(Eigen::Vector2d(st.x_m, st.y_m), truth_hint, 20.0);
       truth_hint = p.segment;
@@ -294,6 +314,10 @@ Expected<ClosedLoopResult> RunClosedLoop(const ClosedLoopOptions& o, const Servi
   res.rimodo_command_outvoted = pipeline.estimator().integrity().counters().command_outvoted;
   if (bus) {
     if (Status s = bus->Close(); !s.ok()) return MakeError(s.kind(), s.message());
+  }
+  if (truth_out.is_open()) {
+    truth_out.flush();
+    if (!truth_out) return MakeError(ErrorKind::kRuntime, "write error on " + o.truth_csv.string());
   }
   if (n > 0) {
     res.speed_rms_error_mps = std::sqrt(se / static_cast<double>(n));

@@ -39,6 +39,9 @@ struct ClosedLoopOptions {
   // The car's sensors' faults (stream_fault_injector.h: the wheels' value faults), START after engaging.
   std::vector<sim::FaultSpec> sensor_faults;
   std::filesystem::path bus_log;     // if set: every frame on the bus, candump -L
+  // If set: the plant's truth at 100 Hz, as sim/recording.h's truth.csv (t_s,x_m,y_m,yaw_rad,
+  // speed_mps,lat_deg,lon_deg), for `rimodo eval --truth` on the bus log.
+  std::filesystem::path truth_csv;
 };
 
 struct ClosedLoopEvent {

@@ -1,6 +1,7 @@
 // The closed loop on simulated time: plant, sensors, rimodo, controllers (closed_loop.h).
 #include "service/simulation/closed_loop.h"
 
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -177,6 +178,7 @@ TEST(ClosedLoop, GivesTheSameBusLogOnEveryRun) {
   o.bus_log = dir + "_a.log";
   Drive(o);
   o.bus_log = dir + "_b.log";
+  o.truth_csv = dir + "_truth.csv";  // for `rimodo eval --truth` on the bus log
   Drive(o);
   auto slurp = [](const std::string& p) {
     std::ifstream in(p);
@@ -188,8 +190,13 @@ TEST(ClosedLoop, GivesTheSameBusLogOnEveryRun) {
   EXPECT_GT(a.size(), 100000u);
   EXPECT_EQ(a, b);
   EXPECT_NE(a.find(" 220#"), std::string::npos);  // DBW_LONG_CMD (0x220) on the bus
+  const std::string truth = slurp(dir + "_truth.csv");
+  EXPECT_EQ(truth.rfind("t_s,x_m,y_m,yaw_rad,speed_mps,lat_deg,lon_deg\n", 0), 0u);
+  const double rows = static_cast<double>(std::count(truth.begin(), truth.end(), '\n')) - 1.0;
+  EXPECT_NEAR(rows, 100.0 * (o.standstill_s + o.duration_s), 2.0) << "100 Hz over the whole drive";
   std::remove((dir + "_a.log").c_str());
   std::remove((dir + "_b.log").c_str());
+  std::remove((dir + "_truth.csv").c_str());
 }
 
 TEST(ClosedLoop, FollowsTheLoopFromItsStartOnTheOdomPoseFarCloserThanAWgs84PathOnTheMapPose) {
@@ -201,9 +208,11 @@ TEST(ClosedLoop, FollowsTheLoopFromItsStartOnTheOdomPoseFarCloserThanAWgs84PathO
   EXPECT_GT(odom.distance_m, 240.0);  // the whole loop
   EXPECT_LT(odom.final_speed_mps, 0.05);  // stopped at its end
   EXPECT_EQ(odom.reanchors, 0u) << "a path from the start is placed once";
-  // On the odom pose the true position is off by the dead reckoning's drift only (0.32-0.38 m RMS
-  // over seeds 1-3); the controller's own error (the pose against the path) is a tenth of a metre.
-  EXPECT_LT(odom.cross_track_rms_m, 0.6);
+  // On the odom pose the true position is off by the dead reckoning's drift only (0.17-0.26 m RMS
+  // over seeds 1-3, 0.26 on this one; 0.34 m before the courses below 3 m/s, the heading error
+  // they see taken back and the sensor's latency); the controller's own error (the pose against
+  // the path) is a tenth of a metre.
+  EXPECT_LT(odom.cross_track_rms_m, 0.32);
   EXPECT_LT(odom.pose_cross_track_rms_m, 0.15);
   // The same loop in WGS84 on RIMODO_POSE: the receiver's slow 2-5 m error moves the car.
   o.track_frame = ClosedLoopOptions::TrackFrame::kWgs84;

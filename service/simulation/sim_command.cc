@@ -187,6 +187,7 @@ int RunSimClosedLoop(const ClosedLoopCliOptions& cli) {
     return ExitCode(ErrorKind::kRuntime);
   }
   o.bus_log = cli.out_dir / "bus.log";
+  o.truth_csv = cli.out_dir / "truth.csv";
   ControlNodeOptions control;
   control.pose_frame = cli.pose_frame == "map" ? ControlNodeOptions::PoseFrame::kMap : ControlNodeOptions::PoseFrame::kOdom;
   auto r = RunClosedLoop(o, config, control);
