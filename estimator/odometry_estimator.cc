@@ -458,7 +458,8 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     // gyros' x/y rate was tried: its size rectifies a rough road and its axes' offsets, 0.1 rad/s
     // too many on WID trial02 at 2 m/s).
     const double v_raw = 0.5 * (std::abs(wheels_[0].raw_speed_mps) + std::abs(wheels_[1].raw_speed_mps));
-    const double ratio_doubt = std::abs(wheel_ratio_.ratio_error()) + 3.0 * wheel_ratio_.ratio_error_std();
+    // The wheels' speeds have the estimated ratio taken out: what is left is its 3 sigma.
+    const double ratio_doubt = 3.0 * wheel_ratio_.ratio_error_std();
     const auto turned = yaw_rate_check_.Add(t_ns, *w, wheel_yaw_rate, ratio_doubt * v_raw / options_.track_m);
     if (turned) {
       // It turned the heading by this much before it was caught: the frames it moved keep it in their std.
@@ -622,7 +623,17 @@ void OdometryEstimator::Add(const GnssFix& fix) {
 
 void OdometryEstimator::Add(const GnssVelocity& velocity) {
   integrity_.AddGnssSpeed(velocity);
+  const uint64_t refused = yaw_rate_.courses_refused();
   yaw_rate_.AddCourse(velocity);
+  if (yaw_rate_.courses_refused() != refused) {
+    // The course disagrees with the sensor's heading beyond its gate: the heading that follows the
+    // sensor claims no better than that disagreement (the sensor drifting where the wheels cannot
+    // check it, or the receiver wrong: either way the std must not say the heading is known).
+    const double nu2 = yaw_rate_.last_refused_innovation_rad() * yaw_rate_.last_refused_innovation_rad();
+    auto at_least = [nu2](DeadReckoning& dr) { dr.AddHeadingVariance(nu2 - dr.covariance()(2, 2)); };
+    at_least(dead_reckoning_[3]);
+    if (OdomSource() == HeadingSource::kYawRate) at_least(odom_);
+  }
   if (options_.localization_enabled) localizer_.AddGnssVelocity(velocity);
   if (options_.radius_scale_from_gnss_speed && integrity_.calibration_ok(velocity.t_ns) && gnss_speed_.Add(velocity)) {
     ApplyGnssRadiusScale();

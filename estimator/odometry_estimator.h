@@ -183,6 +183,7 @@ class OdometryEstimator {
   void Add(const YawRateSample& sample);
   const YawRateSensor& yaw_rate_sensor() const { return yaw_rate_; }
   const YawRateCheck& yaw_rate_check() const { return yaw_rate_check_; }
+  const WheelRatioEstimator& wheel_ratio() const { return wheel_ratio_; }
 
   SpeedEstimate Speed(TimeNs now_ns) const;
   WheelsEstimate Wheels(TimeNs now_ns) const;

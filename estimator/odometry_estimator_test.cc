@@ -346,6 +346,31 @@ TEST(OdometryEstimatorYawRate, FaultsAStuckYawRateSensorAgainstTheWheelsAndHeads
   }
 }
 
+TEST(OdometryEstimatorYawRate, FaultsASlowlyDriftingYawRateSensorByTheHeadingsAndKeepsTheOdomHeadingWithinItsStd) {
+  // Straight at 9 m/s; from 12 s the sensor's offset drifts by 0.002 rad/s each second, under the
+  // rate check's 0.05 rad/s margin for 25 s.
+  CarDrive d;
+  OdometryEstimator::Options o = d.Options();
+  o.heading = HeadingSource::kYawRate;
+  OdometryEstimator est(o);
+  double faulted_at = -1.0;
+  for (double t = 0.0; t < 30.0; t += 0.02) {
+    d.Run(est, t, t + 0.015);
+    est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), std::max(0.0, t - 12.0) * 0.002});
+    if (faulted_at < 0.0 && est.yaw_rate_check().faulted()) faulted_at = t;
+  }
+  EXPECT_EQ(est.yaw_rate_check().faults(), 1u);
+  EXPECT_EQ(est.yaw_rate_check().heading_faults(), 1u);
+  EXPECT_GT(faulted_at, 12.0);
+  EXPECT_LT(faulted_at, 19.0) << "found by the headings, long before the rate's margin";
+  for (const PoseEstimate& p : {est.Pose(30'000'000'000), est.Odom(30'000'000'000)}) {
+    ASSERT_TRUE(p.valid);
+    const double err = std::abs(WrapAngle(p.pose.z()));
+    EXPECT_LT(err, 0.1);
+    EXPECT_LT(err, 3.0 * std::sqrt(p.covariance(2, 2))) << "the std covers what the drift turned";
+  }
+}
+
 TEST(OdometryEstimatorYawRate, OdomTakesBackTheHeadingErrorTheCoursesSeeAndItsStdCoversWhatIsLeft) {
   // The car stands 3 s, drives at 9 m/s, turns left a quarter circle in 10 s from 15 s, then goes
   // straight to 60 s. The sensor reads 0.5 % more than the turn and its offset moved by 0.3 mrad/s

@@ -8,10 +8,16 @@
 // instead, the fault is counted, and what the sensor turned the heading by while it disagreed (the
 // residual's integral) is returned for the caller to add to the heading's variance (it moved the
 // pose before it was found). It is believed again after recover_s of agreement.
-// Beyond it: an offset under the margin is the GNSS course's to find (yaw_rate_sensor.h).
+// A slow drift stays under that margin for long (0.05 rad/s: 0.5 rad in 10 s), so the headings
+// are compared too: over the last window_s, the residual's integral against
+//   heading_margin_rad + heading_relative * integral |w_d| dt + integral wheels_margin dt
+// (the wheels' difference over a few seconds is good to the track's and the ratio's scale). A
+// window beyond it faults the sensor at once, returning the window's integral.
+// Beyond both: an offset under the margins is the GNSS course's to find (yaw_rate_sensor.h).
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <optional>
 
 #include "common/expected.h"
@@ -26,6 +32,9 @@ class YawRateCheck {
     double relative = 0.15;       // of the turn: the track's and the sensor's scale
     double persist_s = 0.5;
     double recover_s = 5.0;
+    double window_s = 5.0;
+    double heading_margin_rad = 0.03;
+    double heading_relative = 0.1;
     Status Check() const;
   };
   explicit YawRateCheck(const Options& options) : options_(options) {}
@@ -37,13 +46,21 @@ class YawRateCheck {
   uint64_t checks() const { return checks_; }
   uint64_t faults() const { return faults_; }
   uint64_t recoveries() const { return recoveries_; }
+  uint64_t heading_faults() const { return heading_faults_; }  // of faults(): by the window's headings
 
  private:
   Options options_;
   std::optional<TimeNs> last_t_ns_, disagree_since_ns_, agree_since_ns_;
   double disagree_rad_ = 0.0;  // the residual's integral over the disagreement
+  // The window: each comparison's residual, |w_d| and wheels' margin, integrated over its step.
+  struct Slice {
+    TimeNs t_ns;
+    double residual_rad, turned_rad, margin_rad;
+  };
+  std::deque<Slice> window_;
+  double window_residual_rad_ = 0.0, window_turned_rad_ = 0.0, window_margin_rad_ = 0.0;
   bool faulted_ = false;
-  uint64_t checks_ = 0, faults_ = 0, recoveries_ = 0;
+  uint64_t checks_ = 0, faults_ = 0, recoveries_ = 0, heading_faults_ = 0;
 };
 
 }  // namespace rimodo::estimator

@@ -36,16 +36,20 @@ TEST(YawRateCheck, FaultsAStuckSensorAfterPersistSAndReturnsWhatItTurnedTheHeadi
   ASSERT_TRUE(turned);
   EXPECT_TRUE(check.faulted());
   EXPECT_EQ(check.faults(), 1u);
-  EXPECT_NEAR(steps * 0.01, o.persist_s, 0.011);
-  EXPECT_NEAR(*turned, -0.2 * o.persist_s, 0.2 * 0.011) << "it missed 0.2 rad/s for persist_s";
-  // Still stuck: no second fault while faulted; agreeing again for recover_s: believed again.
+  // The headings part by 0.03 rad + 10 % of the turn in 0.17 s, before the rate's persist_s.
+  EXPECT_EQ(check.heading_faults(), 1u);
+  EXPECT_LT(steps * 0.01, o.persist_s);
+  EXPECT_NEAR(steps * 0.01, 0.17, 0.011);
+  EXPECT_NEAR(*turned, -0.2 * steps * 0.01, 0.2 * 0.011) << "it missed 0.2 rad/s until found";
+  // Still stuck: no second fault while faulted; agreeing again: believed again once the window has
+  // let go of the disagreement and recover_s have passed since.
   for (int i = 0; i < 300; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.0, 0.2, 0.0));
   EXPECT_EQ(check.faults(), 1u);
-  for (int i = 0; i < 499; ++i, t += kStepNs) check.Add(t, 0.1, 0.1, 0.0);
-  EXPECT_TRUE(check.faulted()) << "not before recover_s";
-  check.Add(t, 0.1, 0.1, 0.0);
-  t += kStepNs;
-  check.Add(t, 0.1, 0.1, 0.0);
+  const int recover = static_cast<int>(std::lround(o.recover_s / 0.01));
+  const int window = static_cast<int>(std::lround(o.window_s / 0.01));
+  for (int i = 0; i < recover + 10; ++i, t += kStepNs) check.Add(t, 0.1, 0.1, 0.0);
+  EXPECT_TRUE(check.faulted()) << "recover_s of agreeing rates, but the window still holds the stuck seconds";
+  for (int i = 0; i < window; ++i, t += kStepNs) check.Add(t, 0.1, 0.1, 0.0);
   EXPECT_FALSE(check.faulted());
   EXPECT_EQ(check.recoveries(), 1u);
 }
@@ -53,15 +57,37 @@ TEST(YawRateCheck, FaultsAStuckSensorAfterPersistSAndReturnsWhatItTurnedTheHeadi
 TEST(YawRateCheck, WidensItsMarginByTheTurnAndTheWheelsOwnDoubt) {
   YawRateCheck check({});
   TimeNs t = 0;
-  // 0.5 rad/s against 0.55: 0.05 off, inside 0.03 + 10 % of 0.5.
+  // 0.5 rad/s against 0.55 for 2 s: 0.05 off, inside 0.05 + 15 % of 0.5; the headings 0.1 rad
+  // apart, inside 0.03 + 10 % of the 1 rad turned.
   for (int i = 0; i < 200; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.55, 0.5, 0.0));
-  // 0.045 off at no turn: beyond 0.03, but inside it with the wheels' 0.02 doubt.
-  for (int i = 0; i < 200; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.045, 0.0, 0.02));
+  // 0.06 off at no turn for 0.4 s: beyond 0.05, but inside it with the wheels' 0.02 doubt.
+  for (int i = 0; i < 40; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.06, 0.0, 0.02));
   EXPECT_EQ(check.faults(), 0u);
   // A sign error in a 0.1 rad/s turn is found.
   bool found = false;
   for (int i = 0; i < 100; ++i, t += kStepNs) found |= check.Add(t, -0.1, 0.1, 0.0).has_value();
   EXPECT_TRUE(found);
+}
+
+TEST(YawRateCheck, FaultsASlowDriftUnderTheRateMarginByTheHeadingsOverItsWindow) {
+  // Driving straight; from 1 s the sensor's offset grows by 0.002 rad/s each second (an offset
+  // drift): 0.05 rad/s, the rate's margin, only after 26 s, 0.6 rad of heading by then.
+  YawRateCheck::Options o;
+  YawRateCheck check(o);
+  TimeNs t = 0;
+  std::optional<double> turned;
+  double at_s = 0.0, missed_rad = 0.0;
+  for (int i = 0; i < 3000 && !turned; ++i, t += kStepNs) {
+    at_s = i * 0.01;
+    const double drift = std::max(0.0, at_s - 1.0) * 0.002;
+    missed_rad += drift * 0.01;
+    turned = check.Add(t, drift, 0.0, 0.0005);  // the wheels' doubt of a converged ratio at 5 m/s
+  }
+  ASSERT_TRUE(turned);
+  EXPECT_EQ(check.heading_faults(), 1u);
+  EXPECT_LT(at_s, 8.0) << "found by the headings";
+  EXPECT_LT((at_s - 1.0) * 0.002, 0.5 * o.margin_radps) << "the rate alone was far inside its margin";
+  EXPECT_NEAR(*turned, missed_rad, 0.2 * missed_rad) << "what the window saw is most of what it missed";
 }
 
 TEST(YawRateCheck, RefusesOptionsThatCannotCheck) {

@@ -115,6 +115,7 @@ void YawRateSensor::AddCourse(const GnssVelocity& v) {
   const double S = P_(0, 0) + R;
   if (nu * nu > options_.course_gate_sigma * options_.course_gate_sigma * S) {
     ++courses_refused_;
+    last_refused_nu_rad_ = nu;
     // Courses refused in a row: start again from the next (the heading and course parted for good,
     // a slide or a frame error; the bias keeps what it had).
     if (++refused_in_row_ >= 25) {

@@ -100,6 +100,10 @@ class YawRateSensor {
   uint64_t bias_updates() const { return bias_updates_; }
   uint64_t courses_used() const { return courses_used_; }
   uint64_t courses_refused() const { return courses_refused_; }
+  // The last refused course's disagreement with the sensor's heading (rad): a heading that
+  // follows the sensor may be this far off (a drift under the wheels' check, or where the wheels
+  // cannot check it: saturated gyros), so its variance should be at least its square.
+  double last_refused_innovation_rad() const { return last_refused_nu_rad_; }
 
  private:
   double WhiteVariance() const;
@@ -121,6 +125,7 @@ class YawRateSensor {
   double c0_rad_ = 0.0;
   double banked_error_rad_ = 0.0;  // c - c0 of the runs before a restart
   double sys_std_rad_ = 0.0;       // S
+  double last_refused_nu_rad_ = 0.0;
   double psi_rad_ = 0.0, dpsi_rad_ = 0.0;
   bool course_started_ = false;
   double c_rad_ = 0.0;

@@ -29,7 +29,7 @@ struct KindInfo {
 };
 
 // The table of the header, in its order.
-constexpr std::array<KindInfo, 21> kKinds{{
+constexpr std::array<KindInfo, 23> kKinds{{
     {FaultKind::kSwapWheels, "swap-wheels", FaultTarget::kWheels, NAN, false},
     {FaultKind::kAxleSign, "axle-sign", FaultTarget::kLeft, NAN, false},
     {FaultKind::kGyroZero, "gyro-zero", FaultTarget::kLeft, NAN, false},
@@ -42,6 +42,8 @@ constexpr std::array<KindInfo, 21> kKinds{{
     {FaultKind::kSpeedoScale, "speedo-scale", FaultTarget::kSpeedometer, 10.0, false},
     {FaultKind::kGnssJump, "gnss-jump", FaultTarget::kGnss, 50.0, false},
     {FaultKind::kCompassStuck, "compass-stuck", FaultTarget::kCompass, NAN, false},
+    {FaultKind::kYawRateStuck, "yaw-rate-stuck", FaultTarget::kYawRate, NAN, false},
+    {FaultKind::kYawRateDrift, "yaw-rate-drift", FaultTarget::kYawRate, 0.1, false},
     {FaultKind::kForgedPayload, "forged-payload", FaultTarget::kInputs, NAN, false},
     {FaultKind::kCounterJump, "counter-jump", FaultTarget::kInputs, 4.0, false},
     {FaultKind::kDuplicate, "duplicate", FaultTarget::kInputs, NAN, false},
@@ -61,13 +63,14 @@ const KindInfo& Info(FaultKind kind) {
   return kKinds[0];
 }
 
-constexpr std::array<std::pair<FaultTarget, const char*>, 7> kTargets{{
+constexpr std::array<std::pair<FaultTarget, const char*>, 8> kTargets{{
     {FaultTarget::kLeft, "left"},
     {FaultTarget::kRight, "right"},
     {FaultTarget::kWheels, "wheels"},
     {FaultTarget::kSpeedometer, "speedo"},
     {FaultTarget::kGnss, "gnss"},
     {FaultTarget::kCompass, "compass"},
+    {FaultTarget::kYawRate, "yaw-rate"},
     {FaultTarget::kInputs, "inputs"},
 }};
 
@@ -93,11 +96,14 @@ std::vector<FaultTarget> AllowedTargets(FaultKind kind) {
       return {FaultTarget::kGnss};
     case FaultKind::kCompassStuck:
       return {FaultTarget::kCompass};
+    case FaultKind::kYawRateStuck:
+    case FaultKind::kYawRateDrift:
+      return {FaultTarget::kYawRate};
     case FaultKind::kClockStep:
       return {FaultTarget::kInputs};
     default:
       return {FaultTarget::kLeft,  FaultTarget::kRight,   FaultTarget::kWheels, FaultTarget::kSpeedometer,
-              FaultTarget::kGnss, FaultTarget::kCompass, FaultTarget::kInputs};
+              FaultTarget::kGnss, FaultTarget::kCompass, FaultTarget::kYawRate, FaultTarget::kInputs};
   }
 }
 
@@ -185,9 +191,11 @@ bool Hits(FaultTarget target, MessageId id) {
       return id == MessageId::kGnssFix || id == MessageId::kGnssStatus || id == MessageId::kGnssVel;
     case FaultTarget::kCompass:
       return id == MessageId::kInsHeading;
+    case FaultTarget::kYawRate:
+      return id == MessageId::kYawRate;
     case FaultTarget::kInputs:
       return Hits(FaultTarget::kWheels, id) || Hits(FaultTarget::kSpeedometer, id) || Hits(FaultTarget::kGnss, id) ||
-             Hits(FaultTarget::kCompass, id);
+             Hits(FaultTarget::kCompass, id) || Hits(FaultTarget::kYawRate, id);
   }
   return false;
 }
@@ -249,6 +257,7 @@ class Injector {
     std::map<MessageId, messages::WheelGyro> held_gyro;
     std::map<MessageId, messages::Speedometer> held_speedo;
     std::map<MessageId, messages::InsHeading> held_heading;
+    std::map<MessageId, messages::YawRate> held_yaw_rate;
     const double bearing = std::uniform_real_distribution<double>(0.0, 2.0 * M_PI)(rng_);
     std::map<std::pair<uint32_t, bool>, int> jumps;  // counter-jump: frames jumped so far per message
     bool one_shot_done = false;
@@ -358,6 +367,16 @@ class Injector {
         case FaultKind::kCompassStuck:
           changed = Modify<messages::InsHeading>(&it, [&](messages::InsHeading& h) {
             h = held_heading.try_emplace(id, h).first->second;
+          });
+          break;
+        case FaultKind::kYawRateStuck:
+        case FaultKind::kYawRateDrift:
+          changed = Modify<messages::YawRate>(&it, [&](messages::YawRate& y) {
+            if (spec.kind == FaultKind::kYawRateStuck) {
+              y = held_yaw_rate.try_emplace(id, y).first->second;
+            } else {
+              y.value += magnitude * static_cast<double>(it.rx_ns - start_ns) * 1e-9;
+            }
           });
           break;
         case FaultKind::kForgedPayload:

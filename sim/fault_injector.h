@@ -12,6 +12,7 @@
 //               speedo         the car's speedometer (the config's [vehicle] speedometer_message)
 //               gnss           GNSS_FIX, GNSS_STATUS, GNSS_VEL
 //               compass        INS_HEADING
+//               yaw-rate       the car's yaw-rate sensor (the config's [vehicle] yaw_rate_message)
 //               inputs         all of the above
 //   MAGNITUDE  a number whose meaning is the kind's (default below)
 // e.g. "gyro-zero:left@20:10", "speedo-scale@20:10=5", "clock-step@20", "gnss-jump@20:10=100".
@@ -37,6 +38,10 @@
 //   speedo-scale    speedo       the speedometer off by MAGNITUDE % (default +10), in whole km/h
 //   gnss-jump       gnss         each GNSS_FIX moved by MAGNITUDE m (default 50) in one (seeded) direction
 //   compass-stuck   compass      INS_HEADING held at its values at onset
+//   yaw-rate-stuck  yaw-rate     the yaw-rate sensor held at its reading at onset
+//   yaw-rate-drift  yaw-rate     an offset ramp on the yaw-rate sensor: MAGNITUDE signal units (deg/s
+//                                in e2o_dbw.dbc) per second since onset (default 0.1: 1 deg/s after
+//                                10 s, under the rate check's margin)
 //   forged-payload  inputs|any   every signal but CRC and COUNTER drawn at random within its DBC range,
 //                                re-signed
 //   Transport faults: the protection itself is what is wrong.
@@ -87,6 +92,8 @@ enum class FaultKind {
   kSpeedoScale,
   kGnssJump,
   kCompassStuck,
+  kYawRateStuck,
+  kYawRateDrift,
   kForgedPayload,
   kCounterJump,
   kDuplicate,
@@ -98,7 +105,7 @@ enum class FaultKind {
   kClockStep,
 };
 
-enum class FaultTarget { kLeft, kRight, kWheels, kSpeedometer, kGnss, kCompass, kInputs };
+enum class FaultTarget { kLeft, kRight, kWheels, kSpeedometer, kGnss, kCompass, kYawRate, kInputs };
 
 // The spelling of the syntax above ("gyro-zero", "left").
 const char* ToString(FaultKind kind);

@@ -1,5 +1,6 @@
 #include "sim/fault_injector.h"
 
+#include <optional>
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -46,6 +47,7 @@ class FaultInjectorTest : public ::testing::Test {
       push(t + 0.0002, catalog_.Encode(messages::WheelGyro{messages::Side::kRight, -0.1, -0.2, -9.0, k % 8, false}, tr));
       push(t + 0.0003, catalog_.Encode(messages::WheelAccel{messages::Side::kRight, -1.0, -2.0, -0.5, k % 8}, tr));
       if (k % 2 == 0) push(t + 0.003, catalog_.Encode(messages::Speedometer{30.0 + (k / 100)}, tv));
+      if (k % 2 == 0) push(t + 0.005, catalog_.Encode(messages::YawRate{1.0 + 0.01 * (k % 7)}, tv));  // deg/s
       if (k % 10 == 0) push(t + 0.007, catalog_.Encode(messages::InsHeading{90.0 + 0.1 * k, 2.0}, tr));
       if (k % 20 == 0) {
         push(t + 0.011, catalog_.Encode(messages::GnssFix{22.3149 + 1e-6 * k, 87.3105}, tr));
@@ -451,6 +453,28 @@ TEST_F(FaultInjectorTest, EveryKindChangesTheLogAndTwoFaultsCombine) {
     } else if (InWindow(t, 4.0, 5.0)) {
       EXPECT_GT(g.gyro_z_radps, 8.9) << t;
     }
+  }
+}
+
+TEST_F(FaultInjectorTest, HoldsOrDriftsTheYawRateSensorWithItsSequenceWhole) {
+  const InjectionResult stuck = Inject({"yaw-rate-stuck@2:3"});
+  ExpectCleanSequences(stuck.frames);
+  std::optional<double> held;
+  size_t n = 0;
+  for (const auto& [t, y] : Decoded<messages::YawRate>(stuck.frames, MessageId::kYawRate)) {
+    if (!InWindow(t, 2.0, 5.0)) continue;
+    if (!held) held = y.value;
+    EXPECT_NEAR(y.value, *held, 1e-9) << t;
+    ++n;
+  }
+  EXPECT_EQ(n, 150u);  // 50 Hz for 3 s
+  const InjectionResult drift = Inject({"yaw-rate-drift@2:3=0.5"});
+  ExpectCleanSequences(drift.frames);
+  for (const auto& [t, y] : Decoded<messages::YawRate>(drift.frames, MessageId::kYawRate)) {
+    const double k = std::round((t - 0.005) / 0.01);  // the frame's k in SetUp
+    const double clean = 1.0 + 0.01 * std::fmod(k, 7.0);
+    const double offset = InWindow(t, 2.0, 5.0) ? 0.5 * (t - 2.0) : 0.0;
+    EXPECT_NEAR(y.value, clean + offset, 0.011) << t << ": 0.5 deg/s more each second of the fault, at the DBC's 0.01";
   }
 }
 

@@ -59,7 +59,7 @@ const std::vector<const char*> kPoseCovSignals = {"RHO_XY", "RHO_X_YAW", "RHO_Y_
 enum StatusField {
   kStaPage,
   // page 0
-  kStaState, kStaHealthGyroL, kStaHealthGyroR, kStaHealthSpeedo, kStaHealthGnss, kStaHealthHeading, kStaDropped,
+  kStaState, kStaHealthGyroL, kStaHealthGyroR, kStaHealthSpeedo, kStaHealthGnss, kStaHealthHeading, kStaHealthYawRate, kStaDropped,
   kStaAccelStd, kStaSpeedFault,
   // pages 1, 2
   kStaBiasL, kStaRadiusL, kStaBiasR, kStaRadiusR,
@@ -71,7 +71,8 @@ enum StatusField {
 };
 const std::vector<const char*> kStatusSignals = {
     "PAGE",
-    "STATE", "HEALTH_GYRO_L", "HEALTH_GYRO_R", "HEALTH_SPEEDOMETER", "HEALTH_GNSS", "HEALTH_HEADING", "DROPPED_FRAMES",
+    "STATE", "HEALTH_GYRO_L", "HEALTH_GYRO_R", "HEALTH_SPEEDOMETER", "HEALTH_GNSS", "HEALTH_HEADING", "HEALTH_YAW_RATE",
+    "DROPPED_FRAMES",
     "ACCEL_STD_MPS2", "SPEED_FAULT",
     "GYRO_BIAS_L_RADPS", "WHEEL_RADIUS_L_M", "GYRO_BIAS_R_RADPS", "WHEEL_RADIUS_R_M",
     "SPEEDO_SCALE", "SPEEDO_SCALE_STD", "WHEEL_RATIO_ERR", "SATURATED_L", "SATURATED_R", "WHEELS_DISAGREE",
@@ -449,6 +450,7 @@ struct Traits<RimodoStatusHealth> : Single<MessageId::kRimodoStatus> {
     return ReadPage(f, 0) && f.Read(kStaState, &m->state) && f.Read(kStaHealthGyroL, &m->health_gyro_l) &&
            f.Read(kStaHealthGyroR, &m->health_gyro_r) && f.Read(kStaHealthSpeedo, &m->health_speedometer) &&
            f.Read(kStaHealthGnss, &m->health_gnss) && f.Read(kStaHealthHeading, &m->health_heading) &&
+           f.Read(kStaHealthYawRate, &m->health_yaw_rate) &&
            f.Read(kStaDropped, &m->dropped_frames) && f.Read(kStaAccelStd, &m->accel_std_mps2) &&
            f.Read(kStaSpeedFault, &m->speed_fault);
   }
@@ -460,6 +462,7 @@ struct Traits<RimodoStatusHealth> : Single<MessageId::kRimodoStatus> {
     v->Set(kStaHealthSpeedo, m.health_speedometer);
     v->Set(kStaHealthGnss, m.health_gnss);
     v->Set(kStaHealthHeading, m.health_heading);
+    v->Set(kStaHealthYawRate, m.health_yaw_rate);
     v->Set(kStaDropped, m.dropped_frames);
     v->Set(kStaAccelStd, m.accel_std_mps2);
     v->Set(kStaSpeedFault, m.speed_fault);

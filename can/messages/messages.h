@@ -136,6 +136,9 @@ struct RimodoStatusHealth {
   double dropped_frames = 0.0;
   double accel_std_mps2 = 0.0;
   int speed_fault = 0;  // estimator::SpeedFault: what the integrity checks found (0 none)
+  // The car's yaw-rate sensor: its frames' health, invalid while its check against the wheels
+  // faults it (the heading then on the wheel gyros).
+  int health_yaw_rate = 0;
 };
 // Pages 1 (left) and 2 (right): a wheel's calibration.
 struct RimodoStatusWheel {

@@ -440,13 +440,21 @@ void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
   }
   // So does an interface that is down or a controller in bus-off.
   any_lost |= io_.link_down || WorstBusState() == can::BusState::kBusOff;
+  // The yaw-rate sensor: its frames may be fine and its rate wrong (a stuck or drifting sensor,
+  // yaw_rate_check.h). Where it is the heading, its loss degrades the service.
+  constexpr size_t kYawRateHealth = static_cast<size_t>(Input::kYawRate);
+  if (h[kYawRateHealth] == Health::kOk && estimator_.yaw_rate_check().faulted()) h[kYawRateHealth] = Health::kInvalid;
+  if (config_.estimator.heading == estimator::HeadingSource::kYawRate && (h[kYawRateHealth] == Health::kInvalid || h[kYawRateHealth] == Health::kStale)) {
+    any_lost = true;
+  }
   if (state == estimator::EstimatorState::kRunning && any_lost) state = estimator::EstimatorState::kDegraded;
-  Emit(messages::RimodoStatusHealth{static_cast<int>(state), static_cast<int>(h[0]), static_cast<int>(h[1]),
-                                    static_cast<int>(h[2]), static_cast<int>(h[3]), static_cast<int>(h[4]),
-                                    static_cast<double>(std::min<uint64_t>(counters_.dropped(), 65535)),
-                                    speed.valid ? std::min(speed.accel_std_mps2, 2.55) : 2.55,
-                                    static_cast<int>(estimator_.integrity().fault())},
-       t_ns, out);
+  messages::RimodoStatusHealth health{static_cast<int>(state), static_cast<int>(h[0]), static_cast<int>(h[1]),
+                                      static_cast<int>(h[2]), static_cast<int>(h[3]), static_cast<int>(h[4]),
+                                      static_cast<double>(std::min<uint64_t>(counters_.dropped(), 65535)),
+                                      speed.valid ? std::min(speed.accel_std_mps2, 2.55) : 2.55,
+                                      static_cast<int>(estimator_.integrity().fault())};
+  health.health_yaw_rate = static_cast<int>(h[kYawRateHealth]);
+  Emit(health, t_ns, out);
   const auto l = estimator_.Calibration(estimator::Wheel::kLeft);
   const auto r = estimator_.Calibration(estimator::Wheel::kRight);
   Emit(messages::RimodoStatusWheel{messages::Side::kLeft, l.gyro_bias_z_radps, l.radius_m}, t_ns, out);

@@ -26,8 +26,9 @@ namespace rimodo::service {
 
 // kCommand: DBW_LONG_CMD and DBW_STATE, optional (no controller, no command); not published and
 // never a lost input (a controller that stops is no fault of rimodo's inputs).
-// kYawRate: the car's yaw-rate sensor, optional; not published in RIMODO_STATUS and never a lost
-// input (the heading falls back to the wheel gyros while it is silent).
+// kYawRate: the car's yaw-rate sensor, optional: RIMODO_STATUS HEALTH_YAW_RATE (invalid also while
+// its check against the wheels faults it); a lost input only where it is the heading (the heading
+// then falls back to the wheel gyros).
 enum class Input { kGyroLeft = 0, kGyroRight, kSpeedometer, kGnss, kHeading, kAccelLeft, kAccelRight, kCommand, kYawRate, kCount };
 using Health = can::InputHealth;  // RIMODO_STATUS HEALTH_*
 using can::ToString;

@@ -141,11 +141,14 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   }
   if (const estimator::YawRateSensor& y = pipeline.estimator().yaw_rate_sensor(); y.samples() > 0) {
     spdlog::info("yaw-rate sensor: {} samples; bias {:.5f} +- {:.5f} rad/s, learnt from {} standstill samples and {} GNSS "
-                 "courses ({} refused); checked {} times against the wheels, {} faults, {} recoveries{}", y.samples(),
+                 "courses ({} refused); checked {} times against the wheels, {} faults ({} by the headings), {} "
+                 "recoveries{}; the wheels' radius ratio {:+.5f} +- {:.5f} ({} updates)", y.samples(),
                  y.bias_radps(), y.bias_std_radps(), y.bias_updates(), y.courses_used(), y.courses_refused(),
                  pipeline.estimator().yaw_rate_check().checks(), pipeline.estimator().yaw_rate_check().faults(),
-                 pipeline.estimator().yaw_rate_check().recoveries(),
-                 pipeline.estimator().yaw_rate_check().faulted() ? " (faulted now)" : "");
+                 pipeline.estimator().yaw_rate_check().heading_faults(), pipeline.estimator().yaw_rate_check().recoveries(),
+                 pipeline.estimator().yaw_rate_check().faulted() ? " (faulted now)" : "",
+                 pipeline.estimator().wheel_ratio().ratio_error(), pipeline.estimator().wheel_ratio().ratio_error_std(),
+                 pipeline.estimator().wheel_ratio().updates());
   }
   {
     const estimator::SpeedIntegrity& ig = pipeline.estimator().integrity();
