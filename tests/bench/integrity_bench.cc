@@ -139,6 +139,10 @@ struct Run {
   // frame RIMODO_ORIGIN names: misleading when VALID=1 and |x or y error| > max(3 std, 0.1 m).
   uint64_t pose_frames = 0, pose_valid = 0, pose_misleading = 0;
   double pose_max_error_m = 0.0;  // horizontal, while VALID=1
+  // RIMODO_ODOM, scored as the pose against the truth moved into the odom frame (the truth's pose
+  // at the first VALID=1 odom frame, where the car stands, is odom's origin): informational.
+  uint64_t odom_valid = 0, odom_misleading = 0;
+  double odom_max_error_m = 0.0;
   bool initialised = false;
   std::string error;  // the run could not be made
 };
@@ -155,6 +159,7 @@ enum Alarm : uint32_t {
   kWheelsDisagree = 1u << 7,
   kSpeedoDisagree = 1u << 8,
   kDropped = 1u << 9,
+  kHealthYawRate = 1u << 10,
 };
 constexpr uint32_t kReceiverHealth = kHealthGnss | kHealthHeading;
 
@@ -202,6 +207,11 @@ class Scorer {
   void OnOutput(can::TimeNs bus_ns, const can::Frame& frame) {
     const auto id = catalog_.Identify(messages::Bus::kRimodo, frame.id, frame.extended);
     if (!id) return;
+    if (*id == messages::MessageId::kRimodoOdom || *id == messages::MessageId::kRimodoOdomYaw ||
+        *id == messages::MessageId::kRimodoOdomCov) {
+      if (auto d = codec_.Decode(frame)) OnOdom(bus_ns, *id, *d);
+      return;
+    }
     if (*id == messages::MessageId::kRimodoPose || *id == messages::MessageId::kRimodoPoseStd ||
         *id == messages::MessageId::kRimodoOrigin) {
       if (auto d = codec_.Decode(frame)) OnPose(bus_ns, *id, *d);
@@ -232,6 +242,7 @@ class Scorer {
       Set(kHealthSpeedo, Alarming(h->health_speedometer));
       Set(kHealthGnss, Alarming(h->health_gnss));
       Set(kHealthHeading, Alarming(h->health_heading));
+      Set(kHealthYawRate, Alarming(h->health_yaw_rate));
       Set(kDropped, dropped_ >= 0.0 && h->dropped_frames > dropped_);
       dropped_ = h->dropped_frames;
     } else if (auto p = catalog_.Decode<messages::RimodoStatusSpeed>(*d)) {
@@ -326,6 +337,30 @@ class Scorer {
   }
 
  private:
+  void OnOdom(can::TimeNs bus_ns, messages::MessageId id, const can::DecodedFrame& d) {
+    if (id == messages::MessageId::kRimodoOdomCov) {
+      if (auto c = catalog_.Decode<messages::RimodoOdomCov>(d)) odom_cov_ = *c;
+      return;
+    }
+    if (id == messages::MessageId::kRimodoOdomYaw) return;
+    const auto odom = catalog_.Decode<messages::RimodoOdom>(d);
+    if (!odom || !odom->valid || !odom_cov_) return;
+    const service::TruthRow t = service::TruthAt(truth_, static_cast<double>(bus_ns) * 1e-9);
+    if (!odom_origin_) odom_origin_ = t;
+    const double c = std::cos(odom_origin_->yaw_rad), s = std::sin(odom_origin_->yaw_rad);
+    const double dx = t.x_m - odom_origin_->x_m, dy = t.y_m - odom_origin_->y_m;
+    const double tx = c * dx + s * dy, ty = -s * dx + c * dy;  // the truth in odom
+    const bool scored = kind_ == CaseKind::kClean ? run_->initialised
+                                                  : bus_ns >= onset_ns_ + static_cast<can::TimeNs>(kGraceS * 1e9);
+    if (!scored) return;
+    ++run_->odom_valid;
+    const double ex = odom->x_m - tx, ey = odom->y_m - ty;
+    run_->odom_max_error_m = std::max(run_->odom_max_error_m, std::hypot(ex, ey));
+    if (std::abs(ex) > std::max(3.0 * odom_cov_->x_std_m, 0.1) || std::abs(ey) > std::max(3.0 * odom_cov_->y_std_m, 0.1)) {
+      ++run_->odom_misleading;
+    }
+  }
+
   void OnPose(can::TimeNs bus_ns, messages::MessageId id, const can::DecodedFrame& d) {
     if (id == messages::MessageId::kRimodoOrigin) {
       const auto o = catalog_.Decode<messages::RimodoOrigin>(d);
@@ -363,6 +398,8 @@ class Scorer {
   const std::vector<service::TruthRow>& truth_;
   std::optional<std::vector<service::TruthRow>> pose_truth_;  // in RIMODO_ORIGIN's frame, once valid
   std::optional<messages::RimodoPoseStd> pose_std_;
+  std::optional<messages::RimodoOdomCov> odom_cov_;
+  std::optional<service::TruthRow> odom_origin_;
   CaseKind kind_;
   can::TimeNs onset_ns_, window_end_ns_, detect_end_ns_;
   bool receiver_alarms_;
@@ -447,8 +484,13 @@ Run RunOne(const Drive& drive, const Case& c, const Options& o, const std::map<s
   run.scenario = drive.scenario;
   run.seed = drive.seed;
   run.kind = c.kind;
-  const service::ServiceConfig& config =
+  service::ServiceConfig config =
       configs.at(c.kind == CaseKind::kConfig ? (std::string(RIMODO_SOURCE_DIR) + "/deploy/rimodo.toml") : drive.config.string());
+  if (c.kind == CaseKind::kFault && c.spec.target == sim::FaultTarget::kYawRate) {
+    // A fault of the yaw-rate sensor matters where it is the heading: those runs take it.
+    config.heading_source = "yaw_rate";
+    config.estimator.heading = estimator::HeadingSource::kYawRate;
+  }
   auto dbs = service::LoadDatabases(config);
   if (!dbs) {
     run.error = dbs.error();
@@ -556,6 +598,8 @@ struct Row {
   double max_error_mps = 0.0, availability = NAN;
   uint64_t pose_frames = 0, pose_valid = 0, pose_misleading = 0;
   double pose_max_error_m = 0.0;
+  uint64_t odom_valid = 0, odom_misleading = 0;
+  double odom_max_error_m = 0.0;
   bool detect_target = false;  // the detection target applies
   bool pass = true;
   bool safe = true;  // the safety targets: no misleading frame or pose, no false alarm, no failed run
@@ -603,6 +647,9 @@ Row Pool(const std::vector<const Run*>& runs) {
     row.pose_valid += r->pose_valid;
     row.pose_misleading += r->pose_misleading;
     row.pose_max_error_m = std::max(row.pose_max_error_m, r->pose_max_error_m);
+    row.odom_valid += r->odom_valid;
+    row.odom_misleading += r->odom_misleading;
+    row.odom_max_error_m = std::max(row.odom_max_error_m, r->odom_max_error_m);
   }
   if (!detect.empty()) {
     std::sort(detect.begin(), detect.end());
@@ -796,7 +843,8 @@ int main(int argc, char** argv) {
       std::printf("%s\n  {\"fault\": %s, \"scenario\": %s, \"onset_speed_mps\": %.3f, \"detected\": %d, \"runs\": %zu, "
                   "\"below_mdb\": %d, \"detect_p95_s\": %s, \"detect_by\": %s, \"misleading_frames\": %llu, \"false_alarms\": %llu, "
                   "\"max_error_mps\": %.4f, \"availability\": %s, \"pose_misleading_frames\": %llu, "
-                  "\"pose_max_error_m\": %.3f, \"pose_availability\": %s, \"pass\": %s%s}",
+                  "\"pose_max_error_m\": %.3f, \"pose_availability\": %s, \"odom_misleading_frames\": %llu, "
+                  "\"odom_max_error_m\": %.3f, \"pass\": %s%s}",
                   i ? "," : "", JsonString(r.label).c_str(), JsonString(r.scenario).c_str(), r.onset_speed_mps,
                   r.detected, r.runs.size(), r.below_mdb, std::isfinite(r.detect_p95_s) ? Fmt(r.detect_p95_s, "%.3f").c_str() : "null",
                   JsonString(r.detect_by).c_str(), static_cast<unsigned long long>(r.misleading),
@@ -804,7 +852,7 @@ int main(int argc, char** argv) {
                   std::isfinite(r.availability) ? Fmt(r.availability, "%.5f").c_str() : "null",
                   static_cast<unsigned long long>(r.pose_misleading), r.pose_max_error_m,
                   r.pose_frames ? Fmt(static_cast<double>(r.pose_valid) / static_cast<double>(r.pose_frames), "%.5f").c_str() : "null",
-                  r.pass ? "true" : "false",
+                  static_cast<unsigned long long>(r.odom_misleading), r.odom_max_error_m, r.pass ? "true" : "false",
                   r.errors.empty() ? "" : (", \"error\": " + JsonString(r.errors)).c_str());
     }
     std::printf("\n], \"runs\": [");
@@ -826,11 +874,12 @@ int main(int argc, char** argv) {
                 seeds.c_str());
     std::printf("| fault | scenario | speed at onset m/s | detected after s (p95; seeds; first alarm) | misleading frames | "
                 "max abs error while VALID=1 m/s | availability | pose: misleading frames | pose: max error while VALID=1 m | "
-                "pose: availability | target |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+                "pose: availability | odom: misleading / VALID=1 frames | odom: max error m | target |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const Row& r : rows) {
       std::string detected, target = r.pass ? "pass" : "FAIL";
       if (!r.errors.empty()) {
-        std::printf("| %s | %s | - | error: %s | - | - | - | - | - | - | FAIL |\n", r.label.c_str(), r.scenario.c_str(), r.errors.c_str());
+        std::printf("| %s | %s | - | error: %s | - | - | - | - | - | - | - | - | FAIL |\n", r.label.c_str(), r.scenario.c_str(), r.errors.c_str());
         continue;
       }
       if (r.kind == CaseKind::kClean) {
@@ -852,11 +901,12 @@ int main(int argc, char** argv) {
       }
       const double pose_availability =
           r.pose_frames ? static_cast<double>(r.pose_valid) / static_cast<double>(r.pose_frames) : NAN;
-      std::printf("| %s | %s | %s | %s | %llu | %s | %s | %llu | %s | %s | %s |\n", r.label.c_str(), r.scenario.c_str(),
+      std::printf("| %s | %s | %s | %s | %llu | %s | %s | %llu | %s | %s | %llu / %llu | %s | %s |\n", r.label.c_str(), r.scenario.c_str(),
                   r.kind == CaseKind::kClean ? "-" : Fmt(r.onset_speed_mps, "%.2f").c_str(), detected.c_str(), static_cast<unsigned long long>(r.misleading),
                   Fmt(r.max_error_mps, "%.3f").c_str(), Fmt(100.0 * r.availability, "%.1f %%").c_str(),
                   static_cast<unsigned long long>(r.pose_misleading), Fmt(r.pose_max_error_m, "%.2f").c_str(),
-                  Fmt(100.0 * pose_availability, "%.1f %%").c_str(), target.c_str());
+                  Fmt(100.0 * pose_availability, "%.1f %%").c_str(), static_cast<unsigned long long>(r.odom_misleading),
+                  static_cast<unsigned long long>(r.odom_valid), Fmt(r.odom_max_error_m, "%.2f").c_str(), target.c_str());
     }
     const size_t failed = static_cast<size_t>(std::count_if(rows.begin(), rows.end(), [](const Row& r) { return !r.pass; }));
     std::printf("\n%zu of %zu rows miss a target. Clean rows: from initialisation; availability = VALID=1 share after it.\n"
@@ -865,7 +915,10 @@ int main(int argc, char** argv) {
                 "for gradual faults (gyro-drift, speedo-scale, speedo-stuck) from when their error exceeds the checks' "
                 "minimal detectable error (MDB); a run that stays below it owes no detection.\n"
                 "Pose: RIMODO_POSE against the truth in RIMODO_ORIGIN's frame, misleading when VALID=1 and the x or y error "
-                "exceeds max(3 std, 0.1 m), from the same instants; availability = its VALID=1 share.\n",
+                "exceeds max(3 std, 0.1 m), from the same instants; availability = its VALID=1 share.\n"
+                "Odom: RIMODO_ODOM against the truth moved into the odom frame (the truth's pose at its first VALID=1 frame "
+                "is its origin), misleading as the pose (RIMODO_ODOM_COV's stds); informational, not a target yet.\n"
+                "yaw-rate-* faults are replayed with [heading] source = \"yaw_rate\" (where the sensor is the heading).\n",
                 failed, rows.size(), kGraceS, kDetectTargetS, kTargetSpeedMps);
   }
   if (o.check_safety && !all_safe) {
