@@ -29,6 +29,9 @@ RateKalmanFilter::Options OdometryEstimator::Options::RateFilterOptions() const 
 Status OdometryEstimator::Options::Check() const {
   // Every sub-options struct of the estimator, and every field, each named by the config key that
   // sets it (service/node/config_keys.cc); "(not a config key)" for fields set in code only.
+  if (!(xy_heading_bias_std_radps >= 0.0 && xy_heading_bias_std_radps < 1.0) || !(xy_heading_scale_std >= 0.0 && xy_heading_scale_std < 1.0)) {
+    return MakeError("OdometryEstimator::Options::xy_heading_bias_std_radps, xy_heading_scale_std (not config keys): must be in [0, 1)");
+  }
   if (Status s = bias.Check(); !s.ok()) return s;
   if (Status s = left.Check("wheels.left"); !s.ok()) return s;
   if (Status s = right.Check("wheels.right"); !s.ok()) return s;
@@ -416,7 +419,9 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     // from the compass's yaw rate when it turns clearly, and is otherwise counted as noise.
     double sign_from = wheel_yaw_rate, ambiguous_var = 0.0;
     // So is an excluded wheel's (the fused speed too).
-    if (wheels_[0].saturated || wheels_[1].saturated || wheels_[0].excluded || wheels_[1].excluded) {
+    // And so are wheels that disagree or that a check holds out (swapped sides turn it backwards).
+    if (wheels_[0].saturated || wheels_[1].saturated || wheels_[0].excluded || wheels_[1].excluded ||
+        wheel_ratio_.disagree() || !integrity_.wheel_ok(Wheel::kLeft) || !integrity_.wheel_ok(Wheel::kRight)) {
       if (const auto cr = CompassYawRate(t_ns); cr && std::abs(*cr) > 0.02) sign_from = *cr;
       else ambiguous_var = mag * mag;
     }
@@ -440,7 +445,15 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     const double sigma = options_.gyro_noise_std_radps() / std::sqrt(n) * dt;
     Eigen::Matrix2d Q = Qds;
     Q(1, 1) = sigma * sigma + ambiguous_var * dt * dt;
-    dead_reckoning_[2].StepUnicycle(ds, yaw_rate * dt, Q);
+    // Its dead reckoning (odom's on this heading) also gathers the x/y axes' offset and scale
+    // errors, which do not average: var += 2 S dS + dS^2 (the graph's steps keep the per-step Q).
+    Eigen::Matrix2d Q_dr = Q;
+    if (!(wheels_[0].still && wheels_[1].still)) {
+      const double dS = options_.xy_heading_bias_std_radps * dt + options_.xy_heading_scale_std * std::abs(yaw_rate * dt);
+      Q_dr(1, 1) += (2.0 * xy_heading_doubt_rad_ + dS) * dS;
+      xy_heading_doubt_rad_ += dS;
+    }
+    dead_reckoning_[2].StepUnicycle(ds, yaw_rate * dt, Q_dr);
     if (options_.localization_enabled && options_.heading == HeadingSource::kWheelGyro) {
       AddGraphStep(t_ns, dt, ds, yaw_rate * dt, Q, odometry_believed);
     }

@@ -113,6 +113,11 @@ class OdometryEstimator {
     WheelOptions left{0.165, +1};
     WheelOptions right{0.165, -1};
     double track_m = 0.555;
+    // The wheel gyros' x/y heading's errors that do not average over a drive (the x/y axes'
+    // offsets and scale): the odom heading's std accumulates them as the yaw-rate sensor's do
+    // (yaw_rate_sensor.h: S = integral(sigma_b dt + sigma_k |dpsi|)). Not config keys.
+    double xy_heading_bias_std_radps = 2e-4;
+    double xy_heading_scale_std = 0.01;
     // The gyro's datasheet figures (LSM6DS33 at +-2000 dps) and its output rate.
     double gyro_rate_hz = 200.0;
     double gyro_noise_density_radps_sqrt_hz = 1.2217e-4;  // 7 mdps/sqrt(Hz)
@@ -288,7 +293,8 @@ class OdometryEstimator {
   std::optional<GnssFix> first_fix_;
   Localizer localizer_;
   std::optional<double> last_yaw_rate_radps_;  // the rate of the last step on the sensor
-  double course_heading_taken_rad_ = 0.0;  // of the yaw-rate sensor's HeadingError(), into its dead reckoning
+  double course_heading_taken_rad_ = 0.0;
+  double xy_heading_doubt_rad_ = 0.0;  // S of the wheel gyros' x/y heading  // of the yaw-rate sensor's HeadingError(), into its dead reckoning
   std::optional<double> gyro_yaw_rate_;
   uint64_t integration_gaps_ = 0;
 };

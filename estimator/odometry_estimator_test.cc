@@ -371,6 +371,26 @@ TEST(OdometryEstimatorYawRate, FaultsASlowlyDriftingYawRateSensorByTheHeadingsAn
   }
 }
 
+TEST(OdometryEstimatorWheelGyroHeading, OdomHeadingStdGathersTheXyAxesScaleAndOffsetDoubtOverTheDrive) {
+  // A quarter turn in 10 s from 10 s at 9 m/s, then straight to 40 s, on the wheel gyros' x/y heading:
+  // their scale doubt (1 %) on pi/2 and their offset doubt (2e-4 rad/s) over the drive do not
+  // average (the integrity bench's clean husky loop had 5628 of 9021 odom frames beyond 3 sigma
+  // with white steps alone).
+  CarDrive d;
+  auto rate = [](double t) { return t >= 10.0 && t < 20.0 ? M_PI / 20.0 : 0.0; };
+  d.yaw_rate = rate;
+  OdometryEstimator::Options o = d.Options();
+  OdometryEstimator est(o);
+  d.Run(est, 0.0, 40.0);
+  const PoseEstimate p = est.Odom(40'000'000'000);
+  ASSERT_TRUE(p.valid);
+  const double moving_s = 40.0 - 3.0;  // it stood the first 3 s
+  const double floor = o.xy_heading_scale_std * 0.5 * M_PI + o.xy_heading_bias_std_radps * 0.9 * moving_s;
+  EXPECT_GT(std::sqrt(p.covariance(2, 2)), floor);
+  EXPECT_LT(std::sqrt(p.covariance(2, 2)), 2.0 * floor + 0.01);
+  EXPECT_LT(std::abs(WrapAngle(p.pose.z() - M_PI / 2.0)), 3.0 * std::sqrt(p.covariance(2, 2)));
+}
+
 TEST(OdometryEstimatorYawRate, OdomTakesBackTheHeadingErrorTheCoursesSeeAndItsStdCoversWhatIsLeft) {
   // The car stands 3 s, drives at 9 m/s, turns left a quarter circle in 10 s from 15 s, then goes
   // straight to 60 s. The sensor reads 0.5 % more than the turn and its offset moved by 0.3 mrad/s
