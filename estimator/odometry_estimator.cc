@@ -457,9 +457,23 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     if (options_.localization_enabled && options_.heading == HeadingSource::kWheelGyro) {
       AddGraphStep(t_ns, dt, ds, yaw_rate * dt, Q, odometry_believed);
     }
+  } else if (wheels_[0].excluded || wheels_[1].excluded || !integrity_.wheel_ok(Wheel::kLeft) ||
+             !integrity_.wheel_ok(Wheel::kRight)) {
+    // No x/y rate and a wheel held out: the difference says nothing of the turn (an excluded
+    // wheel's distance is the fused speed's). The heading is unknown up to any car's yaw rate over
+    // the time it lasts, (w_max T)^2, so that no frame after it claims the turn it missed (swapped
+    // wheels on the e2o: odom 787 m off with VALID=1 once the swap ended).
+    constexpr double kMaxYawRateRadps = 1.0;
+    Eigen::Matrix2d Q = Qds;
+    const double d_turn = kMaxYawRateRadps * dt;
+    Q(1, 1) = (2.0 * unknown_turn_rad_ + d_turn) * d_turn;
+    unknown_turn_rad_ += d_turn;
+    dead_reckoning_[2].StepUnicycle(ds, 0.0, Q);
   } else {
+    unknown_turn_rad_ = 0.0;
     dead_reckoning_[2].Step(dl, dr);
   }
+  if (n > 0.0) unknown_turn_rad_ = 0.0;
   // (d) beyond the paper: the car's yaw-rate sensor, bias-corrected, checked against the wheels
   // (yaw_rate_check.h) where both are in; while it is silent or faulted, the step (c) took (the
   // wheel gyros' or the wheels').

@@ -294,7 +294,8 @@ class OdometryEstimator {
   Localizer localizer_;
   std::optional<double> last_yaw_rate_radps_;  // the rate of the last step on the sensor
   double course_heading_taken_rad_ = 0.0;
-  double xy_heading_doubt_rad_ = 0.0;  // S of the wheel gyros' x/y heading  // of the yaw-rate sensor's HeadingError(), into its dead reckoning
+  double xy_heading_doubt_rad_ = 0.0;  // S of the wheel gyros' x/y heading
+  double unknown_turn_rad_ = 0.0;  // w_max T while no source says how the car turned  // of the yaw-rate sensor's HeadingError(), into its dead reckoning
   std::optional<double> gyro_yaw_rate_;
   uint64_t integration_gaps_ = 0;
 };
