@@ -106,6 +106,10 @@ TEST_F(CatalogTest, EveryMessageComesBackAsItWasSentWithinItsResolution) {
   EXPECT_EQ(sh.state, 2);
   EXPECT_EQ(sh.health_gnss, 3);
   EXPECT_DOUBLE_EQ(sh.dropped_frames, 17);
+  RimodoStatusHealth faulted_yaw_rate{2, 1, 1, 1, 1, 0, 0, 0.05};
+  faulted_yaw_rate.health_yaw_rate = 3;  // invalid: its check against the wheels faults it
+  EXPECT_EQ(RoundTrip(*c, faulted_yaw_rate).health_yaw_rate, 3);
+  EXPECT_EQ(sh.health_yaw_rate, 0) << "absent unless set";
   const RimodoStatusWheel sw = RoundTrip(*c, RimodoStatusWheel{Side::kRight, 0.0623, 0.29});
   EXPECT_EQ(sw.side, Side::kRight);
   EXPECT_NEAR(sw.gyro_bias_radps, 0.0623, 1e-5);
