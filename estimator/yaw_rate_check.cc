@@ -30,28 +30,30 @@ std::optional<double> YawRateCheck::Add(TimeNs t_ns, double sensor_radps, double
   const double r = sensor_radps - wheels_radps;
   // The window's headings (see the head).
   const double wheels_margin = std::max(0.0, wheels_margin_radps);
-  window_.push_back({t_ns, r * dt, std::abs(wheels_radps) * dt, wheels_margin * dt});
-  window_residual_rad_ += r * dt;
-  window_turned_rad_ += std::abs(wheels_radps) * dt;
-  window_margin_rad_ += wheels_margin * dt;
-  while (!window_.empty() && static_cast<double>(t_ns - window_.front().t_ns) * 1e-9 > options_.window_s) {
-    window_residual_rad_ -= window_.front().residual_rad;
-    window_turned_rad_ -= window_.front().turned_rad;
-    window_margin_rad_ -= window_.front().margin_rad;
-    window_.pop_front();
+  const double bin_ns = options_.window_s * 1e9 / kBins;
+  const int64_t index = static_cast<int64_t>(std::floor(static_cast<double>(t_ns) / bin_ns));
+  Bin& bin = window_[static_cast<size_t>(((index % kBins) + kBins) % kBins)];
+  if (bin.index != index) bin = Bin{index};
+  bin.residual_rad += r * dt;
+  bin.turned_rad += std::abs(wheels_radps) * dt;
+  bin.margin_rad += wheels_margin * dt;
+  double residual = 0.0, turned_in_window = 0.0, margin = 0.0;
+  for (const Bin& b : window_) {
+    if (b.index < 0 || b.index <= index - kBins) continue;  // empty, or older than the window
+    residual += b.residual_rad;
+    turned_in_window += b.turned_rad;
+    margin += b.margin_rad;
   }
-  const bool heading_disagrees = std::abs(window_residual_rad_) >
-      options_.heading_margin_rad + options_.heading_relative * window_turned_rad_ + window_margin_rad_;
+  const bool heading_disagrees =
+      std::abs(residual) > options_.heading_margin_rad + options_.heading_relative * turned_in_window + margin;
   if (heading_disagrees && !faulted_) {
     faulted_ = true;
     ++faults_;
     ++heading_faults_;
     agree_since_ns_.reset();
-    const double turned = window_residual_rad_;
     // The window starts afresh: the disagreement it held is returned once.
-    window_.clear();
-    window_residual_rad_ = window_turned_rad_ = window_margin_rad_ = 0.0;
-    return turned;
+    ClearWindow();
+    return residual;
   }
   const bool disagrees =
       std::abs(r) > options_.margin_radps + options_.relative * std::abs(wheels_radps) + wheels_margin;

@@ -16,8 +16,8 @@
 // Beyond both: an offset under the margins is the GNSS course's to find (yaw_rate_sensor.h).
 #pragma once
 
+#include <array>
 #include <cstdint>
-#include <deque>
 #include <optional>
 
 #include "common/expected.h"
@@ -52,13 +52,15 @@ class YawRateCheck {
   Options options_;
   std::optional<TimeNs> last_t_ns_, disagree_since_ns_, agree_since_ns_;
   double disagree_rad_ = 0.0;  // the residual's integral over the disagreement
-  // The window: each comparison's residual, |w_d| and wheels' margin, integrated over its step.
-  struct Slice {
-    TimeNs t_ns;
-    double residual_rad, turned_rad, margin_rad;
+  // The window in kBins bins of window_s / kBins (no allocation per comparison): each bin the
+  // residual's, |w_d|'s and the wheels' margin's integrals over its comparisons.
+  static constexpr int kBins = 50;
+  struct Bin {
+    int64_t index = -1;  // which bin of time it holds (t / bin width); -1: empty
+    double residual_rad = 0.0, turned_rad = 0.0, margin_rad = 0.0;
   };
-  std::deque<Slice> window_;
-  double window_residual_rad_ = 0.0, window_turned_rad_ = 0.0, window_margin_rad_ = 0.0;
+  std::array<Bin, kBins> window_{};
+  void ClearWindow() { window_.fill(Bin{}); }
   bool faulted_ = false;
   uint64_t checks_ = 0, faults_ = 0, recoveries_ = 0, heading_faults_ = 0;
 };
