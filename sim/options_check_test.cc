@@ -38,6 +38,12 @@ TEST(SensorOptions, NameTheFlagThatSetsTheGyroRate) {
   o = {};
   o.gnss.tau_min_s = 0.0;
   EXPECT_TRUE(Names(o.Check(), "gnss.tau_min_s"));
+  o = {};
+  o.gnss.rtk.float_sigma_m = -1.0;
+  EXPECT_TRUE(Names(o.Check(), "gnss.rtk.float_sigma_m"));
+  o = {};
+  o.gnss.rtk.float_min_s = 30.0;
+  EXPECT_TRUE(Names(o.Check(), "gnss.rtk.float_min_s"));
 }
 
 TEST(Scenario, EveryBuiltInScenarioPassesItsCheck) {

@@ -33,7 +33,8 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
   if (ec) return MakeError("cannot create " + dir.string() + ": " + ec.message());
 
   const VehicleSimulator truth(scenario);
-  const SensorOptions& so = options.sensors;
+  SensorOptions so = options.sensors;
+  if (scenario.rtk_receiver) so.gnss.rtk.enabled = true;  // the scenario's receiver
   FrameLog log(options.epoch_s);
   RecordingSummary summary;
   summary.duration_s = truth.duration_s();

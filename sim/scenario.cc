@@ -90,6 +90,27 @@ Status Scenario::Check() const {
   return Status::Ok();
 }
 
+namespace {
+
+// e2o-urban's drive (FindScenario names it, and its RTK twin).
+Scenario E2oUrban() {
+  Scenario s = E2o();
+  s.name = "e2o-urban";
+  s.description = "Mahindra e2o in town: 0-50 km/h with stops and four turns (wheel gyro saturates above ~35 km/h)";
+  s.hold_ripple_mps = 0.3;
+  s.profile = Scenario::Profile::kTimeline;
+  s.path = {{150.0, 0.0}, {0.5 * M_PI * 12.0, 1.0 / 12.0}, {250.0, 0.0}, {0.5 * M_PI * 15.0, -1.0 / 15.0},
+            {300.0, 0.0}, {0.5 * M_PI * 10.0, 1.0 / 10.0}, {200.0, 0.0}, {0.5 * M_PI * 10.0, 1.0 / 10.0},
+            {2000.0, 0.0}};
+  s.timeline.push_back({5.0, 0.0});
+  for (const SpeedLeg& leg : UrbanCycle()) s.timeline.push_back(leg);
+  s.timeline.push_back({4.0, 0.0});
+  s.still_start_s = 5.0;
+  return s;
+}
+
+}  // namespace
+
 Expected<Scenario> FindScenario(std::string_view name) {
   if (name == "husky-loop") {
     Scenario s = Husky();
@@ -119,19 +140,12 @@ Expected<Scenario> FindScenario(std::string_view name) {
     s.still_end_s = 1.0;
     return s;
   }
-  if (name == "e2o-urban") {
-    Scenario s = E2o();
-    s.name = "e2o-urban";
-    s.description = "Mahindra e2o in town: 0-50 km/h with stops and four turns (wheel gyro saturates above ~35 km/h)";
-    s.hold_ripple_mps = 0.3;
-    s.profile = Scenario::Profile::kTimeline;
-    s.path = {{150.0, 0.0}, {0.5 * M_PI * 12.0, 1.0 / 12.0}, {250.0, 0.0}, {0.5 * M_PI * 15.0, -1.0 / 15.0},
-              {300.0, 0.0}, {0.5 * M_PI * 10.0, 1.0 / 10.0}, {200.0, 0.0}, {0.5 * M_PI * 10.0, 1.0 / 10.0},
-              {2000.0, 0.0}};
-    s.timeline.push_back({5.0, 0.0});
-    for (const SpeedLeg& leg : UrbanCycle()) s.timeline.push_back(leg);
-    s.timeline.push_back({4.0, 0.0});
-    s.still_start_s = 5.0;
+  if (name == "e2o-urban") return E2oUrban();
+  if (name == "e2o-rtk") {
+    Scenario s = E2oUrban();
+    s.name = "e2o-rtk";
+    s.description = "e2o-urban's drive with an RTK receiver (cm when fixed, dm in float after slips and outages)";
+    s.rtk_receiver = true;
     return s;
   }
   if (name == "standstill") {
@@ -193,7 +207,7 @@ Expected<Scenario> FindScenario(std::string_view name) {
 }
 
 std::vector<std::string> ScenarioNames() {
-  return {"husky-loop", "husky-short", "husky-straight", "e2o-urban", "standstill", "reverse-parking", "long-cruise",
+  return {"husky-loop", "husky-short", "husky-straight", "e2o-urban", "e2o-rtk", "standstill", "reverse-parking", "long-cruise",
           "hour-drive"};
 }
 

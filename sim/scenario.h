@@ -48,6 +48,8 @@ struct Scenario {
   // Where the local frame's origin lies on the Earth (for the GNSS sensor).
   double origin_lat_deg = 22.3149;  // IIT Kharagpur, where the paper's Husky drove
   double origin_lon_deg = 87.3105;
+  // The car carries an RTK receiver (GnssModel::rtk) instead of a consumer one.
+  bool rtk_receiver = false;
 
   double PathLength() const;
   Status Check() const;
@@ -56,7 +58,7 @@ struct Scenario {
 // The built-in scenarios (ScenarioNames() lists them): husky-loop (the paper's ~250 m loop at
 // 1.5 m/s), husky-short (the demo's ~90 m loop), husky-straight (12 m, for quick end-to-end tests),
 // e2o-urban (small electric car, 0-50 km/h with stops and turns: the wheel gyro saturates above
-// about 35 km/h), standstill (60 s), reverse-parking (below 1 km/h and in reverse), long-cruise
+// about 35 km/h), e2o-rtk (the same drive with an RTK receiver), standstill (60 s), reverse-parking (below 1 km/h and in reverse), long-cruise
 // (10 min at a steady 30 km/h), hour-drive (an hour of e2o-urban's speed cycle: the throughput
 // benchmark).
 Expected<Scenario> FindScenario(std::string_view name);

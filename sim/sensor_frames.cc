@@ -16,10 +16,10 @@ SensorFrames::SensorFrames(const dbc::Database& rimodo_dbc, const dbc::Database&
   catalog_ = std::move(c).value();
 }
 
-Status SensorFrames::GnssEpoch(double t_s, double lat_deg, double lon_deg, const GnssModel& model,
+Status SensorFrames::GnssEpoch(double t_s, double lat_deg, double lon_deg, const GnssModel& model, const GnssError& error,
                                const std::optional<std::pair<double, double>>& speed_course, const Sink& sink) {
   if (Status s = sink(t_s, Encode(messages::GnssFix{lat_deg, lon_deg}, false)); !s.ok()) return s;
-  if (Status s = sink(t_s + 0.0005, Encode(messages::GnssStatus{3, model.num_sats, model.reported_h_acc_m}, false));
+  if (Status s = sink(t_s + 0.0005, Encode(messages::GnssStatus{error.fix_type, model.num_sats, error.reported_h_acc_m}, false));
       !s.ok()) {
     return s;
   }

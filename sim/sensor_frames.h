@@ -36,10 +36,10 @@ class SensorFrames {
   // The car's yaw-rate sensor (the vehicle DBC's YAW_RATE), in the signal's unit (deg/s), clamped
   // to its range; an error if the vehicle DBC has no such message.
   Expected<can::Frame> YawRate(double value) { return Encode(messages::YawRate{value}, true); }
-  // One receiver epoch as a consumer receiver sends it: GNSS_FIX at t_s, GNSS_STATUS 0.5 ms after
-  // (a 3D fix with the model's satellites and reported accuracy), and, if given, GNSS_VEL (speed,
-  // course clockwise from north) 1 ms after.
-  Status GnssEpoch(double t_s, double lat_deg, double lon_deg, const GnssModel& model,
+  // One receiver epoch as a receiver sends it: GNSS_FIX at t_s, GNSS_STATUS 0.5 ms after (the
+  // error's fix type and reported accuracy, the model's satellites), and, if given, GNSS_VEL
+  // (speed, course clockwise from north) 1 ms after.
+  Status GnssEpoch(double t_s, double lat_deg, double lon_deg, const GnssModel& model, const GnssError& error,
                    const std::optional<std::pair<double, double>>& speed_course, const Sink& sink);
 
  private:

@@ -30,6 +30,17 @@ Status SensorOptions::Check() const {
   if (!(speedometer.delay_min_s <= speedometer.delay_max_s)) return MakeError("speedometer.delay_min_s: must be <= speedometer.delay_max_s");
   if (!(gnss.sigma_min_m <= gnss.sigma_max_m)) return MakeError("gnss.sigma_min_m: must be <= gnss.sigma_max_m");
   if (!(gnss.tau_min_s > 0.0 && gnss.tau_min_s <= gnss.tau_max_s)) return MakeError("gnss.tau_min_s: must be > 0 and <= gnss.tau_max_s");
+  const RtkModel& r = gnss.rtk;
+  for (auto [v, field] : {std::pair{r.fixed_white_std_m, "gnss.rtk.fixed_white_std_m"},
+                          {r.fixed_reported_h_acc_m, "gnss.rtk.fixed_reported_h_acc_m"},
+                          {r.float_sigma_m, "gnss.rtk.float_sigma_m"}, {r.float_tau_s, "gnss.rtk.float_tau_s"},
+                          {r.float_white_std_m, "gnss.rtk.float_white_std_m"},
+                          {r.float_reported_h_acc_m, "gnss.rtk.float_reported_h_acc_m"}}) {
+    if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(field) + ": must be > 0, got " + std::to_string(v));
+  }
+  if (!(r.float_min_s > 0.0 && r.float_min_s <= r.float_max_s)) return MakeError("gnss.rtk.float_min_s: must be > 0 and <= gnss.rtk.float_max_s");
+  if (!(r.outage_min_s > 0.0 && r.outage_min_s <= r.outage_max_s)) return MakeError("gnss.rtk.outage_min_s: must be > 0 and <= gnss.rtk.outage_max_s");
+  if (!(r.slip_rate_hz >= 0.0 && r.outage_rate_hz >= 0.0)) return MakeError("gnss.rtk.slip_rate_hz, outage_rate_hz: must be >= 0");
   return Status::Ok();
 }
 
@@ -60,7 +71,8 @@ GnssErrorProcess::GnssErrorProcess(const GnssModel& model, uint64_t seed)
         return GaussMarkov2d(sigma, tau, StreamSeed(seed, 20));
       }()) {}
 
-std::optional<std::pair<double, double>> GnssErrorProcess::Step(double t, double period) {
+std::optional<GnssError> GnssErrorProcess::Step(double t, double period) {
+  if (m_.rtk.enabled) return RtkStep(t, period);
   const auto [ee, en] = error_.Step(period);
   if (t > multipath_until_ && uni_(rng_) < m_.multipath_rate_hz * period) {
     multipath_until_ = t + Between(m_.multipath_min_s, m_.multipath_max_s);
@@ -77,7 +89,43 @@ std::optional<std::pair<double, double>> GnssErrorProcess::Step(double t, double
   const bool mp = t <= multipath_until_;
   const double white_n = m_.white_std_m * unit_(rng_);
   const double white_e = m_.white_std_m * unit_(rng_);
-  return std::pair{ee + (mp ? mp_e_ : 0.0) + white_e, en + (mp ? mp_n_ : 0.0) + white_n};
+  return GnssError{ee + (mp ? mp_e_ : 0.0) + white_e, en + (mp ? mp_n_ : 0.0) + white_n, 3, m_.reported_h_acc_m};
+}
+
+// RTK: its own draws (the consumer model's stream order is kept for the consumer logs). An outage
+// or a cycle slip starts a float episode with a new decimetre error; in float the error wanders
+// (Gauss-Markov), in fixed it is white at the centimetre.
+std::optional<GnssError> GnssErrorProcess::RtkStep(double t, double period) {
+  const RtkModel& r = m_.rtk;
+  auto start_float = [&](double from_t) {
+    float_until_ = from_t + Between(r.float_min_s, r.float_max_s);
+    float_e_ = r.float_sigma_m * unit_(rng_);
+    float_n_ = r.float_sigma_m * unit_(rng_);
+    ++float_episodes_;
+  };
+  if (t > outage_until_ && uni_(rng_) < r.outage_rate_hz * period) {
+    outage_until_ = t + Between(r.outage_min_s, r.outage_max_s);
+    ++outages_;
+    start_float(outage_until_);  // it re-converges after the sky comes back
+  }
+  if (t <= outage_until_) return std::nullopt;
+  if (t > float_until_ && uni_(rng_) < r.slip_rate_hz * period) start_float(t);
+  GnssError e;
+  if (t <= float_until_) {
+    const double phi = std::exp(-period / r.float_tau_s), q = r.float_sigma_m * std::sqrt(1.0 - phi * phi);
+    float_e_ = phi * float_e_ + q * unit_(rng_);
+    float_n_ = phi * float_n_ + q * unit_(rng_);
+    e.east_m = float_e_ + r.float_white_std_m * unit_(rng_);
+    e.north_m = float_n_ + r.float_white_std_m * unit_(rng_);
+    e.fix_type = 5;
+    e.reported_h_acc_m = r.float_reported_h_acc_m;
+  } else {
+    e.east_m = r.fixed_white_std_m * unit_(rng_);
+    e.north_m = r.fixed_white_std_m * unit_(rng_);
+    e.fix_type = 6;
+    e.reported_h_acc_m = r.fixed_reported_h_acc_m;
+  }
+  return e;
 }
 
 GaussMarkov2d::GaussMarkov2d(double std_m, double tau_s, uint64_t seed) : std_m_(std_m), tau_s_(tau_s), rng_(seed) {}

@@ -57,8 +57,29 @@ struct SpeedometerModel {
   double max_kph = 90.0;
 };
 
+// An RTK receiver with a base station (u-blox ZED-F9P class; its data sheet, UBX-17051259: RTK
+// horizontal accuracy 0.01 m + 1 ppm CEP, convergence under 10 s). It switches between
+//   RTK fixed (FIX_TYPE 6): white noise of fixed_white_std_m per axis, reported h_acc 0.014 m;
+//   RTK float (FIX_TYPE 5), after a cycle slip (trees, a bridge) or an outage: a decimetre error,
+//     first-order Gauss-Markov (float_sigma_m, float_tau_s), drawn anew each time, plus white noise;
+//     the data sheet gives no float figure: decimetres is the class's behaviour;
+//   outages (nothing sent), after which the receiver is in float until it re-converges.
+// When enabled it replaces the consumer model (no multipath jumps: an RTK receiver that loses its
+// fix reports float, the error the receiver admits).
+struct RtkModel {
+  bool enabled = false;
+  double fixed_white_std_m = 0.01;
+  double fixed_reported_h_acc_m = 0.014;
+  double float_sigma_m = 0.25, float_tau_s = 20.0, float_white_std_m = 0.03;
+  double float_reported_h_acc_m = 0.40;
+  double slip_rate_hz = 1.0 / 120.0;           // fixed -> float
+  double float_min_s = 5.0, float_max_s = 20.0;  // how long a float episode lasts
+  double outage_rate_hz = 1.0 / 150.0;
+  double outage_min_s = 3.0, outage_max_s = 12.0;
+};
+
 // First-order Gauss-Markov error (sigma, tau drawn per seed) plus white noise; multipath jumps of
-// 10-30 m lasting a few seconds; outages.
+// 10-30 m lasting a few seconds; outages. Or an RTK receiver (rtk.enabled).
 struct GnssModel {
   double rate_hz = 5.0;
   double sigma_min_m = 2.0, sigma_max_m = 5.0;
@@ -77,6 +98,7 @@ struct GnssModel {
   bool velocity = true;
   double speed_std_mps = 0.05;
   double reported_speed_acc_mps = 0.05;
+  RtkModel rtk;
 };
 
 struct CompassModel {
@@ -149,17 +171,25 @@ class GaussMarkov2d {
 // A consumer receiver's position error, fix after fix: the Gauss-Markov part (sigma and tau drawn
 // per seed), multipath jumps and outages at the model's rates, white noise. The simulator and the
 // WID importer share it, so that both degrade a true position the same way.
+struct GnssError {
+  double east_m = 0.0, north_m = 0.0;
+  int fix_type = 3;            // what GNSS_STATUS says: 3 a 3-D fix, 5 RTK float, 6 RTK fixed
+  double reported_h_acc_m = 3.0;
+};
+
 class GnssErrorProcess {
  public:
   GnssErrorProcess(const GnssModel& model, uint64_t seed);
-  // The error (east, north) of the fix at t_s, period_s after the previous one; nullopt inside an
-  // outage (the receiver sends nothing).
-  std::optional<std::pair<double, double>> Step(double t_s, double period_s);
+  // The error of the fix at t_s, period_s after the previous one, with the mode the receiver
+  // reports; nullopt inside an outage (the receiver sends nothing).
+  std::optional<GnssError> Step(double t_s, double period_s);
   uint64_t multipath_events() const { return multipath_events_; }
   uint64_t outages() const { return outages_; }
+  uint64_t float_episodes() const { return float_episodes_; }
 
  private:
   double Between(double a, double b) { return a + (b - a) * uni_(rng_); }
+  std::optional<GnssError> RtkStep(double t_s, double period_s);
   GnssModel m_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> unit_{0.0, 1.0};
@@ -167,6 +197,9 @@ class GnssErrorProcess {
   GaussMarkov2d error_;
   double multipath_until_ = -1.0, mp_e_ = 0.0, mp_n_ = 0.0, outage_until_ = -1.0;
   uint64_t multipath_events_ = 0, outages_ = 0;
+  // RTK: float until this time (the receiver starts converged), its Gauss-Markov error.
+  double float_until_ = -1.0, float_e_ = 0.0, float_n_ = 0.0;
+  uint64_t float_episodes_ = 0;
 };
 
 // The receiver's Doppler velocity, fix after fix: the true horizontal speed and course with white

@@ -134,10 +134,10 @@ Status SensorSuite::Advance(double t_until, const TruthAt& truth, const Sink& si
     // The antenna's position: the rear axle's plus its lever arm turned by the yaw.
     const double c = std::cos(st.yaw_rad), s = std::sin(st.yaw_rad);
     const double ax = st.x_m + c * g.antenna_x_m - s * g.antenna_y_m, ay = st.y_m + s * g.antenna_x_m + c * g.antenna_y_m;
-    local_.Reverse(ax + e->first, ay + e->second, 0.0, lat, lon, h);
+    local_.Reverse(ax + e->east_m, ay + e->north_m, 0.0, lat, lon, h);
     std::optional<std::pair<double, double>> velocity;
     if (g.velocity) velocity = gnss_velocity_.Step(st.speed_mps, st.yaw_rad);
-    if (Status s = frames_.GnssEpoch(t, lat, lon, g, velocity, sink); !s.ok()) return s;
+    if (Status s = frames_.GnssEpoch(t, lat, lon, g, *e, velocity, sink); !s.ok()) return s;
   }
   // Compass: heading clockwise from north, with a per-seed bias and white noise.
   const double cperiod = 1.0 / so.compass.rate_hz;

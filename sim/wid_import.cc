@@ -249,14 +249,14 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
       if (!e) continue;
       double x, y, z, lat, lon, h;
       local.Forward(row[g["lat_deg"]], row[g["lon_deg"]], 0.0, x, y, z);
-      local.Reverse(x + e->first, y + e->second, 0.0, lat, lon, h);
+      local.Reverse(x + e->east_m, y + e->north_m, 0.0, lat, lon, h);
       std::optional<std::pair<double, double>> speed_course;
       if (options.gnss.velocity) {
         // The Doppler velocity from the reference's speed and heading at the fix.
         speed_course = velocity.Step(Interpolate(ref->rows, r["t_s"], r["speed_mps"], t),
                                      Interpolate(ref->rows, r["t_s"], r["yaw_rad"], t));
       }
-      if (Status s = frames.GnssEpoch(t, lat, lon, options.gnss, speed_course, push); !s.ok()) {
+      if (Status s = frames.GnssEpoch(t, lat, lon, options.gnss, *e, speed_course, push); !s.ok()) {
         return MakeError(s.message());
       }
       ++summary.fixes;
