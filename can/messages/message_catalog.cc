@@ -1,5 +1,6 @@
 #include "can/messages/message_catalog.h"
 
+#include <cmath>
 #include <bitset>
 #include <map>
 
@@ -684,6 +685,16 @@ Expected<can::Frame> Catalog::Encode(const T& message, can::MessageCodec& codec,
   Traits<T>::To(message, &values);
   std::map<std::string, double> physical;
   for (const auto& [field, v] : values.set) physical[b.signal_names[static_cast<size_t>(field)]] = v;
+  // An uncertainty is rounded up to its field's resolution, never to the nearest step: a 0.014 m
+  // std sent as 0.01 m would claim more than the estimate knows (an RTK pose was beyond 3 sent
+  // sigma in 6 % of its frames for that alone).
+  for (const dbc::Signal& sig : messages_[static_cast<size_t>(id)]->signals) {
+    if (sig.name.find("_STD") == std::string::npos || !(sig.factor > 0.0)) continue;
+    auto it = physical.find(sig.name);
+    if (it == physical.end() || !std::isfinite(it->second)) continue;
+    const double steps = (it->second - sig.offset) / sig.factor;
+    it->second = sig.offset + std::ceil(steps - 1e-9) * sig.factor;
+  }
   return codec.Encode(b.name, physical, options);
 }
 

@@ -147,6 +147,18 @@ TEST_F(CatalogTest, AValueOutsideItsSignalsRangeIsClampedOrRefusedAsAsked) {
   EXPECT_FALSE(c->Encode(RimodoPoseStd{1e6, 0.0, 0.0}, tx, {dbc::RangePolicy::kError}));
 }
 
+TEST_F(CatalogTest, AnUncertaintyIsRoundedUpToItsFieldsResolutionNeverDown) {
+  auto c = Catalog::Bind(rimodo_, vehicle_);
+  ASSERT_TRUE(c);
+  // RIMODO_POSE_STD's x and y are in 0.01 m steps: 0.014 m is sent as 0.02, not as 0.01.
+  const RimodoPoseStd back = RoundTrip(*c, RimodoPoseStd{0.014, 0.02, 0.00012});
+  EXPECT_NEAR(back.x_std_m, 0.02, 1e-9);
+  EXPECT_NEAR(back.y_std_m, 0.02, 1e-9) << "a value on a step stays on it";
+  EXPECT_NEAR(back.yaw_std_rad, 0.0002, 1e-9);
+  // A speed is a value, not an uncertainty: rounded to the nearest step as before.
+  EXPECT_NEAR(RoundTrip(*c, RimodoSpeed{1.0001, 0.0, 0.05, 0, true}).speed_mps, 1.0, 1e-9);
+}
+
 TEST_F(CatalogTest, AStatusPageIsReadOnlyAsItsOwnPage) {
   auto c = Catalog::Bind(rimodo_, vehicle_);
   ASSERT_TRUE(c);
