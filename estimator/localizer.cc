@@ -20,7 +20,9 @@ Status Localizer::Options::Check() const {
                          {initial_yaw_std_rad, "Localizer::Options::initial_yaw_std_rad (not a config key)"},
                          {covariance_period_s, "localization.covariance_period_s"},
                          {course_min_speed_mps, "localization.course_min_speed_mps"},
-                         {course_std_floor_rad, "Localizer::Options::course_std_floor_rad (not a config key)"}}) {
+                         {course_std_floor_rad, "Localizer::Options::course_std_floor_rad (not a config key)"},
+                         {rtk_bias_time_s, "Localizer::Options::rtk_bias_time_s (not a config key)"},
+                         {rtk_accuracy_floor_m, "Localizer::Options::rtk_accuracy_floor_m (not a config key)"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
   if (!(compass_std_floor_rad > 0.0) || !std::isfinite(compass_std_floor_rad)) {
@@ -239,11 +241,26 @@ Eigen::Vector2d Localizer::AntennaOffset(double yaw_rad) const {
   return Eigen::Rotation2Dd(yaw_rad) * Eigen::Vector2d(options_.graph.antenna_x_m, options_.graph.antenna_y_m);
 }
 
+Localizer::FixErrorModel Localizer::ErrorModelFor(const GnssFix& fix) const {
+  FixErrorModel m{options_.gnss_white_std_m,
+                  GnssBiasModel{options_.graph.gnss_bias_std_m, options_.graph.gnss_bias_time_s, 0}};
+  const bool rtk = fix.fix_type == 5 || fix.fix_type == 6;
+  if (!options_.use_rtk_accuracy || !rtk || !std::isfinite(fix.h_acc_m) || !(fix.h_acc_m < options_.graph.gnss_bias_std_m)) {
+    return m;  // a consumer fix, or an RTK mode claiming no better than the consumer model
+  }
+  const double h = std::max(fix.h_acc_m, options_.rtk_accuracy_floor_m);
+  m.white_std_m = 0.5 * h;
+  m.bias = GnssBiasModel{0.5 * std::sqrt(3.0) * h, options_.rtk_bias_time_s, fix.fix_type == 6 ? 2 : 1};
+  return m;
+}
+
 void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
   last_fix_lat_lon_ = std::pair{fix.lat_deg, fix.lon_deg};
   // The fix's white noise; its slow error is the graph's beta (the receiver's h_acc is the total:
-  // it sets the first node's prior, where beta and the position cannot be told apart).
-  const double white = options_.gnss_white_std_m;
+  // it sets the first node's prior, where beta and the position cannot be told apart). An RTK
+  // fix brings its own split and beta (ErrorModelFor).
+  const FixErrorModel model = ErrorModelFor(fix);
+  const double white = model.white_std_m;
   const Eigen::Matrix2d R = Eigen::Vector2d(white * white, white * white).asDiagonal();
   const double sigma = std::max(fix.h_acc_m, white);
   Command cmd;
@@ -283,6 +300,7 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
       preintegrator_.Start(fix.t_ns);  // with a compass (or no alignment asked): start here
     }
     cmd.kind = Command::kFirstNode;
+    cmd.bias_model = model.bias;
     cmd.id = next_id_++;
     cmd.t_ns = t0;
     p0 -= AntennaOffset(yaw);  // the fix is the antenna's
@@ -295,6 +313,7 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     s.t_ns = cmd.t_ns;
     s.pose = cmd.first_pose;
     s.covariance = cmd.first_covariance;
+    s.bias_model = model.bias;
     s.calibration.scale = options_.graph.scale_prior;
     s.calibration.scale_std = options_.graph.scale_prior_std;
     solution_ = s;
@@ -311,6 +330,7 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
       ++counters_.fixes_late;  // stamped before the odometry's last step: placed inside it
     }
     cmd.kind = Command::kNode;
+    cmd.bias_model = model.bias;
     cmd.id = next_id_++;
     cmd.odometry = preintegrator_.Cut(fix.t_ns);
     cmd.t_ns = cmd.odometry.t1_ns;
@@ -322,8 +342,9 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     // Predicted fix: pose + beta (beta decays over the interval, its change is the process noise).
     const LocalizedPose pred = Compose(*solution_, nullptr);
     const double dt = ToSeconds(cmd.t_ns - solution_->t_ns);
-    const double phi = std::exp(-std::max(dt, 0.0) / options_.graph.gnss_bias_time_s);
-    const double q = options_.graph.gnss_bias_std_m * options_.graph.gnss_bias_std_m * (1.0 - phi * phi);
+    // Within the solution's regime beta decays; across a change of the receiver's mode it is new.
+    const double phi = model.bias == solution_->bias_model ? std::exp(-std::max(dt, 0.0) / model.bias.time_s) : 0.0;
+    const double q = model.bias.std_m * model.bias.std_m * (1.0 - phi * phi);
     const Eigen::Vector2d nu = p_local - pred.pose.head<2>() - AntennaOffset(pred.pose[2]) - phi * solution_->gnss_bias;
     const Eigen::Matrix2d S = pred.covariance.topLeftCorner<2, 2>() + R + q * Eigen::Matrix2d::Identity();
     const double d2 = nu.dot(S.ldlt().solve(nu));

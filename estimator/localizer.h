@@ -62,6 +62,14 @@ class Localizer {
     PoseGraph::Options graph;
     OdometryPreintegrator::Options odometry;
     double gnss_white_std_m = 0.5;          // the fix-to-fix noise; the slow part is the graph's beta
+    // An RTK receiver's fixes (GNSS_STATUS FIX_TYPE 5 float, 6 fixed) with a reported accuracy h
+    // below the graph's beta std: h is taken as the fix's whole error, split into white (h / 2) and
+    // a beta of its own (h sqrt(3) / 2, correlated over rtk_bias_time_s), one regime per mode, so a
+    // change of mode starts a new beta (PoseGraph's GnssBiasModel). h is floored at
+    // rtk_accuracy_floor_m. Off: every fix is a consumer fix (not config keys).
+    bool use_rtk_accuracy = true;
+    double rtk_bias_time_s = 30.0;
+    double rtk_accuracy_floor_m = 0.01;
     double gate_chi2 = 13.8;                // 2 dof, 99.9 %
     int gate_reacquire_fixes = 50;          // 10 s at 5 Hz: longer than a multipath episode
     // This many fixes in a row beyond the gate: the receiver and the pose disagree by more than
@@ -142,6 +150,12 @@ class Localizer {
   using Command = LocalizerCommand;
   using Solution = LocalizerSolution;
   void ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local);
+  // The receiver's error model for a fix: its white std and its beta (Options::use_rtk_accuracy).
+  struct FixErrorModel {
+    double white_std_m = 0.0;
+    GnssBiasModel bias;
+  };
+  FixErrorModel ErrorModelFor(const GnssFix& fix) const;
   Eigen::Vector2d AntennaOffset(double yaw_rad) const;
   void AddOdometryNode();
   void MaybeSolveInline(TimeNs t_ns);

@@ -16,10 +16,11 @@ LocalizerSolution LocalizerSolver::Solve(const LocalizerWork& work) {
       continue;
     }
     if (c.kind == LocalizerCommand::kFirstNode) {
-      graph_.AddFirstNode(c.t_ns, c.id, c.first_pose, c.first_covariance);
+      graph_.AddFirstNode(c.t_ns, c.id, c.first_pose, c.first_covariance, c.bias_model ? &*c.bias_model : nullptr);
     } else {
       if (graph_.empty()) continue;  // cannot happen: the first node is queued first
-      graph_.AddNode(c.id, c.odometry, c.initial_pose ? &*c.initial_pose : nullptr);
+      graph_.AddNode(c.id, c.odometry, c.initial_pose ? &*c.initial_pose : nullptr,
+                     c.bias_model ? &*c.bias_model : nullptr);
     }
     if (c.gnss) graph_.AddGnss(c.gnss->first, c.gnss->second);
     if (c.heading) graph_.AddHeading(c.heading->first, c.heading->second);
@@ -43,6 +44,7 @@ LocalizerSolution LocalizerSolver::Solve(const LocalizerWork& work) {
   s.t_ns = newest.t_ns;
   s.pose = Eigen::Vector3d(newest.pose[0], newest.pose[1], newest.pose[2]);
   s.gnss_bias = Eigen::Vector2d(newest.gnss_bias[0], newest.gnss_bias[1]);
+  s.bias_model = newest.bias_model;
   s.covariance = last_marginals_.pose_covariance;
   s.calibration.scale = graph_.scale();
   s.calibration.scale_std = last_marginals_.scale_std;

@@ -40,6 +40,9 @@ struct LocalizerCommand {
   // kNode after a silence of the odometry: the node starts here (the fix less the receiver's bias),
   // not at the composed prediction, which the robust GNSS loss would hold on to.
   std::optional<Eigen::Vector3d> initial_pose;
+  // kFirstNode, kNode with a fix: the receiver's error model at this node (nullopt: the newest
+  // node's, as for an odometry node in an outage).
+  std::optional<GnssBiasModel> bias_model;
 };
 // What the front end queued since the last batch was taken, oldest first.
 using LocalizerWork = std::vector<LocalizerCommand>;
@@ -51,6 +54,7 @@ struct LocalizerSolution {
   Eigen::Vector3d pose = Eigen::Vector3d::Zero();
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
   Eigen::Vector2d gnss_bias = Eigen::Vector2d::Zero();
+  GnssBiasModel bias_model;  // the newest node's
   LocalizerCalibration calibration;
   bool usable = true;         // false: the solver failed; the front end keeps its previous solution
   bool covariance_ok = true;  // false: the marginals failed; the covariance is the previous one

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <functional>
 #include <random>
 
@@ -25,6 +26,8 @@ struct Drive {
   std::function<double(double)> yaw_rate = [](double t) { return std::fmod(t, 40.0) < 10.0 ? 0.15 : 0.0; };
   std::function<Eigen::Vector2d(double, const Eigen::Vector2d&)> gnss_error = [](double, const Eigen::Vector2d& w) { return w; };
   std::function<bool(double)> gnss_on = [](double) { return true; };
+  // The receiver's mode and reported accuracy at a fix (default: a 3-D fix at gnss_std).
+  std::function<std::pair<int, double>(double)> fix_mode = nullptr;
   Eigen::Vector3d truth = Eigen::Vector3d(0.0, 0.0, 0.3);
   std::vector<std::pair<TimeNs, Eigen::Vector3d>> truth_at;  // at every fix
   LocalFrame frame = *LocalFrame::At(kLat0, kLon0);
@@ -45,7 +48,8 @@ struct Drive {
           const Eigen::Vector2d white(gnss_std * n(rng), gnss_std * n(rng));
           const Eigen::Vector2d p = truth.head<2>() + Eigen::Rotation2Dd(truth[2]) * p_AinB + gnss_error(ts, white);
           const Eigen::Vector2d ll = *frame.ToGeodetic(p);
-          l.AddGnss(GnssFix{t + 2 * kMs, ll[0], ll[1], gnss_std, 3});
+          const auto [fix_type, h_acc] = fix_mode ? fix_mode(ts) : std::pair{3, gnss_std};
+          l.AddGnss(GnssFix{t + 2 * kMs, ll[0], ll[1], h_acc, fix_type});
           truth_at.push_back({t, truth});
           if (gnss_velocity) {
             const double gamma = *frame.ConvergenceRad(ll[0], ll[1]);
@@ -85,6 +89,72 @@ TEST(Localizer, FindsTheWheelScaleTheCompassBiasAndThePoseFromGnssAndOdometry) {
   EXPECT_NEAR(c.compass_bias_rad, d.compass_bias, 0.01);  // the factor is theta + b = z
   EXPECT_LT(std::sqrt(sq / n), 0.8);                         // white 2 m GNSS averaged by the odometry
   EXPECT_EQ(l.counters().fixes_gated, 0u);
+}
+
+// An RTK receiver: 1 cm white when fixed (FIX_TYPE 6, h_acc 0.014 m); from 100 to 130 s in float
+// (FIX_TYPE 5, h_acc 0.4 m) with a 0.3 m error that wanders. The default options (a consumer
+// receiver's 0.5 m white and 3 m beta) are not changed: the fixes' own type and accuracy are used.
+struct RtkScore {
+  double fixed_rmse = 0.0, fixed_std = 0.0, float_max_nees = 0.0, float_std = 0.0, refixed_rmse = 0.0;
+};
+RtkScore ScoreRtkDrive(bool use_rtk_accuracy) {
+  Drive d;
+  d.gnss_std = 0.01;
+  d.compass_std = 0.05;
+  auto floating = [](double t) { return t >= 100.0 && t < 130.0; };
+  d.gnss_error = [floating](double t, const Eigen::Vector2d& w) -> Eigen::Vector2d {
+    if (!floating(t)) return w;
+    return w + Eigen::Vector2d(0.25 * std::cos(0.1 * t), 0.2 * std::sin(0.07 * t));
+  };
+  d.fix_mode = [floating](double t) { return floating(t) ? std::pair{5, 0.4} : std::pair{6, 0.014}; };
+  Localizer::Options o;
+  o.use_rtk_accuracy = use_rtk_accuracy;
+  Localizer l(o);
+  RtkScore r;
+  double fixed_sq = 0, fixed_var = 0, refixed_sq = 0, float_var = 0;
+  int fixed_n = 0, refixed_n = 0, float_n = 0;
+  d.Run(l, 200.0, [&](TimeNs t, const Eigen::Vector3d& truth) {
+    const double ts = ToSeconds(t);
+    if (ts < 40.0 || t % (100 * kMs) != 0) return;
+    const LocalizedPose p = l.Pose(t);
+    if (!p.valid) return;
+    const Eigen::Vector2d e = p.pose.head<2>() - truth.head<2>();
+    const Eigen::Matrix2d P = p.covariance.topLeftCorner<2, 2>();
+    if (ts < 100.0) {
+      fixed_sq += e.squaredNorm();
+      fixed_var += P.trace();
+      ++fixed_n;
+    } else if (ts < 130.0) {
+      r.float_max_nees = std::max(r.float_max_nees, e.dot(P.ldlt().solve(e)));
+      float_var += P.trace();
+      ++float_n;
+    } else if (ts > 150.0) {
+      refixed_sq += e.squaredNorm();
+      ++refixed_n;
+    }
+  });
+  EXPECT_GT(fixed_n, 500);
+  EXPECT_GT(float_n, 250);
+  r.fixed_rmse = std::sqrt(fixed_sq / fixed_n);
+  r.fixed_std = std::sqrt(fixed_var / fixed_n);
+  r.float_std = std::sqrt(float_var / float_n);
+  r.refixed_rmse = std::sqrt(refixed_sq / refixed_n);
+  return r;
+}
+
+TEST(Localizer, WithAnRtkReceiverHoldsTheCentimetreWhenFixedAndWidensItsStdInFloat) {
+  const RtkScore rtk = ScoreRtkDrive(true), consumer = ScoreRtkDrive(false);
+  std::printf("RTK fixed: RMSE %.4f m, std %.4f m; float: std %.3f m, max NEES %.2f; fixed again: RMSE %.4f m "
+              "(taken as consumer fixes: RMSE %.4f m, std %.3f m)\n",
+              rtk.fixed_rmse, rtk.fixed_std, rtk.float_std, rtk.float_max_nees, rtk.refixed_rmse, consumer.fixed_rmse,
+              consumer.fixed_std);
+  EXPECT_LT(rtk.fixed_rmse, 0.03);
+  EXPECT_LT(rtk.fixed_std, 0.05);
+  EXPECT_GT(rtk.fixed_std, 0.5 * rtk.fixed_rmse) << "an honest std, not a collapsed one";
+  EXPECT_GT(rtk.float_std, 0.1) << "float: decimetres, and it says so";
+  EXPECT_LT(rtk.float_max_nees, 13.8) << "the float error stays within the 99.9 % ellipse";
+  EXPECT_LT(rtk.refixed_rmse, 0.03) << "back to the centimetre once fixed again";
+  EXPECT_GT(consumer.fixed_std, 0.3) << "taken as a consumer receiver, the std is metres";
 }
 
 TEST(Localizer, PlacesTheRearAxleNotTheAntennaWhenTheLeverArmIsConfigured) {

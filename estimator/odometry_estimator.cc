@@ -32,6 +32,9 @@ Status OdometryEstimator::Options::Check() const {
   if (!(xy_heading_bias_std_radps >= 0.0 && xy_heading_bias_std_radps < 1.0) || !(xy_heading_scale_std >= 0.0 && xy_heading_scale_std < 1.0)) {
     return MakeError("OdometryEstimator::Options::xy_heading_bias_std_radps, xy_heading_scale_std (not config keys): must be in [0, 1)");
   }
+  if (!(speed_error_time_s >= 0.0 && speed_error_time_s <= 60.0)) {
+    return MakeError("OdometryEstimator::Options::speed_error_time_s (not a config key): must be in [0, 60]");
+  }
   if (Status s = bias.Check(); !s.ok()) return s;
   if (Status s = left.Check("wheels.left"); !s.ok()) return s;
   if (Status s = right.Check("wheels.right"); !s.ok()) return s;
@@ -355,8 +358,15 @@ void OdometryEstimator::AddGraphStep(TimeNs t_ns, double dt_s, double ds_m, doub
   // The graph takes distances at the configured radius: its scale variable is the radius scale.
   const double k_s = 1.0 / radius_scale_;
   const double v_var = 0.25 * (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2);
+  // The speed's error is not white from step to step: a filtered wheel speed, or the calibrated
+  // speedometer while a gyro saturates, is off by the same for a second or more. Taken as a
+  // first-order process of correlation time tau, its distance error over T >> tau has variance
+  // 2 sigma^2 tau T: each step adds 2 sigma^2 tau dt (not sigma^2 dt^2, which gave e2o's
+  // speedometer stretches 5 mm per 0.2 s where they drift by 5 cm, and an RTK receiver's
+  // centimetre fixes were refused).
+  const double ds_var = v_var * dt_s * std::max(dt_s, 2.0 * options_.speed_error_time_s);
   if (believed) {
-    localizer_.AddStep(t_ns, ds_m * k_s, dtheta_rad, Eigen::Vector2d((Q(0, 0) + v_var * dt_s * dt_s) * k_s * k_s, Q(1, 1)).asDiagonal());
+    localizer_.AddStep(t_ns, ds_m * k_s, dtheta_rad, Eigen::Vector2d((Q(0, 0) + ds_var) * k_s * k_s, Q(1, 1)).asDiagonal());
   } else {
     localizer_.SkipStep();
   }
@@ -526,7 +536,10 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     dead_reckoning_[3].StepUnicycle(ds, *w * dt + take + lead, Q_dr);
     yaw_rate_step = true;
     if (options_.localization_enabled && options_.heading == HeadingSource::kYawRate) {
-      AddGraphStep(t_ns, dt, ds, *w * dt, Q, odometry_believed);
+      // The graph's increments lead the latency too (not the courses' take-back: the graph has the
+      // courses as factors). Without it an RTK receiver's centimetre fixes disagreed with every
+      // increment in a turn and the gate refused 268 of e2o-rtk's 696 fixes.
+      AddGraphStep(t_ns, dt, ds, *w * dt + lead, Q, odometry_believed);
     }
   } else {
     const DeadReckoning::StepRecord& c = dead_reckoning_[2].last_step();

@@ -118,6 +118,8 @@ class OdometryEstimator {
     // (yaw_rate_sensor.h: S = integral(sigma_b dt + sigma_k |dpsi|)). Not config keys.
     double xy_heading_bias_std_radps = 2e-4;
     double xy_heading_scale_std = 0.01;
+    // The speed's error correlation time for the graph's distances (AddGraphStep). Not a config key.
+    double speed_error_time_s = 1.0;
     // The gyro's datasheet figures (LSM6DS33 at +-2000 dps) and its output rate.
     double gyro_rate_hz = 200.0;
     double gyro_noise_density_radps_sqrt_hz = 1.2217e-4;  // 7 mdps/sqrt(Hz)

@@ -18,11 +18,17 @@ Status PoseGraph::Options::Check() const {
                          {scale_prior_std, "localization.scale_prior_std"},
                          {gnss_bias_std_m, "localization.gnss_bias_std_m"},
                          {gnss_bias_time_s, "localization.gnss_bias_time_s"},
+                         {heading_scale_prior_std, "PoseGraph::Options::heading_scale_prior_std (not a config key)"},
+                         {heading_rate_bias_prior_std_radps,
+                          "PoseGraph::Options::heading_rate_bias_prior_std_radps (not a config key)"},
                          {function_tolerance, "PoseGraph::Options::function_tolerance (not a config key)"}}) {
     if (!(v > 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be > 0, got " + std::to_string(v));
   }
   for (auto [v, name] : {std::pair{scale_walk_per_sqrt_s, "localization.scale_walk_per_sqrt_s"},
-                         {compass_bias_walk_per_sqrt_s, "PoseGraph::Options::compass_bias_walk_per_sqrt_s (not a config key)"}}) {
+                         {compass_bias_walk_per_sqrt_s, "PoseGraph::Options::compass_bias_walk_per_sqrt_s (not a config key)"},
+                         {heading_scale_walk_per_sqrt_s, "PoseGraph::Options::heading_scale_walk_per_sqrt_s (not a config key)"},
+                         {heading_rate_bias_walk_per_sqrt_s,
+                          "PoseGraph::Options::heading_rate_bias_walk_per_sqrt_s (not a config key)"}}) {
     if (!(v >= 0.0) || !std::isfinite(v)) return MakeError(std::string(name) + ": must be >= 0, got " + std::to_string(v));
   }
   for (auto [v, name] : {std::pair{antenna_x_m, "localization.antenna_x_m"}, {antenna_y_m, "localization.antenna_y_m"}}) {
@@ -144,70 +150,111 @@ ceres::LossFunction* PoseGraph::Loss(RobustLoss kind, double scale) {
   return nullptr;
 }
 
-void PoseGraph::AddFirstNode(TimeNs t_ns, uint64_t id, const Eigen::Vector3d& pose, const Eigen::Matrix3d& covariance) {
+void PoseGraph::AddFirstNode(TimeNs t_ns, uint64_t id, const Eigen::Vector3d& pose, const Eigen::Matrix3d& covariance,
+                             const GnssBiasModel* bias) {
   assert(nodes_.empty());
   auto n = std::make_unique<Node>();
   n->t_ns = t_ns;
   n->id = id;
+  n->bias_model = bias != nullptr ? *bias : DefaultBiasModel();
+  assert(n->bias_model.std_m > 0.0 && n->bias_model.time_s > 0.0);
   for (int i = 0; i < 3; ++i) n->pose[i] = pose[i];
   problem_->AddParameterBlock(n->pose, 3);
   problem_->AddParameterBlock(n->gnss_bias, 2);
   problem_->AddParameterBlock(&scale_, 1);
   problem_->AddParameterBlock(&compass_bias_, 1);
-  // The prior on [p_0, beta_0, s, b]: a LinearPrior like the marginal priors that replace it.
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(7, 7);
+  // The prior on [p_0, beta_0, s, b (, w_b)]: a LinearPrior like the marginal priors that replace it.
+  const int dim = has_heading_calibration() ? 9 : 7;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
   H.topLeftCorner<3, 3>() = covariance.inverse();
-  H(3, 3) = H(4, 4) = 1.0 / (options_.gnss_bias_std_m * options_.gnss_bias_std_m);
+  H(3, 3) = H(4, 4) = 1.0 / (n->bias_model.std_m * n->bias_model.std_m);
   H(5, 5) = 1.0 / (options_.scale_prior_std * options_.scale_prior_std);
   H(6, 6) = 1.0 / (options_.compass_bias_prior_std_rad * options_.compass_bias_prior_std_rad);
-  Eigen::VectorXd x0(7);
-  x0 << pose[0], pose[1], pose[2], 0.0, 0.0, options_.scale_prior, 0.0;
-  problem_->AddResidualBlock(
-      new LinearPrior({3, 2, 1, 1}, x0, {false, false, true, false, false, false, false}, H, Eigen::VectorXd::Zero(7)),
-      nullptr, n->pose, n->gnss_bias, &scale_, &compass_bias_);
+  Eigen::VectorXd x0 = Eigen::VectorXd::Zero(dim);
+  x0.head<7>() << pose[0], pose[1], pose[2], 0.0, 0.0, options_.scale_prior, 0.0;
+  std::vector<bool> is_angle(dim, false);
+  is_angle[2] = true;
+  if (has_heading_calibration()) {
+    problem_->AddParameterBlock(heading_calib_, 2);
+    H(7, 7) = 1.0 / (options_.heading_scale_prior_std * options_.heading_scale_prior_std);
+    H(8, 8) = 1.0 / (options_.heading_rate_bias_prior_std_radps * options_.heading_rate_bias_prior_std_radps);
+    Track(problem_->AddResidualBlock(new LinearPrior({3, 2, 1, 1, 2}, x0, is_angle, H, Eigen::VectorXd::Zero(dim)), nullptr,
+                               std::vector<double*>{n->pose, n->gnss_bias, &scale_, &compass_bias_, heading_calib_}));
+  } else {
+    Track(problem_->AddResidualBlock(new LinearPrior({3, 2, 1, 1}, x0, is_angle, H, Eigen::VectorXd::Zero(dim)), nullptr,
+                               n->pose, n->gnss_bias, &scale_, &compass_bias_));
+  }
   nodes_.push_back(std::move(n));
 }
 
-void PoseGraph::AddNode(uint64_t id, const OdometryIncrement& odometry, const Eigen::Vector3d* initial_pose) {
+void PoseGraph::AddNode(uint64_t id, const OdometryIncrement& odometry, const Eigen::Vector3d* initial_pose,
+                        const GnssBiasModel* bias) {
   assert(!nodes_.empty());
   const Node& prev = *nodes_.back();
   auto n = std::make_unique<Node>();
   n->t_ns = odometry.t1_ns;
   n->id = id;
-  const double d[3] = {scale_ * odometry.delta[0], scale_ * odometry.delta[1], odometry.delta[2]};
+  n->bias_model = bias != nullptr ? *bias : prev.bias_model;
+  assert(n->bias_model.std_m > 0.0 && n->bias_model.time_s > 0.0);
+  // Within one regime beta_j = phi beta_i + w (Gauss-Markov); across a change it is new: phi = 0.
+  const bool same_regime = n->bias_model == prev.bias_model;
+  const double T = ToSeconds(odometry.t1_ns - odometry.t0_ns);
+  double d[3];
+  const double dpsi = has_heading_calibration() ? heading_calib_[0] * odometry.delta[2] - heading_calib_[1] * T : 0.0;
+  OdometryIncrementCorrected(odometry.delta.data(), scale_, dpsi, d);
   ComposePose(prev.pose, d, n->pose);
   if (initial_pose != nullptr) {
     for (int k = 0; k < 3; ++k) n->pose[k] = (*initial_pose)[k];
   }
   const double dt = ToSeconds(odometry.t1_ns - prev.t_ns);
-  const double phi = std::exp(-std::max(dt, 0.0) / options_.gnss_bias_time_s);
+  const double phi = same_regime ? std::exp(-std::max(dt, 0.0) / n->bias_model.time_s) : 0.0;
   n->gnss_bias[0] = phi * prev.gnss_bias[0];
   n->gnss_bias[1] = phi * prev.gnss_bias[1];
   problem_->AddParameterBlock(n->pose, 3);
   problem_->AddParameterBlock(n->gnss_bias, 2);
-  problem_->AddResidualBlock(OdometryFactor::Create(odometry.delta, odometry.covariance), nullptr,
-                             const_cast<double*>(prev.pose), n->pose, &scale_);
-  problem_->AddResidualBlock(GnssBiasFactor::Create(std::max(dt, 0.0), options_.gnss_bias_std_m, options_.gnss_bias_time_s),
-                             nullptr, const_cast<double*>(prev.gnss_bias), n->gnss_bias);
+  if (has_heading_calibration()) {
+    Track(problem_->AddResidualBlock(OdometryFactor::CreateWithHeadingCalibration(odometry.delta, odometry.covariance, T), nullptr,
+                               const_cast<double*>(prev.pose), n->pose, &scale_, heading_calib_));
+  } else {
+    Track(problem_->AddResidualBlock(OdometryFactor::Create(odometry.delta, odometry.covariance), nullptr,
+                               const_cast<double*>(prev.pose), n->pose, &scale_));
+  }
+  Track(problem_->AddResidualBlock(same_regime ? GnssBiasFactor::Create(std::max(dt, 0.0), n->bias_model.std_m, n->bias_model.time_s)
+                                         : GnssBiasFactor::CreateIndependent(n->bias_model.std_m),
+                             nullptr, const_cast<double*>(prev.gnss_bias), n->gnss_bias));
   nodes_.push_back(std::move(n));
 }
 
 void PoseGraph::AddGnss(const Eigen::Vector2d& p_local_m, const Eigen::Matrix2d& covariance) {
   assert(!nodes_.empty());
-  problem_->AddResidualBlock(GnssFactor::Create(p_local_m, covariance, Eigen::Vector2d(options_.antenna_x_m, options_.antenna_y_m)),
+  Track(problem_->AddResidualBlock(GnssFactor::Create(p_local_m, covariance, Eigen::Vector2d(options_.antenna_x_m, options_.antenna_y_m)),
                              gnss_loss_.get(), nodes_.back()->pose,
-                             nodes_.back()->gnss_bias);
+                             nodes_.back()->gnss_bias));
 }
 
 void PoseGraph::AddHeading(double yaw_grid_rad, double std_rad) {
   assert(!nodes_.empty() && std_rad > 0.0);
-  problem_->AddResidualBlock(HeadingFactor::Create(yaw_grid_rad, std_rad), heading_loss_.get(), nodes_.back()->pose,
-                             &compass_bias_);
+  Track(problem_->AddResidualBlock(HeadingFactor::Create(yaw_grid_rad, std_rad), heading_loss_.get(), nodes_.back()->pose,
+                             &compass_bias_));
 }
 
 void PoseGraph::AddCourse(double yaw_grid_rad, double std_rad) {
   assert(!nodes_.empty() && std_rad > 0.0);
-  problem_->AddResidualBlock(CourseFactor::Create(yaw_grid_rad, std_rad), heading_loss_.get(), nodes_.back()->pose);
+  Track(problem_->AddResidualBlock(CourseFactor::Create(yaw_grid_rad, std_rad), heading_loss_.get(), nodes_.back()->pose));
+}
+
+ceres::ResidualBlockId PoseGraph::Track(ceres::ResidualBlockId id) {
+  added_[id] = next_added_++;
+  return id;
+}
+
+void PoseGraph::InAddedOrder(std::vector<ceres::ResidualBlockId>* blocks) const {
+  std::sort(blocks->begin(), blocks->end(), [this](ceres::ResidualBlockId a, ceres::ResidualBlockId b) {
+    const auto ia = added_.find(a), ib = added_.find(b);
+    assert(ia != added_.end() && ib != added_.end());
+    return ia->second < ib->second;
+  });
+  blocks->erase(std::unique(blocks->begin(), blocks->end()), blocks->end());
 }
 
 void PoseGraph::MarginaliseOldest() {
@@ -220,6 +267,7 @@ void PoseGraph::MarginaliseOldest() {
   for (auto rb : more) {
     if (std::find(blocks.begin(), blocks.end(), rb) == blocks.end()) blocks.push_back(rb);
   }
+  InAddedOrder(&blocks);  // Ceres lists them by address: the sums' order, and so the bits, would vary
   DenseSystem sys;
   sys.AddVariable(*problem_, m.pose);
   sys.AddVariable(*problem_, m.gnss_bias);
@@ -235,6 +283,11 @@ void PoseGraph::MarginaliseOldest() {
   if (sys.offset.count(&scale_)) q[sys.offset[&scale_]] = options_.scale_walk_per_sqrt_s * options_.scale_walk_per_sqrt_s * dt;
   if (sys.offset.count(&compass_bias_)) {
     q[sys.offset[&compass_bias_]] = options_.compass_bias_walk_per_sqrt_s * options_.compass_bias_walk_per_sqrt_s * dt;
+  }
+  if (sys.offset.count(heading_calib_)) {
+    const int o = sys.offset[heading_calib_];
+    q[o] = options_.heading_scale_walk_per_sqrt_s * options_.heading_scale_walk_per_sqrt_s * dt;
+    q[o + 1] = options_.heading_rate_bias_walk_per_sqrt_s * options_.heading_rate_bias_walk_per_sqrt_s * dt;
   }
   if (q.squaredNorm() > 0.0) {
     Eigen::LDLT<Eigen::MatrixXd> ldlt(Hs);
@@ -257,9 +310,16 @@ void PoseGraph::MarginaliseOldest() {
       is_angle.push_back(n == 3 && i == 2);  // a pose's theta
     }
   }
-  problem_->RemoveParameterBlock(m.pose);  // and every residual on it, the old prior included
+  // Every residual on the oldest node (the old prior included) goes first, one by one in the order
+  // they were added: Ceres removes a parameter block's residuals in address order, each by a swap
+  // with the last, and the solver's row order (so its sums) would follow the heap's.
+  for (auto rb : blocks) {
+    problem_->RemoveResidualBlock(rb);
+    added_.erase(rb);
+  }
+  problem_->RemoveParameterBlock(m.pose);
   problem_->RemoveParameterBlock(m.gnss_bias);
-  problem_->AddResidualBlock(new LinearPrior(sizes, x0, is_angle, Hs, gs), nullptr, sys.vars);
+  Track(problem_->AddResidualBlock(new LinearPrior(sizes, x0, is_angle, Hs, gs), nullptr, sys.vars));
   nodes_.pop_front();
   ++marginalised_total_;
 }
@@ -303,6 +363,7 @@ Expected<PoseGraph::Marginals> PoseGraph::NewestMarginals() {
     problem_->GetResidualBlocksForParameterBlock(n.pose, &blocks);
     problem_->GetResidualBlocksForParameterBlock(n.gnss_bias, &more);
     blocks.insert(blocks.end(), more.begin(), more.end());
+    InAddedOrder(&blocks);
     for (auto rb : blocks) {
       if (std::find(used.begin(), used.end(), rb) != used.end()) continue;
       used.push_back(rb);
@@ -333,6 +394,11 @@ Expected<PoseGraph::Marginals> PoseGraph::NewestMarginals() {
   if (sys.offset.count(&compass_bias_)) {
     m.compass_bias_std = std::sqrt(std::max(0.0, cov(sys.offset[&compass_bias_], sys.offset[&compass_bias_])));
   }
+  if (sys.offset.count(heading_calib_)) {
+    const int o = sys.offset[heading_calib_];
+    m.heading_scale_std = std::sqrt(std::max(0.0, cov(o, o)));
+    m.heading_rate_bias_std = std::sqrt(std::max(0.0, cov(o + 1, o + 1)));
+  }
   return m;
 }
 
@@ -344,6 +410,7 @@ Expected<PoseGraph::Marginals> PoseGraph::NewestMarginalsByCeres() {
   ceres::Covariance cov(co);
   double* p = nodes_.back()->pose;
   std::vector<std::pair<const double*, const double*>> blocks{{p, p}, {&scale_, &scale_}, {&compass_bias_, &compass_bias_}};
+  if (has_heading_calibration()) blocks.push_back({heading_calib_, heading_calib_});
   if (!cov.Compute(blocks, problem_.get())) return MakeError("pose graph: covariance is rank deficient");
   Marginals m;
   double c[9];
@@ -354,6 +421,12 @@ Expected<PoseGraph::Marginals> PoseGraph::NewestMarginalsByCeres() {
   m.scale_std = std::sqrt(std::max(0.0, v));
   cov.GetCovarianceBlock(&compass_bias_, &compass_bias_, &v);
   m.compass_bias_std = std::sqrt(std::max(0.0, v));
+  if (has_heading_calibration()) {
+    double c2[4];
+    cov.GetCovarianceBlock(heading_calib_, heading_calib_, c2);
+    m.heading_scale_std = std::sqrt(std::max(0.0, c2[0]));
+    m.heading_rate_bias_std = std::sqrt(std::max(0.0, c2[3]));
+  }
   return m;
 }
 

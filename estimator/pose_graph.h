@@ -24,6 +24,8 @@
 #include <deque>
 #include <memory>
 #include <optional>
+#include <unordered_map>
+#include <vector>
 
 #include "common/expected.h"
 #include "estimator/measurements.h"
@@ -32,6 +34,18 @@
 namespace rimodo::estimator {
 
 enum class RobustLoss { kNone, kHuber, kCauchy };
+
+// The receiver's slow error at a node (the graph's beta): first-order Gauss-Markov with std_m and
+// time_s. A receiver has one such process per mode (a consumer fix: metres over a minute; RTK
+// float: decimetres; RTK fixed: centimetres); a change of `regime` starts a new error, not
+// correlated with the last node's (a receiver that gains or loses its RTK fix jumps to another
+// error): the node's beta is then N(0, std_m^2) alone.
+struct GnssBiasModel {
+  double std_m = 3.0;
+  double time_s = 60.0;
+  int regime = 0;  // 0: the options' consumer model; Localizer: 1 RTK float, 2 RTK fixed
+  bool operator==(const GnssBiasModel&) const = default;
+};
 
 class PoseGraph {
  public:
@@ -48,6 +62,19 @@ class PoseGraph {
     double compass_bias_walk_per_sqrt_s = 1e-4;
     double gnss_bias_std_m = 3.0;          // the receiver's slow error (sigma of the Gauss-Markov part)
     double gnss_bias_time_s = 60.0;        // its correlation time
+    // The heading's calibration as a variable (beyond the paper): c = [k, w_b], the turn's scale
+    // error and a heading-rate bias (rad/s), each with a prior std and a random walk; each
+    // increment's turn is (1 + k) dtheta - w_b T (T its duration), its translation turned by half
+    // the correction. Whatever turns the dead reckoning (the yaw-rate sensor, the wheel gyros, the
+    // wheel difference's track) keeps a scale and a bias error its own filters did not find, the
+    // same in every increment; white per-step noise cannot say that, so with an RTK receiver the
+    // odometry of a turn disagreed with the centimetre fixes by 5-25 cm and the gate refused them.
+    // false: no such variable (the paper's graph).
+    bool heading_calibration = true;
+    double heading_scale_prior_std = 0.01;
+    double heading_scale_walk_per_sqrt_s = 1e-5;
+    double heading_rate_bias_prior_std_radps = 2e-3;
+    double heading_rate_bias_walk_per_sqrt_s = 2e-5;
     // The GNSS antenna in the body frame (x forward, y left of the rear axle, metres).
     double antenna_x_m = 0.0, antenna_y_m = 0.0;
     int max_iterations = 4;                // per fixed-lag update (warm-started: 1-3 usually suffice)
@@ -60,6 +87,7 @@ class PoseGraph {
     double pose[3] = {0.0, 0.0, 0.0};
     double gnss_bias[2] = {0.0, 0.0};
     uint64_t id = 0;
+    GnssBiasModel bias_model;
   };
   struct Summary {
     int iterations = 0;
@@ -74,11 +102,17 @@ class PoseGraph {
   PoseGraph(const PoseGraph&) = delete;
   PoseGraph& operator=(const PoseGraph&) = delete;
 
-  // The first node, with a prior on it (and on s and b).
-  void AddFirstNode(TimeNs t_ns, uint64_t id, const Eigen::Vector3d& pose, const Eigen::Matrix3d& covariance);
+  // The first node, with a prior on it (and on s and b); its beta's model is `bias` (nullptr: the
+  // options' gnss_bias_std_m and gnss_bias_time_s).
+  void AddFirstNode(TimeNs t_ns, uint64_t id, const Eigen::Vector3d& pose, const Eigen::Matrix3d& covariance,
+                    const GnssBiasModel* bias = nullptr);
   // A node at the increment's end, initialised by composing the newest node with it (or at
-  // `initial_pose`, when given).
-  void AddNode(uint64_t id, const OdometryIncrement& odometry, const Eigen::Vector3d* initial_pose = nullptr);
+  // `initial_pose`, when given). Its beta follows `bias` (nullptr: the newest node's model, e.g. an
+  // odometry node in an outage).
+  void AddNode(uint64_t id, const OdometryIncrement& odometry, const Eigen::Vector3d* initial_pose = nullptr,
+               const GnssBiasModel* bias = nullptr);
+  // The options' consumer model (regime 0).
+  GnssBiasModel DefaultBiasModel() const { return {options_.gnss_bias_std_m, options_.gnss_bias_time_s, 0}; }
   // Factors on the newest node.
   void AddGnss(const Eigen::Vector2d& p_local_m, const Eigen::Matrix2d& covariance);
   void AddHeading(double yaw_grid_rad, double std_rad);
@@ -90,7 +124,7 @@ class PoseGraph {
   // Marginal covariance of the newest pose, and the std of s and b (Ceres's Covariance).
   struct Marginals {
     Eigen::Matrix3d pose_covariance = Eigen::Matrix3d::Zero();
-    double scale_std = 0.0, compass_bias_std = 0.0;
+    double scale_std = 0.0, compass_bias_std = 0.0, heading_scale_std = 0.0, heading_rate_bias_std = 0.0;
   };
   Expected<Marginals> NewestMarginals();          // forward elimination along the chain (fast)
   Expected<Marginals> NewestMarginalsByCeres();   // Ceres's Covariance (the reference, slower)
@@ -101,19 +135,30 @@ class PoseGraph {
   const Node& node(size_t i) const { return *nodes_[i]; }
   double scale() const { return scale_; }
   double compass_bias_rad() const { return compass_bias_; }
+  double heading_scale_error() const { return heading_calib_[0]; }
+  double heading_rate_bias_radps() const { return heading_calib_[1]; }
+  bool has_heading_calibration() const { return options_.heading_calibration; }
   size_t residual_blocks() const { return static_cast<size_t>(problem_->NumResidualBlocks()); }
   uint64_t marginalised_total() const { return marginalised_total_; }
 
  private:
   void MarginaliseOldest();
+  // Every residual block as it is added, numbered: Ceres (with fast removal) lists a parameter
+  // block's residuals in an order set by their addresses, and the linearised sums must not depend
+  // on where the heap put them (a replay is bit-for-bit repeatable).
+  ceres::ResidualBlockId Track(ceres::ResidualBlockId id);
+  void InAddedOrder(std::vector<ceres::ResidualBlockId>* blocks) const;
   ceres::LossFunction* Loss(RobustLoss kind, double scale);
 
   Options options_;
   std::unique_ptr<ceres::Problem> problem_;
   std::deque<std::unique_ptr<Node>> nodes_;
   double scale_ = 1.0, compass_bias_ = 0.0;
+  double heading_calib_[2] = {0.0, 0.0};  // [k, w_b]
   std::unique_ptr<ceres::LossFunction> gnss_loss_, heading_loss_;
   uint64_t marginalised_total_ = 0;
+  std::unordered_map<ceres::ResidualBlockId, uint64_t> added_;
+  uint64_t next_added_ = 0;
 };
 
 }  // namespace rimodo::estimator

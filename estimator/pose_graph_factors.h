@@ -49,15 +49,40 @@ Eigen::Matrix<double, N, N> SqrtInformation(const Eigen::Matrix<double, N, N>& c
   return Eigen::LLT<Eigen::Matrix<double, N, N>>(info).matrixU();
 }
 
+// The increment as the graph believes it: the translation scaled by s, the turn corrected by
+// dpsi (the heading calibration's k dtheta - w_b T), the translation turned by dpsi / 2 (the
+// error turned the increment's path evenly over its duration). Written once: the node's initial
+// pose and the factor's residual (doubles and Jets).
+template <typename T>
+void OdometryIncrementCorrected(const double* delta, const T& scale, const T& dpsi, T* d) {
+  using std::cos;
+  using std::sin;
+  const T h = T(0.5) * dpsi, c = cos(h), s = sin(h);
+  const T dx = scale * T(delta[0]), dy = scale * T(delta[1]);
+  d[0] = c * dx - s * dy;
+  d[1] = s * dx + c * dy;
+  d[2] = T(delta[2]) + dpsi;
+}
+
 struct OdometryFactor {
-  OdometryFactor(const Eigen::Vector3d& delta, const Eigen::Matrix3d& covariance)
-      : delta_(delta), sqrt_info_(SqrtInformation<3>(covariance)) {}
+  OdometryFactor(const Eigen::Vector3d& delta, const Eigen::Matrix3d& covariance, double duration_s = 0.0)
+      : delta_(delta), sqrt_info_(SqrtInformation<3>(covariance)), duration_s_(duration_s) {}
 
   template <typename T>
   bool operator()(const T* p_i, const T* p_j, const T* scale, T* residual) const {
+    return Residual(p_i, p_j, scale[0], T(0.0), residual);
+  }
+  // With the graph's heading calibration c = [k, w_b]: the turn corrected by k dtheta - w_b T.
+  template <typename T>
+  bool operator()(const T* p_i, const T* p_j, const T* scale, const T* c, T* residual) const {
+    return Residual(p_i, p_j, scale[0], c[0] * T(delta_[2]) - c[1] * T(duration_s_), residual);
+  }
+  template <typename T>
+  bool Residual(const T* p_i, const T* p_j, const T& scale, const T& dpsi_b, T* residual) const {
     using std::cos;
     using std::sin;
-    const T d[3] = {scale[0] * T(delta_[0]), scale[0] * T(delta_[1]), T(delta_[2])};
+    T d[3];
+    OdometryIncrementCorrected(delta_.data(), scale, dpsi_b, d);
     T pred[3];
     ComposePose(p_i, d, pred);  // the dead reckoning's kinematics
     // The error pred (-) p_j in p_i's frame (the frame the increment's covariance is in).
@@ -72,9 +97,14 @@ struct OdometryFactor {
   static ceres::CostFunction* Create(const Eigen::Vector3d& delta, const Eigen::Matrix3d& covariance) {
     return new ceres::AutoDiffCostFunction<OdometryFactor, 3, 3, 3, 1>(new OdometryFactor(delta, covariance));
   }
+  static ceres::CostFunction* CreateWithHeadingCalibration(const Eigen::Vector3d& delta, const Eigen::Matrix3d& covariance,
+                                                           double duration_s) {
+    return new ceres::AutoDiffCostFunction<OdometryFactor, 3, 3, 3, 1, 2>(new OdometryFactor(delta, covariance, duration_s));
+  }
 
   Eigen::Vector3d delta_;
   Eigen::Matrix3d sqrt_info_;
+  double duration_s_ = 0.0;
 };
 
 // The fix is the antenna's: p_AinW = p_BinW + R(yaw) p_AinB (p_AinB the antenna's lever arm in the
@@ -107,6 +137,9 @@ struct GnssFactor {
 struct GnssBiasFactor {
   GnssBiasFactor(double dt_s, double sigma_m, double tau_s)
       : phi_(std::exp(-dt_s / tau_s)), inv_std_(1.0 / std::max(sigma_m * std::sqrt(1.0 - phi_ * phi_), 1e-4)) {}
+  // phi = 0: b_j is a new error, N(0, sigma^2), whatever b_i was (the receiver changed its mode).
+  struct Independent {};
+  GnssBiasFactor(Independent, double sigma_m) : phi_(0.0), inv_std_(1.0 / sigma_m) {}
   template <typename T>
   bool operator()(const T* bi, const T* bj, T* residual) const {
     residual[0] = T(inv_std_) * (bj[0] - T(phi_) * bi[0]);
@@ -115,6 +148,9 @@ struct GnssBiasFactor {
   }
   static ceres::CostFunction* Create(double dt_s, double sigma_m, double tau_s) {
     return new ceres::AutoDiffCostFunction<GnssBiasFactor, 2, 2, 2>(new GnssBiasFactor(dt_s, sigma_m, tau_s));
+  }
+  static ceres::CostFunction* CreateIndependent(double sigma_m) {
+    return new ceres::AutoDiffCostFunction<GnssBiasFactor, 2, 2, 2>(new GnssBiasFactor(Independent{}, sigma_m));
   }
   double phi_, inv_std_;
 };

@@ -198,6 +198,15 @@ void Pipeline::OnFrameInTime(const can::TimedFrame& tf) {
   Judged(route.input, verdict, tf.t_ns);
 }
 
+void Pipeline::FlushGnssFix() {
+  if (!gnss_fix_waiting_) return;
+  estimator::GnssFix fix = *gnss_fix_waiting_;
+  gnss_fix_waiting_.reset();
+  fix.h_acc_m = gnss_h_acc_m_.value_or(10.0);
+  fix.fix_type = gnss_fix_type_.value_or(0);
+  estimator_.Add(fix);
+}
+
 bool Pipeline::Use(const Route& route, const can::DecodedFrame& decoded, can::TimeNs t) {
   using messages::MessageId;
   switch (route.id) {
@@ -247,18 +256,20 @@ bool Pipeline::Use(const Route& route, const can::DecodedFrame& decoded, can::Ti
       if (!st) return false;
       gnss_fix_type_ = st->fix_type;
       gnss_h_acc_m_ = st->h_acc_m;
+      FlushGnssFix();  // the waiting fix takes its own epoch's status
       return true;
     }
     case MessageId::kGnssFix: {
       auto fix = catalog_.Decode<messages::GnssFix>(decoded);
       if (!fix) return false;
-      estimator_.Add(estimator::GnssFix{t, fix->lat_deg, fix->lon_deg, gnss_h_acc_m_.value_or(10.0),
-                                        gnss_fix_type_.value_or(0)});
+      FlushGnssFix();  // the previous fix's status never came: it goes with the last one
+      gnss_fix_waiting_ = estimator::GnssFix{t, fix->lat_deg, fix->lon_deg, 10.0, 0};
       return true;
     }
     case MessageId::kGnssVel: {
       auto v = catalog_.Decode<messages::GnssVel>(decoded);
       if (!v) return false;
+      FlushGnssFix();
       // Without a fix (the last GNSS_STATUS's) a receiver's velocity is not a measurement.
       if (gnss_fix_type_.value_or(0) >= 2) {
         // Course clockwise from north -> the velocity's ENU yaw.

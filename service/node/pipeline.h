@@ -164,6 +164,11 @@ class Pipeline {
   can::InputMonitor inputs_;
   std::optional<int> gnss_fix_type_;
   std::optional<double> gnss_h_acc_m_;
+  // A GNSS_FIX waits for its GNSS_STATUS (sent right after it: the fix type and accuracy are that
+  // epoch's, so a receiver that drops from RTK fixed to float is not believed at 1 cm for one more
+  // fix). The next GNSS_FIX or GNSS_VEL without a status between takes it with the last status.
+  std::optional<estimator::GnssFix> gnss_fix_waiting_;
+  void FlushGnssFix();
   std::optional<messages::DbwState> dbw_state_;  // the last DBW_STATE: does the car follow DBW_LONG_CMD
   can::TimeNs dbw_state_t_ns_ = 0;
   Schedule speed_, pose_, status_, origin_;
