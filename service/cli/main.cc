@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
+#include <sstream>
 #include <vector>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -125,6 +126,13 @@ int main(int argc, char** argv) {
   std::string eval_gnss;
   eval->add_option("--gnss", eval_gnss, "An input log whose GNSS_FIX fixes are scored too (the receiver alone)")
       ->check(CLI::ExistingFile);
+  std::string eval_window;
+  eval->add_option("--window", eval_window,
+                   "FROM:TO, seconds after the truth's first row: also score the pose's error growth over this window "
+                   "(a GNSS outage): at its start, its largest, and its drift (largest change from the start) as % of the distance driven in it");
+  std::string eval_errors_csv;
+  eval->add_option("--errors-csv", eval_errors_csv,
+                   "Write each valid RIMODO_POSE's error and the RIMODO_POSE_STD sent with it as CSV");
   eval->add_option("log", eval_log, "candump -L log with rimodo's output")->required()->check(CLI::ExistingFile);
 
   rimodo::service::PlotOptions plot_options;
@@ -212,6 +220,18 @@ int main(int argc, char** argv) {
     eval_options.output_log = eval_log;
     eval_options.input_log = eval_input;
     eval_options.gnss_log = eval_gnss;
+    eval_options.errors_csv = eval_errors_csv;
+    if (!eval_window.empty()) {
+      double from = 0.0, to = 0.0;
+      char colon = 0;
+      std::istringstream w(eval_window);
+      if (!(w >> from >> colon >> to) || colon != ':' || !(w >> std::ws).eof() || !(to > from)) {
+        spdlog::error("eval --window: '{}' is not FROM:TO with TO > FROM (seconds)", eval_window);
+        return rimodo::ExitCode(rimodo::ErrorKind::kUsage);
+      }
+      eval_options.window_from_s = from;
+      eval_options.window_to_s = to;
+    }
     return rimodo::service::RunEval(eval_options);
   }
   if (*plot) {

@@ -150,6 +150,30 @@ int RunEval(const EvalOptions& options) {
   const dbc::Message* speed_msg = catalog.message(messages::MessageId::kRimodoSpeed);
   const dbc::Message* pose_msg = catalog.message(messages::MessageId::kRimodoPose);
   const dbc::Message* odom_msg = catalog.message(messages::MessageId::kRimodoOdom);
+  // RIMODO_POSE_STD: the std the last pose was sent with (it follows its RIMODO_POSE), to count
+  // the valid poses whose error is beyond 3 sigma (an honest std has few) and for --errors-csv.
+  const dbc::Message* pose_std_msg = catalog.message(messages::MessageId::kRimodoPoseStd);
+  struct PoseError {
+    double t = 0.0, ex = 0.0, ey = 0.0;
+    bool pending = false;
+  };
+  PoseError pose_error;  // the last valid pose's, until its RIMODO_POSE_STD
+  uint64_t pose_scored = 0, pose_beyond_3sigma = 0;
+  std::FILE* errors_csv = nullptr;
+  if (!options.errors_csv.empty()) {
+    errors_csv = std::fopen(options.errors_csv.c_str(), "w");
+    if (errors_csv == nullptr) {
+      spdlog::error("eval --errors-csv: cannot write {}", options.errors_csv.string());
+      return ExitCode(ErrorKind::kRuntime);
+    }
+    std::fprintf(errors_csv, "t_s,err_x_m,err_y_m,std_x_m,std_y_m\n");
+  }
+  struct CloseCsv {
+    std::FILE*& f;
+    ~CloseCsv() {
+      if (f != nullptr) std::fclose(f);
+    }
+  } close_csv{errors_csv};
   std::vector<std::pair<double, Eigen::Vector2d>> odom_track;  // valid RIMODO_ODOM: (t, p_odom)
   uint64_t odom_frames = 0;
   // --align-start-m: p -> R(a) (p - p0) + q0, yaw + a, where p0, q0 are the track's and the truth's
@@ -204,12 +228,19 @@ int RunEval(const EvalOptions& options) {
   double speed_se = 0.0, pose_se = 0.0, dist_rimodo = 0.0;
   std::optional<TruthRow> last_pose;
   double first_t = 0.0, last_t = 0.0;
+  // --window: the pose's error at the window's first valid frame and its largest in the window.
+  const bool windowed = options.window_to_s > options.window_from_s;
+  const double window_t0 = truth->front().t_s + options.window_from_s, window_t1 = truth->front().t_s + options.window_to_s;
+  std::optional<double> window_start_err;
+  Eigen::Vector2d window_start_e = Eigen::Vector2d::Zero();
+  double window_max_err = 0.0, window_drift = 0.0, window_last_t = 0.0;
   while (auto f = reader->Next()) {
     const bool is_speed = f->frame.id == speed_msg->id;
     const bool is_pose = f->frame.id == pose_msg->id;
     const bool is_status = f->frame.id == status_msg->id;
     const bool is_odom = odom_msg && f->frame.id == odom_msg->id;
-    if (!is_speed && !is_pose && !is_status && !is_odom) continue;
+    const bool is_pose_std = pose_std_msg && f->frame.id == pose_std_msg->id;
+    if (!is_speed && !is_pose && !is_status && !is_odom && !is_pose_std) continue;
     auto d = codec.Decode(f->frame);
     if (!d) continue;
     if (d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) {
@@ -217,6 +248,19 @@ int RunEval(const EvalOptions& options) {
       continue;
     }
     const double t = estimator::ToSeconds(f->t_ns - offset_ns);
+    if (is_pose_std) {
+      const auto ps = catalog.Decode<messages::RimodoPoseStd>(*d);
+      if (ps && pose_error.pending) {
+        ++pose_scored;
+        if (std::abs(pose_error.ex) > 3.0 * ps->x_std_m || std::abs(pose_error.ey) > 3.0 * ps->y_std_m) ++pose_beyond_3sigma;
+        if (errors_csv != nullptr) {
+          std::fprintf(errors_csv, "%.3f,%.4f,%.4f,%.4f,%.4f\n", pose_error.t - truth->front().t_s, pose_error.ex,
+                       pose_error.ey, ps->x_std_m, ps->y_std_m);
+        }
+      }
+      pose_error.pending = false;
+      continue;
+    }
     if (is_odom) {
       ++odom_frames;
       if (const auto o = catalog.Decode<messages::RimodoOdom>(*d); o && o->valid) {
@@ -264,7 +308,18 @@ int RunEval(const EvalOptions& options) {
         p.yaw_rad = estimator::WrapAngle(p.yaw_rad + align_a);
       }
       pose_se += std::pow(p.x_m - tr.x_m, 2) + std::pow(p.y_m - tr.y_m, 2);
+      pose_error = PoseError{t, p.x_m - tr.x_m, p.y_m - tr.y_m, true};
       max_pos_err = std::max(max_pos_err, std::hypot(p.x_m - tr.x_m, p.y_m - tr.y_m));
+      if (windowed && t >= window_t0 && t <= window_t1) {
+        const Eigen::Vector2d ev(p.x_m - tr.x_m, p.y_m - tr.y_m);
+        if (!window_start_err) {
+          window_start_err = ev.norm();
+          window_start_e = ev;
+        }
+        window_max_err = std::max(window_max_err, ev.norm());
+        window_drift = std::max(window_drift, (ev - window_start_e).norm());  // how far it moved off
+        window_last_t = t;
+      }
       yaw_se += std::pow(estimator::WrapAngle(p.yaw_rad - tr.yaw_rad), 2);
       if (last_pose) dist_rimodo += std::hypot(p.x_m - last_pose->x_m, p.y_m - last_pose->y_m);
       else first_t = t;
@@ -279,6 +334,18 @@ int RunEval(const EvalOptions& options) {
   double dist_truth = 0.0;
   for (size_t i = 1; i < truth->size(); ++i) {
     dist_truth += std::hypot((*truth)[i].x_m - (*truth)[i - 1].x_m, (*truth)[i].y_m - (*truth)[i - 1].y_m);
+  }
+  // The distance the truth drove in the window.
+  double window_dist = 0.0;
+  for (size_t i = 1; windowed && i < truth->size(); ++i) {
+    const TruthRow& a = (*truth)[i - 1];
+    const TruthRow& b = (*truth)[i];
+    if (a.t_s >= window_t0 && b.t_s <= window_t1) window_dist += std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
+  }
+  if (windowed && !window_start_err) {
+    spdlog::error("eval --window {}:{}: {} has no valid RIMODO_POSE in it", options.window_from_s, options.window_to_s,
+                  options.output_log.string());
+    return ExitCode(ErrorKind::kInput);
   }
   if (speed_valid == 0 || pose_valid == 0) {
     spdlog::error("eval: {} has no valid RIMODO_SPEED ({} frames) or RIMODO_POSE ({} frames)",
@@ -333,7 +400,7 @@ int RunEval(const EvalOptions& options) {
                 "\"position_rmse_m\": %.4f, \"dr_final_error_pct\": %.4f, \"dr_max_error_pct\": %.4f, "
                 "\"distance_m\": %.3f, \"bias_error_radps\": %s, \"speed_frames\": %llu, \"speed_valid\": %llu, "
                 "\"pose_valid\": %llu, \"gnss_rmse_m\": %s, \"frame\": \"%s\", \"odom_valid\": %llu, "
-                "\"odom_final_error_pct\": %s, \"odom_max_error_pct\": %s, \"odom_rmse_m\": %s}\n",
+                "\"odom_final_error_pct\": %s, \"odom_max_error_pct\": %s, \"odom_rmse_m\": %s",
                 std::sqrt(speed_se / static_cast<double>(speed_valid)), p95, lag_s,
                 std::sqrt(yaw_se / static_cast<double>(pose_valid)), std::sqrt(pose_se / static_cast<double>(pose_valid)),
                 dist_truth > 0 ? 100.0 * final_err / dist_truth : 0.0, dist_truth > 0 ? 100.0 * max_pos_err / dist_truth : 0.0,
@@ -344,6 +411,16 @@ int RunEval(const EvalOptions& options) {
                 static_cast<unsigned long long>(odom->valid), odom->aligned ? std::to_string(pct(odom->final_m)).c_str() : "null",
                 odom->aligned ? std::to_string(pct(odom->max_m)).c_str() : "null",
                 odom->aligned ? std::to_string(odom->rmse_m).c_str() : "null");
+    std::printf(", \"pose_std_scored\": %llu, \"pose_beyond_3sigma\": %llu", static_cast<unsigned long long>(pose_scored),
+                static_cast<unsigned long long>(pose_beyond_3sigma));
+    if (windowed) {
+      std::printf(", \"window_from_s\": %.3f, \"window_to_s\": %.3f, \"window_start_error_m\": %.4f, "
+                  "\"window_max_error_m\": %.4f, \"window_drift_m\": %.4f, \"window_distance_m\": %.3f, "
+                  "\"window_drift_pct\": %.4f",
+                  options.window_from_s, options.window_to_s, *window_start_err, window_max_err, window_drift, window_dist,
+                  window_dist > 0 ? 100.0 * window_drift / window_dist : 0.0);
+    }
+    std::printf("}\n");
     return 0;
   }
   std::printf("rimodo eval: %s against %s\n", options.output_log.string().c_str(), options.truth_csv.string().c_str());
@@ -374,6 +451,16 @@ int RunEval(const EvalOptions& options) {
   } else if (odom->frames > 0) {
     std::printf("  odom drift           not scored: %llu valid RIMODO_ODOM frames never moved far enough to align\n",
                 static_cast<unsigned long long>(odom->valid));
+  }
+  if (pose_scored > 0) {
+    std::printf("  pose beyond 3 sigma  %llu of %llu valid RIMODO_POSE frames (x or y error over 3 RIMODO_POSE_STD)\n",
+                static_cast<unsigned long long>(pose_beyond_3sigma), static_cast<unsigned long long>(pose_scored));
+  }
+  if (windowed) {
+    std::printf("  window %.1f-%.1f s   error %.3f m at its start, max %.3f m in it; drift (the error's largest change "
+                "from its start) %.3f m = %.2f %% of the %.1f m driven (poses to %.1f s)\n",
+                options.window_from_s, options.window_to_s, *window_start_err, window_max_err, window_drift,
+                window_dist > 0 ? 100.0 * window_drift / window_dist : 0.0, window_dist, window_last_t - truth->front().t_s);
   }
   if (bias_n) std::printf("  gyro bias error      %8.5f rad/s (mean over RIMODO_STATUS pages 1-2)\n", bias_err_sum / static_cast<double>(bias_n));
   if (bad_e2e > 0) std::printf("  frames with bad CRC  %llu (ignored)\n", static_cast<unsigned long long>(bad_e2e));

@@ -108,8 +108,11 @@ class EvalOfAHandMadeLog : public ::testing::Test {
 
   // RunEval's exit code and what it printed.
   std::pair<int, std::string> Eval(const std::filesystem::path& truth, const std::filesystem::path& log, bool json,
-                                   double align_start_m = 0.0, const std::filesystem::path& gnss_log = {}) {
+                                   double align_start_m = 0.0, const std::filesystem::path& gnss_log = {},
+                                   double window_from_s = 0.0, double window_to_s = 0.0) {
     EvalOptions o;
+    o.window_from_s = window_from_s;
+    o.window_to_s = window_to_s;
     o.gnss_log = gnss_log;
     o.align_start_m = align_start_m;
     o.truth_csv = truth;
@@ -255,6 +258,26 @@ TEST_F(EvalOfAHandMadeLog, ScoresTheOdomDriftAfterTurningItsStartOntoTheTruth) {
   const auto [rc2, out2] = Eval(dir_ / "truth.csv", WriteOutput("no_odom.log", nullptr, false), true, 5.0);
   ASSERT_EQ(rc2, 0) << out2;
   EXPECT_THAT(out2, HasSubstr("\"odom_final_error_pct\": null"));
+}
+
+TEST_F(EvalOfAHandMadeLog, ScoresThePosesDriftOverAWindowAsAShareOfTheDistanceDrivenInIt) {
+  // Turned 0.5 rad about the start, the pose is 2 sin(0.25) s metres off after s metres: over
+  // 5-15 s (10 m at 1 m/s) it grows from 2.47 to 7.42 m, 49.5 % of the distance.
+  const std::filesystem::path log = WriteOutput("turned.log", nullptr, false, -0.5);
+  const auto [rc, out] = Eval(dir_ / "truth.csv", log, true, 0.0, {}, 5.0, 15.0);
+  ASSERT_EQ(rc, 0) << out;
+  const double k = 2.0 * std::sin(0.25);
+  EXPECT_NEAR(JsonNumber(out, "window_start_error_m"), 5.0 * k, 0.02) << out;
+  EXPECT_NEAR(JsonNumber(out, "window_max_error_m"), 15.0 * k, 0.02) << out;
+  EXPECT_NEAR(JsonNumber(out, "window_distance_m"), 10.0, 0.02) << out;
+  // The error keeps its direction here, so its change from the start is the growth: 4.95 m.
+  EXPECT_NEAR(JsonNumber(out, "window_drift_m"), 10.0 * k, 0.02) << out;
+  EXPECT_NEAR(JsonNumber(out, "window_drift_pct"), 100.0 * k, 0.3) << out;
+  const auto [rc_text, text] = Eval(dir_ / "truth.csv", log, false, 0.0, {}, 5.0, 15.0);
+  ASSERT_EQ(rc_text, 0) << text;
+  EXPECT_THAT(text, HasSubstr("window 5.0-15.0 s"));
+  // A window the output never reaches is an error, not an empty score.
+  EXPECT_EQ(Eval(dir_ / "truth.csv", log, true, 0.0, {}, 100.0, 160.0).first, ExitCode(ErrorKind::kInput));
 }
 
 }  // namespace

@@ -35,6 +35,13 @@ struct EvalOptions {
   // An input log whose GNSS_FIX fixes are scored against the truth too, in the pose's frame: the
   // receiver alone, for comparison with the fused pose.
   std::filesystem::path gnss_log;
+  // window_to_s > window_from_s: the pose's drift over [window_from_s, window_to_s] (seconds after
+  // the truth's first row), e.g. a GNSS outage: its error at the window's start and its largest in
+  // it, and the drift, the largest |e(t) - e(start)|, as a % of the distance the truth drove in it.
+  double window_from_s = 0.0, window_to_s = 0.0;
+  // Non-empty: each valid RIMODO_POSE's error against the truth and the std sent with it, as CSV
+  // (t_s after the truth's first row, err_x_m, err_y_m, std_x_m, std_y_m).
+  std::filesystem::path errors_csv;
 };
 // rimodo eval --truth truth.csv OUT.log: accuracy of what rimodo published against the truth.
 int RunEval(const EvalOptions& options);

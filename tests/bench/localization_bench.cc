@@ -159,9 +159,10 @@ int main(int argc, char** argv) {
   std::printf("# Localisation on simulated drives (%d seeds; errors pooled over seeds)\n\n", seeds);
   std::printf("| scenario | method | position RMSE m | max error m | heading RMSE deg |\n|---|---|---|---|---|\n");
   std::vector<std::string> calib_rows;
-  for (const char* name : {"husky-loop", "e2o-urban"}) {
+  for (const char* name : {"husky-loop", "e2o-urban", "e2o-rtk"}) {
     auto sc = sim::FindScenario(name);
-    Stats dr, gnss, fixed, paper, batch;
+    const bool rtk = sc->rtk_receiver;
+    Stats dr, gnss, fixed, paper, batch, rtk_ignored;
     for (int seed = 1; seed <= seeds; ++seed) {
       const auto sub = dir / (std::string(name) + "-" + std::to_string(seed));
       sim::RecordingOptions ro;
@@ -203,6 +204,14 @@ int main(int argc, char** argv) {
           [](service::ServiceConfig* c) { c->estimator.localization.odometry.noise = estimator::OdometryNoise::kPaperTenPercent; },
           nullptr, false);
       add(&paper, Score(pp.poses, truth));
+      if (rtk) {
+        // The same fixes taken as a consumer receiver's (FIX_TYPE and h_acc ignored): what the
+        // receiver's own accuracy buys.
+        const RunOutput c = Run(
+            log, *sc, *rdb, *vdb, [](service::ServiceConfig* cfg) { cfg->estimator.localization.use_rtk_accuracy = false; },
+            nullptr, false);
+        add(&rtk_ignored, Score(c.poses, truth));
+      }
       const RunOutput b = Run(log, *sc, *rdb, *vdb, none, nullptr, true);
       add(&batch, Score(b.batch, truth));
       const double s_true = 0.5 * (rec->true_radius_left_m / rec->gyro_scale_left + rec->true_radius_right_m / rec->gyro_scale_right) /
@@ -215,14 +224,15 @@ int main(int argc, char** argv) {
       calib_rows.push_back(row);
     }
     auto print = [&](const char* method, const Stats& s, bool yaw = true) {
-      if (yaw) std::printf("| %s | %s | %.2f | %.2f | %.2f |\n", name, method, s.Rmse(), s.max, s.YawRmseDeg());
-      else std::printf("| %s | %s | %.2f | %.2f | - |\n", name, method, s.Rmse(), s.max);
+      if (yaw) std::printf("| %s | %s | %.3f | %.3f | %.2f |\n", name, method, s.Rmse(), s.max, s.YawRmseDeg());
+      else std::printf("| %s | %s | %.3f | %.3f | - |\n", name, method, s.Rmse(), s.max);
     };
     print("dead reckoning alone (start frame)", dr);
     print("GNSS alone", gnss, false);
     print("batch (all nodes, LM)", batch);
     print("fixed-lag 20 s", fixed);
     print("fixed-lag, paper's 10 % odometry noise", paper);
+    if (rtk) print("fixed-lag, the RTK fix type and accuracy ignored", rtk_ignored);
   }
   std::printf("\n| scenario | seed | true wheel scale | graph's scale | compass bias deg, as a yaw offset (true) | graph's | fixes used / gated / re-acquired |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
@@ -256,13 +266,21 @@ int main(int argc, char** argv) {
   };
   const RunOutput clean = Run(sub / "input.log", *sc, *rdb, *vdb, none, reencode(0, 0, 0, 0, 0), false);
   const RunOutput jump = Run(sub / "input.log", *sc, *rdb, *vdb, none, reencode(60, 65, 30.0, 0, 0), false);
+  // Pose against pose at the same instant (only valid poses are kept: a disputed stretch in one run
+  // must not shift the pairing; it did, and the move read 11 m).
   double moved = 0;
-  for (size_t i = 0; i < std::min(clean.poses.size(), jump.poses.size()); ++i) {
-    moved = std::max(moved, (clean.poses[i].second.head<2>() - jump.poses[i].second.head<2>()).norm());
+  size_t invalid_in_jump = 0;
+  for (size_t i = 0, j = 0; i < clean.poses.size(); ++i) {
+    while (j < jump.poses.size() && jump.poses[j].first < clean.poses[i].first - 1e-6) ++j;
+    if (j == jump.poses.size() || std::abs(jump.poses[j].first - clean.poses[i].first) > 1e-6) {
+      ++invalid_in_jump;  // not valid (disputed) in the jump's run at this instant
+      continue;
+    }
+    moved = std::max(moved, (clean.poses[i].second.head<2>() - jump.poses[j].second.head<2>()).norm());
   }
   std::printf("\n30 m multipath jump for 5 s (husky-loop seed 1, t = 60-65 s): the estimate moved at most %.3f m "
-              "(fixes gated: %llu clean, %llu with the jump)\n",
-              moved, static_cast<unsigned long long>(clean.counters.fixes_gated),
+              "while valid (%.1f s not valid for it: disputed); fixes gated: %llu clean, %llu with the jump\n",
+              moved, 0.02 * static_cast<double>(invalid_in_jump), static_cast<unsigned long long>(clean.counters.fixes_gated),
               static_cast<unsigned long long>(jump.counters.fixes_gated));
   const RunOutput outage = Run(sub / "input.log", *sc, *rdb, *vdb, none, reencode(0, 0, 0, 90, 150), false);
   const RunOutput dr = Run(sub / "input.log", *sc, *rdb, *vdb, [](service::ServiceConfig* c) { c->estimator.localization_enabled = false; },

@@ -19,6 +19,7 @@ rimodo=$build/bin/rimodo
 work=$build/bench-wid
 if [ ! -f "$wid/trial02/wheels.csv" ]; then echo "no WID data at $wid"; exit 1; fi
 mkdir -p "$work"
+outage_rows=""
 printf '\n| trial | speed RMSE m/s | speed p95 m/s | radius L / R m (vs 0.2925) | DR wheels final / max %% | DR x/y gyro final / max %% | DR yaw-rate sensor final / max %% | DR wheels, offline radius final / max %% | pose RMSE m | GNSS alone RMSE m |\n'
 printf '|---|---|---|---|---|---|---|---|---|---|\n'
 for trial in trial02 trial04; do
@@ -47,11 +48,21 @@ for trial in trial02 trial04; do
   dr_y=$(dr yaw_rate 0.3)
   dr_ref=$(dr wheels 0.2925)
   printf '| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n' "$trial" "$speed" "$p95" "$radii" "$dr_w" "$dr_g" "$dr_y" "$dr_ref" "$pose" "$gnss"
+  # A synthesised 60 s GNSS outage (issue 17: <= 1 % of the distance driven in it): every GNSS frame
+  # dropped from 66 s (after the synthesised receiver's own outage and multipath of seed 1), the map
+  # pose's drift over it against the reference.
+  "$rimodo" inject -c "$d/rimodo.toml" -f gnss-outage@66:60 "$d/input.log" -o "$d/outage.log" 2>/dev/null
+  "$rimodo" replay --config "$d/rimodo.toml" "$d/outage.log" -o "$d/fused_outage.log" 2>/dev/null
+  outage_rows+="| $trial | $("$rimodo" eval --truth "$d/truth.csv" --window 66:126 "$d/fused_outage.log" 2>&1 |
+    sed -nE 's/.*error ([0-9.]+) m at its start, max ([0-9.]+) m in it; drift .* ([0-9.]+) m = ([0-9.]+) % of the ([0-9.]+) m driven.*/\5 | \1 | \2 | \3 | \4/p') |"$'\n'
   if [ "${DOCS:-0}" = 1 ]; then
     "$rimodo" plot --truth "$d/truth.csv" --gnss "$d/input.log" --track "fused=$d/fused.log" --track "DR (wheels)=$d/dr_wheels_0.3.log" \
       --title "WID $trial: RTK reference, degraded GNSS, rimodo" -o "$root/docs/wid-$trial.svg" 2>/dev/null && echo "(plot: docs/wid-$trial.svg)"
   fi
 done
+printf '\n60 s GNSS outage (66-126 s), the map pose (rimodo eval --window 66:126):\n\n'
+printf '| trial | driven in it m | error at its start m | max error in it m | drift m | drift %% of the distance |\n|---|---|---|---|---|---|\n'
+printf '%s' "$outage_rows"
 cat <<'EOF'
 
 Targets (issue 8): speed RMSE <= 0.05 m/s on trial02; radius within 0.5 % by the end of trial02; DR <= 1 % of the
