@@ -328,6 +328,29 @@ TEST_F(PipelineWithHandMadeFrames, DropsFramesWithABadCrcAndMarksTheInputInvalid
   EXPECT_EQ(p.InputHealth(Input::kGyroLeft, t), Health::kInvalid);
 }
 
+TEST_F(PipelineWithHandMadeFrames, TakesEachGnssFixWithTheStatusSentRightAfterItNotTheLastEpochs) {
+  auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
+  ASSERT_TRUE(p_made) << p_made.error();
+  Pipeline& p = **p_made;
+  // Five receiver epochs at 5 Hz, GNSS_STATUS 0.5 ms after its GNSS_FIX: a 3-D fix, then one epoch
+  // with no position (FIX_TYPE 1), then 3-D fixes again. The first epoch only starts the inputs'
+  // COUNTER sequences.
+  const int fix_types[] = {3, 3, 1, 3, 3};
+  for (int k = 0; k < 5; ++k) {
+    const can::TimeNs t = 1'000'000'000 + k * 200'000'000LL;
+    auto fix = codec_.Encode("GNSS_FIX", {{"LAT_DEG", 22.3149}, {"LON_DEG", 87.3105 + 1e-6 * k}});
+    auto status = codec_.Encode("GNSS_STATUS", {{"FIX_TYPE", fix_types[k]}, {"NUM_SATS", 9}, {"H_ACC_M", 2.5}});
+    ASSERT_TRUE(fix && status);
+    p.OnFrame({t, "can0", *fix});
+    p.OnFrame({t + 500'000, "can0", *status});
+  }
+  const estimator::LocalizerCounters& c = p.estimator().localizer().counters();
+  // Epochs 1-4 reach the localizer, each with its own status: only epoch 2's is without a fix.
+  // (With the previous epoch's status, epochs 1 and 3 would be the bad ones and 2 believed.)
+  EXPECT_EQ(c.fixes, 4u);
+  EXPECT_EQ(c.fixes_bad, 1u);
+}
+
 TEST_F(PipelineWithHandMadeFrames, CallsAnInputStaleAfterTenCycleTimes) {
   auto p_made = Pipeline::Create(ServiceConfig{}, rimodo_, vehicle_);
   ASSERT_TRUE(p_made) << p_made.error();
