@@ -71,10 +71,10 @@ class PoseGraph {
     // odometry of a turn disagreed with the centimetre fixes by 5-25 cm and the gate refused them.
     // false: no such variable (the paper's graph).
     bool heading_calibration = true;
-    double heading_scale_prior_std = 0.01;
-    double heading_scale_walk_per_sqrt_s = 1e-5;
-    double heading_rate_bias_prior_std_radps = 2e-3;
-    double heading_rate_bias_walk_per_sqrt_s = 2e-5;
+    double heading_scale_prior_std = 0.005;
+    double heading_scale_walk_per_sqrt_s = 1e-6;
+    double heading_rate_bias_prior_std_radps = 1e-4;
+    double heading_rate_bias_walk_per_sqrt_s = 5e-6;
     // The GNSS antenna in the body frame (x forward, y left of the rear axle, metres).
     double antenna_x_m = 0.0, antenna_y_m = 0.0;
     int max_iterations = 4;                // per fixed-lag update (warm-started: 1-3 usually suffice)
