@@ -43,10 +43,10 @@ void LogCounters(const Pipeline& p, const DaemonShell& shell) {
   spdlog::info("frames in {} used {} out {}; dropped: bad CRC {}, too short {}, too long {}, unknown id {}, "
                "missing signals {}, from the far future {}, repeated COUNTER {}, wrong COUNTER sequence {}, new sequence not yet confirmed {}; "
                "counter jumps {}, "
-               "error frames {}, clock steps {}",
+               "error frames {}, clock steps {}; not VALID with a std beyond its field: RIMODO_POSE {}, RIMODO_ODOM {}",
                c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id,
                c.missing_signals, c.future_frames, c.repeated, c.wrong_sequence, c.syncing, c.counter_jumps, c.error_frames,
-               c.clock_steps);
+               c.clock_steps, c.pose_std_beyond_field, c.odom_std_beyond_field);
   shell.LogChannelCounters();
   for (const auto& [name, bus] : p.bus()) {
     const auto& e = bus.counters();

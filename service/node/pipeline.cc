@@ -361,6 +361,8 @@ void Pipeline::EmitSpeed(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
 }
 
 namespace {
+// The largest std each field carries (the DBC's maximum); a std at or beyond it is not VALID.
+constexpr double kMaxPoseStdM = 655.35, kMaxOdomStdM = 81.915, kMaxYawStdRad = 6.5535;
 // A correlation coefficient within the DBC field's [-1, 127/128] (0 where a std is 0: nothing to correlate).
 double Correlation(double cov, double std_a, double std_b) {
   return std_a > 0.0 && std_b > 0.0 ? std::clamp(cov / (std_a * std_b), -1.0, 0.9921875) : 0.0;
@@ -369,12 +371,15 @@ double Correlation(double cov, double std_a, double std_b) {
 
 void Pipeline::EmitPose(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
   const estimator::PoseEstimate p = estimator_.Pose(t_ns);
-  const bool valid = p.valid && p.pose.allFinite() && p.covariance.allFinite();
-  Emit(messages::RimodoPose{valid ? p.pose.x() : 0.0, valid ? p.pose.y() : 0.0, valid ? p.pose.z() : 0.0, valid}, t_ns,
-       out);
   const double big = 1e6;
   const double sx = std::sqrt(std::max(0.0, p.covariance(0, 0))), sy = std::sqrt(std::max(0.0, p.covariance(1, 1)));
   const double syaw = std::sqrt(std::max(0.0, p.covariance(2, 2)));
+  // As odom's (EmitOdom): a std beyond RIMODO_POSE_STD's fields is not sent clipped under VALID.
+  const bool std_fits = sx < kMaxPoseStdM && sy < kMaxPoseStdM && syaw < kMaxYawStdRad;
+  const bool valid = p.valid && p.pose.allFinite() && p.covariance.allFinite() && std_fits;
+  if (p.valid && !std_fits) ++counters_.pose_std_beyond_field;
+  Emit(messages::RimodoPose{valid ? p.pose.x() : 0.0, valid ? p.pose.y() : 0.0, valid ? p.pose.z() : 0.0, valid}, t_ns,
+       out);
   Emit(messages::RimodoPoseStd{valid ? sx : big, valid ? sy : big, valid ? syaw : big}, t_ns, out);
   Emit(messages::RimodoPoseCov{valid ? Correlation(p.covariance(0, 1), sx, sy) : 0.0,
                                valid ? Correlation(p.covariance(0, 2), sx, syaw) : 0.0,
@@ -388,15 +393,20 @@ void Pipeline::EmitOdom(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
   // RIMODO_ODOM's 24-bit fields end at 16.7 km from the start: beyond, it is not VALID (a
   // classic frame has no room for more at 2 mm).
   constexpr double kMaxOdomM = 16777.0;
-  const bool valid = o.valid && o.pose.allFinite() && o.covariance.allFinite() && std::abs(o.pose.x()) < kMaxOdomM &&
-                     std::abs(o.pose.y()) < kMaxOdomM;
-  Emit(messages::RimodoOdom{valid ? o.pose.x() : 0.0, valid ? o.pose.y() : 0.0, valid}, t_ns, out);
   const double sx = std::sqrt(std::max(0.0, o.covariance(0, 0))), sy = std::sqrt(std::max(0.0, o.covariance(1, 1)));
   const double syaw = std::sqrt(std::max(0.0, o.covariance(2, 2)));
-  Emit(messages::RimodoOdomYaw{valid ? o.pose.z() : 0.0, valid ? std::min(syaw, 6.5535) : 6.5535,
+  // Nor is it VALID once its std is beyond what RIMODO_ODOM_COV and RIMODO_ODOM_YAW can carry:
+  // a clipped std claims more than the estimate knows (swapped wheels on the e2o: the error grew
+  // to 787 m under a std sent as 81.9 m, VALID).
+  const bool std_fits = sx < kMaxOdomStdM && sy < kMaxOdomStdM && syaw < kMaxYawStdRad;
+  const bool valid = o.valid && o.pose.allFinite() && o.covariance.allFinite() && std::abs(o.pose.x()) < kMaxOdomM &&
+                     std::abs(o.pose.y()) < kMaxOdomM && std_fits;
+  if (o.valid && !std_fits) ++counters_.odom_std_beyond_field;
+  Emit(messages::RimodoOdom{valid ? o.pose.x() : 0.0, valid ? o.pose.y() : 0.0, valid}, t_ns, out);
+  Emit(messages::RimodoOdomYaw{valid ? o.pose.z() : 0.0, valid ? syaw : kMaxYawStdRad,
                                valid ? std::min(o.distance_m, 65535.0) : 0.0, valid},
        t_ns, out);
-  Emit(messages::RimodoOdomCov{valid ? std::min(sx, 81.915) : 81.915, valid ? std::min(sy, 81.915) : 81.915,
+  Emit(messages::RimodoOdomCov{valid ? sx : kMaxOdomStdM, valid ? sy : kMaxOdomStdM,
                                valid ? Correlation(o.covariance(0, 1), sx, sy) : 0.0,
                                valid ? Correlation(o.covariance(0, 2), sx, syaw) : 0.0,
                                valid ? Correlation(o.covariance(1, 2), sy, syaw) : 0.0},

@@ -56,6 +56,8 @@ struct PipelineCounters {
   uint64_t schedule_skips = 0;       // output instants skipped after a jump in time
   uint64_t future_frames = 0;        // dropped: stamped far ahead of the newest frame (a clock fault)
   uint64_t clock_steps = 0;          // runs of such frames taken as the clock having stepped forward
+  uint64_t pose_std_beyond_field = 0;  // RIMODO_POSE frames sent not VALID: the std beyond RIMODO_POSE_STD's fields
+  uint64_t odom_std_beyond_field = 0;  // RIMODO_ODOM frames sent not VALID: the std beyond its COV/YAW fields
   uint64_t dropped() const {
     return bad_crc + too_short + too_long + missing_signals + unknown_id + future_frames + repeated + wrong_sequence;
   }

@@ -120,10 +120,11 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   spdlog::info("replay: {} frames in, {} used, {} out; dropped: {} bad CRC, {} too short, {} too long, {} unknown id, "
                "{} missing signals, {} from the far future, {} repeated COUNTER, {} wrong COUNTER sequence, {} in a new sequence not yet confirmed; "
                "{} counter jumps, "
-               "{} from other interfaces, {} out of order, {} clock steps",
+               "{} from other interfaces, {} out of order, {} clock steps; not VALID with a std beyond its field: {} "
+               "RIMODO_POSE, {} RIMODO_ODOM",
                c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id, c.missing_signals,
                c.future_frames, c.repeated, c.wrong_sequence, c.syncing, c.counter_jumps, c.other_interface, out_of_order,
-               c.clock_steps);
+               c.clock_steps, c.pose_std_beyond_field, c.odom_std_beyond_field);
   if (config->estimator.localization_enabled) {
     const estimator::LocalizerCounters l = pipeline.estimator().localizer().counters();
     const auto cal = pipeline.estimator().localizer().calibration();
