@@ -35,6 +35,9 @@ Status OdometryEstimator::Options::Check() const {
   if (!(speed_error_time_s >= 0.0 && speed_error_time_s <= 60.0)) {
     return MakeError("OdometryEstimator::Options::speed_error_time_s (not a config key): must be in [0, 60]");
   }
+  if (!(distance_scale_std >= 0.0 && distance_scale_std < 0.5)) {
+    return MakeError("OdometryEstimator::Options::distance_scale_std (not a config key): must be in [0, 0.5)");
+  }
   if (Status s = bias.Check(); !s.ok()) return s;
   if (Status s = left.Check("wheels.left"); !s.ok()) return s;
   if (Status s = right.Check("wheels.right"); !s.ok()) return s;
@@ -402,6 +405,19 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
   const double ds = 0.5 * (dl + dr);
   const double k = options_.distance_noise_ratio;
   const Eigen::Matrix2d Qds = Eigen::Vector2d(0.5 * k * k * ds * ds, 0.0).asDiagonal();
+  // The dead reckoning's (and odom's) distance doubt that does not average over a drive: the
+  // rolling radius's scale error, the same in every step (var += 2 D dD + dD^2, D the doubt so far),
+  // and the speed's correlated error while it comes from the fusion (a saturated or excluded
+  // gyro: 2 sigma^2 tau dt, as the graph's steps). Without them odom's along-track std stayed
+  // at 5 mm while a zeroed gyro on the husky loop left it 6-20 cm off. The graph keeps Qds: its
+  // scale is a variable.
+  double distance_doubt_var = 0.0;
+  if (ds != 0.0) {
+    const double v_var = 0.25 * (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2);
+    const double dD = options_.distance_scale_std * std::abs(ds);
+    distance_doubt_var = (2.0 * distance_doubt_m_ + dD) * dD + v_var * dt * 2.0 * options_.speed_error_time_s;
+    distance_doubt_m_ += dD;
+  }
   if (heading_) {
     dead_reckoning_[1].SetHeading(heading_->yaw_rad + options_.compass_declination_rad,
                                   heading_->yaw_std_rad * heading_->yaw_std_rad);
@@ -458,6 +474,7 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     // Its dead reckoning (odom's on this heading) also gathers the x/y axes' offset and scale
     // errors, which do not average: var += 2 S dS + dS^2 (the graph's steps keep the per-step Q).
     Eigen::Matrix2d Q_dr = Q;
+    Q_dr(0, 0) += distance_doubt_var;
     if (!(wheels_[0].still && wheels_[1].still)) {
       const double dS = options_.xy_heading_bias_std_radps * dt + options_.xy_heading_scale_std * std::abs(yaw_rate * dt);
       Q_dr(1, 1) += (2.0 * xy_heading_doubt_rad_ + dS) * dS;
@@ -477,6 +494,7 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     Eigen::Matrix2d Q = Qds;
     const double d_turn = kMaxYawRateRadps * dt;
     Q(1, 1) = (2.0 * unknown_turn_rad_ + d_turn) * d_turn;
+    Q(0, 0) += distance_doubt_var;
     unknown_turn_rad_ += d_turn;
     dead_reckoning_[2].StepUnicycle(ds, 0.0, Q);
   } else {
@@ -524,6 +542,7 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     // scale's errors accumulated, and the heading error the GNSS courses saw taken back, a little
     // each step (yaw_rate_sensor.h).
     Eigen::Matrix2d Q_dr = Qds;
+    Q_dr(0, 0) += distance_doubt_var;
     Q_dr(1, 1) = yaw_rate_.TakeHeadingStep(dt, *w * dt);
     const double max_take = yaw_rate_.options().course_heading_rate_radps * dt;
     const double take = std::clamp(-yaw_rate_.HeadingError() - course_heading_taken_rad_, -max_take, max_take);

@@ -118,8 +118,11 @@ class OdometryEstimator {
     // (yaw_rate_sensor.h: S = integral(sigma_b dt + sigma_k |dpsi|)). Not config keys.
     double xy_heading_bias_std_radps = 2e-4;
     double xy_heading_scale_std = 0.01;
-    // The speed's error correlation time for the graph's distances (AddGraphStep). Not a config key.
+    // The speed's error correlation time for the graph's distances (AddGraphStep) and the dead
+    // reckoning's distance doubt, and the rolling radius's scale doubt that the dead reckoning
+    // (odom) accumulates over a drive (StepDeadReckoningSources). Not config keys.
     double speed_error_time_s = 1.0;
+    double distance_scale_std = 0.002;
     // The gyro's datasheet figures (LSM6DS33 at +-2000 dps) and its output rate.
     double gyro_rate_hz = 200.0;
     double gyro_noise_density_radps_sqrt_hz = 1.2217e-4;  // 7 mdps/sqrt(Hz)
@@ -295,9 +298,10 @@ class OdometryEstimator {
   std::optional<GnssFix> first_fix_;
   Localizer localizer_;
   std::optional<double> last_yaw_rate_radps_;  // the rate of the last step on the sensor
-  double course_heading_taken_rad_ = 0.0;
-  double xy_heading_doubt_rad_ = 0.0;  // S of the wheel gyros' x/y heading
-  double unknown_turn_rad_ = 0.0;  // w_max T while no source says how the car turned  // of the yaw-rate sensor's HeadingError(), into its dead reckoning
+  double course_heading_taken_rad_ = 0.0;  // of the yaw-rate sensor's HeadingError(), into its dead reckoning
+  double xy_heading_doubt_rad_ = 0.0;      // S of the wheel gyros' x/y heading
+  double distance_doubt_m_ = 0.0;          // D of the dead reckoning's distance (StepDeadReckoningSources)
+  double unknown_turn_rad_ = 0.0;          // w_max T while no source says how the car turned
   std::optional<double> gyro_yaw_rate_;
   uint64_t integration_gaps_ = 0;
 };

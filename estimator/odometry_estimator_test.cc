@@ -391,6 +391,30 @@ TEST(OdometryEstimatorWheelGyroHeading, OdomHeadingStdGathersTheXyAxesScaleAndOf
   EXPECT_LT(std::abs(WrapAngle(p.pose.z() - M_PI / 2.0)), 3.0 * std::sqrt(p.covariance(2, 2)));
 }
 
+TEST(OdometryEstimatorOdom, AlongTrackStdGathersTheRadiusScaleDoubtOverTheDistanceAndMoreWhileTheSpeedIsTheFusions) {
+  // Straight at 9 m/s to 40 s (about 320 m): the rolling radius's scale doubt (0.2 %) is the same
+  // in every step, so odom's along-track std is at least 0.2 % of the distance (it was 5 mm after
+  // 50 m on the husky loop while a zeroed gyro had left it 6-20 cm off). With the gyros saturated
+  // from 10 to 20 s, the distance is the fused speed's, whose error lasts: more doubt.
+  auto along_std = [](bool saturate) {
+    CarDrive d;
+    if (saturate) d.saturated = [](double t) { return t >= 10.0 && t < 20.0; };
+    OdometryEstimator::Options o = d.Options();
+    OdometryEstimator est(o);
+    d.Run(est, 0.0, 40.0);
+    const PoseEstimate p = est.Odom(40'000'000'000);
+    EXPECT_TRUE(p.valid);
+    return std::pair{std::sqrt(p.covariance(0, 0)), p.distance_m};
+  };
+  const auto [clean_std, distance] = along_std(false);
+  const auto [saturated_std, distance_saturated] = along_std(true);
+  EXPECT_GT(distance, 300.0);
+  EXPECT_GT(clean_std, 0.002 * distance);
+  EXPECT_LT(clean_std, 0.004 * distance + 0.05) << "but not much more: the doubt is the radius's";
+  EXPECT_GT(saturated_std, clean_std) << "the fused speed's error adds while it is the distance";
+  (void)distance_saturated;
+}
+
 TEST(OdometryEstimatorYawRate, OdomTakesBackTheHeadingErrorTheCoursesSeeAndItsStdCoversWhatIsLeft) {
   // The car stands 3 s, drives at 9 m/s, turns left a quarter circle in 10 s from 15 s, then goes
   // straight to 60 s. The sensor reads 0.5 % more than the turn and its offset moved by 0.3 mrad/s
