@@ -160,6 +160,13 @@ class DeadReckoning {
   // A heading error found after the fact (a sensor that turned it wrongly before it was caught):
   // its variance added to the heading's, and the same turn's effect on the position to come.
   void AddHeadingVariance(double var) { covariance_(2, 2) += std::max(0.0, var); }
+  // Motion that was not measured (a gap in the inputs): the position's variance grows by
+  // position_var in x and y, the heading's by heading_var.
+  void AddUnknownMotion(double position_var, double heading_var) {
+    covariance_(0, 0) += std::max(0.0, position_var);
+    covariance_(1, 1) += std::max(0.0, position_var);
+    covariance_(2, 2) += std::max(0.0, heading_var);
+  }
 
   // Pose with the yaw wrapped to (-pi, pi].
   Eigen::Vector3d pose() const { return {pose_[0], pose_[1], WrapAngle(pose_[2])}; }

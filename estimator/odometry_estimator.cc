@@ -327,6 +327,13 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
     w.pending = true;
   } else {
     ++integration_gaps_;
+    // The motion over a gap is not integrated: unknown, up to what a car can do from the speed it
+    // had (|v| + a_max dt) dt in any direction and w_max dt of turn. The dead reckoning and odom
+    // take it as variance at their next step, so no frame after the gap claims to know where the
+    // car went (all inputs silent for 10 s on the e2o: odom 341 m off with VALID=1 after them).
+    constexpr double kMaxAccelMps2 = 5.0, kMaxYawRateRadps = 1.0;
+    unknown_reach_m_ = std::max(unknown_reach_m_, (std::abs(w.speed_mps) + kMaxAccelMps2 * dt) * dt);
+    unknown_gap_turn_rad_ = std::max(unknown_gap_turn_rad_, kMaxYawRateRadps * dt);
   }
   w.speed_mps = v;
   w.raw_speed_mps = raw;
@@ -336,6 +343,12 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
 }
 
 void OdometryEstimator::StepDeadReckoning(TimeNs t_ns) {
+  if (unknown_reach_m_ > 0.0 || unknown_gap_turn_rad_ > 0.0) {
+    const double pv = unknown_reach_m_ * unknown_reach_m_, hv = unknown_gap_turn_rad_ * unknown_gap_turn_rad_;
+    for (DeadReckoning& dr : dead_reckoning_) dr.AddUnknownMotion(pv, hv);
+    odom_.AddUnknownMotion(pv, hv);
+    unknown_reach_m_ = unknown_gap_turn_rad_ = 0.0;
+  }
   StepDeadReckoningSources(t_ns);
   // The odom frame takes the step of the dead reckoning it follows (OdomSource()).
   const DeadReckoning::StepRecord& step = dead_reckoning_[static_cast<int>(OdomSource())].last_step();

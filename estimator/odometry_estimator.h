@@ -302,6 +302,7 @@ class OdometryEstimator {
   double xy_heading_doubt_rad_ = 0.0;      // S of the wheel gyros' x/y heading
   double distance_doubt_m_ = 0.0;          // D of the dead reckoning's distance (StepDeadReckoningSources)
   double unknown_turn_rad_ = 0.0;          // w_max T while no source says how the car turned
+  double unknown_reach_m_ = 0.0, unknown_gap_turn_rad_ = 0.0;  // a gap not integrated, for the next step
   std::optional<double> gyro_yaw_rate_;
   uint64_t integration_gaps_ = 0;
 };

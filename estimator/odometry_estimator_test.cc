@@ -415,6 +415,19 @@ TEST(OdometryEstimatorOdom, AlongTrackStdGathersTheRadiusScaleDoubtOverTheDistan
   (void)distance_saturated;
 }
 
+TEST(OdometryEstimatorOdom, TakesAGapInTheWheelsAsUnknownMotionSoNoFrameAfterItClaimsToKnowWhereTheCarWent) {
+  // Both wheels silent from 15 to 25 s at 9 m/s: 90 m the odom cannot integrate. Before, it went on
+  // from where the wheels stopped at its old std (the e2o with all inputs silenced: 341 m off, VALID).
+  CarDrive d;
+  d.left_on = d.right_on = [](double t) { return t < 15.0 || t >= 25.0; };
+  OdometryEstimator est(d.Options());
+  d.Run(est, 0.0, 30.0);
+  EXPECT_GT(est.integration_gaps(), 0u);
+  const PoseEstimate p = est.Odom(30'000'000'000);
+  EXPECT_GT(std::sqrt(p.covariance(0, 0)), 90.0) << "the missed 90 m are within its std";
+  EXPECT_GT(std::sqrt(p.covariance(2, 2)), 5.0) << "and any turn";
+}
+
 TEST(OdometryEstimatorYawRate, OdomTakesBackTheHeadingErrorTheCoursesSeeAndItsStdCoversWhatIsLeft) {
   // The car stands 3 s, drives at 9 m/s, turns left a quarter circle in 10 s from 15 s, then goes
   // straight to 60 s. The sensor reads 0.5 % more than the turn and its offset moved by 0.3 mrad/s
