@@ -366,6 +366,9 @@ PoseEstimate OdometryEstimator::Odom(TimeNs now_ns) const {
   // As the map pose (Pose()): while the checks exclude a wheel, the steps that moved the odom pose
   // were that wheel's before it was found, and no covariance says by how much.
   if (!integrity_.wheel_ok(Wheel::kLeft) || !integrity_.wheel_ok(Wheel::kRight)) out.valid = false;
+  // Nor while the speed sources disagree (the speed is not trusted): odom integrates that speed
+  // (the e2o replayed with the Husky's radius: 38 of 47 VALID odom frames were misleading).
+  if (!integrity_.speed_trusted()) out.valid = false;
   return out;
 }
 
