@@ -1,6 +1,7 @@
 // Localisation benchmark (make bench-localization): dead reckoning alone, GNSS alone, the batch
 // factor graph and the fixed-lag smoother on husky-loop and e2o-urban over several seeds, against
-// the simulator's truth (GNSS sigma 2-5 m correlated, multipath jumps, outages, biased compass).
+// the simulator's truth (GNSS sigma 2-5 m correlated, multipath jumps, outages, biased compass),
+// and on e2o-rtk (an RTK receiver: also with its fix type and accuracy ignored).
 // Then two experiments on husky-loop: a 30 m multipath jump injected for 5 s (how far it moves the
 // estimate), and a 60 s GNSS outage (error growth as % of the distance driven in it, against dead
 // reckoning over the same stretch). Prints markdown tables; asserts nothing.
