@@ -343,7 +343,8 @@ void Localizer::ProcessFix(const GnssFix& fix, const Eigen::Vector2d& p_local) {
     const LocalizedPose pred = Compose(*solution_, nullptr);
     const double dt = ToSeconds(cmd.t_ns - solution_->t_ns);
     // Within the solution's regime beta decays; across a change of the receiver's mode it is new.
-    const double phi = model.bias == solution_->bias_model ? std::exp(-std::max(dt, 0.0) / model.bias.time_s) : 0.0;
+    const double phi =
+        model.bias.regime == solution_->bias_model.regime ? std::exp(-std::max(dt, 0.0) / model.bias.time_s) : 0.0;
     const double q = model.bias.std_m * model.bias.std_m * (1.0 - phi * phi);
     const Eigen::Vector2d nu = p_local - pred.pose.head<2>() - AntennaOffset(pred.pose[2]) - phi * solution_->gnss_bias;
     const Eigen::Matrix2d S = pred.covariance.topLeftCorner<2, 2>() + R + q * Eigen::Matrix2d::Identity();

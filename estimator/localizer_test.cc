@@ -97,7 +97,7 @@ TEST(Localizer, FindsTheWheelScaleTheCompassBiasAndThePoseFromGnssAndOdometry) {
 struct RtkScore {
   double fixed_rmse = 0.0, fixed_std = 0.0, float_max_nees = 0.0, float_std = 0.0, refixed_rmse = 0.0;
 };
-RtkScore ScoreRtkDrive(bool use_rtk_accuracy) {
+RtkScore ScoreRtkDrive(bool use_rtk_accuracy, bool jitter_accuracy = false) {
   Drive d;
   d.gnss_std = 0.01;
   d.compass_std = 0.05;
@@ -106,7 +106,11 @@ RtkScore ScoreRtkDrive(bool use_rtk_accuracy) {
     if (!floating(t)) return w;
     return w + Eigen::Vector2d(0.25 * std::cos(0.1 * t), 0.2 * std::sin(0.07 * t));
   };
-  d.fix_mode = [floating](double t) { return floating(t) ? std::pair{5, 0.4} : std::pair{6, 0.014}; };
+  d.fix_mode = [floating, jitter_accuracy](double t) {
+    // A real receiver's reported accuracy moves from fix to fix (+-20 % here) within its mode.
+    const double k = jitter_accuracy ? 1.0 + 0.2 * std::sin(7.3 * t) : 1.0;
+    return floating(t) ? std::pair{5, 0.4 * k} : std::pair{6, 0.014 * k};
+  };
   Localizer::Options o;
   o.use_rtk_accuracy = use_rtk_accuracy;
   Localizer l(o);
@@ -155,6 +159,20 @@ TEST(Localizer, WithAnRtkReceiverHoldsTheCentimetreWhenFixedAndWidensItsStdInFlo
   EXPECT_LT(rtk.float_max_nees, 13.8) << "the float error stays within the 99.9 % ellipse";
   EXPECT_LT(rtk.refixed_rmse, 0.03) << "back to the centimetre once fixed again";
   EXPECT_GT(consumer.fixed_std, 0.3) << "taken as a consumer receiver, the std is metres";
+}
+
+TEST(Localizer, KeepsOneRtkErrorProcessPerModeWhileTheReportedAccuracyMovesFromFixToFix) {
+  // Were each new h_acc a new error (no correlation with the last fix's), the 5 Hz fixes would
+  // average as if white and the std would shrink below the error.
+  const RtkScore r = ScoreRtkDrive(true, true), steady = ScoreRtkDrive(true, false);
+  std::printf("moving h_acc: float std %.3f m (steady %.3f), fixed std %.4f m (steady %.4f)\n", r.float_std,
+              steady.float_std, r.fixed_std, steady.fixed_std);
+  EXPECT_GT(r.float_std, 0.8 * steady.float_std);
+  EXPECT_GT(r.fixed_std, 0.8 * steady.fixed_std);
+  EXPECT_LT(r.fixed_rmse, 0.03);
+  EXPECT_GT(r.fixed_std, 0.5 * r.fixed_rmse);
+  EXPECT_GT(r.float_std, 0.1);
+  EXPECT_LT(r.float_max_nees, 13.8);
 }
 
 TEST(Localizer, PlacesTheRearAxleNotTheAntennaWhenTheLeverArmIsConfigured) {

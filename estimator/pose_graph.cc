@@ -197,7 +197,7 @@ void PoseGraph::AddNode(uint64_t id, const OdometryIncrement& odometry, const Ei
   n->bias_model = bias != nullptr ? *bias : prev.bias_model;
   assert(n->bias_model.std_m > 0.0 && n->bias_model.time_s > 0.0);
   // Within one regime beta_j = phi beta_i + w (Gauss-Markov); across a change it is new: phi = 0.
-  const bool same_regime = n->bias_model == prev.bias_model;
+  const bool same_regime = n->bias_model.regime == prev.bias_model.regime;
   const double T = ToSeconds(odometry.t1_ns - odometry.t0_ns);
   double d[3];
   const double dpsi = has_heading_calibration() ? heading_calib_[0] * odometry.delta[2] - heading_calib_[1] * T : 0.0;

@@ -43,8 +43,10 @@ enum class RobustLoss { kNone, kHuber, kCauchy };
 struct GnssBiasModel {
   double std_m = 3.0;
   double time_s = 60.0;
-  int regime = 0;  // 0: the options' consumer model; Localizer: 1 RTK float, 2 RTK fixed
-  bool operator==(const GnssBiasModel&) const = default;
+  // 0: the options' consumer model; Localizer: 1 RTK float, 2 RTK fixed. The regime, not the std,
+  // says whether the error is the same process: a receiver's reported accuracy moves from fix to
+  // fix within a mode.
+  int regime = 0;
 };
 
 class PoseGraph {
