@@ -6,6 +6,11 @@
 
 namespace rimodo::estimator {
 
+namespace {
+// The largest yaw rate any car turns at: the bound on a turn no source measured.
+constexpr double kMaxYawRateRadps = 1.0;
+}  // namespace
+
 double OdometryEstimator::Options::gyro_noise_std_radps() const {
   return gyro_noise_density_radps_sqrt_hz * std::sqrt(0.5 * gyro_rate_hz);
 }
@@ -331,7 +336,7 @@ void OdometryEstimator::Add(const WheelGyroSample& sample) {
     // had (|v| + a_max dt) dt in any direction and w_max dt of turn. The dead reckoning and odom
     // take it as variance at their next step, so no frame after the gap claims to know where the
     // car went (all inputs silent for 10 s on the e2o: odom 341 m off with VALID=1 after them).
-    constexpr double kMaxAccelMps2 = 5.0, kMaxYawRateRadps = 1.0;
+    constexpr double kMaxAccelMps2 = 5.0;
     unknown_reach_m_ = std::max(unknown_reach_m_, (std::abs(w.speed_mps) + kMaxAccelMps2 * dt) * dt);
     unknown_gap_turn_rad_ = std::max(unknown_gap_turn_rad_, kMaxYawRateRadps * dt);
   }
@@ -506,7 +511,6 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     // wheel's distance is the fused speed's). The heading is unknown up to any car's yaw rate over
     // the time it lasts, (w_max T)^2, so that no frame after it claims the turn it missed (swapped
     // wheels on the e2o: odom 787 m off with VALID=1 once the swap ended).
-    constexpr double kMaxYawRateRadps = 1.0;
     Eigen::Matrix2d Q = Qds;
     const double d_turn = kMaxYawRateRadps * dt;
     Q(1, 1) = (2.0 * unknown_turn_rad_ + d_turn) * d_turn;
@@ -594,7 +598,6 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
       // says nothing of the turn. Unknown up to any car's yaw rate, so that the fixes and the
       // compass place the heading (swapped wheels on e2o's turns: the graph held 10 s of them as
       // straight with a tight std, the pose 25 m off while VALID after the fault).
-      constexpr double kMaxYawRateRadps = 1.0;
       Qw(1, 1) += kMaxYawRateRadps * kMaxYawRateRadps * dt * dt;
     }
     if (odometry_believed) localizer_.AddStep(t_ns, ds * k_s, (dr - dl) / b, Qw);
