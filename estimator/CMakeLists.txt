@@ -20,6 +20,7 @@ add_library(rimodo_estimator
   pose_graph.cc
   localizer_solver.cc
   localizer.cc
+  heading_fusion.cc
   odometry_estimator.cc)
 target_link_libraries(rimodo_estimator PUBLIC rimodo_common Eigen3::Eigen Ceres::ceres ${GeographicLib_LIBRARIES})
 target_include_directories(rimodo_estimator SYSTEM PUBLIC ${GeographicLib_INCLUDE_DIRS})
@@ -29,5 +30,5 @@ rimodo_add_unit_test(estimator_test
           odometry_estimator_test.cc interval_update_test.cc speedometer_model_test.cc speed_fusion_test.cc speed_integrity_test.cc yaw_rate_sensor_test.cc yaw_rate_check_test.cc
           wheel_ratio_estimator_test.cc local_frame_test.cc localizer_test.cc odometry_preintegrator_test.cc
           pose_graph_test.cc spin_axis_leak_test.cc gnss_speed_scale_test.cc options_check_test.cc
-          gravity_phase_check_test.cc
+          gravity_phase_check_test.cc heading_fusion_test.cc
   LIBS rimodo_estimator)

@@ -37,6 +37,12 @@ Status OdometryEstimator::Options::Check() const {
   if (!(xy_heading_bias_std_radps >= 0.0 && xy_heading_bias_std_radps < 1.0) || !(xy_heading_scale_std >= 0.0 && xy_heading_scale_std < 1.0)) {
     return MakeError("OdometryEstimator::Options::xy_heading_bias_std_radps, xy_heading_scale_std (not config keys): must be in [0, 1)");
   }
+  if (!(track_rel_std >= 0.0 && track_rel_std < 1.0)) {
+    return MakeError("OdometryEstimator::Options::track_rel_std (not a config key): must be in [0, 1)");
+  }
+  if (!heading_fusion.Valid()) {
+    return MakeError("OdometryEstimator::Options::heading_fusion (not config keys): every field must be positive and finite");
+  }
   if (!(speed_error_time_s >= 0.0 && speed_error_time_s <= 60.0)) {
     return MakeError("OdometryEstimator::Options::speed_error_time_s (not a config key): must be in [0, 60]");
   }
@@ -126,6 +132,7 @@ OdometryEstimator::OdometryEstimator(const Options& options)
       rls_{RlsRateFilter(options.rls), RlsRateFilter(options.rls)},
       zero_velocity_{ZeroVelocityDetector(options.zero_velocity), ZeroVelocityDetector(options.zero_velocity)},
       dead_reckoning_{DeadReckoning({options.track_m, options.distance_noise_ratio}),
+                      DeadReckoning({options.track_m, options.distance_noise_ratio}),
                       DeadReckoning({options.track_m, options.distance_noise_ratio}),
                       DeadReckoning({options.track_m, options.distance_noise_ratio}),
                       DeadReckoning({options.track_m, options.distance_noise_ratio})},
@@ -449,12 +456,16 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
   // The graph takes only odometry whose speed is VALID; the rest is unknown motion to it (its
   // scale would learn a fault's distances).
   const bool odometry_believed = !options_.localization_enabled || Speed(t_ns).valid;
+  // The increments the fused heading (e) combines (source 0 the yaw-rate sensor, 1 the x/y, 2 the wheels).
+  std::array<HeadingFusion::Increment, HeadingFusion::kMaxSources> fused_in{};
+  std::size_t fused_n = 0;
   // (c) beyond the paper: the yaw rate seen by the wheel gyros' x/y axes, its sign from the wheels.
-  double n = 0.0, mag = 0.0;
+  double n = 0.0, mag = 0.0, below_floor = 0.0;
   for (const auto& w : wheels_) {
     if (w.last_t_ns && !w.excluded && ToSeconds(t_ns - *w.last_t_ns) <= options_.wheel_timeout_s) {
       mag += w.gyro_yaw_rate_radps;
       n += 1.0;
+      if (w.gyro_yaw_rate_radps == 0.0) below_floor += 1.0;
     }
   }
   // The sign comes from the wheels' speeds, not from this step's distances: live, the two wheels'
@@ -502,6 +513,17 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
       xy_heading_doubt_rad_ += dS;
     }
     dead_reckoning_[2].StepUnicycle(ds, yaw_rate * dt, Q_dr);
+    // For the fused heading: the same doubt, a sign in doubt counted as doubt too (a stretch of such
+    // steps may all be the wrong way), and so is the turn a wheel's magnitude floor hides (up to 3
+    // sigma, 3.7 mrad/s on the LSM6DS33: a gentle curve reads straight; with the doubt alone the
+    // x/y took half the weight on the husky loop, and its odom drifted 0.21 % against 0.13 %).
+    const double floor_radps = 3.0 * options_.gyro_noise_std_radps() * below_floor / n;
+    // Not from a saturated wheel: its spin (full scale) corrects the tilt's leak into x/y wrongly.
+    if (!wheels_[0].saturated && !wheels_[1].saturated) {
+      fused_in[fused_n++] = {1, yaw_rate * dt, sigma * sigma,
+                             options_.xy_heading_bias_std_radps * dt + options_.xy_heading_scale_std * std::abs(yaw_rate * dt) +
+                                 (std::sqrt(ambiguous_var) + floor_radps) * dt};
+    }
     if (options_.localization_enabled && options_.heading == HeadingSource::kWheelGyro) {
       AddGraphStep(t_ns, dt, ds, yaw_rate * dt, Q, odometry_believed);
     }
@@ -522,10 +544,23 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     dead_reckoning_[2].Step(dl, dr);
   }
   if (n > 0.0) unknown_turn_rad_ = 0.0;
+  // The wheel difference for the fused heading, where both wheels are in and believed, with a doubt
+  // from the radius ratio's std (v / b) and the track's scale.
+  if (n == 2.0 && !wheels_[0].saturated && !wheels_[1].saturated && !wheel_ratio_.disagree() &&
+      integrity_.wheel_ok(Wheel::kLeft) && integrity_.wheel_ok(Wheel::kRight)) {
+    // From the wheels' speeds, not this step's distances (whose intervals can differ live: 14 mrad
+    // in one step of the husky loop's straight), their error correlated as the graph's distances'
+    // (2 sigma^2 tau dt per step).
+    const double b = options_.track_m, dtheta = wheel_yaw_rate * dt;
+    const double v_abs = 0.5 * (std::abs(wheels_[0].speed_mps) + std::abs(wheels_[1].speed_mps));
+    const double white = (wheels_[0].speed_var_mps2 + wheels_[1].speed_var_mps2) / (b * b) * dt * 2.0 * options_.speed_error_time_s;
+    fused_in[fused_n++] = {2, dtheta, white, 3.0 * wheel_ratio_.ratio_error_std() * v_abs / b * dt + options_.track_rel_std * std::abs(dtheta)};
+  }
   // (d) beyond the paper: the car's yaw-rate sensor, bias-corrected, checked against the wheels
   // (yaw_rate_check.h) where both are in; while it is silent or faulted, the step (c) took (the
   // wheel gyros' or the wheels').
   bool yaw_rate_step = false;
+  bool yaw_rate_standing = false;
   std::optional<double> w = yaw_rate_.RateAt(t_ns);
   if (w && n == 2.0 && !wheels_[0].saturated && !wheels_[1].saturated && !wheels_[0].excluded && !wheels_[1].excluded &&
       integrity_.calibration_ok(t_ns)) {
@@ -539,7 +574,10 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     if (turned) {
       // It turned the heading by this much before it was caught: the frames it moved keep it in their std.
       dead_reckoning_[3].AddHeadingVariance(*turned * *turned);
-      if (OdomSource() == HeadingSource::kYawRate) odom_.AddHeadingVariance(*turned * *turned);
+      dead_reckoning_[4].AddHeadingVariance(*turned * *turned);  // its weight at most 1
+      if (OdomSource() == HeadingSource::kYawRate || OdomSource() == HeadingSource::kFused) {
+        odom_.AddHeadingVariance(*turned * *turned);
+      }
     }
   }
   if (yaw_rate_check_.faulted()) w.reset();
@@ -550,6 +588,7 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     dead_reckoning_[3].StepUnicycle(ds, 0.0, Qds);
     last_yaw_rate_radps_.reset();
     yaw_rate_step = true;
+    yaw_rate_standing = true;
     if (options_.localization_enabled && options_.heading == HeadingSource::kYawRate) {
       Eigen::Matrix2d Q = Qds;
       Q(1, 1) = yaw_rate_.StepVariance(dt);  // the graph's steps keep a floor (an information matrix)
@@ -574,6 +613,11 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     last_yaw_rate_radps_ = *w;
     dead_reckoning_[3].StepUnicycle(ds, *w * dt + take + lead, Q_dr);
     yaw_rate_step = true;
+    // The fused heading's reference, led, its doubt on the led step (its take-back is weighted
+    // apart, below). A turn's end is then a large step for the sensor as its start was: with the
+    // doubt on w dt alone its start came at a weight of 0.87 and its end at 1.0, and e2o's first
+    // turn kept 2.4 mrad.
+    fused_in[fused_n++] = {0, *w * dt + lead, yaw_rate_.WhiteStepVariance(dt), yaw_rate_.StepDoubt(dt, *w * dt + lead)};
     if (options_.localization_enabled && options_.heading == HeadingSource::kYawRate) {
       // The graph's increments lead the latency too (not the courses' take-back: the graph has the
       // courses as factors). Without it an RTK receiver's centimetre fixes disagreed with every
@@ -584,8 +628,51 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     const DeadReckoning::StepRecord& c = dead_reckoning_[2].last_step();
     dead_reckoning_[3].StepUnicycle(c.ds_m, c.dtheta_rad, c.Q);
   }
+  // (e) beyond the paper: the three combined into the best heading (heading_fusion.h). A car that
+  // stands does not turn; with no source in, the step (c) took (an unknown turn, or the wheels').
+  bool fused_step = false;
+  fused_weight_.fill(0.0);
+  if (yaw_rate_standing) {
+    dead_reckoning_[4].StepUnicycle(ds, 0.0, Qds);
+    fused_step = true;
+    if (options_.localization_enabled && options_.heading == HeadingSource::kFused) {
+      Eigen::Matrix2d Q = Qds;
+      Q(1, 1) = yaw_rate_.StepVariance(dt);
+      AddGraphStep(t_ns, dt, ds, 0.0, Q, odometry_believed);
+    }
+  } else if (fused_n > 0) {
+    const HeadingFusion::Step f = fused_heading_.Fuse(fused_in.data(), fused_n, std::max(dt, 1e-6));
+    fused_weight_ = f.weight;
+    // The heading error the GNSS courses saw in the sensor (yaw_rate_sensor.h), taken back in the
+    // share the fused heading had of it: the sensor's doubt, weighted by its weight as it came (the
+    // whole of it overcorrected e2o's first turn, which the wheel gyros' x/y half measured: 1.50 %).
+    for (std::size_t i = 0; i < fused_n; ++i) {
+      if (fused_in[i].source != 0) continue;
+      const double dS = yaw_rate_.StepDoubt(dt, fused_in[i].dtheta_rad);
+      fused_sensor_doubt_[0] += dS;
+      fused_sensor_doubt_[1] += f.weight[0] * dS;
+    }
+    const double share = fused_sensor_doubt_[0] > 0.0 ? fused_sensor_doubt_[1] / fused_sensor_doubt_[0] : 0.0;
+    const double max_take = yaw_rate_.options().course_heading_rate_radps * dt;
+    const double take = std::clamp(-share * yaw_rate_.HeadingError() - fused_course_taken_rad_, -max_take, max_take);
+    fused_course_taken_rad_ += take;
+    Eigen::Matrix2d Q_dr = Qds;
+    Q_dr(0, 0) += distance_doubt_var;
+    Q_dr(1, 1) = f.heading_var_rad2;
+    dead_reckoning_[4].StepUnicycle(ds, f.dtheta_rad + take, Q_dr);
+    fused_step = true;
+    if (options_.localization_enabled && options_.heading == HeadingSource::kFused) {
+      Eigen::Matrix2d Q = Qds;
+      Q(1, 1) = f.white_var_rad2 + f.doubt_rad * f.doubt_rad;  // per step, as StepVariance
+      AddGraphStep(t_ns, dt, ds, f.dtheta_rad, Q, odometry_believed);
+    }
+  } else {
+    const DeadReckoning::StepRecord& c = dead_reckoning_[2].last_step();
+    dead_reckoning_[4].StepUnicycle(c.ds_m, c.dtheta_rad, c.Q);
+  }
   const bool graph_has_step = (options_.heading == HeadingSource::kWheelGyro && n > 0.0) ||
-                              (options_.heading == HeadingSource::kYawRate && yaw_rate_step);
+                              (options_.heading == HeadingSource::kYawRate && yaw_rate_step) ||
+                              (options_.heading == HeadingSource::kFused && fused_step);
   if (options_.localization_enabled && !graph_has_step) {
     // Heading change from the wheel difference: [ds, dtheta] = A [ds_l, ds_r].
     const double k_s = 1.0 / radius_scale_, b = options_.track_m;
@@ -710,7 +797,10 @@ void OdometryEstimator::Add(const GnssVelocity& velocity) {
     const double nu2 = yaw_rate_.last_refused_innovation_rad() * yaw_rate_.last_refused_innovation_rad();
     auto at_least = [nu2](DeadReckoning& dr) { dr.AddHeadingVariance(nu2 - dr.covariance()(2, 2)); };
     at_least(dead_reckoning_[3]);
-    if (OdomSource() == HeadingSource::kYawRate) at_least(odom_);
+    if (fused_weight_[0] > 0.0) at_least(dead_reckoning_[4]);  // the sensor was in the fused heading
+    if (OdomSource() == HeadingSource::kYawRate || (OdomSource() == HeadingSource::kFused && fused_weight_[0] > 0.0)) {
+      at_least(odom_);
+    }
   }
   if (options_.localization_enabled) localizer_.AddGnssVelocity(velocity);
   if (options_.radius_scale_from_gnss_speed && integrity_.calibration_ok(velocity.t_ns) && gnss_speed_.Add(velocity)) {

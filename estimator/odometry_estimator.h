@@ -27,6 +27,7 @@
 #include "estimator/gnss_speed_scale.h"
 #include "estimator/gravity_phase_check.h"
 #include "estimator/local_frame.h"
+#include "estimator/heading_fusion.h"
 #include "estimator/localizer.h"
 #include "estimator/measurements.h"
 #include "estimator/pseudo_measurement_bias_filter.h"
@@ -55,9 +56,10 @@ enum class SpeedSource {
 };
 enum class EstimatorState { kInit = 0, kCalibrating = 1, kRunning = 2, kDegraded = 3, kFault = 4 };
 enum class RateFilterKind { kKalman, kRls, kRaw };
-// kYawRate: the car's own yaw-rate sensor (yaw_rate_sensor.h), beyond the paper.
-enum class HeadingSource { kWheels = 0, kCompass = 1, kWheelGyro = 2, kYawRate = 3 };
-inline constexpr int kHeadingSources = 4;
+// kYawRate: the car's own yaw-rate sensor (yaw_rate_sensor.h), beyond the paper. kFused: the
+// yaw-rate sensor, the wheel gyros' x/y and the wheel difference combined (heading_fusion.h).
+enum class HeadingSource { kWheels = 0, kCompass = 1, kWheelGyro = 2, kYawRate = 3, kFused = 4 };
+inline constexpr int kHeadingSources = 5;
 enum class BiasMethod { kMean, kPaper };
 
 struct SpeedEstimate {
@@ -118,6 +120,13 @@ class OdometryEstimator {
     // (yaw_rate_sensor.h: S = integral(sigma_b dt + sigma_k |dpsi|)). Not config keys.
     double xy_heading_bias_std_radps = 2e-4;
     double xy_heading_scale_std = 0.01;
+    // The wheel difference's heading errors that do not average, for the fused heading: the
+    // radius ratio's (its estimator's std, times v / track) and the effective track's scale
+    // (WID's Roomster: 1.46 m nominal, 1.483 m fitted). Not a config key.
+    double track_rel_std = 0.02;
+    // The fused heading (heading_fusion.h): its weights minimise the drift over a 60 s GNSS outage
+    // (issue 17's), checked against the yaw-rate sensor over 5 s. Not config keys.
+    HeadingFusion::Options heading_fusion;
     // The speed's error correlation time for the graph's distances (AddGraphStep) and the dead
     // reckoning's distance doubt, and the rolling radius's scale doubt that the dead reckoning
     // (odom) accumulates over a drive (StepDeadReckoningSources). Not config keys.
@@ -228,6 +237,9 @@ class OdometryEstimator {
   void ApplyLocalizerSolution(const LocalizerSolution& solution) { localizer_.ApplySolution(solution); }
   // The yaw rate seen by the wheel gyros' x/y axes (mean of the fresh wheels), if any.
   std::optional<double> wheel_gyro_yaw_rate_radps() const { return gyro_yaw_rate_; }
+  // The fused heading's last step: the weight of the yaw-rate sensor, the wheel gyros' x/y and the
+  // wheel difference (0 for a source that was not in).
+  const std::array<double, HeadingFusion::kMaxSources>& fused_heading_weights() const { return fused_weight_; }
 
  private:
   struct WheelState {
@@ -300,6 +312,10 @@ class OdometryEstimator {
   std::optional<double> last_yaw_rate_radps_;  // the rate of the last step on the sensor
   double course_heading_taken_rad_ = 0.0;  // of the yaw-rate sensor's HeadingError(), into its dead reckoning
   double xy_heading_doubt_rad_ = 0.0;      // S of the wheel gyros' x/y heading
+  HeadingFusion fused_heading_{options_.heading_fusion};  // HeadingSource::kFused
+  std::array<double, 2> fused_sensor_doubt_{};  // the yaw-rate sensor's doubt: all of it, and weighted by its weight
+  double fused_course_taken_rad_ = 0.0;         // of the sensor's HeadingError(), into the fused heading
+  std::array<double, HeadingFusion::kMaxSources> fused_weight_{};  // the last step's a_i: yaw-rate, x/y, wheels
   double distance_doubt_m_ = 0.0;          // D of the dead reckoning's distance (StepDeadReckoningSources)
   double unknown_turn_rad_ = 0.0;          // w_max T while no source says how the car turned
   double unknown_reach_m_ = 0.0, unknown_gap_turn_rad_ = 0.0;  // a gap not integrated, for the next step

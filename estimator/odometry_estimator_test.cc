@@ -346,6 +346,66 @@ TEST(OdometryEstimatorYawRate, FaultsAStuckYawRateSensorAgainstTheWheelsAndHeads
   }
 }
 
+TEST(OdometryEstimatorFusedHeading, FollowsTheYawRateSensorInTurnsAndCarriesOnWithTheOthersWhenItFallsSilent) {
+  // As above: 3 s standing, then a 0.1 rad/s left circle at 9 m/s, the sensor 0.005 rad/s high.
+  CarDrive d;
+  const double bias = 0.005, turn = 0.1;
+  auto rate = [&](double t) { return t < 3.0 ? 0.0 : turn * std::min(1.0, (t - 3.0) / 4.5); };
+  d.yaw_rate = rate;
+  OdometryEstimator::Options o = d.Options();
+  o.heading = HeadingSource::kFused;
+  o.yaw_rate.quantum_radps = 0.01 * M_PI / 180.0;
+  OdometryEstimator est(o);
+  for (double t = 0.0; t < 20.0; t += 0.02) {
+    d.Run(est, t, t + 0.015);
+    const double q = o.yaw_rate.quantum_radps;
+    est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), std::round((rate(t) + bias) / q) * q});
+  }
+  // In the turn the sensor, checked at start-up and calibrated, weighs most; the others are in.
+  const auto& w = est.fused_heading_weights();
+  EXPECT_GT(w[0], 0.5);
+  EXPECT_NEAR(w[0] + w[1] + w[2], 1.0, 1e-9);
+  const double expected = turn * (20.0 - 7.5) + 0.5 * turn * 4.5;
+  for (const PoseEstimate& p : {est.Pose(20'000'000'000), est.Odom(20'000'000'000)}) {
+    ASSERT_TRUE(p.valid);
+    const double err = std::abs(WrapAngle(p.pose.z() - WrapAngle(expected)));
+    EXPECT_LT(err, 0.01);
+    EXPECT_LT(err, 3.0 * std::sqrt(p.covariance(2, 2)));
+  }
+  // Silent: the fused heading goes on with the wheel gyros' and the wheels' steps, still turning.
+  d.Run(est, 20.0, 21.0);
+  EXPECT_EQ(est.fused_heading_weights()[0], 0.0);
+  EXPECT_GT(est.fused_heading_weights()[1] + est.fused_heading_weights()[2], 0.999);
+  const PoseEstimate p = est.Odom(21'000'000'000);
+  ASSERT_TRUE(p.valid);
+  const double err = std::abs(WrapAngle(p.pose.z() - WrapAngle(expected + turn * 1.0)));
+  EXPECT_LT(err, 0.02);
+  EXPECT_LT(err, 3.0 * std::sqrt(p.covariance(2, 2)));
+}
+
+TEST(OdometryEstimatorFusedHeading, KeepsAStuckYawRateSensorsMissedTurnWithinItsStd) {
+  // The stuck sensor above, with the fused heading.
+  CarDrive d;
+  const double turn = 0.1;
+  auto rate = [&](double t) { return t < 12.0 ? 0.0 : turn * std::min(1.0, (t - 12.0) / 2.0); };
+  d.yaw_rate = rate;
+  OdometryEstimator::Options o = d.Options();
+  o.heading = HeadingSource::kFused;
+  OdometryEstimator est(o);
+  for (double t = 0.0; t < 26.0; t += 0.02) {
+    d.Run(est, t, t + 0.015);
+    est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), t < 18.0 ? rate(t) : 0.0});
+  }
+  EXPECT_TRUE(est.yaw_rate_check().faulted());
+  const double expected = turn * (26.0 - 14.0) + 0.5 * turn * 2.0;
+  for (const PoseEstimate& p : {est.Pose(26'000'000'000), est.Odom(26'000'000'000)}) {
+    ASSERT_TRUE(p.valid);
+    const double err = std::abs(WrapAngle(p.pose.z() - WrapAngle(expected)));
+    EXPECT_LT(err, 0.15);
+    EXPECT_LT(err, 3.0 * std::sqrt(p.covariance(2, 2))) << "the std covers what it missed";
+  }
+}
+
 TEST(OdometryEstimatorYawRate, FaultsASlowlyDriftingYawRateSensorByTheHeadingsAndKeepsTheOdomHeadingWithinItsStd) {
   // Straight at 9 m/s; from 12 s the sensor's offset drifts by 0.002 rad/s each second, under the
   // rate check's 0.05 rad/s margin for 25 s.

@@ -147,8 +147,8 @@ double YawRateSensor::bias_std_radps() const {
 }
 
 double YawRateSensor::TakeHeadingStep(double dt_s, double dtheta_rad) {
-  const double dS = bias_std_radps() * dt_s + scale_std() * std::abs(dtheta_rad);
-  const double var = WhiteVariance() * dt_s * period_s_ + (2.0 * sys_std_rad_ + dS) * dS;
+  const double dS = StepDoubt(dt_s, dtheta_rad);
+  const double var = WhiteStepVariance(dt_s) + (2.0 * sys_std_rad_ + dS) * dS;
   sys_std_rad_ += dS;
   return var;
 }

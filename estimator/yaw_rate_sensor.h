@@ -36,6 +36,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 
@@ -88,6 +89,12 @@ class YawRateSensor {
   // variance to add to its heading, with the bias's and the scale's errors accumulated (see the
   // head). Call once per step; it keeps S.
   double TakeHeadingStep(double dt_s, double dtheta_rad);
+  // What TakeHeadingStep adds up, without taking it (the fused heading, odometry_estimator.h): the
+  // white variance of a step of dt_s, and its bias's and scale's doubt dS = sigma_b dt + sigma_k |dpsi|.
+  double WhiteStepVariance(double dt_s) const { return WhiteVariance() * dt_s * period_s_; }
+  double StepDoubt(double dt_s, double dtheta_rad) const {
+    return bias_std_radps() * dt_s + scale_std() * std::abs(dtheta_rad);
+  }
   // The heading error the courses have seen since the first (psi - psi_true, rad; see the head).
   double HeadingError() const;
   double heading_error_bound_rad() const { return sys_std_rad_; }  // S

@@ -260,7 +260,7 @@ static Expected<ServiceConfig> ParseConfigText(std::string_view toml_text, const
   const std::pair<const char*, BiasMethod> methods[] = {{"mean", BiasMethod::kMean}, {"paper", BiasMethod::kPaper}};
   const std::pair<const char*, HeadingSource> headings[] = {
       {"wheels", HeadingSource::kWheels}, {"compass", HeadingSource::kCompass}, {"wheel_gyro", HeadingSource::kWheelGyro},
-      {"yaw_rate", HeadingSource::kYawRate}};
+      {"yaw_rate", HeadingSource::kYawRate}, {"fused", HeadingSource::kFused}};
   const std::pair<const char*, estimator::RobustLoss> losses[] = {
       {"cauchy", estimator::RobustLoss::kCauchy}, {"huber", estimator::RobustLoss::kHuber}, {"none", estimator::RobustLoss::kNone}};
   const std::pair<const char*, estimator::OdometryNoise> noises[] = {

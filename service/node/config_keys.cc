@@ -171,7 +171,7 @@ const ConfigKey kKeys[] = {
     KEY("filter.wheel_accel_std_radps2", estimator.wheel_accel_std_radps2, "rad/s^2", R::Positive()),
     KEY("filter.rls_forgetting_factor", estimator.rls.forgetting_factor, "", (R{0.0, 1.0, true, true})),
     // [heading]
-    CHOICE("heading.source", heading_source, "wheels, compass, wheel_gyro, yaw_rate"),
+    CHOICE("heading.source", heading_source, "wheels, compass, wheel_gyro, yaw_rate, fused"),
     DEG("heading.compass_declination_deg", estimator.compass_declination_rad, "deg", R::Finite()),
     // [zero_velocity]
     KEY("zero_velocity.window_s", estimator.zero_velocity.window_s, "s", R::Positive()),

@@ -52,6 +52,15 @@ TEST(Config, AnUnknownKeyIsAnErrorWithItsLine) {
   EXPECT_NE(c.error().find("unknown key wheels.left.radius"), std::string::npos) << c.error();
 }
 
+TEST(Config, TheHeadingSourceFusedCombinesTheSensorsAndAnUnknownOneListsTheChoices) {
+  auto fused = ParseConfig("[heading]\nsource = \"fused\"\n", "c.toml");
+  ASSERT_TRUE(fused) << fused.error();
+  EXPECT_EQ(fused->estimator.heading, estimator::HeadingSource::kFused);
+  auto bad = ParseConfig("[heading]\nsource = \"ins\"\n", "c.toml");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().find("wheel_gyro, yaw_rate, fused"), std::string::npos) << bad.error();
+}
+
 TEST(Config, AValueOfTheWrongTypeNamesTheKey) {
   auto c = ParseConfig("[vehicle]\ntrack_m = \"wide\"\n", "x.toml");
   ASSERT_FALSE(c);

@@ -462,10 +462,13 @@ void Pipeline::EmitStatus(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {
   // So does an interface that is down or a controller in bus-off.
   any_lost |= io_.link_down || WorstBusState() == can::BusState::kBusOff;
   // The yaw-rate sensor: its frames may be fine and its rate wrong (a stuck or drifting sensor,
-  // yaw_rate_check.h). Where it is the heading, its loss degrades the service.
+  // yaw_rate_check.h). Where it is the heading, or one of the fused heading's, its loss degrades
+  // the service.
   constexpr size_t kYawRateHealth = static_cast<size_t>(Input::kYawRate);
   if (h[kYawRateHealth] == Health::kOk && estimator_.yaw_rate_check().faulted()) h[kYawRateHealth] = Health::kInvalid;
-  if (config_.estimator.heading == estimator::HeadingSource::kYawRate && (h[kYawRateHealth] == Health::kInvalid || h[kYawRateHealth] == Health::kStale)) {
+  const bool heading_uses_yaw_rate = config_.estimator.heading == estimator::HeadingSource::kYawRate ||
+                                     config_.estimator.heading == estimator::HeadingSource::kFused;
+  if (heading_uses_yaw_rate && (h[kYawRateHealth] == Health::kInvalid || h[kYawRateHealth] == Health::kStale)) {
     any_lost = true;
   }
   if (state == estimator::EstimatorState::kRunning && any_lost) state = estimator::EstimatorState::kDegraded;
