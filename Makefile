@@ -8,7 +8,7 @@ FUZZ_SECONDS ?= 60
 GENERATOR  ?= Ninja
 JOBS       ?= $(shell nproc)
 
-.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io bench-wid bench-control bench-integrity fuzz clean
+.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io bench-wid bench-odom bench-control bench-integrity fuzz clean
 
 all: build
 
@@ -80,6 +80,10 @@ bench-io: build
 # The real drives of WID (../shared/data/wid): accuracy against the RTK reference, per trial.
 bench-wid: build
 	@bash tests/bench/wid_bench.sh $(BUILD)
+
+# The odom frame's drift per heading source (issue 17): simulated scenarios x 3 seeds, and WID.
+bench-odom: build
+	@bash tests/bench/odom_bench.sh $(BUILD) 3
 
 # The controllers in the closed loop (simulated time): cruise on rimodo's speed vs the speedometer, the loop.
 bench-control: build
