@@ -375,6 +375,14 @@ HeadingSource OdometryEstimator::OdomSource() const {
 
 PoseEstimate OdometryEstimator::Odom(TimeNs now_ns) const {
   PoseEstimate out = DeadReckoned(odom_, now_ns);
+  // Both gyros saturated (the e2o above ~35 km/h): no wheel is fresh, but odom's distance is the
+  // fused speed's (its correlated error in the std) and its heading the car's yaw-rate sensor's,
+  // which needs no wheel: VALID while the speed is and the sensor is in and unfaulted. Before,
+  // e2o-urban's odom was VALID=0 for 35 of its 150 s, every stretch above 35 km/h.
+  if (!out.valid && running_ && (OdomSource() == HeadingSource::kYawRate || OdomSource() == HeadingSource::kFused) &&
+      yaw_rate_.RateAt(now_ns) && !yaw_rate_check_.faulted() && Speed(now_ns).valid) {
+    out.valid = true;
+  }
   // As the map pose (Pose()): while the checks exclude a wheel, the steps that moved the odom pose
   // were that wheel's before it was found, and no covariance says by how much.
   if (!integrity_.wheel_ok(Wheel::kLeft) || !integrity_.wheel_ok(Wheel::kRight)) out.valid = false;

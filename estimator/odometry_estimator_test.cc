@@ -346,6 +346,38 @@ TEST(OdometryEstimatorYawRate, FaultsAStuckYawRateSensorAgainstTheWheelsAndHeads
   }
 }
 
+TEST(OdometryEstimatorYawRate, KeepsOdomValidOnTheYawRateSensorWhileBothGyrosSaturateButNotOnTheWheelGyros) {
+  // Straight at 9 m/s, then at 1 m/s^2 to 11 m/s: both gyros saturate at 9.5 m/s (the e2o above
+  // ~35 km/h). The distance is the speedometer-calibrated speed's and the heading the sensor's, so
+  // odom stays VALID; on the wheel gyros' heading, from saturated wheels, it does not.
+  for (HeadingSource source : {HeadingSource::kYawRate, HeadingSource::kWheelGyro}) {
+    CarDrive d;
+    d.speed = [](double t) {
+      if (t < 3.0) return 0.0;
+      if (t < 12.0) return std::min(9.0, 2.0 * (t - 3.0));
+      return std::min(11.0, 9.0 + (t - 12.0));
+    };
+    OdometryEstimator::Options o = d.Options();
+    o.heading = source;
+    OdometryEstimator est(o);
+    for (double t = 0.0; t < 18.0; t += 0.02) {
+      d.Run(est, t, t + 0.015);
+      est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), 0.0});
+    }
+    const TimeNs now = 18'000'000'000;
+    ASSERT_TRUE(est.Calibration(Wheel::kLeft).saturated);
+    ASSERT_TRUE(est.Speed(now).valid);
+    const PoseEstimate odom = est.Odom(now);
+    if (source == HeadingSource::kYawRate) {
+      ASSERT_TRUE(odom.valid);
+      EXPECT_LT(std::abs(odom.pose.y()), 3.0 * std::sqrt(odom.covariance(1, 1)));
+      EXPECT_FALSE(est.Pose(now, HeadingSource::kWheelGyro).valid);
+    } else {
+      EXPECT_FALSE(odom.valid);
+    }
+  }
+}
+
 TEST(OdometryEstimatorFusedHeading, FollowsTheYawRateSensorInTurnsAndCarriesOnWithTheOthersWhenItFallsSilent) {
   // As above: 3 s standing, then a 0.1 rad/s left circle at 9 m/s, the sensor 0.005 rad/s high.
   CarDrive d;
