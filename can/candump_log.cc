@@ -239,6 +239,8 @@ Expected<CandumpReader> CandumpReader::Open(const std::filesystem::path& path, C
   CandumpReader r;
   r.path_ = path;
   r.options_ = options;
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) return MakeError(ErrorKind::kInput, "candump log '" + path.string() + "' is a directory");
   r.in_ = std::make_unique<std::ifstream>(path);
   if (!*r.in_) return MakeError("cannot open candump log '" + path.string() + "'");
   return r;
@@ -249,6 +251,14 @@ std::optional<TimedFrame> CandumpReader::Next() {
   std::string& line = line_;  // kept: its capacity is reused line after line
   while (std::getline(*in_, line)) {
     ++line_number_;
+    if (in_->eof()) {
+      // No newline after it: the log was cut while this line was written.
+      if (!line.empty()) {
+        truncated_last_line_ = true;
+        last_error_ = path_.string() + ":" + std::to_string(line_number_) + ": the last line has no newline (a cut log): not read as a frame";
+      }
+      break;
+    }
     // As canplayer: only a line that starts with '(' is a frame; DROPCOUNT lines, comments and
     // blank lines are not.
     if (line.empty() || line[0] != '(') {
@@ -272,9 +282,18 @@ Expected<CandumpWriter> CandumpWriter::Create(const std::filesystem::path& path,
   CandumpWriter w;
   w.path_ = path;
   w.decimals_ = decimals;
-  w.out_ = std::make_unique<std::ofstream>(path, std::ios::trunc);
-  if (!*w.out_) return MakeError("cannot create candump log '" + path.string() + "'");
+  w.partial_path_ = path;
+  w.partial_path_ += ".partial";
+  w.out_ = std::make_unique<std::ofstream>(w.partial_path_, std::ios::trunc);
+  if (!*w.out_) return MakeError("cannot create candump log '" + w.partial_path_.string() + "'");
   return w;
+}
+
+CandumpWriter::~CandumpWriter() {
+  if (!out_) return;  // closed (or moved from)
+  out_->close();
+  std::error_code ec;
+  std::filesystem::remove(partial_path_, ec);
 }
 
 void CandumpWriter::Write(const TimedFrame& frame) { *out_ << FormatCandumpLine(frame, decimals_) << '\n'; }
@@ -285,7 +304,13 @@ Status CandumpWriter::Close() {
   const bool ok = static_cast<bool>(*out_);
   out_->close();
   out_.reset();
-  if (!ok) return MakeError("write error on '" + path_.string() + "'");
+  std::error_code ec;
+  if (!ok) {
+    std::filesystem::remove(partial_path_, ec);
+    return MakeError("write error on '" + partial_path_.string() + "'");
+  }
+  std::filesystem::rename(partial_path_, path_, ec);
+  if (ec) return MakeError("cannot move '" + partial_path_.string() + "' to '" + path_.string() + "': " + ec.message());
   return Status::Ok();
 }
 

@@ -57,6 +57,9 @@ class CandumpReader {
   uint64_t lines_read() const { return line_number_; }
   uint64_t skipped_lines() const { return skipped_lines_; }  // lines that are not frames
   uint64_t bad_lines() const { return bad_lines_; }          // malformed frame lines
+  // A last line without its newline: a log cut while being written. Not a frame (its payload may
+  // be cut short and still parse), counted and named in last_error().
+  bool truncated_last_line() const { return truncated_last_line_; }
   const std::string& last_error() const { return last_error_; }
 
  private:
@@ -67,20 +70,27 @@ class CandumpReader {
   uint64_t line_number_ = 0;
   uint64_t skipped_lines_ = 0;
   uint64_t bad_lines_ = 0;
+  bool truncated_last_line_ = false;
   std::string last_error_;
   std::string line_;
   Status status_;
 };
 
+// Writes PATH.partial and renames it to PATH on a good Close(): a run that fails or is killed
+// halfway leaves no PATH that looks complete (issue 18), only the .partial (removed when the
+// writer is destroyed without Close()).
 class CandumpWriter {
  public:
   static Expected<CandumpWriter> Create(const std::filesystem::path& path, int decimals = 6);
+  CandumpWriter(CandumpWriter&&) = default;
+  CandumpWriter& operator=(CandumpWriter&&) = default;
+  ~CandumpWriter();
   void Write(const TimedFrame& frame);
-  Status Close();  // flushes; reports a write error (disk full) if one happened
+  Status Close();  // flushes, renames into place; reports a write error (disk full) if one happened
 
  private:
   CandumpWriter() = default;
-  std::filesystem::path path_;
+  std::filesystem::path path_, partial_path_;
   std::unique_ptr<std::ofstream> out_;
   int decimals_ = 6;
 };

@@ -429,5 +429,58 @@ TEST(CandumpLog, WriterWritesNineDecimalsWhenAsked) {
   EXPECT_EQ(line, "(0000000001.000000123) can0 001#");
 }
 
+TEST(CandumpLog, ReaderTakesALastLineWithoutItsNewlineForACutLogNotAFrame) {
+  // "(1.000000) can0 123#1122" cut from "...#11223344": it would parse as a 2-byte frame.
+  const auto path = std::filesystem::temp_directory_path() / ("rimodo_cut_" + std::to_string(::getpid()) + ".log");
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << "(0.500000) can0 123#11223344\n(1.000000) can0 123#1122";
+  }
+  auto reader = CandumpReader::Open(path);
+  ASSERT_TRUE(reader) << reader.error();
+  int frames = 0;
+  while (auto f = reader->Next()) {
+    ++frames;
+    EXPECT_EQ(f->frame.len, 4);
+  }
+  EXPECT_EQ(frames, 1);
+  EXPECT_FALSE(reader->failed());
+  EXPECT_TRUE(reader->truncated_last_line());
+  EXPECT_NE(reader->last_error().find(":2: the last line has no newline"), std::string::npos) << reader->last_error();
+  std::filesystem::remove(path);
+}
+
+TEST(CandumpLog, ReaderSaysADirectoryIsOneInsteadOfCrashing) {
+  auto reader = CandumpReader::Open(std::filesystem::temp_directory_path());
+  ASSERT_FALSE(reader);
+  EXPECT_NE(reader.error().find("is a directory"), std::string::npos) << reader.error();
+}
+
+TEST(CandumpLog, WriterLeavesNoCompleteLookingLogUntilItIsClosed) {
+  const auto dir = std::filesystem::temp_directory_path();
+  const auto path = dir / ("rimodo_partial_" + std::to_string(::getpid()) + ".log");
+  auto partial = path;
+  partial += ".partial";
+  TimedFrame tf;
+  tf.frame.id = 0x123;
+  tf.frame.len = 1;
+  {
+    auto w = CandumpWriter::Create(path);
+    ASSERT_TRUE(w) << w.error();
+    w->Write(tf);
+    EXPECT_FALSE(std::filesystem::exists(path)) << "a run still writing (or killed) leaves no PATH";
+    EXPECT_TRUE(std::filesystem::exists(partial));
+  }  // destroyed without Close(): a failed run
+  EXPECT_FALSE(std::filesystem::exists(path));
+  EXPECT_FALSE(std::filesystem::exists(partial));
+  auto w = CandumpWriter::Create(path);
+  ASSERT_TRUE(w);
+  w->Write(tf);
+  ASSERT_TRUE(w->Close().ok());
+  EXPECT_TRUE(std::filesystem::exists(path));
+  EXPECT_FALSE(std::filesystem::exists(partial));
+  std::filesystem::remove(path);
+}
+
 }  // namespace
 }  // namespace rimodo::can

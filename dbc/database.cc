@@ -35,9 +35,17 @@ std::string Diagnostic::ToString() const {
 }
 
 Expected<Database> Database::LoadFile(const std::filesystem::path& path, const LoadOptions& options) {
+  // A directory opens as a stream on Linux and throws on the first read (`dbc check /tmp` aborted).
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) return MakeError("DBC file " + path.string() + " is a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) return MakeError("cannot open DBC file " + path.string());
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string bytes;
+  try {
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  } catch (const std::ios_base::failure& e) {
+    return MakeError("cannot read DBC file " + path.string() + ": " + e.what());
+  }
   if (in.bad()) return MakeError("cannot read DBC file " + path.string());
   return LoadString(bytes, path.string(), options);
 }

@@ -4,6 +4,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "dbc/database.h"
 
 namespace rimodo::dbc {
@@ -414,6 +416,13 @@ TEST(Parser, FailsToLoadAMissingFile) {
   Expected<Database> db = Database::LoadFile("/nonexistent/x.dbc");
   ASSERT_FALSE(db.has_value());
   EXPECT_THAT(db.error(), HasSubstr("/nonexistent/x.dbc"));
+}
+
+TEST(Parser, SaysADirectoryGivenAsADbcIsOneInsteadOfAborting) {
+  // `rimodo dbc check /tmp` threw std::ios_failure out of main (exit 134).
+  Expected<Database> db = Database::LoadFile(std::filesystem::temp_directory_path());
+  ASSERT_FALSE(db.has_value());
+  EXPECT_THAT(db.error(), HasSubstr("is a directory"));
 }
 
 TEST(Database, MergesAnotherDatabaseAndRefusesDuplicates) {

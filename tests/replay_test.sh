@@ -37,8 +37,25 @@ rc=0
 "$rimodo" replay --config "$root/deploy/rimodo.toml" "$work/corrupt.log" -o "$work/out3.log" 2> "$work/corrupt.err" || rc=$?
 [ "$rc" = 4 ] || { echo "FAIL: replay of a corrupt log exited $rc, want 4"; cat "$work/corrupt.err"; exit 1; }
 grep -q "corrupt.log:1001" "$work/corrupt.err" || { echo "FAIL: the bad line was not reported with file:line"; cat "$work/corrupt.err"; exit 1; }
+# ... and leaves no output that looks complete (issue 18: it left the first 1000 lines' output).
+[ ! -e "$work/out3.log" ] && [ ! -e "$work/out3.log.partial" ] || { echo "FAIL: a failed replay left an output"; ls -la "$work"; exit 1; }
 "$rimodo" replay --config "$root/deploy/rimodo.toml" --skip-bad-lines "$work/corrupt.log" -o "$work/out3.log" 2> "$work/corrupt.err"
 grep -q "1 malformed log lines skipped (last: .*corrupt.log:1001" "$work/corrupt.err" ||
   { echo "FAIL: --skip-bad-lines did not report the skipped line"; cat "$work/corrupt.err"; exit 1; }
 cmp "$work/out1.log" "$work/out3.log" || { echo "FAIL: skipping the bad line changed the output"; exit 1; }
 echo "PASS: bad config and bad log line reported"
+
+# The output named as the input is refused (exit 2, usage), and the log is kept whole (it was
+# truncated to 0 bytes).
+cp "$work/sim/input.log" "$work/same.log"
+rc=0
+"$rimodo" replay --config "$root/deploy/rimodo.toml" "$work/same.log" -o "$work/same.log" 2> "$work/same.err" || rc=$?
+[ "$rc" = 2 ] || { echo "FAIL: replay X -o X exited $rc, want 2"; cat "$work/same.err"; exit 1; }
+cmp "$work/sim/input.log" "$work/same.log" || { echo "FAIL: replay X -o X changed X"; exit 1; }
+# A log cut in the middle of its last line: that line is not a frame (its payload may be cut short
+# and still parse), and the replay says so.
+{ cat "$work/sim/input.log"; printf '(1700000999.000000) can0 110#0102'; } > "$work/cut.log"
+"$rimodo" replay --config "$root/deploy/rimodo.toml" "$work/cut.log" -o "$work/cut_out.log" 2> "$work/cut.err"
+grep -q "the last line has no newline" "$work/cut.err" || { echo "FAIL: the cut last line was not reported"; cat "$work/cut.err"; exit 1; }
+cmp "$work/out1.log" "$work/cut_out.log" || { echo "FAIL: the cut last line changed the output"; exit 1; }
+echo "PASS: replay X -o X refused, X kept; a cut last line reported, not read"

@@ -46,6 +46,11 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     spdlog::error("{}", reader.error());
     return ExitCode(reader.kind());
   }
+  // The output written over its own input would lose the log (it was truncated to 0 bytes).
+  if (std::error_code ec; std::filesystem::exists(out_log, ec) && std::filesystem::equivalent(in_log, out_log, ec)) {
+    spdlog::error("replay: the output '{}' is the input log; give another -o", out_log.string());
+    return ExitCode(ErrorKind::kUsage);
+  }
   auto writer = can::CandumpWriter::Create(out_log);
   if (!writer) {
     spdlog::error("{}", writer.error());
@@ -75,7 +80,7 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     else for (const auto& f : out) writer->Write(f);
   }
   if (reader->failed()) {
-    (void)writer->Close();
+    // Not closed: the writer removes its .partial, and no output that looks complete is left.
     spdlog::error("{}{}", reader->status().message(), skip_bad_lines ? "" : " (--skip-bad-lines skips malformed lines)");
     return ExitCode(reader->status());
   }
@@ -114,6 +119,7 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   if (reader->bad_lines() > 0) {
     spdlog::warn("{} malformed log lines skipped (last: {})", reader->bad_lines(), reader->last_error());
   }
+  if (reader->truncated_last_line()) spdlog::warn("{}", reader->last_error());
   if (reader->skipped_lines() > 0) {
     spdlog::info("{}: {} lines that are not frames skipped", in_log.string(), reader->skipped_lines());
   }
