@@ -73,14 +73,34 @@ Status DaemonShell::Run(DaemonShellHooks hooks) {
   started_ = std::chrono::steady_clock::now();
   if (hooks_.tick_period.count() > 0 && hooks_.on_tick) ArmTick();
   if (options_.stats_period.count() > 0) ArmStats();
-  signals_.emplace(io_, SIGINT, SIGTERM);
-  signals_->async_wait([this](const boost::system::error_code& ec, int signo) {
-    if (ec) return;
-    spdlog::info("signal {}: stopping", signo);
-    Stop();
-  });
+  // SIGINT and SIGTERM stop it. SIGHUP, SIGUSR1 and SIGPIPE killed it silently, and systemd takes
+  // SIGHUP's and SIGPIPE's end for a clean exit, so Restart=on-failure did not bring it back (issue
+  // 18): SIGHUP is logged and ignored (the logs are stderr's, nothing to re-open), SIGUSR1 logs the
+  // counters now, SIGPIPE is counted and ignored (a write to a closed pipe fails with EPIPE instead).
+  signals_.emplace(io_);
+  for (int signo : {SIGINT, SIGTERM, SIGHUP, SIGUSR1, SIGPIPE}) signals_->add(signo);
+  ArmSignals();
   if (!stopped_) io_.run();
   return failure_;
+}
+
+void DaemonShell::ArmSignals() {
+  signals_->async_wait([this](const boost::system::error_code& ec, int signo) {
+    if (ec || stopped_) return;
+    if (signo == SIGINT || signo == SIGTERM) {
+      spdlog::info("signal {}: stopping", signo);
+      Stop();
+      return;
+    }
+    ++ignored_signals_;
+    if (signo == SIGUSR1) {
+      spdlog::info("signal {} (SIGUSR1): the counters now", signo);
+      if (hooks_.on_stats) hooks_.on_stats();
+    } else {
+      spdlog::warn("signal {} ({}): ignored", signo, signo == SIGHUP ? "SIGHUP: nothing to re-open, the logs are stderr's" : "SIGPIPE");
+    }
+    ArmSignals();
+  });
 }
 
 void DaemonShell::Stop(Status why) {

@@ -84,12 +84,15 @@ class DaemonShell {
   void LogChannelCounters() const;
   // The instant Run() started (the fixed-rate tick counts from it).
   std::chrono::steady_clock::time_point started() const { return started_; }
+  // SIGHUP, SIGUSR1 and SIGPIPE taken and not stopped by (Run()).
+  uint64_t ignored_signals() const { return ignored_signals_; }
   boost::asio::io_context& io() { return io_; }
 
  private:
   void OnLink(const std::string& name, can::LinkState state, const std::string& why) const;
   void ArmTick();
   void ArmStats();
+  void ArmSignals();
 
   DaemonShellOptions options_;
   DaemonShellHooks hooks_;
@@ -102,6 +105,7 @@ class DaemonShell {
   boost::asio::steady_timer tick_;
   boost::asio::steady_timer stats_;
   std::optional<boost::asio::signal_set> signals_;
+  uint64_t ignored_signals_ = 0;
   std::chrono::steady_clock::time_point started_;
   int64_t ticks_ = 0;
 };

@@ -54,6 +54,28 @@ TEST(DaemonShell, TicksAtAFixedRateUntilSigintStopsItCleanly) {
   }
 }
 
+TEST(DaemonShell, LivesThroughSighupSigusr1AndSigpipeAndStopsOnSigterm) {
+  // They killed the daemon silently, and systemd counted SIGHUP's and SIGPIPE's end as clean.
+  DaemonShell shell(NoInterfaces());
+  ASSERT_TRUE(shell.Open().ok());
+  int ticks = 0, stats = 0;
+  DaemonShellHooks hooks;
+  hooks.tick_period = milliseconds(2);
+  hooks.on_stats = [&] { ++stats; };
+  hooks.on_tick = [&] {
+    ++ticks;
+    if (ticks == 3) std::raise(SIGHUP);
+    if (ticks == 6) std::raise(SIGPIPE);
+    if (ticks == 9) std::raise(SIGUSR1);
+    if (ticks == 12) std::raise(SIGTERM);
+  };
+  const Status s = shell.Run(std::move(hooks));
+  EXPECT_TRUE(s.ok()) << s.message();
+  EXPECT_GE(ticks, 12);
+  EXPECT_EQ(shell.ignored_signals(), 3u);
+  EXPECT_EQ(stats, 1) << "SIGUSR1 logs the counters";
+}
+
 TEST(DaemonShell, ReturnsTheFailureAHookStoppedItWith) {
   DaemonShell shell(NoInterfaces());
   ASSERT_TRUE(shell.Open().ok());
