@@ -115,6 +115,12 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
     ++line_number;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.find_first_not_of(" \t") == std::string::npos) continue;
+    if (in->eof()) {
+      // No newline after it: a log cut while this line was written (as can::CandumpReader).
+      ++bad;
+      err << source << ":" << line_number << ": the last line has no newline (a cut log): not read as a frame\n";
+      break;
+    }
     Expected<can::TimedFrame> tf = can::ParseCandumpLine(line);
     if (!tf) {
       ++bad;

@@ -90,6 +90,13 @@ TEST_F(DbcCommands, DecodeReportsBadLinesWithTheirNumberAndGoesOn) {
   EXPECT_THAT(out_.str(), HasSubstr("\"signals\": {\"MUX\": 7}, \"problems\": [\"unknown multiplexor value 7 for MUX\"]"));
 }
 
+TEST_F(DbcCommands, DecodeTakesALastLineWithoutItsNewlineForACutLogNotAFrame) {
+  // "109#1E00" cut from "109#1E00030000000000" would decode as a 2-byte frame.
+  ASSERT_EQ(Decode("(1.000000) can0 109#1E00030000000000\n(1.100000) can0 109#1E00", true), 0);
+  EXPECT_THAT(err_.str(), HasSubstr("<stdin>:2: the last line has no newline"));
+  EXPECT_THAT(err_.str(), HasSubstr("1 frames, 1 decoded"));
+}
+
 TEST_F(DbcCommands, DecodeReadsALogFile) {
   const std::filesystem::path log = dir_ / "in.log";
   std::ofstream(log) << "(2.000000) can1 109#0200\n";
