@@ -1,6 +1,7 @@
 #include "can/candump_log.h"
 
 #include <cstdio>
+#include <limits>
 #include <memory>
 
 namespace rimodo::can {
@@ -248,15 +249,34 @@ Expected<CandumpReader> CandumpReader::Open(const std::filesystem::path& path, C
 
 std::optional<TimedFrame> CandumpReader::Next() {
   if (!status_.ok()) return std::nullopt;
-  std::string& line = line_;  // kept: its capacity is reused line after line
-  while (std::getline(*in_, line)) {
+  // Read into a bounded buffer: a line longer than kMaxLineChars is skipped to its newline without
+  // being stored (a 400 MB line without one took 500 MB of memory through std::getline).
+  if (line_.size() != kMaxLineChars + 1) line_.assign(kMaxLineChars + 1, '\0');
+  for (;;) {
+    in_->getline(line_.data(), static_cast<std::streamsize>(line_.size()));
+    if (in_->bad()) break;
+    const std::streamsize got = in_->gcount();
+    bool too_long = false, cut = false;
+    std::size_t len = 0;
+    if (in_->fail() && !in_->eof()) {  // kMaxLineChars stored and no newline yet
+      too_long = true;
+      len = kMaxLineChars;
+      in_->clear();
+      in_->ignore(std::numeric_limits<std::streamsize>::max(), '\n');
+      cut = in_->eof();
+    } else if (in_->eof()) {
+      if (got == 0) break;  // the end
+      cut = true;           // the last line, without its newline
+      len = static_cast<std::size_t>(got);
+    } else {
+      len = static_cast<std::size_t>(got) - 1;  // got counts the newline
+    }
     ++line_number_;
-    if (in_->eof()) {
+    const std::string_view line(line_.data(), len);
+    if (cut) {
       // No newline after it: the log was cut while this line was written.
-      if (!line.empty()) {
-        truncated_last_line_ = true;
-        last_error_ = path_.string() + ":" + std::to_string(line_number_) + ": the last line has no newline (a cut log): not read as a frame";
-      }
+      truncated_last_line_ = true;
+      last_error_ = path_.string() + ":" + std::to_string(line_number_) + ": the last line has no newline (a cut log): not read as a frame";
       break;
     }
     // As canplayer: only a line that starts with '(' is a frame; DROPCOUNT lines, comments and
@@ -265,7 +285,8 @@ std::optional<TimedFrame> CandumpReader::Next() {
       ++skipped_lines_;
       continue;
     }
-    auto parsed = ParseCandumpLine(line);
+    auto parsed = too_long ? Expected<TimedFrame>(MakeError(ErrorKind::kInput, "line longer than " + std::to_string(kMaxLineChars) + " characters: not a candump frame"))
+                           : ParseCandumpLine(line);
     if (parsed) return std::move(parsed).value();
     ++bad_lines_;
     last_error_ = path_.string() + ":" + std::to_string(line_number_) + ": " + parsed.error();

@@ -57,6 +57,9 @@ class CandumpReader {
   uint64_t lines_read() const { return line_number_; }
   uint64_t skipped_lines() const { return skipped_lines_; }  // lines that are not frames
   uint64_t bad_lines() const { return bad_lines_; }          // malformed frame lines
+  // The longest line read (candump -L's longest, a CAN FD frame, is under 200): longer ones are
+  // malformed lines, skipped without being stored.
+  static constexpr std::size_t kMaxLineChars = 4096;
   // A last line without its newline: a log cut while being written. Not a frame (its payload may
   // be cut short and still parse), counted and named in last_error().
   bool truncated_last_line() const { return truncated_last_line_; }
@@ -72,7 +75,7 @@ class CandumpReader {
   uint64_t bad_lines_ = 0;
   bool truncated_last_line_ = false;
   std::string last_error_;
-  std::string line_;
+  std::string line_;  // the line buffer, kMaxLineChars + 1 (getline's terminator)
   Status status_;
 };
 

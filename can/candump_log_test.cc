@@ -482,5 +482,30 @@ TEST(CandumpLog, WriterLeavesNoCompleteLookingLogUntilItIsClosed) {
   std::filesystem::remove(path);
 }
 
+TEST(CandumpLog, ReaderSkipsALineTooLongToBeAFrameWithoutStoringItAndGoesOn) {
+  // 10 MB without a newline between two frames: a malformed line (not kept whole in memory).
+  const auto path = std::filesystem::temp_directory_path() / ("rimodo_long_" + std::to_string(::getpid()) + ".log");
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << "(0.500000) can0 123#11\n(" << std::string(10'000'000, '1') << "\n";
+    out << "(1.000000) can0 124#" << std::string(128, 'A') << "\n";  // a 64-byte FD frame is no problem
+    out << "(1.500000) can0 125##1" << std::string(128, '0') << "\n";
+  }
+  auto reader = CandumpReader::Open(path, {.skip_bad_lines = true});
+  ASSERT_TRUE(reader) << reader.error();
+  std::vector<uint32_t> ids;
+  while (auto f = reader->Next()) ids.push_back(f->frame.id);
+  EXPECT_FALSE(reader->failed());
+  EXPECT_EQ(reader->bad_lines(), 2u) << reader->last_error();  // the long one, and 124#: 64 bytes need FD's ##
+  EXPECT_EQ(ids, (std::vector<uint32_t>{0x123, 0x125}));
+  EXPECT_FALSE(reader->truncated_last_line());
+  auto strict = CandumpReader::Open(path);
+  ASSERT_TRUE(strict);
+  ASSERT_TRUE(strict->Next());
+  EXPECT_FALSE(strict->Next());
+  EXPECT_NE(strict->status().message().find(":2: line longer than 4096 characters"), std::string::npos) << strict->status().message();
+  std::filesystem::remove(path);
+}
+
 }  // namespace
 }  // namespace rimodo::can
