@@ -222,6 +222,14 @@ int RunDbcCheck(const std::vector<std::filesystem::path>& files, bool strict, st
     out << file.string() << ": " << db->messages().size() << " messages, " << signals << " signals, "
         << db->warnings().size() << " warnings\n";
     if (strict && !db->warnings().empty()) status = ExitCode(ErrorKind::kInput);
+    // Warnings and not one message: not a DBC at all (a random 50 kB file gave 95 warnings and
+    // exit 0). Real ones warn too (9 of the 25 opendbc files), so warnings alone do not fail
+    // without --strict; and a DBC with no messages and no warnings (attributes only) is fine.
+    if (db->messages().empty() && !db->warnings().empty()) {
+      err << "rimodo dbc check: " << file.string() << ": no message and " << db->warnings().size()
+          << " warnings: not a DBC\n";
+      status = ExitCode(ErrorKind::kInput);
+    }
   }
   return status;
 }

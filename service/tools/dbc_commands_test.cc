@@ -125,6 +125,17 @@ TEST_F(DbcCommands, CheckPrintsWarningsAndASummary) {
   EXPECT_EQ(RunDbcCheck({dir_ / "missing.dbc"}, false, out, err), ExitCode(ErrorKind::kInput));
 }
 
+TEST_F(DbcCommands, CheckFailsAFileWithWarningsAndNoMessageForNotBeingADbc) {
+  const std::filesystem::path junk = dir_ / "junk.dbc";
+  std::ofstream(junk) << "\x7f\x45LF garbage \"unterminated\nBO_ oops\n";
+  std::ostringstream out, err;
+  EXPECT_EQ(RunDbcCheck({junk}, false, out, err), ExitCode(ErrorKind::kInput));
+  EXPECT_THAT(err.str(), HasSubstr("not a DBC"));
+  const std::filesystem::path empty = dir_ / "empty.dbc";
+  std::ofstream(empty) << "VERSION \"\"\nBU_: X\n";  // no message, no warning: a DBC
+  EXPECT_EQ(RunDbcCheck({empty}, false, out, err), 0);
+}
+
 TEST_F(DbcCommands, EncodePrintsTheFrameForCansend) {
   EncodeCommandOptions o;
   o.dbcs = {dbc_};
