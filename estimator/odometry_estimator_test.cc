@@ -2,9 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include <optional>
-
 #include <functional>
+#include <optional>
 #include <random>
 
 namespace rimodo::estimator {
@@ -285,25 +284,33 @@ TEST(OdometryEstimatorFusion, GoesOnWithTheWheelsWhenTheSpeedometerIsLost) {
   EXPECT_NEAR(s.speed_mps, 9.0, 0.02);
 }
 
-TEST(OdometryEstimatorYawRate, TakesTheHeadingFromTheCarsYawRateSensorWithItsStandstillBiasRemoved) {
-  // The car stands 3 s, then drives a 0.1 rad/s left circle at 9 m/s (the wheels part by it); the
-  // yaw-rate sensor (50 Hz, 0.01 deg/s steps) reads 0.005 rad/s high.
-  CarDrive d;
+// The car stands 3 s, then drives a 0.1 rad/s left circle at 9 m/s for 20 s (the wheels part by
+// it); the yaw-rate sensor (50 Hz, 0.01 deg/s steps) reads 0.005 rad/s high. Returns the heading's
+// integral at 20 s.
+double DriveACircleWithABiasedYawRateSensor(CarDrive& d, OdometryEstimator::Options& o, std::optional<OdometryEstimator>& est,
+                                            HeadingSource source) {
   const double bias = 0.005, turn = 0.1;
-  auto rate = [&](double t) { return t < 3.0 ? 0.0 : turn * std::min(1.0, (t - 3.0) / 4.5); };  // the turn grows with the speed
+  auto rate = [turn](double t) { return t < 3.0 ? 0.0 : turn * std::min(1.0, (t - 3.0) / 4.5); };  // the turn grows with the speed
   d.yaw_rate = rate;
-  OdometryEstimator::Options o = d.Options();
-  o.heading = HeadingSource::kYawRate;
+  o = d.Options();
+  o.heading = source;
   o.yaw_rate.quantum_radps = 0.01 * M_PI / 180.0;
-  OdometryEstimator est(o);
+  est.emplace(o);
   for (double t = 0.0; t < 20.0; t += 0.02) {
-    d.Run(est, t, t + 0.015);
+    d.Run(*est, t, t + 0.015);
     const double q = o.yaw_rate.quantum_radps;
-    est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), std::round((rate(t) + bias) / q) * q});
+    est->Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), std::round((rate(t) + bias) / q) * q});
   }
-  EXPECT_NEAR(est.yaw_rate_sensor().bias_radps(), bias, 0.0002);
-  // Heading after 20 s: the integral of the turn (0.1 rad/s from 7.5 s, ramping in over 3-7.5 s).
-  const double expected = turn * (20.0 - 7.5) + 0.5 * turn * 4.5;
+  return turn * (20.0 - 7.5) + 0.5 * turn * 4.5;  // 0.1 rad/s from 7.5 s, ramping in over 3-7.5 s
+}
+
+TEST(OdometryEstimatorYawRate, TakesTheHeadingFromTheCarsYawRateSensorWithItsStandstillBiasRemoved) {
+  CarDrive d;
+  OdometryEstimator::Options o;
+  std::optional<OdometryEstimator> opt;
+  const double expected = DriveACircleWithABiasedYawRateSensor(d, o, opt, HeadingSource::kYawRate);
+  OdometryEstimator& est = *opt;
+  EXPECT_NEAR(est.yaw_rate_sensor().bias_radps(), 0.005, 0.0002);
   const PoseEstimate p = est.Pose(20'000'000'000);
   ASSERT_TRUE(p.valid);
   EXPECT_NEAR(p.pose.z(), WrapAngle(expected), 0.01);
@@ -318,31 +325,35 @@ TEST(OdometryEstimatorYawRate, TakesTheHeadingFromTheCarsYawRateSensorWithItsSta
 
 TEST(OdometryEstimatorYawRate, FaultsAStuckYawRateSensorAgainstTheWheelsAndHeadsOnTheirGyrosWithTheMissedTurnInTheStd) {
   // The car stands 3 s, drives straight (the radius ratio learns), turns left at 0.1 rad/s from
-  // 12 s; from 18 s the sensor repeats 0 (stuck) while the car goes on turning.
-  CarDrive d;
-  const double turn = 0.1;
-  auto rate = [&](double t) { return t < 12.0 ? 0.0 : turn * std::min(1.0, (t - 12.0) / 2.0); };
-  d.yaw_rate = rate;
-  OdometryEstimator::Options o = d.Options();
-  o.heading = HeadingSource::kYawRate;
-  OdometryEstimator est(o);
-  for (double t = 0.0; t < 26.0; t += 0.02) {
-    d.Run(est, t, t + 0.015);
-    est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), t < 18.0 ? rate(t) : 0.0});
-    if (t > 17.0 && t < 17.9) {
-      EXPECT_EQ(est.yaw_rate_check().faults(), 0u) << t << ": a sound sensor in the turn agrees";
+  // 12 s; from 18 s the sensor repeats 0 (stuck) while the car goes on turning. On the sensor's
+  // heading and on the fused one.
+  for (HeadingSource source : {HeadingSource::kYawRate, HeadingSource::kFused}) {
+    SCOPED_TRACE(static_cast<int>(source));
+    CarDrive d;
+    const double turn = 0.1;
+    auto rate = [&](double t) { return t < 12.0 ? 0.0 : turn * std::min(1.0, (t - 12.0) / 2.0); };
+    d.yaw_rate = rate;
+    OdometryEstimator::Options o = d.Options();
+    o.heading = source;
+    OdometryEstimator est(o);
+    for (double t = 0.0; t < 26.0; t += 0.02) {
+      d.Run(est, t, t + 0.015);
+      est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), t < 18.0 ? rate(t) : 0.0});
+      if (t > 17.0 && t < 17.9) {
+        EXPECT_EQ(est.yaw_rate_check().faults(), 0u) << t << ": a sound sensor in the turn agrees";
+      }
     }
-  }
-  EXPECT_EQ(est.yaw_rate_check().faults(), 1u);
-  EXPECT_TRUE(est.yaw_rate_check().faulted());
-  const double expected = turn * (26.0 - 14.0) + 0.5 * turn * 2.0;
-  for (const PoseEstimate& p : {est.Pose(26'000'000'000), est.Odom(26'000'000'000)}) {
-    ASSERT_TRUE(p.valid);
-    const double err = std::abs(WrapAngle(p.pose.z() - WrapAngle(expected)));
-    // It missed about 0.05 rad (persist_s of the turn) before it was caught; then the wheel gyros' steps.
-    EXPECT_GT(err, 0.02);
-    EXPECT_LT(err, 0.15);
-    EXPECT_LT(err, 3.0 * std::sqrt(p.covariance(2, 2))) << "the std covers what it missed";
+    EXPECT_EQ(est.yaw_rate_check().faults(), 1u);
+    EXPECT_TRUE(est.yaw_rate_check().faulted());
+    const double expected = turn * (26.0 - 14.0) + 0.5 * turn * 2.0;
+    for (const PoseEstimate& p : {est.Pose(26'000'000'000), est.Odom(26'000'000'000)}) {
+      ASSERT_TRUE(p.valid);
+      const double err = std::abs(WrapAngle(p.pose.z() - WrapAngle(expected)));
+      // It missed about 0.05 rad (persist_s of the turn) before it was caught; then the wheel gyros' steps.
+      EXPECT_GT(err, 0.02);
+      EXPECT_LT(err, 0.15);
+      EXPECT_LT(err, 3.0 * std::sqrt(p.covariance(2, 2))) << "the std covers what it missed";
+    }
   }
 }
 
@@ -379,25 +390,17 @@ TEST(OdometryEstimatorYawRate, KeepsOdomValidOnTheYawRateSensorWhileBothGyrosSat
 }
 
 TEST(OdometryEstimatorFusedHeading, FollowsTheYawRateSensorInTurnsAndCarriesOnWithTheOthersWhenItFallsSilent) {
-  // As above: 3 s standing, then a 0.1 rad/s left circle at 9 m/s, the sensor 0.005 rad/s high.
+  // The circle above, on the fused heading.
   CarDrive d;
-  const double bias = 0.005, turn = 0.1;
-  auto rate = [&](double t) { return t < 3.0 ? 0.0 : turn * std::min(1.0, (t - 3.0) / 4.5); };
-  d.yaw_rate = rate;
-  OdometryEstimator::Options o = d.Options();
-  o.heading = HeadingSource::kFused;
-  o.yaw_rate.quantum_radps = 0.01 * M_PI / 180.0;
-  OdometryEstimator est(o);
-  for (double t = 0.0; t < 20.0; t += 0.02) {
-    d.Run(est, t, t + 0.015);
-    const double q = o.yaw_rate.quantum_radps;
-    est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), std::round((rate(t) + bias) / q) * q});
-  }
+  OdometryEstimator::Options o;
+  std::optional<OdometryEstimator> opt;
+  const double expected = DriveACircleWithABiasedYawRateSensor(d, o, opt, HeadingSource::kFused);
+  OdometryEstimator& est = *opt;
+  const double turn = 0.1;
   // In the turn the sensor, checked at start-up and calibrated, weighs most; the others are in.
   const auto& w = est.fused_heading_weights();
   EXPECT_GT(w[0], 0.5);
   EXPECT_NEAR(w[0] + w[1] + w[2], 1.0, 1e-9);
-  const double expected = turn * (20.0 - 7.5) + 0.5 * turn * 4.5;
   for (const PoseEstimate& p : {est.Pose(20'000'000'000), est.Odom(20'000'000'000)}) {
     ASSERT_TRUE(p.valid);
     const double err = std::abs(WrapAngle(p.pose.z() - WrapAngle(expected)));
@@ -413,29 +416,6 @@ TEST(OdometryEstimatorFusedHeading, FollowsTheYawRateSensorInTurnsAndCarriesOnWi
   const double err = std::abs(WrapAngle(p.pose.z() - WrapAngle(expected + turn * 1.0)));
   EXPECT_LT(err, 0.02);
   EXPECT_LT(err, 3.0 * std::sqrt(p.covariance(2, 2)));
-}
-
-TEST(OdometryEstimatorFusedHeading, KeepsAStuckYawRateSensorsMissedTurnWithinItsStd) {
-  // The stuck sensor above, with the fused heading.
-  CarDrive d;
-  const double turn = 0.1;
-  auto rate = [&](double t) { return t < 12.0 ? 0.0 : turn * std::min(1.0, (t - 12.0) / 2.0); };
-  d.yaw_rate = rate;
-  OdometryEstimator::Options o = d.Options();
-  o.heading = HeadingSource::kFused;
-  OdometryEstimator est(o);
-  for (double t = 0.0; t < 26.0; t += 0.02) {
-    d.Run(est, t, t + 0.015);
-    est.Add(YawRateSample{static_cast<TimeNs>(std::llround((t + 0.017) * 1e9)), t < 18.0 ? rate(t) : 0.0});
-  }
-  EXPECT_TRUE(est.yaw_rate_check().faulted());
-  const double expected = turn * (26.0 - 14.0) + 0.5 * turn * 2.0;
-  for (const PoseEstimate& p : {est.Pose(26'000'000'000), est.Odom(26'000'000'000)}) {
-    ASSERT_TRUE(p.valid);
-    const double err = std::abs(WrapAngle(p.pose.z() - WrapAngle(expected)));
-    EXPECT_LT(err, 0.15);
-    EXPECT_LT(err, 3.0 * std::sqrt(p.covariance(2, 2))) << "the std covers what it missed";
-  }
 }
 
 TEST(OdometryEstimatorYawRate, FaultsASlowlyDriftingYawRateSensorByTheHeadingsAndKeepsTheOdomHeadingWithinItsStd) {
