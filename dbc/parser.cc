@@ -1,10 +1,14 @@
 #include "dbc/parser.h"
 
 #include <algorithm>
+#include <array>
 #include <bitset>
+#include <cassert>
 #include <charconv>
 #include <cmath>
 #include <set>
+#include <tuple>
+#include <unordered_map>
 #include <utility>
 
 #include "dbc/codec.h"
@@ -170,6 +174,9 @@ void Parser::Tokenize() {
   size_t line_begin = 0;
   int line = 1;
   bool line_start = true;
+  // About one token per 2.5-3 bytes in SG_ lines; reserving spares the copies of a growing vector
+  // (a quarter of `dbc check`'s time on a 100k-signal file). Untouched pages cost no memory.
+  tokens_.reserve(n / 2 + 64);
   while (i < n) {
     const char c = text_[i];
     if (c == '\n') {
@@ -195,43 +202,53 @@ void Parser::Tokenize() {
     if (c == '"') {
       token.kind = TokenKind::kString;
       ++i;
+      const size_t begin = i;
       bool closed = false;
+      bool escaped = false;
+      std::string unescaped;
       while (i < n) {
         const char d = text_[i];
         if (d == '\\' && i + 1 < n && (text_[i + 1] == '"' || text_[i + 1] == '\\')) {
-          token.text.push_back(text_[i + 1]);
+          if (!escaped) unescaped.assign(text_.substr(begin, i - begin));
+          escaped = true;
+          unescaped.push_back(text_[i + 1]);
           i += 2;
           continue;
         }
         if (d == '"') {
           closed = true;
-          ++i;
           break;
         }
         if (d == '\n') {
           ++line;
           line_begin = i + 1;
         }
-        token.text.push_back(d);
+        if (escaped) unescaped.push_back(d);
         ++i;
       }
+      if (escaped) {
+        token.text = unescaped_.emplace_back(std::move(unescaped));
+      } else {
+        token.text = text_.substr(begin, i - begin);
+      }
+      if (closed) ++i;
       if (!closed) Warn(token.line, token.column, "unterminated string");
     } else {
       const size_t number = ScanNumber(text_.substr(i));
       const bool followed_by_name = i + number < n && IsIdentifierChar(text_[i + number]);
       if (number > 0 && !followed_by_name) {
         token.kind = TokenKind::kNumber;
-        token.text = std::string(text_.substr(i, number));
+        token.text = text_.substr(i, number);
         i += number;
       } else if (IsIdentifierChar(c)) {  // names may start with a digit ("2017_6")
         size_t j = i;
         while (j < n && IsIdentifierChar(text_[j])) ++j;
         token.kind = TokenKind::kIdentifier;
-        token.text = std::string(text_.substr(i, j - i));
+        token.text = text_.substr(i, j - i);
         i = j;
       } else {
         token.kind = TokenKind::kPunct;
-        token.text = std::string(1, c);
+        token.text = text_.substr(i, 1);
         ++i;
       }
     }
@@ -286,9 +303,9 @@ bool Parser::Fail(std::string_view expected) {
     case TokenKind::kString: found = DescribeToken("string", t.text.substr(0, 40)); break;
     case TokenKind::kNumber: found = DescribeToken("number", t.text); break;
     case TokenKind::kIdentifier:
-      found = AtStatementStart() ? "the next statement '" + t.text + "'" : DescribeToken("name", t.text);
+      found = AtStatementStart() ? "the next statement '" + std::string(t.text) + "'" : DescribeToken("name", t.text);
       break;
-    case TokenKind::kPunct: found = "'" + t.text + "'"; break;
+    case TokenKind::kPunct: found = "'" + std::string(t.text) + "'"; break;
   }
   if (AtStatementStart() && pos_ > 0) {
     // Something is missing at the end of the statement: point there, not at the next line.
@@ -383,7 +400,7 @@ Database Parser::Parse() {
       SkipStatement();
       continue;
     }
-    const std::string keyword = Next().text;
+    const std::string keyword(Next().text);
     if (keyword != "SG_") block_ = BlockState::kNone;
     if (!ParseStatement(keyword)) SkipStatement();
   }
@@ -423,7 +440,7 @@ bool Parser::ParseVersion() { return ExpectString(&version_, "the version string
 bool Parser::ParseNewSymbols() {
   if (!ExpectPunct(':')) return false;
   while (Peek().kind == TokenKind::kIdentifier) {
-    const std::string& name = Peek().text;
+    const std::string_view name = Peek().text;
     if (name == "BS_" || name == "BU_" || name == "BO_" || name == "VERSION") break;
     const Token& after = Peek(1);
     if (!after.line_start && after.kind != TokenKind::kIdentifier) break;  // a statement, not a name
@@ -476,7 +493,7 @@ bool Parser::ParseMessage(const Token& keyword) {
   if (!ExpectUint32(&length, "a message length in bytes")) return false;
   if (length > 64) {
     Warn(length_token.line, length_token.column,
-         "expected a message length of 0..64 bytes, found " + length_token.text);
+         "expected a message length of 0..64 bytes, found " + std::string(length_token.text));
     return false;
   }
   message.length = length;
@@ -515,7 +532,7 @@ bool Parser::ParseSignal(const Token& keyword) {
   if (!ExpectIdentifier(&s.name, "a signal name")) return false;
   if (!PeekPunct(':')) {
     const Token& mux = Peek();
-    const std::string& m = mux.text;
+    const std::string_view m = mux.text;
     bool ok = mux.kind == TokenKind::kIdentifier && !mux.line_start;
     if (ok && m == "M") {
       s.mux_role = MuxRole::kMultiplexor;
@@ -558,16 +575,16 @@ bool Parser::ParseSignal(const Token& keyword) {
   while (!Peek().line_start) {
     if (AcceptPunct(',')) continue;
     if (Peek().kind != TokenKind::kIdentifier) return Fail("a receiver node name");
-    std::string receiver = Next().text;
+    std::string receiver(Next().text);
     if (receiver != kNoNode) s.receivers.push_back(std::move(receiver));
   }
   if (s.length == 0 || s.length > 64) {
     Warn(length_token.line, length_token.column,
-         "expected a signal length of 1..64 bits, found " + length_token.text);
+         "expected a signal length of 1..64 bits, found " + std::string(length_token.text));
     return false;
   }
   if (s.start_bit >= 512) {
-    Warn(start_token.line, start_token.column, "expected a start bit below 512, found " + start_token.text);
+    Warn(start_token.line, start_token.column, "expected a start bit below 512, found " + std::string(start_token.text));
     return false;
   }
   messages_.back().signals.push_back(std::move(s));
@@ -726,7 +743,7 @@ bool Parser::ParseSignalValueType() {
     s->value_type = type == 1 ? ValueType::kFloat32 : ValueType::kFloat64;
   } else {
     Warn(type_token.line, type_token.column,
-         "value type " + type_token.text + " does not fit the " + std::to_string(s->length) +
+         "value type " + std::string(type_token.text) + " does not fit the " + std::to_string(s->length) +
              "-bit signal " + name + "; kept as integer");
   }
   return true;
@@ -793,10 +810,16 @@ Message* Parser::MessageByDbcId(uint32_t dbc_id) {
 
 Signal* Parser::SignalOf(Message* message, std::string_view signal_name) {
   if (message == nullptr) return nullptr;
-  for (Signal& s : message->signals) {
-    if (s.name == signal_name) return &s;
+  const auto at = static_cast<size_t>(message - messages_.data());
+  assert(at < messages_.size());
+  if (signal_index_.size() < messages_.size()) signal_index_.resize(messages_.size());
+  SignalIndex& index = signal_index_[at];
+  if (index.indexed > message->signals.size()) index = SignalIndex{};  // signals were removed
+  for (; index.indexed < message->signals.size(); ++index.indexed) {
+    index.by_name.emplace(message->signals[index.indexed].name, index.indexed);  // keeps the first
   }
-  return nullptr;
+  auto it = index.by_name.find(std::string(signal_name));
+  return it == index.by_name.end() ? nullptr : &message->signals[it->second];
 }
 
 Message* Parser::MessageOrWarn(const Token& at, uint32_t dbc_id) {
@@ -822,7 +845,7 @@ Signal* Parser::SignalOrWarn(const Token& at, uint32_t dbc_id, std::string_view 
 AttributeValue Parser::ConvertAttribute(const std::string& name, const Token& value) const {
   auto it = attribute_definitions_.find(name);
   const AttributeDefinition* def = it == attribute_definitions_.end() ? nullptr : &it->second;
-  if (value.kind == TokenKind::kString) return value.text;
+  if (value.kind == TokenKind::kString) return std::string(value.text);
   int64_t i = 0;
   double d = 0.0;
   const bool is_int = ParseIntText(value.text, &i);
@@ -840,7 +863,7 @@ AttributeValue Parser::ConvertAttribute(const std::string& name, const Token& va
     case AttributeType::kFloat:
       return d;
     case AttributeType::kString:
-      return value.text;
+      return std::string(value.text);
     case AttributeType::kEnum:
       if (is_int && i >= 0 && static_cast<size_t>(i) < def->enum_labels.size()) {
         return def->enum_labels[static_cast<size_t>(i)];
@@ -848,7 +871,7 @@ AttributeValue Parser::ConvertAttribute(const std::string& name, const Token& va
       if (is_int) return i;
       return d;
   }
-  return value.text;
+  return std::string(value.text);
 }
 
 namespace {
@@ -919,7 +942,7 @@ void Parser::Finish() {
     }
   }
 
-  for (size_t i = 0; i < messages_.size(); ++i) CheckMessage(i);
+  CheckMessages();
 
   std::stable_sort(diagnostics_.begin(), diagnostics_.end(), [](const Diagnostic& a, const Diagnostic& b) {
     return std::pair(a.line, a.column) < std::pair(b.line, b.column);
@@ -945,12 +968,15 @@ BitMask SignalBits(const Signal& s) {
 }
 
 // The (multiplexor, selected signal) pairs that must hold for `s` to be present, innermost first.
-std::vector<std::pair<std::string, const Signal*>> MuxConditions(const Message& m, const Signal& s) {
+// `by_name` maps a signal name to its first index in `m`.
+std::vector<std::pair<std::string, const Signal*>> MuxConditions(
+    const Message& m, const Signal& s, const std::unordered_map<std::string_view, size_t>& by_name) {
   std::vector<std::pair<std::string, const Signal*>> conditions;
   const Signal* current = &s;
   while (current != nullptr && !current->multiplexor.empty() && conditions.size() < m.signals.size()) {
     conditions.emplace_back(current->multiplexor, current);
-    current = m.FindSignal(current->multiplexor);
+    auto it = by_name.find(current->multiplexor);
+    current = it == by_name.end() ? nullptr : &m.signals[it->second];
   }
   return conditions;
 }
@@ -970,10 +996,10 @@ bool DisjointSelection(const Signal& a, const Signal& b) {
   return true;
 }
 
-// True if `a` and `b` can never be present in the same frame.
-bool MutuallyExclusive(const Message& m, const Signal& a, const Signal& b) {
-  const auto ca = MuxConditions(m, a);
-  const auto cb = MuxConditions(m, b);
+using Conditions = std::vector<std::pair<std::string, const Signal*>>;
+
+// True if the two signals with these conditions can never be present in the same frame.
+bool MutuallyExclusive(const Conditions& ca, const Conditions& cb) {
   for (const auto& [mux_a, selected_a] : ca) {
     for (const auto& [mux_b, selected_b] : cb) {
       if (mux_a == mux_b && DisjointSelection(*selected_a, *selected_b)) return true;
@@ -984,38 +1010,120 @@ bool MutuallyExclusive(const Message& m, const Signal& a, const Signal& b) {
 
 }  // namespace
 
-void Parser::CheckMessage(size_t index) {
+// Duplicate ids and names, against the first message that has them: O(n) with hash maps (the
+// pairwise comparison took 49 s on 20k multiplexed signals, issue 18).
+void Parser::CheckMessages() {
+  std::unordered_map<uint64_t, size_t> first_with_id;
+  std::unordered_map<std::string_view, size_t> first_with_name;
+  for (size_t i = 0; i < messages_.size(); ++i) {
+    const Message& m = messages_[i];
+    const uint64_t key = (static_cast<uint64_t>(m.is_extended) << 32) | m.id;
+    if (auto [it, inserted] = first_with_id.emplace(key, i); !inserted) {
+      Warn(sources_[i].line, sources_[i].column,
+           "message " + m.name + " has the same id " + HexId(m.id) + " as message " + messages_[it->second].name +
+               " (line " + std::to_string(sources_[it->second].line) + ")");
+    }
+    if (auto [it, inserted] = first_with_name.emplace(m.name, i); !inserted) {
+      Warn(sources_[i].line, sources_[i].column,
+           "duplicate message name " + m.name + " (first at line " + std::to_string(sources_[it->second].line) + ")");
+    }
+    CheckSignals(i);
+  }
+}
+
+// Fit, multiplexor names, duplicate names and overlaps of one message's signals.
+// Overlaps without comparing every pair: the signals are bucketed by the bits they use, and at
+// each bit, signals selected by one value of the same multiplexor are compared only with each
+// other (two values of one multiplexor never share a frame). The rest, signals without a
+// multiplexor or selected by ranges, are compared with every signal at that bit, so the cost is
+// O(n) plus the overlaps found (and the pairs of rarer extended multiplexing).
+void Parser::CheckSignals(size_t index) {
   const Message& m = messages_[index];
   const MessageSource& source = sources_[index];
-  const int line = source.line;
-  const int column = source.column;
+  const size_t n = m.signals.size();
 
-  for (size_t j = 0; j < index; ++j) {
-    const Message& other = messages_[j];
-    if (other.id == m.id && other.is_extended == m.is_extended) {
-      Warn(line, column,
-           "message " + m.name + " has the same id " + HexId(m.id) + " as message " + other.name + " (line " +
-               std::to_string(sources_[j].line) + ")");
-    }
-    if (other.name == m.name) {
-      Warn(line, column,
-           "duplicate message name " + m.name + " (first at line " + std::to_string(sources_[j].line) + ")");
-    }
+  std::unordered_map<std::string_view, size_t> by_name;
+  by_name.reserve(n);
+  std::vector<size_t> first_of_name(n);
+  for (size_t k = 0; k < n; ++k) first_of_name[k] = by_name.emplace(m.signals[k].name, k).first->second;
+
+  std::vector<BitMask> masks(n);
+  std::vector<Conditions> conditions(n);
+  std::array<std::vector<size_t>, 512> at_bit;
+  for (size_t k = 0; k < n; ++k) {
+    masks[k] = SignalBits(m.signals[k]);
+    conditions[k] = MuxConditions(m, m.signals[k], by_name);
+    for (size_t b = masks[k]._Find_first(); b < 512; b = masks[k]._Find_next(b)) at_bit[b].push_back(k);
   }
 
-  std::vector<BitMask> masks;
-  masks.reserve(m.signals.size());
-  for (size_t k = 0; k < m.signals.size(); ++k) {
+  // (k, j) with j < k: k duplicates j's name (j is the first of it), or k overlaps j.
+  std::vector<std::pair<size_t, size_t>> overlaps;
+  auto consider = [&](size_t a, size_t b, size_t bit) {
+    const size_t j = std::min(a, b);
+    const size_t k = std::max(a, b);
+    if (m.signals[j].name == m.signals[k].name) return;        // reported as a duplicate
+    if ((masks[j] & masks[k])._Find_first() != bit) return;    // counted at their lowest common bit
+    if (!MutuallyExclusive(conditions[j], conditions[k])) overlaps.emplace_back(k, j);
+  };
+  struct Selected {
+    size_t mux = 0;  // index of the innermost multiplexor, n if it has none
+    uint64_t value = 0;
+    size_t k = 0;
+    bool operator<(const Selected& o) const { return std::tie(mux, value, k) < std::tie(o.mux, o.value, o.k); }
+  };
+  std::vector<Selected> selected;
+  std::vector<size_t> others;
+  std::vector<size_t> mux_end;
+  for (size_t bit = 0; bit < 512; ++bit) {
+    const std::vector<size_t>& here = at_bit[bit];
+    if (here.size() < 2) continue;
+    // Signals selected by one value of their innermost multiplexor, sorted into runs of one
+    // (multiplexor, value); the rest in `others`.
+    selected.clear();
+    others.clear();
+    for (size_t k : here) {
+      const Signal& s = m.signals[k];
+      if (!conditions[k].empty() && s.mux_ranges.empty()) {
+        auto it = by_name.find(conditions[k].front().first);
+        selected.push_back({it == by_name.end() ? n : it->second, s.mux_value, k});
+      } else {
+        others.push_back(k);
+      }
+    }
+    std::sort(selected.begin(), selected.end());
+    for (size_t a = 0; a < others.size(); ++a) {
+      for (size_t b = a + 1; b < others.size(); ++b) consider(others[a], others[b], bit);
+      for (const Selected& s : selected) consider(others[a], s.k, bit);
+    }
+    // mux_end[a]: one past the last entry of selected[a]'s multiplexor.
+    mux_end.resize(selected.size());
+    for (size_t a = selected.size(); a-- > 0;) {
+      mux_end[a] = a + 1 < selected.size() && selected[a + 1].mux == selected[a].mux ? mux_end[a + 1] : a + 1;
+    }
+    for (size_t a = 0; a < selected.size(); ++a) {
+      // the same selection: may overlap
+      for (size_t b = a + 1; b < mux_end[a] && selected[b].value == selected[a].value; ++b) {
+        consider(selected[a].k, selected[b].k, bit);
+      }
+      // other values of the same multiplexor never share a frame: skipped. Another multiplexor
+      // (nested multiplexing): every pair.
+      for (size_t b = mux_end[a]; b < selected.size(); ++b) consider(selected[a].k, selected[b].k, bit);
+    }
+  }
+  std::sort(overlaps.begin(), overlaps.end());
+
+  size_t next_overlap = 0;
+  for (size_t k = 0; k < n; ++k) {
     const Signal& s = m.signals[k];
     const int signal_line = source.signal_lines[k];
-    masks.push_back(SignalBits(s));
     if (!SignalFits(s, m.length)) {
       Warn(signal_line, 1,
            "signal " + s.name + " (start bit " + std::to_string(s.start_bit) + ", " + std::to_string(s.length) +
                " bits) does not fit in the " + std::to_string(m.length) + "-byte message " + m.name);
     }
     if (!s.multiplexor.empty()) {
-      const Signal* mux = m.FindSignal(s.multiplexor);
+      auto it = by_name.find(s.multiplexor);
+      const Signal* mux = it == by_name.end() ? nullptr : &m.signals[it->second];
       if (mux == nullptr || mux == &s ||
           (mux->mux_role != MuxRole::kMultiplexor && mux->mux_role != MuxRole::kMultiplexedMultiplexor)) {
         Warn(signal_line, 1,
@@ -1023,13 +1131,10 @@ void Parser::CheckMessage(size_t index) {
                  ", which is not a multiplexor signal");
       }
     }
-    for (size_t j = 0; j < k; ++j) {
-      const Signal& other = m.signals[j];
-      if (other.name == s.name) {
-        Warn(signal_line, 1, "duplicate signal name " + s.name + " in message " + m.name);
-      } else if ((masks[j] & masks[k]).any() && !MutuallyExclusive(m, s, other)) {
-        Warn(signal_line, 1, "signal " + s.name + " overlaps signal " + other.name + " in message " + m.name);
-      }
+    if (first_of_name[k] != k) Warn(signal_line, 1, "duplicate signal name " + s.name + " in message " + m.name);
+    for (; next_overlap < overlaps.size() && overlaps[next_overlap].first == k; ++next_overlap) {
+      const Signal& other = m.signals[overlaps[next_overlap].second];
+      Warn(signal_line, 1, "signal " + s.name + " overlaps signal " + other.name + " in message " + m.name);
     }
   }
 }

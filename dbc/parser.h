@@ -7,7 +7,9 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <deque>
 #include <map>
+#include <unordered_map>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -33,7 +35,9 @@ class Parser {
   enum class TokenKind { kIdentifier, kNumber, kString, kPunct, kEnd };
   struct Token {
     TokenKind kind = TokenKind::kEnd;
-    std::string text;  // strings unquoted and unescaped
+    // Strings unquoted and unescaped. A view into the text, or into unescaped_ for a string with
+    // escapes: 40-byte tokens instead of 64 (the token array is most of a large file's memory).
+    std::string_view text;
     int line = 0;
     int column = 0;
     bool line_start = false;  // first token on its line
@@ -106,11 +110,13 @@ class Parser {
 
   // After parsing: multiplexor names, attribute defaults, consistency checks.
   void Finish();
-  void CheckMessage(size_t index);
+  void CheckMessages();
+  void CheckSignals(size_t index);
 
   std::string_view text_;
   std::string file_;
   std::vector<Token> tokens_;
+  std::deque<std::string> unescaped_;  // stable storage for strings with escapes
   size_t pos_ = 0;
   std::vector<Diagnostic> diagnostics_;
 
@@ -119,6 +125,13 @@ class Parser {
   std::vector<Message> messages_;
   std::vector<MessageSource> sources_;  // parallel to messages_
   std::map<uint32_t, size_t> index_by_dbc_id_;
+  // Per message (parallel to messages_): its signals by name, the first of a name, built as
+  // signals are looked up so that VAL_, BA_, CM_ and SG_MUL_VAL_ lines cost O(1) each.
+  struct SignalIndex {
+    size_t indexed = 0;  // signals[0, indexed) are in by_name
+    std::unordered_map<std::string, size_t> by_name;
+  };
+  std::vector<SignalIndex> signal_index_;
   std::map<std::string, AttributeDefinition, std::less<>> attribute_definitions_;
   BlockState block_ = BlockState::kNone;
 };

@@ -325,6 +325,59 @@ TEST(Parser, WarnsAboutOverlappingSignalsAndSignalsThatDoNotFit) {
   EXPECT_THAT(found[3].second, HasSubstr("D overlaps signal C"));
 }
 
+TEST(Parser, FindsOverlapsWithinOneMultiplexorValueAcrossMultiplexorsAndWithUnmultiplexedSignals) {
+  constexpr char kText[] =
+      "BO_ 2147483649 N: 8 A\n"                                          // 1
+      " SG_ SEL M : 0|8@1+ (1,0) [0|0] \"\" A\n"                         // 2
+      " SG_ X0 m0 : 8|8@1+ (1,0) [0|0] \"\" A\n"                         // 3
+      " SG_ X1 m1 : 8|8@1+ (1,0) [0|0] \"\" A\n"                         // 4 other value: fine
+      " SG_ Y0 m0 : 12|8@1+ (1,0) [0|0] \"\" A\n"                        // 5 same value: overlaps X0
+      " SG_ PLAIN : 30|4@1+ (1,0) [0|0] \"\" A\n"                        // 6
+      " SG_ Z1 m1 : 28|8@1+ (1,0) [0|0] \"\" A\n"                        // 7 overlaps PLAIN
+      " SG_ SUB m2M : 40|8@1+ (1,0) [0|0] \"\" A\n"                      // 8
+      " SG_ S5 m5 : 8|8@1+ (1,0) [0|0] \"\" A\n"                         // 9 SUB=5 within SEL=2: fine with X0, X1
+      " SG_ R : 16|8@1+ (1,0) [0|0] \"\" A\n"                            // 10 ranges below
+      " SG_ Q : 16|8@1+ (1,0) [0|0] \"\" A\n"                            // 11 ranges below
+      " SG_ T : 16|8@1+ (1,0) [0|0] \"\" A\n"                            // 12 no mux: overlaps Y0, R, Q
+      "SG_MUL_VAL_ 2147483649 SUB SEL 2-2;\n"
+      "SG_MUL_VAL_ 2147483649 S5 SUB 5-5;\n"
+      "SG_MUL_VAL_ 2147483649 R SEL 3-4;\n"
+      "SG_MUL_VAL_ 2147483649 Q SEL 4-6;\n";                              // R and Q share 4
+  const Database db = LoadOrDie(kText);
+  std::vector<std::pair<int, std::string>> found;
+  for (const Diagnostic& d : db.warnings()) found.emplace_back(d.line, d.message);
+  ASSERT_EQ(found.size(), 6u) << AllWarnings(db);
+  EXPECT_EQ(found[0].first, 5);
+  EXPECT_THAT(found[0].second, HasSubstr("Y0 overlaps signal X0"));
+  EXPECT_EQ(found[1].first, 7);
+  EXPECT_THAT(found[1].second, HasSubstr("Z1 overlaps signal PLAIN"));
+  EXPECT_EQ(found[2].first, 11);
+  EXPECT_THAT(found[2].second, HasSubstr("Q overlaps signal R"));
+  EXPECT_EQ(found[3].first, 12);
+  EXPECT_THAT(found[3].second, HasSubstr("T overlaps signal Y0"));
+  EXPECT_EQ(found[4].first, 12);
+  EXPECT_THAT(found[4].second, HasSubstr("T overlaps signal R"));
+  EXPECT_EQ(found[5].first, 12);
+  EXPECT_THAT(found[5].second, HasSubstr("T overlaps signal Q"));
+}
+
+TEST(Parser, InAMessageOfTwentyThousandMultiplexedSignalsReportsTheOneOverlapOnceAndEachDuplicateName) {
+  std::string text = "BO_ 1 BIG: 64 A\n SG_ SEL M : 0|16@1+ (1,0) [0|0] \"\" A\n";
+  for (int k = 0; k < 20000; ++k) {
+    text += " SG_ S" + std::to_string(k) + " m" + std::to_string(k) + " : 16|16@1+ (1,0) [0|0] \"\" A\n";
+  }
+  text += " SG_ LATE m7 : 24|16@1+ (1,0) [0|0] \"\" A\n";   // line 20003: overlaps S7 over 8 bits
+  text += " SG_ S9 m9 : 40|8@1+ (1,0) [0|0] \"\" A\n";      // line 20004: a second S9
+  const Database db = LoadOrDie(text);
+  std::vector<std::pair<int, std::string>> found;
+  for (const Diagnostic& d : db.warnings()) found.emplace_back(d.line, d.message);
+  ASSERT_EQ(found.size(), 2u) << AllWarnings(db);
+  EXPECT_EQ(found[0].first, 20003);
+  EXPECT_THAT(found[0].second, HasSubstr("LATE overlaps signal S7"));
+  EXPECT_EQ(found[1].first, 20004);
+  EXPECT_THAT(found[1].second, HasSubstr("duplicate signal name S9"));
+}
+
 TEST(Parser, WarnsAboutDuplicateMessageIdsAndNamesAtTheBoLine) {
   constexpr char kText[] =
       "BO_ 1 M: 8 A\n"

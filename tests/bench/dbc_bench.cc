@@ -175,6 +175,33 @@ BENCHMARK_CAPTURE(BM_Parse, vw_mqb, std::string("vw_mqb.dbc"))->Unit(benchmark::
 BENCHMARK_CAPTURE(BM_Parse, hyundai_2015_ccan, std::string("hyundai_2015_ccan.dbc"))->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Parse, ESR, std::string("ESR.dbc"))->Unit(benchmark::kMillisecond);
 
+// `dbc check`'s cost on a large multiplexed file (issue 18: 20k signals took 49 s when every
+// pair of signals was compared): 100 messages of 1000 multiplexed signals, and one of 100 000.
+void BM_ParseMultiplexed(benchmark::State& state) {
+  const int per_message = static_cast<int>(state.range(0));
+  std::string text = "BU_: ECU\n";
+  for (int m = 0; m < 100000 / per_message; ++m) {
+    text += "BO_ " + std::to_string(m + 1) + " MSG" + std::to_string(m) + ": 64 ECU\n";
+    text += " SG_ MUX" + std::to_string(m) + " M : 0|16@1+ (1,0) [0|65535] \"\" ECU\n";
+    for (int j = 0; j < per_message; ++j) {
+      text += " SG_ S" + std::to_string(m) + "_" + std::to_string(j) + " m" + std::to_string(j) +
+              " : 16|16@1+ (0.1,0) [0|6553.5] \"km/h\" ECU\n";
+    }
+  }
+  size_t signals = 0;
+  for (auto _ : state) {
+    auto db = Database::LoadString(text, "multiplexed.dbc");
+    signals = 0;
+    if (db) {
+      for (const auto& message : db->messages()) signals += message.signals.size();
+    }
+    benchmark::DoNotOptimize(signals);
+  }
+  state.counters["signals"] = static_cast<double>(signals);
+  state.counters["KB"] = static_cast<double>(text.size()) / 1024.0;
+}
+BENCHMARK(BM_ParseMultiplexed)->Arg(1000)->Arg(100000)->Unit(benchmark::kMillisecond)->Iterations(3);
+
 }  // namespace
 
 BENCHMARK_MAIN();
