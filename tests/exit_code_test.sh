@@ -90,6 +90,10 @@ expect 4 "inject: a malformed log line" "$rimodo" inject -f gyro-zero@0 "$bad_lo
 expect 4 "eval: a malformed truth.csv" "$rimodo" eval --truth "$work/bad_truth.csv" "$good_log"
 expect 4 "plot: a malformed log line" "$rimodo" plot --track "x=$bad_log" -o "$work/p.svg"
 expect 4 "dbc check --strict: warnings" "$rimodo" dbc check --strict "$work/warning.dbc"
+head -c 50000 /dev/urandom > "$work/garbage.bin"
+expect 4 "decode: a random file (not a candump log)" "$rimodo" decode --dbc "$root/dbc/rimodo.dbc" "$work/garbage.bin"
+expect 4 "decode: a malformed log line" "$rimodo" decode --dbc "$root/dbc/rimodo.dbc" "$bad_log"
+expect 4 "dbc check: a random file (not a DBC)" "$rimodo" dbc check "$work/garbage.bin"
 
 # 1, runtime: the run itself failed (here: an output that cannot be written, a CAN interface that
 # cannot be opened: this kernel's or a container's, either way no such interface).

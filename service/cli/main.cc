@@ -149,6 +149,8 @@ int main(int argc, char** argv) {
   decode->add_option("--dbc", decode_options.dbcs, "DBC file (repeatable; the first that knows an id decodes it)")
       ->required()->allow_extra_args(false)->check(CLI::ExistingFile);
   decode->add_flag("--json", decode_options.json, "One JSON object a line");
+  decode->add_flag("--strict", decode_options.strict,
+                   "Exit 4 also when a frame has an unknown id or a problem (a bad line always does)");
   decode->add_option("log", decode_options.input, "candump -L log, or - for stdin")->capture_default_str();
 
   std::vector<std::filesystem::path> check_files;

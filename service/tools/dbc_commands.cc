@@ -109,12 +109,17 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
     in = &file;
   }
 
-  uint64_t line_number = 0, frames = 0, known = 0, bad = 0, problems = 0;
+  uint64_t line_number = 0, frames = 0, known = 0, bad = 0, problems = 0, skipped = 0;
   std::string line, text;
   while (std::getline(*in, line)) {
     ++line_number;
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos) continue;
+    const size_t first = line.find_first_not_of(" \t");
+    if (first == std::string::npos) continue;
+    if (line[first] == '#' || line.compare(first, 9, "DROPCOUNT") == 0) {  // not frames
+      ++skipped;
+      continue;
+    }
     if (in->eof()) {
       // No newline after it: a log cut while this line was written (as can::CandumpReader).
       ++bad;
@@ -203,8 +208,19 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
   }
   out.flush();
   err << "rimodo decode: " << frames << " frames, " << known << " decoded, " << (frames - known) << " unknown, "
-      << problems << " with problems, " << bad << " bad lines\n";
-  return 0;
+      << problems << " with problems, " << bad << " bad lines";
+  if (skipped > 0) err << ", " << skipped << " comment or DROPCOUNT lines skipped";
+  err << "\n";
+  if (bad > 0) {
+    err << "rimodo decode: " << source << ": " << bad << " bad line" << (bad == 1 ? "" : "s")
+        << (frames == 0 ? " and not one frame: not a candump log" : "") << "\n";
+    return ExitCode(ErrorKind::kInput);
+  }
+  if (options.strict && (problems > 0 || frames > known)) {
+    err << "rimodo decode: --strict: " << (frames - known) << " unknown, " << problems << " with problems\n";
+    return ExitCode(ErrorKind::kInput);
+  }
+  return kExitSuccess;
 }
 
 int RunDbcCheck(const std::vector<std::filesystem::path>& files, bool strict, std::ostream& out, std::ostream& err) {

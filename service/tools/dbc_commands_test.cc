@@ -41,10 +41,11 @@ class DbcCommands : public ::testing::Test {
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
 
-  int Decode(const std::string& input, bool json) {
+  int Decode(const std::string& input, bool json, bool strict = false) {
     DecodeCommandOptions o;
     o.dbcs = {dbc_};
     o.json = json;
+    o.strict = strict;
     std::istringstream in(input);
     out_.str("");
     err_.str("");
@@ -74,7 +75,7 @@ TEST_F(DbcCommands, DecodePrintsTextWithUnitsAndChoiceNames) {
             "(1.600000) can0 00000400#0105 :: EXT(MUX: 1, A: 5)\n");
 }
 
-TEST_F(DbcCommands, DecodeReportsBadLinesWithTheirNumberAndGoesOn) {
+TEST_F(DbcCommands, DecodeReportsBadLinesWithTheirNumberGoesOnAndFailsWithTheInputDataCode) {
   const std::string log =
       "(1.000000) can0 109#1E00030000000000\n"
       "garbage\n"
@@ -82,7 +83,7 @@ TEST_F(DbcCommands, DecodeReportsBadLinesWithTheirNumberAndGoesOn) {
       "(1.100000) can0 109#ZZ\n"
       "(1.200000) can0 109#1E00\n"
       "(1.300000) can0 00000400#07FF\n";
-  ASSERT_EQ(Decode(log, true), 0);
+  ASSERT_EQ(Decode(log, true), ExitCode(ErrorKind::kInput));
   EXPECT_THAT(err_.str(), HasSubstr("<stdin>:2: "));
   EXPECT_THAT(err_.str(), HasSubstr("<stdin>:4: "));
   EXPECT_THAT(err_.str(), HasSubstr("3 frames, 3 decoded, 0 unknown, 2 with problems, 2 bad lines"));
@@ -92,9 +93,38 @@ TEST_F(DbcCommands, DecodeReportsBadLinesWithTheirNumberAndGoesOn) {
 
 TEST_F(DbcCommands, DecodeTakesALastLineWithoutItsNewlineForACutLogNotAFrame) {
   // "109#1E00" cut from "109#1E00030000000000" would decode as a 2-byte frame.
-  ASSERT_EQ(Decode("(1.000000) can0 109#1E00030000000000\n(1.100000) can0 109#1E00", true), 0);
+  ASSERT_EQ(Decode("(1.000000) can0 109#1E00030000000000\n(1.100000) can0 109#1E00", true),
+            ExitCode(ErrorKind::kInput));
   EXPECT_THAT(err_.str(), HasSubstr("<stdin>:2: the last line has no newline"));
   EXPECT_THAT(err_.str(), HasSubstr("1 frames, 1 decoded"));
+}
+
+TEST_F(DbcCommands, DecodeOfAFileThatIsNotALogFailsAndSaysSo) {
+  std::string garbage;
+  for (int k = 0; k < 5000; ++k) garbage += static_cast<char>((k * 7919) % 251 + 1);
+  garbage += "\n";
+  EXPECT_EQ(Decode(garbage, false), ExitCode(ErrorKind::kInput));
+  EXPECT_THAT(err_.str(), HasSubstr("not one frame: not a candump log"));
+}
+
+TEST_F(DbcCommands, DecodeSkipsCommentsAndDropcountLinesWithoutCallingThemBad) {
+  const std::string log =
+      "# recorded on the test bench\n"
+      "(1.000000) can0 109#1E00030000000000\n"
+      "DROPCOUNT: dropped 3 CAN frames on 'can0' socket (total drops 3)\n";
+  EXPECT_EQ(Decode(log, false), 0);
+  EXPECT_THAT(err_.str(), HasSubstr("1 frames, 1 decoded, 0 unknown, 0 with problems, 0 bad lines, 2 comment"));
+}
+
+TEST_F(DbcCommands, DecodeStrictFailsOnUnknownIdsAndProblemsThatPlainDecodeOnlyCounts) {
+  const std::string unknown = "(1.000000) vcan0 7FF#00\n";
+  const std::string short_frame = "(1.200000) can0 109#1E00\n";
+  EXPECT_EQ(Decode(unknown, false), 0);
+  EXPECT_EQ(Decode(unknown, false, true), ExitCode(ErrorKind::kInput));
+  EXPECT_THAT(err_.str(), HasSubstr("--strict: 1 unknown, 0 with problems"));
+  EXPECT_EQ(Decode(short_frame, false), 0);
+  EXPECT_EQ(Decode(short_frame, false, true), ExitCode(ErrorKind::kInput));
+  EXPECT_EQ(Decode("(1.000000) can0 109#1E00030000000000\n", false, true), 0);
 }
 
 TEST_F(DbcCommands, DecodeReadsALogFile) {
