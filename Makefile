@@ -46,10 +46,11 @@ test-unit: build
 demo: build
 	@bash tests/demo/demo.sh $(BUILD)
 
-# libFuzzer targets (clang) for the DBC parser and the candump line parser, FUZZ_SECONDS each.
-fuzz: deps
+# libFuzzer targets (clang), FUZZ_SECONDS each: the DBC parser, the candump line parser, the TOML
+# config and truth.csv (these two link the main build's libraries, hence `build`).
+fuzz: build
 	@echo "== fuzzers ($(FUZZ_SECONDS) s each) =="
-	@JOBS=$(JOBS) bash tests/fuzz/run-fuzzers.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
+	@RIMODO_BUILD=$(abspath $(BUILD)) JOBS=$(JOBS) bash tests/fuzz/run-fuzzers.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
 
 # Benchmarks (Google Benchmark): DBC decode throughput and parse times. Prints figures, asserts nothing.
 bench: build

@@ -49,7 +49,13 @@ int ColumnIndex(const std::vector<std::string_view>& header, std::string_view na
 Expected<Truth> ReadTruth(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!in) return MakeError("cannot read " + path.string());
-  const std::string where = path.string() + ":";
+  Expected<Truth> truth = ParseTruth(in, path.string());
+  if (truth) truth->path = path;
+  return truth;
+}
+
+Expected<Truth> ParseTruth(std::istream& in, const std::string& name) {
+  const std::string where = name + ":";
   std::string line;
   std::getline(in, line);
   if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -61,7 +67,7 @@ Expected<Truth> ReadTruth(const std::filesystem::path& path) {
   const int bias_l = ColumnIndex(header, "bias_l_radps"), bias_r = ColumnIndex(header, "bias_r_radps");
   const int lat = ColumnIndex(header, "lat_deg"), lon = ColumnIndex(header, "lon_deg");
   Truth truth;
-  truth.path = path;
+  truth.path = name;
   truth.has_geodetic = lat >= 0 && lon >= 0;
   std::vector<double> v(header.size());
   int n = 1;
@@ -104,7 +110,7 @@ Expected<Truth> ReadTruth(const std::filesystem::path& path) {
     }
     truth.rows.push_back(r);
   }
-  if (in.bad()) return MakeError("read error on " + path.string());
+  if (in.bad()) return MakeError("read error on " + name);
   if (truth.rows.size() < 2) return MakeError(ErrorKind::kInput, where + " fewer than two rows");
   return truth;
 }

@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <istream>
+#include <string>
 #include <optional>
 #include <vector>
 
@@ -36,6 +38,8 @@ struct Truth {
 // Reads truth.csv: a header starting t_s,x_m,y_m,yaw_rad,speed_mps, then one row of finite numbers
 // per line, as many as the header has columns. Errors name file:line.
 Expected<Truth> ReadTruth(const std::filesystem::path& path);
+// The same from a stream; `name` stands for the file in errors.
+Expected<Truth> ParseTruth(std::istream& in, const std::string& name);
 
 // The truth linearly interpolated at t_s (clamped to the ends); bias and lat/lon from the row before.
 TruthRow TruthAt(const std::vector<TruthRow>& rows, double t_s);

@@ -26,3 +26,35 @@ set(DBC_SOURCES ${ROOT}/dbc/database.cc ${ROOT}/dbc/parser.cc ${ROOT}/dbc/codec.
 add_executable(dbc_parser_fuzzer dbc_parser_fuzzer.cc ${DBC_SOURCES})
 add_executable(candump_line_fuzzer candump_line_fuzzer.cc ${ROOT}/can/candump_log.cc ${ROOT}/can/frame.cc
   ${DBC_SOURCES})
+
+# The config and truth.csv readers sit on the estimator, the controllers and the CAN layer (their
+# Options checks, the message catalogue). Those are linked from the main build (RIMODO_BUILD, gcc,
+# uninstrumented: the same headers and libstdc++) rather than built again here with the fuzzer's
+# flags; the readers themselves, and toml++ (header-only here), are instrumented.
+set(RIMODO_BUILD "${ROOT}/build" CACHE PATH "the main build, whose libraries the config and truth fuzzers link")
+foreach(lib estimator/librimodo_estimator.a control/librimodo_control.a can/messages/librimodo_messages.a
+    can/librimodo_can.a dbc/librimodo_dbc.a)
+  if(NOT EXISTS "${RIMODO_BUILD}/${lib}")
+    message(FATAL_ERROR "the config and truth fuzzers link ${RIMODO_BUILD}/${lib}: build the main project first "
+                        "(make build), or give -DRIMODO_BUILD=DIR")
+  endif()
+endforeach()
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
+find_package(GeographicLib REQUIRED)
+find_package(Ceres REQUIRED)
+set(MAIN_DEPS ${RIMODO_BUILD}/estimator/librimodo_estimator.a ${RIMODO_BUILD}/control/librimodo_control.a
+  ${RIMODO_BUILD}/can/messages/librimodo_messages.a ${RIMODO_BUILD}/can/librimodo_can.a
+  ${RIMODO_BUILD}/dbc/librimodo_dbc.a Ceres::ceres ${GeographicLib_LIBRARIES} spdlog::spdlog fmt::fmt)
+
+add_executable(config_fuzzer config_fuzzer.cc ${ROOT}/service/node/config.cc ${ROOT}/service/node/config_keys.cc)
+target_compile_definitions(config_fuzzer PRIVATE TOML_HEADER_ONLY=1 TOML_EXCEPTIONS=1)
+target_include_directories(config_fuzzer SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
+target_link_libraries(config_fuzzer PRIVATE ${MAIN_DEPS} Eigen3::Eigen)
+
+add_executable(truth_fuzzer truth_fuzzer.cc ${ROOT}/service/tools/truth.cc)
+target_include_directories(truth_fuzzer SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
+target_link_libraries(truth_fuzzer PRIVATE ${MAIN_DEPS} Eigen3::Eigen)

@@ -11,12 +11,15 @@ build=${1:-$root/build-fuzz}
 seconds=${2:-60}
 jobs=${JOBS:-2}
 
-cmake -S "$here" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+# The config and truth fuzzers link the main build's libraries (RIMODO_BUILD, default build/).
+cmake -S "$here" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DRIMODO_BUILD="${RIMODO_BUILD:-$root/build}" >/dev/null
 cmake --build "$build" -j "$jobs"
 
 work="$build/work"
 rm -rf "$work"
-mkdir -p "$work/dbc-seeds" "$work/dbc-corpus" "$work/candump-seeds" "$work/candump-corpus" "$build/artifacts"
+mkdir -p "$work/dbc-seeds" "$work/dbc-corpus" "$work/candump-seeds" "$work/candump-corpus" "$build/artifacts" \
+  "$work/config-seeds" "$work/config-corpus" "$work/truth-seeds" "$work/truth-corpus"
 
 shared="$root/../shared/corpus"
 n=0
@@ -47,6 +50,18 @@ if [ -f "$shared/logs/kona-ev/2019-pcan-ccan-power-off-on-ready-off.log" ]; then
   head -n 20 "$shared/logs/kona-ev/2019-pcan-ccan-power-off-on-ready-off.log" | while IFS= read -r l; do seed_line "$l"; done
 fi
 
+# Config seeds: the shipped and bench configs, and a few small ones.
+for f in "$root"/deploy/*.toml "$root"/tests/bench/*.toml; do
+  [ -f "$f" ] && cp "$f" "$work/config-seeds/$(basename "$f")"
+done
+printf '[can]\ninterfaces = ["can0"]\n' > "$work/config-seeds/small.toml"
+printf '[heading]\nsource = "fused"\n[vehicle]\nspeedometer_scale = 1.02\n' > "$work/config-seeds/heading.toml"
+printf '[wheels.left]\nradius_m = 0.33\n[localization]\ngnss_loss = "huber"\n' > "$work/config-seeds/wheels.toml"
+# truth.csv seeds, as `rimodo sim` writes them.
+printf 't_s,x_m,y_m,yaw_rad,speed_mps\n0,0,0,0,0\n0.01,0.001,0,0.0001,0.1\n' > "$work/truth-seeds/plain.csv"
+printf 't_s,x_m,y_m,yaw_rad,speed_mps,bias_l_radps,bias_r_radps,lat_deg,lon_deg\n0,0,0,0,0,0.01,-0.01,48.1,11.5\n1,1,0.5,0.2,1.1,0.01,-0.01,48.10001,11.50001\n1.5,1.4,0.7,0.3,1.2,0.011,-0.01,48.10002,11.50002\n' > "$work/truth-seeds/full.csv"
+echo "fuzz: $(ls "$work/config-seeds" | wc -l) config seeds, $(ls "$work/truth-seeds" | wc -l) truth seeds"
+
 run() {
   local name=$1 corpus=$2 seeds=$3 max_len=$4
   echo "fuzz: $name for ${seconds}s"
@@ -62,4 +77,6 @@ run() {
 }
 run dbc_parser_fuzzer "$work/dbc-corpus" "$work/dbc-seeds" 16384
 run candump_line_fuzzer "$work/candump-corpus" "$work/candump-seeds" 256
+run config_fuzzer "$work/config-corpus" "$work/config-seeds" 16384
+run truth_fuzzer "$work/truth-corpus" "$work/truth-seeds" 4096
 echo "fuzz: no crash, no leak, no undefined behaviour"
