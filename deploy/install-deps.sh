@@ -11,6 +11,8 @@ PACKAGES=(
   libeigen3-dev libceres-dev libgeographiclib-dev
   # I/O, config, CLI, logging
   libboost-dev libtomlplusplus-dev libcli11-dev libspdlog-dev libfmt-dev
+  # systemd: sd_notify and the journal (libsystemd), systemd-analyze for the units' checks
+  libsystemd-dev systemd
   # tests and benchmarks
   googletest libgtest-dev libgmock-dev libbenchmark-dev time
   # fuzzing (libFuzzer): clang and its sanitizer runtimes

@@ -1,4 +1,7 @@
 # Integration tests: layering rules, replay determinism, vcan tests (through tests/vcan/vcan-run).
+add_test(NAME systemd_units_are_hardened_notify_and_restarted
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/systemd_units_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(systemd_units_are_hardened_notify_and_restarted PROPERTIES LABELS integration SKIP_RETURN_CODE 77)
 add_test(NAME layering_rules_hold
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
 set_tests_properties(layering_rules_hold PROPERTIES LABELS unit)
@@ -48,6 +51,7 @@ set(VCAN_RUN ${CMAKE_CURRENT_SOURCE_DIR}/vcan/vcan-run)
 
 # vcan tests: each boots its own vcan (natively or in user-mode Linux), so they run one at a time.
 add_executable(socketcan_channel_vcan_test vcan/socketcan_channel_vcan_test.cc)
+add_executable(notify_listener notify_listener.cc)  # systemd's end of sd_notify, for the vcan daemon test
 target_link_libraries(socketcan_channel_vcan_test PRIVATE rimodo_can GTest::gtest GTest::gtest_main)
 add_test(NAME vcan_socketcan_channel COMMAND ${VCAN_RUN} $<TARGET_FILE:socketcan_channel_vcan_test>)
 add_test(NAME vcan_can_utils_smoke COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/vcan_smoke_test.sh)
@@ -69,7 +73,7 @@ if(TARGET rimodo)
   set_tests_properties(every_subcommand_exits_with_the_code_of_its_error_kind PROPERTIES LABELS integration TIMEOUT 60)
   add_test(NAME vcan_daemon_end_to_end
     COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/daemon_e2e_test.sh $<TARGET_FILE:rimodo>
-            ${CMAKE_CURRENT_BINARY_DIR}/daemon_e2e)
+            ${CMAKE_CURRENT_BINARY_DIR}/daemon_e2e $<TARGET_FILE:notify_listener>)
   list(APPEND vcan_tests vcan_daemon_end_to_end)
   add_test(NAME vcan_daemon_under_load_and_faults
     COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/daemon_io_test.sh $<TARGET_FILE:rimodo>

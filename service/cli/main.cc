@@ -6,10 +6,10 @@
 #include <iostream>
 #include <sstream>
 #include <vector>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "common/exit_code.h"
+#include "service/daemon/logging.h"
 #include "service/cli/daemon_cli.h"
 #include "service/cli/parse_command_line.h"
 #include "service/simulation/sim_commands.h"
@@ -17,8 +17,7 @@
 #include "service/tools/dbc_commands.h"
 
 int main(int argc, char** argv) {
-  spdlog::set_default_logger(spdlog::stderr_color_mt("rimodo"));
-  spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %^%l%$ %v");
+  rimodo::service::InstallLogger();  // the journal, with priorities, under systemd; else stderr
 
   CLI::App app{"rimodo: wheel-rim IMU odometry. Bias-free, filtered wheel speeds merged with the car's speedometer,\n"
                "dead-reckoned pose, published on CAN."};

@@ -14,6 +14,7 @@
 #include "common/exit_code.h"
 #include "service/daemon/daemon_commands.h"
 #include "service/daemon/daemon_shell.h"
+#include "service/daemon/realtime.h"
 #include "service/node/config.h"
 #include "service/node/control_node.h"
 #include "service/node/databases.h"
@@ -97,6 +98,12 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   ControlNode& node = **created;
   if (path->geodetic) node.SetGeodeticPath(std::move(*path->geodetic));
 
+  // Under the unit's real-time policy: a bound on the CPU the loop may take without blocking.
+  if (auto capped = CapRealtimeCpu(); !capped) {
+    spdlog::warn("{}", capped.error());
+  } else if (!capped->empty()) {
+    spdlog::info("real-time: {}", *capped);
+  }
   DaemonShellOptions so;
   so.receive_on = config->interfaces;
   so.output_interface = config->output_interface;
@@ -113,7 +120,13 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   }
 
   DaemonShellHooks hooks;
-  hooks.on_frame = [&](const can::TimedFrame& f) { node.OnFrame(f); };
+  hooks.on_frame = [&](const can::TimedFrame& f) {
+    node.OnFrame(f);
+    // READY=1 (Type=notify) once a frame of rimodo's or the car's was used: not while none comes.
+    if (!shell.notifier().ready() && node.counters().frames_used > 0) {
+      shell.NotifyReady("running: first input used; " + std::to_string(node.counters().frames_in) + " frames in");
+    }
+  };
   std::vector<can::TimedFrame> cmds;
   bool was_engaged = false, was_ramping = false;
   control::Disengagement was_limited = control::Disengagement::kNone;
@@ -143,6 +156,11 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
                  "commands out {}; engagements {}, rejected set points {}",
                  c.frames_in, c.frames_used, c.bad_e2e, c.unprotected, c.repeated, c.counter_jumps, c.syncing, c.frames_lost,
                  c.commands_out, node.loop().engagements(), node.loop().rejected_setpoints());
+    shell.NotifyStatus(shell.notifier().ready()
+                           ? (std::string(was_engaged ? "engaged" : "not engaged") + "; frames in " +
+                              std::to_string(c.frames_in) + " used " + std::to_string(c.frames_used) + "; commands out " +
+                              std::to_string(c.commands_out))
+                           : "waiting for a good input frame: " + std::to_string(c.frames_in) + " in, none used");
   };
   spdlog::info("rimodo control {} running: {} speed, set speed {:.2f} m/s, {} (on the {} pose); commands on {}",
                RIMODO_VERSION, config->control_speed_source, config->control.set_speed_mps,

@@ -9,7 +9,8 @@
 
 namespace rimodo::service {
 
-DaemonShell::DaemonShell(DaemonShellOptions options) : options_(std::move(options)), tick_(io_), stats_(io_) {}
+DaemonShell::DaemonShell(DaemonShellOptions options)
+    : options_(std::move(options)), tick_(io_), stats_(io_), watchdog_(io_) {}
 
 DaemonShell::~DaemonShell() = default;
 
@@ -73,6 +74,10 @@ Status DaemonShell::Run(DaemonShellHooks hooks) {
   started_ = std::chrono::steady_clock::now();
   if (hooks_.tick_period.count() > 0 && hooks_.on_tick) ArmTick();
   if (options_.stats_period.count() > 0) ArmStats();
+  if (notifier_.watchdog_period().count() > 0) {
+    notifier_.Watchdog();
+    ArmWatchdog();
+  }
   // SIGINT and SIGTERM stop it. SIGHUP, SIGUSR1 and SIGPIPE killed it silently, and systemd takes
   // SIGHUP's and SIGPIPE's end for a clean exit, so Restart=on-failure did not bring it back (issue
   // 18): SIGHUP is logged and ignored (the logs are stderr's, nothing to re-open), SIGUSR1 logs the
@@ -82,6 +87,17 @@ Status DaemonShell::Run(DaemonShellHooks hooks) {
   ArmSignals();
   if (!stopped_) io_.run();
   return failure_;
+}
+
+// WATCHDOG=1 from the loop itself: a loop stuck in a handler stops it, and systemd restarts the
+// daemon. Inputs that stop do not (a parked car's bus may be silent); that is the health's job.
+void DaemonShell::ArmWatchdog() {
+  watchdog_.expires_after(notifier_.watchdog_period());
+  watchdog_.async_wait([this](const boost::system::error_code& ec) {
+    if (ec || stopped_) return;
+    notifier_.Watchdog();
+    ArmWatchdog();
+  });
 }
 
 void DaemonShell::ArmSignals() {
@@ -97,7 +113,7 @@ void DaemonShell::ArmSignals() {
       spdlog::info("signal {} (SIGUSR1): the counters now", signo);
       if (hooks_.on_stats) hooks_.on_stats();
     } else {
-      spdlog::warn("signal {} ({}): ignored", signo, signo == SIGHUP ? "SIGHUP: nothing to re-open, the logs are stderr's" : "SIGPIPE");
+      spdlog::warn("signal {} ({}): ignored", signo, signo == SIGHUP ? "SIGHUP: nothing to re-open, the logs are stderr's or the journal's" : "SIGPIPE");
     }
     ArmSignals();
   });
@@ -109,6 +125,8 @@ void DaemonShell::Stop(Status why) {
   failure_ = std::move(why);
   tick_.cancel();
   stats_.cancel();
+  watchdog_.cancel();
+  notifier_.Stopping(failure_.ok() ? "stopping" : "stopping: " + failure_.message());
   if (signals_) signals_->cancel();
   if (hooks_.on_stop) hooks_.on_stop();
   for (auto& [name, ch] : channels_) ch->Close();

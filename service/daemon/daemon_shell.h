@@ -26,6 +26,7 @@
 #include "can/frame.h"
 #include "can/socketcan_channel.h"
 #include "common/expected.h"
+#include "service/daemon/systemd_notifier.h"
 
 namespace rimodo::service {
 
@@ -88,11 +89,19 @@ class DaemonShell {
   uint64_t ignored_signals() const { return ignored_signals_; }
   boost::asio::io_context& io() { return io_; }
 
+  // systemd (systemd_notifier.h). The shell sends WATCHDOG=1 from its loop while it runs (if the
+  // unit has WatchdogSec) and STOPPING=1 on Stop(); the daemon says when it is ready (READY=1 after
+  // its first good input: no READY while the inputs never come) and what its status is.
+  void NotifyReady(std::string_view status) { notifier_.Ready(status); }
+  void NotifyStatus(std::string_view status) { notifier_.Status(status); }
+  const SystemdNotifier& notifier() const { return notifier_; }
+
  private:
   void OnLink(const std::string& name, can::LinkState state, const std::string& why) const;
   void ArmTick();
   void ArmStats();
   void ArmSignals();
+  void ArmWatchdog();
 
   DaemonShellOptions options_;
   DaemonShellHooks hooks_;
@@ -104,6 +113,8 @@ class DaemonShell {
   Status failure_;
   boost::asio::steady_timer tick_;
   boost::asio::steady_timer stats_;
+  boost::asio::steady_timer watchdog_;
+  SystemdNotifier notifier_;
   std::optional<boost::asio::signal_set> signals_;
   uint64_t ignored_signals_ = 0;
   std::chrono::steady_clock::time_point started_;

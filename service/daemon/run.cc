@@ -11,6 +11,7 @@
 #include "common/exit_code.h"
 #include "service/daemon/daemon_commands.h"
 #include "service/daemon/daemon_shell.h"
+#include "service/daemon/realtime.h"
 #include "service/daemon/solver_worker.h"
 #include "service/node/config.h"
 #include "service/node/databases.h"
@@ -85,6 +86,12 @@ int RunDaemon(const std::filesystem::path& config_path) {
   std::optional<SolverWorker> solver;
   if (solver_thread) solver.emplace(pipeline.SolverOptions());
 
+  // Under the unit's real-time policy: a bound on the CPU the loop may take without blocking.
+  if (auto capped = CapRealtimeCpu(); !capped) {
+    spdlog::warn("{}", capped.error());
+  } else if (!capped->empty()) {
+    spdlog::info("real-time: {}", *capped);
+  }
   DaemonShellOptions options;
   options.receive_on = config->interfaces;
   options.output_interface = config->output_interface;
@@ -112,8 +119,16 @@ int RunDaemon(const std::filesystem::path& config_path) {
     }
     due.clear();
     pipeline.SetIoStatus(SumIoStatus(shell.channels()));
-    if (frame != nullptr) pipeline.Process(*frame, &due);
-    else pipeline.AdvanceTo(now_ns, &due);
+    if (frame != nullptr) {
+      pipeline.Process(*frame, &due);
+      // READY=1 (Type=notify) once a frame was good enough to use: not while the inputs never come.
+      if (!shell.notifier().ready() && pipeline.counters().frames_used > 0) {
+        shell.NotifyReady("running: first input used at " + std::to_string(frame->t_ns / 1000000) + " ms; " +
+                          std::to_string(pipeline.counters().frames_in) + " frames in");
+      }
+    } else {
+      pipeline.AdvanceTo(now_ns, &due);
+    }
     for (const auto& f : due) shell.Send(f.frame);
     if (solver) {
       if (auto work = pipeline.TakeSolverWork()) solver->Submit(std::move(*work));
@@ -126,7 +141,16 @@ int RunDaemon(const std::filesystem::path& config_path) {
   const can::TimeNs max_output_delay_ns = static_cast<can::TimeNs>(config->max_output_delay_ms * 1e6);
   // Outputs no input frame came to carry (the inputs paused or stopped) go out this late.
   hooks.on_tick = [&] { step(nullptr, RealtimeNowNs() - max_output_delay_ns); };
-  hooks.on_stats = [&] { LogCounters(pipeline, shell); };
+  hooks.on_stats = [&] {
+    LogCounters(pipeline, shell);
+    const auto& c = pipeline.counters();
+    if (shell.notifier().ready()) {
+      shell.NotifyStatus("frames in " + std::to_string(c.frames_in) + " used " + std::to_string(c.frames_used) +
+                         " out " + std::to_string(c.frames_out) + "; bus " + can::ToString(pipeline.WorstBusState()));
+    } else {
+      shell.NotifyStatus("waiting for a good input frame: " + std::to_string(c.frames_in) + " in, none used");
+    }
+  };
   hooks.on_stop = [&] {
     if (solver) solver->Stop();
   };

@@ -1,7 +1,14 @@
 #include "service/daemon/solver_worker.h"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <iterator>
 #include <utility>
+
+#include <spdlog/spdlog.h>
+
+#include "service/daemon/realtime.h"
 
 namespace rimodo::service {
 
@@ -30,6 +37,12 @@ std::vector<estimator::LocalizerSolution> SolverWorker::TakeSolutions() {
   return out;
 }
 
+int SolverWorker::thread_policy() const {
+  std::unique_lock<std::mutex> lock(mutex_);
+  started_.wait(lock, [&] { return thread_policy_ >= 0; });
+  return thread_policy_;
+}
+
 uint64_t SolverWorker::solves() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return solves_;
@@ -45,6 +58,17 @@ void SolverWorker::Stop() {
 }
 
 void SolverWorker::Loop() {
+  // A solve takes milliseconds: at the I/O loop's real-time priority (inherited) it would delay
+  // frames on a busy core. At normal priority it takes what the loop leaves.
+  if (auto left = LeaveRealtime(); !left) spdlog::warn("solver thread: {}", left.error());
+  {
+    int policy = 0;
+    sched_param param{};
+    pthread_getschedparam(pthread_self(), &policy, &param);
+    std::lock_guard<std::mutex> lock(mutex_);
+    thread_policy_ = policy;
+  }
+  started_.notify_all();
   for (;;) {
     estimator::LocalizerWork work;
     {

@@ -35,12 +35,17 @@ class SolverWorker {
 
   // Counts, for tests and logs.
   uint64_t solves() const;
+  // The scheduling policy the thread runs under (SCHED_OTHER, also when created by a real-time
+  // thread), once it has started.
+  int thread_policy() const;
 
  private:
   void Loop();
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
+  mutable std::condition_variable started_;
+  int thread_policy_ = -1;
   bool stop_ = false;
   estimator::LocalizerWork pending_;
   std::vector<estimator::LocalizerSolution> done_;

@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # End to end on vcan: `rimodo run` on vcan0, a simulated drive played into vcan0 in real time with
 # canplayer, rimodo's output recorded with candump -L and checked against the truth.
-# Run through tests/vcan/vcan-run. usage: daemon_e2e_test.sh RIMODO WORKDIR
+# The daemon runs as systemd would start it (Type=notify, WatchdogSec=1s): NOTIFY_SOCKET is
+# NOTIFY_LISTENER's socket, and it must say nothing of READY before its first input, READY=1 once
+# after, and WATCHDOG=1 every half second meanwhile.
+# Run through tests/vcan/vcan-run. usage: daemon_e2e_test.sh RIMODO WORKDIR NOTIFY_LISTENER
 set -euo pipefail
 rimodo=$1
 work=$2
+listener=$3
 rm -rf "$work" && mkdir -p "$work"
 cat > "$work/rimodo.toml" <<TOML
 [can]
@@ -16,15 +20,42 @@ TOML
 # A large receive buffer (-r, forced as root): under load user-mode Linux is slow to schedule candump.
 candump -r 8388608 -L vcan0 > "$work/bus.log" &
 candump_pid=$!
-"$rimodo" run --config "$work/rimodo.toml" 2> "$work/rimodo.err" &
+socket="@rimodo-notify-$$"
+"$listener" "$socket" > "$work/notify.txt" &
+listener_pid=$!
+sleep 0.1
+NOTIFY_SOCKET=$socket WATCHDOG_USEC=1000000 "$rimodo" run --config "$work/rimodo.toml" 2> "$work/rimodo.err" &
 rimodo_pid=$!
-sleep 0.5
+sleep 1.2
+cp "$work/notify.txt" "$work/notify_before.txt"
+started=$(date +%s.%N)
 canplayer -I "$work/sim/input.log" vcan0=can0
 sleep 0.3
 kill -INT $rimodo_pid
 wait $rimodo_pid || { echo "FAIL: rimodo run exited with $? on SIGINT"; cat "$work/rimodo.err"; exit 1; }
+ended=$(date +%s.%N)
 kill $candump_pid; wait $candump_pid 2>/dev/null || true
+sleep 0.1
+kill $listener_pid; wait $listener_pid 2>/dev/null || true
 grep -q "signal 2: stopping" "$work/rimodo.err" || { echo "FAIL: no clean stop"; cat "$work/rimodo.err"; exit 1; }
+
+# sd_notify: no READY while no input came, READY=1 once after, the watchdog fed all along.
+ready_before=$(grep -c "READY=1" "$work/notify_before.txt" || true)
+pings_before=$(grep -c " WATCHDOG=1$" "$work/notify_before.txt" || true)
+ready=$(grep -c " READY=1|STATUS=running: first input used" "$work/notify.txt" || true)
+pings=$(grep -c " WATCHDOG=1$" "$work/notify.txt" || true)
+stopping=$(grep -c " STOPPING=1" "$work/notify.txt" || true)
+gap=$(awk '/ WATCHDOG=1$/ { if (last != "" && $1 - last > g) g = $1 - last; last = $1 } END { printf "%.3f", g }' "$work/notify.txt")
+echo "sd_notify: before the inputs READY ${ready_before}, WATCHDOG ${pings_before}; in all READY ${ready}, WATCHDOG ${pings} (largest gap ${gap} s), STOPPING ${stopping}"
+awk -v rb="$ready_before" -v pb="$pings_before" -v r="$ready" -v p="$pings" -v st="$stopping" -v g="$gap" \
+    -v t0="$started" -v t1="$ended" 'BEGIN {
+  if (rb != 0) { print "FAIL: READY=1 before any input came"; exit 1 }
+  if (pb < 1) { print "FAIL: no WATCHDOG=1 before the inputs (the loop runs)"; exit 1 }
+  if (r != 1) { print "FAIL: READY=1 " r " times, not once"; exit 1 }
+  if (st != 1) { print "FAIL: STOPPING=1 " st " times"; exit 1 }
+  if (p < 0.5 * (t1 - t0 + 1.2) / 0.5) { print "FAIL: " p " WATCHDOG=1 in " (t1 - t0 + 1.2) " s"; exit 1 }
+  if (g >= 1.0) { print "FAIL: the watchdog went " g " s unfed (WatchdogSec 1 s)"; exit 1 }
+}'
 
 speed_frames=$(grep -c " vcan0 300#" "$work/bus.log" || true)
 pose_frames=$(grep -c " vcan0 301##" "$work/bus.log" || true)
