@@ -13,6 +13,10 @@ option(RIMODO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitiz
 option(RIMODO_UNIT_TESTS_ONLY "Build only libraries and unit tests (the sanitizer build)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+# Installed as the Debian package lays it out (deploy/packaging.cmake): /usr/bin, /etc/rimodo.
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "install prefix" FORCE)
+endif()
 
 # Warnings are errors everywhere in our code; third-party headers come in as SYSTEM
 # through their imported targets, so -Wpedantic applies to our code only.
@@ -60,5 +64,6 @@ add_subdirectory(can)
 add_subdirectory(sim)
 if(NOT RIMODO_UNIT_TESTS_ONLY)
   add_subdirectory(service)
+  include(deploy/packaging.cmake)
 endif()
 add_subdirectory(tests)

@@ -8,7 +8,7 @@ FUZZ_SECONDS ?= 60
 GENERATOR  ?= Ninja
 JOBS       ?= $(shell nproc)
 
-.PHONY: all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io bench-wid bench-odom bench-control bench-integrity fuzz clean
+.PHONY: package all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io bench-wid bench-odom bench-control bench-integrity fuzz clean
 
 all: build
 
@@ -37,6 +37,12 @@ test: build build-asan
 	@cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest --output-on-failure --no-tests=error -L unit -j 2 --timeout 600
 	@$(MAKE) --no-print-directory fuzz
+
+# The Debian package (deploy/packaging.cmake): $(BUILD)/rimodo_VERSION_ARCH.deb, then lintian on it.
+package: build
+	@cmake --build $(BUILD) --target package_docs
+	@cd $(BUILD) && cpack -G DEB
+	@lintian --tag-display-limit 0 $(BUILD)/rimodo_*.deb 2>&1 | grep -v "root privileges" || true
 
 test-unit: build
 	@cd $(BUILD) && ctest --output-on-failure -L unit -j 2
