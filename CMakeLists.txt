@@ -37,6 +37,7 @@ find_package(GTest REQUIRED)
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
 find_package(GeographicLib REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(OpenSSL 3 REQUIRED)  # libcrypto: AES-128-CMAC for SecOC (dbc/secoc.h)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # sd_notify, the journal (libsystemd-dev)
 

@@ -13,6 +13,8 @@ PACKAGES=(
   libboost-dev libtomlplusplus-dev libcli11-dev libspdlog-dev libfmt-dev
   # systemd: sd_notify and the journal (libsystemd), systemd-analyze for the units' checks
   libsystemd-dev systemd
+  # SecOC's AES-128-CMAC (libcrypto)
+  libssl-dev
   # the Debian package: dpkg-shlibdeps, man pages from --help, lintian
   dpkg-dev help2man lintian file
   # tests and benchmarks

@@ -3,6 +3,7 @@
 //   make bench      (or build/bin/dbc_bench --benchmark_filter=...)
 #include <benchmark/benchmark.h>
 
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +17,8 @@
 #include "dbc/codec.h"
 #include "dbc/database.h"
 #include "dbc/plan.h"
+#include "dbc/e2e.h"
+#include "dbc/secoc.h"
 
 namespace {
 
@@ -201,6 +204,56 @@ void BM_ParseMultiplexed(benchmark::State& state) {
   state.counters["KB"] = static_cast<double>(text.size()) / 1024.0;
 }
 BENCHMARK(BM_ParseMultiplexed)->Arg(1000)->Arg(100000)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// What authenticating a frame costs (issue 18), beside what E2E costs: the CRC-8 of an 8-byte
+// payload, and SecOC's AES-128-CMAC over data ID + payload + freshness, signed and verified.
+const rimodo::dbc::SecOcKey kBenchKey = *rimodo::dbc::ParseSecOcKey("000102030405060708090a0b0c0d0e0f");
+
+void BM_E2eCrc8Byte(benchmark::State& state) {
+  std::array<uint8_t, 8> payload{1, 2, 3, 4, 5, 6, 7, 0};
+  for (auto _ : state) {
+    payload[0]++;
+    benchmark::DoNotOptimize(rimodo::dbc::E2eCrc(0x0110, payload, 7));
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_E2eCrc8Byte);
+
+void BM_SecOcSign8Byte(benchmark::State& state) {
+  auto cmac = rimodo::dbc::Cmac::Create(kBenchKey);
+  rimodo::dbc::SecOcSigner signer(std::move(*cmac), rimodo::dbc::SecOcLayout{});
+  std::array<uint8_t, 8> payload{1, 2, 3, 4, 5, 6, 7, 8};
+  for (auto _ : state) {
+    payload[0]++;
+    benchmark::DoNotOptimize(signer.Sign(0x0110, payload));
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_SecOcSign8Byte);
+
+void BM_SecOcVerify8Byte(benchmark::State& state) {
+  auto signer_cmac = rimodo::dbc::Cmac::Create(kBenchKey);
+  auto verifier_cmac = rimodo::dbc::Cmac::Create(kBenchKey);
+  rimodo::dbc::SecOcSigner signer(std::move(*signer_cmac), rimodo::dbc::SecOcLayout{});
+  rimodo::dbc::SecOcVerifier verifier(std::move(*verifier_cmac), rimodo::dbc::SecOcVerifier::Options{});
+  std::array<uint8_t, 8> payload{1, 2, 3, 4, 5, 6, 7, 8};
+  std::vector<rimodo::dbc::SecOcSigner::Signed> frames(4096);
+  for (auto& f : frames) f = signer.Sign(0x0110, payload);
+  size_t k = 0, authentic = 0;
+  for (auto _ : state) {
+    if (k == frames.size()) {  // sign the next batch outside the timing
+      state.PauseTiming();
+      for (auto& f : frames) f = signer.Sign(0x0110, payload);
+      k = 0;
+      state.ResumeTiming();
+    }
+    const auto& f = frames[k++];
+    authentic += verifier.Verify(0x0110, payload, f.freshness_low, f.mac) == rimodo::dbc::SecOcVerdict::kAuthentic;
+  }
+  if (static_cast<int64_t>(authentic) != state.iterations()) state.SkipWithError("a signed frame was not authentic");
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_SecOcVerify8Byte);
 
 }  // namespace
 
