@@ -7,6 +7,8 @@
 #include <cassert>
 #include <cctype>
 
+#include "dbc/codec.h"
+
 namespace rimodo::dbc {
 
 Expected<SecOcKey> ParseSecOcKey(std::string_view hex) {
@@ -74,8 +76,8 @@ std::array<uint8_t, 16> Cmac::Compute(std::initializer_list<std::span<const uint
 }
 
 Status SecOcLayout::Check() const {
-  if (freshness_bits < 8 || freshness_bits > 64) {
-    return MakeError(ErrorKind::kConfig, "security.freshness_bits must be 8..64, is " + std::to_string(freshness_bits));
+  if (freshness_bits < 16 || freshness_bits > 64) {
+    return MakeError(ErrorKind::kConfig, "security.freshness_bits must be 16..64, is " + std::to_string(freshness_bits));
   }
   if (mac_bits < 24 || mac_bits > 64) {
     return MakeError(ErrorKind::kConfig,
@@ -95,24 +97,18 @@ uint64_t SecOcMac(Cmac& cmac, const SecOcLayout& layout, uint16_t data_id, std::
   return leading >> (64 - layout.mac_bits);
 }
 
-uint64_t RebuildFreshness(uint64_t latest, uint64_t received, int freshness_bits) {
-  if (freshness_bits >= 64) return received;
-  const uint64_t span = uint64_t{1} << freshness_bits;
-  const uint64_t mask = span - 1;
-  uint64_t candidate = (latest & ~mask) | (received & mask);
-  if (candidate <= latest) candidate += span;  // the low bits wrapped since
-  return candidate;
-}
-
 SecOcSigner::SecOcSigner(Cmac cmac, SecOcLayout layout, uint64_t first_freshness)
     : cmac_(std::move(cmac)), layout_(layout), next_(first_freshness) {
   assert(layout_.Check().ok());
 }
 
-SecOcSigner::Signed SecOcSigner::Sign(uint16_t data_id, std::span<const uint8_t> payload) {
+Expected<SecOcSigner::Signed> SecOcSigner::Sign(uint16_t data_id, std::span<const uint8_t> payload) {
+  if (next_ == 0 || next_ > layout_.max_freshness()) {
+    return MakeError("SecOC: the freshness counter has run out (" + std::to_string(layout_.freshness_bits) +
+                     " bits): a new key is due");
+  }
   Signed s;
   s.freshness = next_++;
-  s.freshness_low = layout_.freshness_bits >= 64 ? s.freshness : s.freshness & ((uint64_t{1} << layout_.freshness_bits) - 1);
   s.mac = SecOcMac(cmac_, layout_, data_id, payload, s.freshness);
   return s;
 }
@@ -122,23 +118,12 @@ const char* ToString(SecOcVerdict verdict) {
     case SecOcVerdict::kAuthentic: return "authentic";
     case SecOcVerdict::kBadMac: return "bad MAC";
     case SecOcVerdict::kReplayed: return "replayed";
-    case SecOcVerdict::kTooFarAhead: return "freshness too far ahead";
   }
   return "?";
 }
 
-Status SecOcVerifier::Options::Check() const {
-  if (Status s = layout.Check(); !s.ok()) return s;
-  if (max_freshness_jump == 0 ||
-      (layout.freshness_bits < 64 && max_freshness_jump >= (uint64_t{1} << layout.freshness_bits))) {
-    return MakeError(ErrorKind::kConfig, "security.max_freshness_jump must be 1..2^freshness_bits - 1, is " +
-                                             std::to_string(max_freshness_jump));
-  }
-  return Status::Ok();
-}
-
-SecOcVerifier::SecOcVerifier(Cmac cmac, Options options) : cmac_(std::move(cmac)), options_(options) {
-  assert(options_.Check().ok());
+SecOcVerifier::SecOcVerifier(Cmac cmac, SecOcLayout layout) : cmac_(std::move(cmac)), layout_(layout) {
+  assert(layout_.Check().ok());
 }
 
 void SecOcVerifier::Restore(uint16_t data_id, uint64_t latest) {
@@ -146,37 +131,115 @@ void SecOcVerifier::Restore(uint16_t data_id, uint64_t latest) {
   if (latest > at) at = latest;
 }
 
-SecOcVerdict SecOcVerifier::Verify(uint16_t data_id, std::span<const uint8_t> payload, uint64_t freshness_low,
-                                   uint64_t mac) {
+SecOcVerdict SecOcVerifier::Check(uint16_t data_id, std::span<const uint8_t> payload, uint64_t freshness,
+                                  uint64_t mac) {
   auto it = latest_.find(data_id);
-  const uint64_t latest = it == latest_.end() ? 0 : it->second;
-  const int bits = options_.layout.freshness_bits;
-  uint64_t freshness = RebuildFreshness(latest, freshness_low, bits);
-  if (bits >= 64 && freshness <= latest) {
-    ++counters_.replayed;
-    return SecOcVerdict::kReplayed;
-  }
-  // With truncated freshness a replayed frame rebuilds to a value one wrap ahead: "too far ahead"
-  // as long as max_freshness_jump is below the wrap, so it is refused either way. Say which.
-  if (freshness - latest > options_.max_freshness_jump) {
-    const bool replay = bits < 64 && freshness - (uint64_t{1} << bits) <= latest &&
-                        latest - (freshness - (uint64_t{1} << bits)) < options_.max_freshness_jump;
-    if (replay) {
-      ++counters_.replayed;
-      return SecOcVerdict::kReplayed;
-    }
-    ++counters_.too_far_ahead;
-    return SecOcVerdict::kTooFarAhead;
-  }
-  const int mac_bits = options_.layout.mac_bits;
-  const uint64_t mac_mask = mac_bits >= 64 ? ~uint64_t{0} : (uint64_t{1} << mac_bits) - 1;
-  if (SecOcMac(cmac_, options_.layout, data_id, payload, freshness) != (mac & mac_mask)) {
-    ++counters_.bad_mac;
-    return SecOcVerdict::kBadMac;
-  }
-  latest_[data_id] = freshness;
-  ++counters_.authentic;
+  if (it != latest_.end() && freshness <= it->second) return SecOcVerdict::kReplayed;
+  if (freshness == 0 || freshness > layout_.max_freshness()) return SecOcVerdict::kBadMac;  // never signed
+  if (SecOcMac(cmac_, layout_, data_id, payload, freshness) != (mac & layout_.mac_mask())) return SecOcVerdict::kBadMac;
   return SecOcVerdict::kAuthentic;
+}
+
+void SecOcVerifier::Commit(uint16_t data_id, uint64_t freshness, SecOcVerdict verdict) {
+  switch (verdict) {
+    case SecOcVerdict::kAuthentic:
+      latest_[data_id] = freshness;
+      ++counters_.authentic;
+      break;
+    case SecOcVerdict::kBadMac: ++counters_.bad_mac; break;
+    case SecOcVerdict::kReplayed: ++counters_.replayed; break;
+  }
+}
+
+SecOcVerdict SecOcVerifier::Verify(uint16_t data_id, std::span<const uint8_t> payload, uint64_t freshness,
+                                   uint64_t mac) {
+  const SecOcVerdict verdict = Check(data_id, payload, freshness, mac);
+  Commit(data_id, freshness, verdict);
+  return verdict;
+}
+
+Expected<SecOcDirectory> SecOcDirectory::Build(const Database& db) {
+  SecOcDirectory d;
+  // The signal names of the authenticator messages (the DBC's; dbc/ is where names may live).
+  constexpr const char* kPdu = "AUTH_PDU";
+  constexpr const char* kFreshness = "FRESHNESS";
+  constexpr const char* kMac = "MAC";
+  for (const Message& m : db.messages()) {
+    const auto secoc = m.IntAttribute("SecOC");
+    if (!secoc || *secoc == 0) continue;
+    auto fail = [&](const std::string& why) {
+      return MakeError(ErrorKind::kConfig, "SecOC: message " + m.name + " " + why);
+    };
+    const auto data_id = m.IntAttribute("E2EDataID");
+    if (!data_id || *data_id <= 0 || *data_id > 0xFFFF) return fail("has no E2EDataID to be authenticated under");
+    const std::string auth_name = m.transmitter + "_AUTH";
+    const Message* auth = db.FindMessage(auth_name);
+    if (auth == nullptr) return fail("is authenticated but its transmitter has no " + auth_name + " message");
+    const Signal* pdu = auth->FindSignal(kPdu);
+    const Signal* freshness = auth->FindSignal(kFreshness);
+    const Signal* mac = auth->FindSignal(kMac);
+    if (pdu == nullptr || freshness == nullptr || mac == nullptr || pdu->length != 8) {
+      return MakeError(ErrorKind::kConfig, "SecOC: " + auth_name + " needs an 8-bit AUTH_PDU, FRESHNESS and MAC");
+    }
+    SecOcLayout layout;
+    layout.freshness_bits = static_cast<int>(freshness->length);
+    layout.mac_bits = static_cast<int>(mac->length);
+    if (Status s = layout.Check(); !s.ok()) return MakeError(ErrorKind::kConfig, "SecOC: " + auth_name + ": " + s.message());
+    if (d.pdu_ == nullptr) {
+      d.layout_ = layout;
+      d.auth_length_ = auth->length;
+      d.pdu_ = pdu;
+      d.freshness_ = freshness;
+      d.mac_ = mac;
+    } else if (layout.freshness_bits != d.layout_.freshness_bits || layout.mac_bits != d.layout_.mac_bits ||
+               pdu->start_bit != d.pdu_->start_bit || freshness->start_bit != d.freshness_->start_bit ||
+               mac->start_bit != d.mac_->start_bit || auth->length != d.auth_length_) {
+      return MakeError(ErrorKind::kConfig, "SecOC: " + auth_name + " has another layout than the first _AUTH message");
+    }
+    Entry e;
+    e.message = &m;
+    e.data_id = static_cast<uint16_t>(*data_id);
+    e.auth = auth;
+    e.pdu = static_cast<uint8_t>(m.id & 0xFF);
+    const auto auth_key = std::make_pair(Key(auth->id, auth->is_extended), e.pdu);
+    if (d.by_auth_.count(auth_key) > 0) {
+      return fail("has the same AUTH_PDU (low id byte) as " + d.entries_[d.by_auth_[auth_key]].message->name);
+    }
+    d.by_data_[Key(m.id, m.is_extended)] = d.entries_.size();
+    d.by_auth_[auth_key] = d.entries_.size();
+    d.auth_messages_[Key(auth->id, auth->is_extended)] = auth;
+    d.entries_.push_back(e);
+  }
+  return d;
+}
+
+const SecOcDirectory::Entry* SecOcDirectory::ForData(uint32_t id, bool extended) const {
+  auto it = by_data_.find(Key(id, extended));
+  return it == by_data_.end() ? nullptr : &entries_[it->second];
+}
+
+const SecOcDirectory::Entry* SecOcDirectory::ForAuth(uint32_t auth_id, bool extended, uint8_t pdu) const {
+  auto it = by_auth_.find({Key(auth_id, extended), pdu});
+  return it == by_auth_.end() ? nullptr : &entries_[it->second];
+}
+
+bool SecOcDirectory::IsAuth(uint32_t id, bool extended) const { return auth_messages_.count(Key(id, extended)) > 0; }
+
+std::optional<SecOcDirectory::AuthFields> SecOcDirectory::ReadAuth(std::span<const uint8_t> payload) const {
+  if (pdu_ == nullptr || payload.size() != auth_length_) return std::nullopt;
+  AuthFields f;
+  f.pdu = static_cast<uint8_t>(ExtractBits(payload, pdu_->start_bit, pdu_->length, pdu_->byte_order));
+  f.freshness = ExtractBits(payload, freshness_->start_bit, freshness_->length, freshness_->byte_order);
+  f.mac = ExtractBits(payload, mac_->start_bit, mac_->length, mac_->byte_order);
+  return f;
+}
+
+std::vector<uint8_t> SecOcDirectory::WriteAuth(const Entry& entry, uint64_t freshness, uint64_t mac) const {
+  std::vector<uint8_t> payload(auth_length_, 0);
+  InsertBits(payload, pdu_->start_bit, pdu_->length, pdu_->byte_order, entry.pdu);
+  InsertBits(payload, freshness_->start_bit, freshness_->length, freshness_->byte_order, freshness);
+  InsertBits(payload, mac_->start_bit, mac_->length, mac_->byte_order, mac);
+  return payload;
 }
 
 }  // namespace rimodo::dbc

@@ -58,18 +58,11 @@ TEST(SecOcKey, IsReadAs32HexDigitsAndAnythingElseIsAConfigErrorThatSaysWhy) {
   EXPECT_FALSE(ParseSecOcKey("zz0102030405060708090a0b0c0d0e0f"));
 }
 
-TEST(SecOc, RebuildsTheFreshnessFromItsLowBitsAcrossAWrap) {
-  EXPECT_EQ(RebuildFreshness(0x1'0000'0005, 0x0000'0006, 32), 0x1'0000'0006u);
-  EXPECT_EQ(RebuildFreshness(0x1'FFFF'FFFE, 0x0000'0001, 32), 0x2'0000'0001u);  // wrapped
-  EXPECT_EQ(RebuildFreshness(0x1'0000'0005, 0x0000'0005, 32), 0x2'0000'0005u);  // the same: a wrap ahead
-  EXPECT_EQ(RebuildFreshness(41, 42, 64), 42u);
-}
-
 class SignedStream : public ::testing::Test {
  protected:
   SecOcLayout layout_;
   SecOcSigner signer_{MakeCmac(kRfcKey), layout_};
-  SecOcVerifier verifier_{MakeCmac(kRfcKey), SecOcVerifier::Options{}};
+  SecOcVerifier verifier_{MakeCmac(kRfcKey), SecOcLayout{}};
   std::vector<uint8_t> payload_ = {0x10, 0x20, 0x30, 0x40, 0x50, 0x60, 0x70, 0x80};
 };
 
@@ -77,64 +70,64 @@ TEST_F(SignedStream, AcceptsEachSignedFrameOnceAndRefusesItsReplay) {
   std::vector<SecOcSigner::Signed> sent;
   for (int k = 0; k < 100; ++k) {
     payload_[0] = static_cast<uint8_t>(k);
-    sent.push_back(signer_.Sign(0x0110, payload_));
-    EXPECT_EQ(verifier_.Verify(0x0110, payload_, sent.back().freshness_low, sent.back().mac), SecOcVerdict::kAuthentic)
+    sent.push_back(*signer_.Sign(0x0110, payload_));
+    EXPECT_EQ(verifier_.Verify(0x0110, payload_, sent.back().freshness, sent.back().mac), SecOcVerdict::kAuthentic)
         << k;
     EXPECT_LT(sent.back().mac, 1u << 24);
   }
   payload_[0] = 50;
-  EXPECT_EQ(verifier_.Verify(0x0110, payload_, sent[50].freshness_low, sent[50].mac), SecOcVerdict::kReplayed);
+  EXPECT_EQ(verifier_.Verify(0x0110, payload_, sent[50].freshness, sent[50].mac), SecOcVerdict::kReplayed);
   payload_[0] = 99;
-  EXPECT_EQ(verifier_.Verify(0x0110, payload_, sent[99].freshness_low, sent[99].mac), SecOcVerdict::kReplayed);
+  EXPECT_EQ(verifier_.Verify(0x0110, payload_, sent[99].freshness, sent[99].mac), SecOcVerdict::kReplayed);
   EXPECT_EQ(verifier_.counters().authentic, 100u);
   EXPECT_EQ(verifier_.counters().replayed, 2u);
   EXPECT_EQ(verifier_.latest().at(0x0110), sent.back().freshness);
 }
 
 TEST_F(SignedStream, RefusesAChangedPayloadAChangedDataIdAnotherKeyAndEveryOneBitChangeOfTheMac) {
-  const auto s = signer_.Sign(0x0110, payload_);
+  const auto s = *signer_.Sign(0x0110, payload_);
   auto changed = payload_;
   changed[3] ^= 0x01;  // a doubled GYRO_Z with its CRC recomputed would be such a change
-  EXPECT_EQ(verifier_.Verify(0x0110, changed, s.freshness_low, s.mac), SecOcVerdict::kBadMac);
-  EXPECT_EQ(verifier_.Verify(0x0111, payload_, s.freshness_low, s.mac), SecOcVerdict::kBadMac);
+  EXPECT_EQ(verifier_.Verify(0x0110, changed, s.freshness, s.mac), SecOcVerdict::kBadMac);
+  EXPECT_EQ(verifier_.Verify(0x0111, payload_, s.freshness, s.mac), SecOcVerdict::kBadMac);
   for (int bit = 0; bit < 24; ++bit) {
-    EXPECT_EQ(verifier_.Verify(0x0110, payload_, s.freshness_low, s.mac ^ (uint64_t{1} << bit)), SecOcVerdict::kBadMac)
+    EXPECT_EQ(verifier_.Verify(0x0110, payload_, s.freshness, s.mac ^ (uint64_t{1} << bit)), SecOcVerdict::kBadMac)
         << bit;
   }
   SecOcKey other = kRfcKey;
   other[0] ^= 0x80;
   SecOcSigner forger(MakeCmac(other), layout_, s.freshness);
-  const auto forged = forger.Sign(0x0110, payload_);
-  EXPECT_EQ(verifier_.Verify(0x0110, payload_, forged.freshness_low, forged.mac), SecOcVerdict::kBadMac);
+  const auto forged = *forger.Sign(0x0110, payload_);
+  EXPECT_EQ(verifier_.Verify(0x0110, payload_, forged.freshness, forged.mac), SecOcVerdict::kBadMac);
   // None of those moved the freshness: the genuine frame is still accepted.
-  EXPECT_EQ(verifier_.Verify(0x0110, payload_, s.freshness_low, s.mac), SecOcVerdict::kAuthentic);
+  EXPECT_EQ(verifier_.Verify(0x0110, payload_, s.freshness, s.mac), SecOcVerdict::kAuthentic);
   EXPECT_EQ(verifier_.counters().bad_mac, 27u);
 }
 
-TEST_F(SignedStream, TakesGapsFromLostFramesButNotAFreshnessBeyondTheJumpItAllows) {
-  SecOcVerifier::Options o;
-  o.max_freshness_jump = 1000;
-  SecOcVerifier verifier(MakeCmac(kRfcKey), o);
+TEST_F(SignedStream, TakesGapsFromLostFramesAndASignerThatRanOutRefusesToSign) {
   SecOcSigner::Signed s{};
-  for (int k = 0; k < 500; ++k) s = signer_.Sign(0x0110, payload_);  // 499 lost
-  EXPECT_EQ(verifier.Verify(0x0110, payload_, s.freshness_low, s.mac), SecOcVerdict::kAuthentic);
-  for (int k = 0; k < 1500; ++k) s = signer_.Sign(0x0110, payload_);
-  EXPECT_EQ(verifier.Verify(0x0110, payload_, s.freshness_low, s.mac), SecOcVerdict::kTooFarAhead);
-  verifier.Restore(0x0110, s.freshness - 10);  // a freshness sync, or the value persisted at the last stop
-  EXPECT_EQ(verifier.Verify(0x0110, payload_, s.freshness_low, s.mac), SecOcVerdict::kAuthentic);
+  for (int k = 0; k < 500; ++k) s = *signer_.Sign(0x0110, payload_);  // 499 lost on the way
+  EXPECT_EQ(verifier_.Verify(0x0110, payload_, s.freshness, s.mac), SecOcVerdict::kAuthentic);
+  SecOcLayout narrow;
+  narrow.freshness_bits = 16;
+  SecOcSigner nearly_out(MakeCmac(kRfcKey), narrow, 0xFFFF);
+  EXPECT_TRUE(nearly_out.Sign(0x0110, payload_));
+  auto out = nearly_out.Sign(0x0110, payload_);
+  ASSERT_FALSE(out);
+  EXPECT_NE(out.error().find("a new key is due"), std::string::npos) << out.error();
 }
 
 TEST_F(SignedStream, AfterARestartFromThePersistedFreshnessAFrameRecordedBeforeIsStillAReplay) {
   SecOcSigner::Signed old{};
   for (int k = 0; k < 20; ++k) {
-    old = signer_.Sign(0x0300, payload_);
-    ASSERT_EQ(verifier_.Verify(0x0300, payload_, old.freshness_low, old.mac), SecOcVerdict::kAuthentic);
+    old = *signer_.Sign(0x0300, payload_);
+    ASSERT_EQ(verifier_.Verify(0x0300, payload_, old.freshness, old.mac), SecOcVerdict::kAuthentic);
   }
-  SecOcVerifier restarted(MakeCmac(kRfcKey), SecOcVerifier::Options{});
+  SecOcVerifier restarted(MakeCmac(kRfcKey), SecOcLayout{});
   for (const auto& [id, latest] : verifier_.latest()) restarted.Restore(id, latest);
-  EXPECT_EQ(restarted.Verify(0x0300, payload_, old.freshness_low, old.mac), SecOcVerdict::kReplayed);
-  const auto next = signer_.Sign(0x0300, payload_);
-  EXPECT_EQ(restarted.Verify(0x0300, payload_, next.freshness_low, next.mac), SecOcVerdict::kAuthentic);
+  EXPECT_EQ(restarted.Verify(0x0300, payload_, old.freshness, old.mac), SecOcVerdict::kReplayed);
+  const auto next = *signer_.Sign(0x0300, payload_);
+  EXPECT_EQ(restarted.Verify(0x0300, payload_, next.freshness, next.mac), SecOcVerdict::kAuthentic);
 }
 
 TEST(SecOcLayout, NamesTheFieldOutsideItsRange) {
@@ -142,12 +135,8 @@ TEST(SecOcLayout, NamesTheFieldOutsideItsRange) {
   l.mac_bits = 16;
   EXPECT_NE(l.Check().message().find("security.mac_bits"), std::string::npos);
   l = SecOcLayout{};
-  l.freshness_bits = 4;
+  l.freshness_bits = 8;
   EXPECT_NE(l.Check().message().find("security.freshness_bits"), std::string::npos);
-  SecOcVerifier::Options o;
-  o.layout.freshness_bits = 16;
-  o.max_freshness_jump = 1u << 16;
-  EXPECT_NE(o.Check().message().find("security.max_freshness_jump"), std::string::npos);
 }
 
 }  // namespace

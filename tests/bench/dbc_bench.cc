@@ -225,7 +225,7 @@ void BM_SecOcSign8Byte(benchmark::State& state) {
   std::array<uint8_t, 8> payload{1, 2, 3, 4, 5, 6, 7, 8};
   for (auto _ : state) {
     payload[0]++;
-    benchmark::DoNotOptimize(signer.Sign(0x0110, payload));
+    benchmark::DoNotOptimize(*signer.Sign(0x0110, payload));
   }
   state.SetItemsProcessed(state.iterations());
 }
@@ -235,20 +235,20 @@ void BM_SecOcVerify8Byte(benchmark::State& state) {
   auto signer_cmac = rimodo::dbc::Cmac::Create(kBenchKey);
   auto verifier_cmac = rimodo::dbc::Cmac::Create(kBenchKey);
   rimodo::dbc::SecOcSigner signer(std::move(*signer_cmac), rimodo::dbc::SecOcLayout{});
-  rimodo::dbc::SecOcVerifier verifier(std::move(*verifier_cmac), rimodo::dbc::SecOcVerifier::Options{});
+  rimodo::dbc::SecOcVerifier verifier(std::move(*verifier_cmac), rimodo::dbc::SecOcLayout{});
   std::array<uint8_t, 8> payload{1, 2, 3, 4, 5, 6, 7, 8};
   std::vector<rimodo::dbc::SecOcSigner::Signed> frames(4096);
-  for (auto& f : frames) f = signer.Sign(0x0110, payload);
+  for (auto& f : frames) f = *signer.Sign(0x0110, payload);
   size_t k = 0, authentic = 0;
   for (auto _ : state) {
     if (k == frames.size()) {  // sign the next batch outside the timing
       state.PauseTiming();
-      for (auto& f : frames) f = signer.Sign(0x0110, payload);
+      for (auto& f : frames) f = *signer.Sign(0x0110, payload);
       k = 0;
       state.ResumeTiming();
     }
     const auto& f = frames[k++];
-    authentic += verifier.Verify(0x0110, payload, f.freshness_low, f.mac) == rimodo::dbc::SecOcVerdict::kAuthentic;
+    authentic += verifier.Verify(0x0110, payload, f.freshness, f.mac) == rimodo::dbc::SecOcVerdict::kAuthentic;
   }
   if (static_cast<int64_t>(authentic) != state.iterations()) state.SkipWithError("a signed frame was not authentic");
   state.SetItemsProcessed(state.iterations());
