@@ -13,6 +13,7 @@
 #include "dbc/codec.h"
 #include "dbc/database.h"
 #include "dbc/e2e.h"
+#include "dbc/secoc.h"
 
 namespace rimodo::dbc {
 namespace {
@@ -45,7 +46,7 @@ TEST(MessageSet, LoadsWithoutWarnings) {
     EXPECT_FALSE(db->messages().empty()) << path;
   }
   const Database rimodo = LoadStrict(kRimodoDbc);
-  EXPECT_EQ(rimodo.messages().size(), 19u);
+  EXPECT_EQ(rimodo.messages().size(), 21u);  // 19 and the two SecOC authenticators
   // The odom pose and the map pose's correlations for a classic-CAN kit: 8 bytes, no CAN FD.
   for (const char* name : {"RIMODO_ODOM", "RIMODO_ODOM_YAW", "RIMODO_ODOM_COV", "RIMODO_POSE_COV"}) {
     ASSERT_NE(rimodo.FindMessage(name), nullptr) << name;
@@ -60,10 +61,18 @@ TEST(MessageSet, LoadsWithoutWarnings) {
   EXPECT_EQ(*origin->cycle_time_ms, 1000.0);
 }
 
-TEST(MessageSet, EveryMessageCarriesAnE2eLayoutWithItsCanIdAsDataId) {
+TEST(MessageSet, EveryMessageButTheAuthenticatorsCarriesAnE2eLayoutWithItsCanIdAsDataId) {
   for (const std::string& path : {kRimodoDbc, kVehicleDbc}) {
     const Database db = LoadStrict(path);
+    auto secoc = SecOcDirectory::Build(db);
+    ASSERT_TRUE(secoc) << secoc.error();
     for (const Message& m : db.messages()) {
+      if (secoc->IsAuth(m.id, m.is_extended)) {
+        // Sent with each authenticated frame: its MAC is its protection, it has no E2E nor cycle.
+        EXPECT_FALSE(FindE2eLayout(m).has_value()) << m.name;
+        EXPECT_EQ(m.length, 8u) << m.name << ": a classic frame, for classic-CAN receivers";
+        continue;
+      }
       const std::optional<E2eLayout> layout = FindE2eLayout(m);
       ASSERT_TRUE(layout.has_value()) << m.name;
       EXPECT_EQ(layout->data_id, m.id) << m.name;
@@ -87,7 +96,7 @@ TEST(MessageSet, MergesTheVehicleFileIntoRimodos) {
   Database db = LoadStrict(kRimodoDbc);
   const Status merged = db.Merge(LoadStrict(kVehicleDbc));
   ASSERT_TRUE(merged.ok()) << merged.message();
-  EXPECT_EQ(db.messages().size(), 25u);
+  EXPECT_EQ(db.messages().size(), 27u);
   ASSERT_NE(db.FindMessage(512, false), nullptr);
   EXPECT_EQ(db.FindMessage(512, false)->name, "VEHICLE_SPEED");
   EXPECT_NE(db.FindMessage("WHEEL_GYRO_L"), nullptr);

@@ -32,6 +32,12 @@ namespace rimodo::dbc {
 
 using SecOcKey = std::array<uint8_t, 16>;  // AES-128
 
+// The demo key the simulator and the WID importer sign with, so that `make demo` and the benches
+// run with authentication on. It is in this public source: it authenticates nothing in a car
+// (rimodo warns when a config uses it: security.key_file = "demo").
+inline constexpr SecOcKey kDemoSecOcKey = {0x72, 0x69, 0x6d, 0x6f, 0x64, 0x6f, 0x2d, 0x64,
+                                           0x65, 0x6d, 0x6f, 0x2d, 0x6b, 0x65, 0x79, 0x21};  // "rimodo-demo-key!"
+
 // 32 hex digits (whitespace and a trailing newline allowed, as a key file holds it).
 Expected<SecOcKey> ParseSecOcKey(std::string_view hex);
 

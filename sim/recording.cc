@@ -36,6 +36,8 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
   SensorOptions so = options.sensors;
   if (scenario.rtk_receiver) so.gnss.rtk.enabled = true;  // the scenario's receiver
   FrameLog log(options.epoch_s);
+  // Signed as the wheel gateway would (SecOC, the demo key): rimodo checks it with [security].
+  if (Status s = log.SignWith(rimodo_dbc, dbc::kDemoSecOcKey); !s.ok()) return MakeError(s.message());
   RecordingSummary summary;
   summary.duration_s = truth.duration_s();
   summary.distance_m = truth.states().back().distance_m;

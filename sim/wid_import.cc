@@ -141,6 +141,8 @@ Expected<WidImportSummary> ImportWid(const std::filesystem::path& trial_dir, con
   SensorFrames frames(rimodo_dbc, vehicle_dbc, options.speedometer_message, options.speedometer_signal);
   if (!frames.status().ok()) return MakeError(frames.status().message());
   FrameLog log(options.epoch_s);
+  // Signed as the wheel gateway would (SecOC, the demo key): rimodo checks it with [security].
+  if (Status s = log.SignWith(rimodo_dbc, dbc::kDemoSecOcKey); !s.ok()) return MakeError(s.message());
   auto stamp = [&](double t) { return log.Stamp(t); };
   auto push = [&](double t, const Expected<can::Frame>& f) { return log.Push(t, f); };
 

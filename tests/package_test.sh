@@ -42,14 +42,18 @@ version=$("$root/usr/bin/rimodo" --version) || fail "installed rimodo --version"
 [ "$version" = "rimodo $(sed -n 's/^project(rimodo VERSION \([0-9.]*\).*/\1/p' "$(dirname "$0")/../CMakeLists.txt")" ] ||
   fail "installed rimodo says '$version'"
 "$root/usr/bin/rimodod" --version >/dev/null || fail "installed rimodod --version"
-file -b "$root/usr/bin/rimodod" 2>/dev/null | grep -q "not stripped" && fail "rimodod is not stripped"
+# (Outputs are taken whole before grep -q: with pipefail, grep leaving early would fail the writer.)
+kind=$(file -b "$root/usr/bin/rimodod" 2>/dev/null || true)
+case "$kind" in *"not stripped"*) fail "rimodod is not stripped" ;; esac
 "$root/usr/bin/rimodo" sim --scenario husky-straight --seed 3 -o "$work/sim" >/dev/null 2>&1 || fail "installed rimodo sim"
 "$root/usr/bin/rimodo" replay --config "$root/etc/rimodo/rimodo.toml" "$work/sim/input.log" -o "$work/out.log" \
   >/dev/null 2>"$work/replay.err" || { cat "$work/replay.err"; fail "installed rimodo replay with /etc/rimodo/rimodo.toml"; }
 [ -s "$work/out.log" ] || fail "the installed replay wrote nothing"
 # The man pages are man pages of these binaries.
-zcat "$root/usr/share/man/man1/rimodod.1.gz" | grep -q '^\.TH RIMODOD "1"' || fail "rimodod.1 has no .TH RIMODOD 1"
-zcat "$root/usr/share/man/man1/rimodo.1.gz" | grep -q 'replay' || fail "rimodo.1 does not name replay"
+man_rimodod=$(zcat "$root/usr/share/man/man1/rimodod.1.gz")
+man_rimodo=$(zcat "$root/usr/share/man/man1/rimodo.1.gz")
+grep -q '^\.TH RIMODOD "1"' <<<"$man_rimodod" || fail "rimodod.1 has no .TH RIMODOD 1"
+grep -q 'replay' <<<"$man_rimodo" || fail "rimodo.1 does not name replay"
 
 # The completion, with bash-completion's two helpers stubbed: the words come from --help.
 complete_words() {
@@ -61,10 +65,13 @@ complete_words() {
     _rimodo
     printf "%s\n" "${COMPREPLY[@]}"' _ "$root/usr/share/bash-completion/completions/rimodo" "$@"
 }
-complete_words rimodo re | grep -qx replay || fail "completion: 'rimodo re' does not give replay"
-complete_words rimodo replay --con | grep -qx -- --config || fail "completion: 'rimodo replay --con' does not give --config"
-complete_words rimodod "" | grep -qx control || fail "completion: 'rimodod' does not give control"
-complete_words rimodod "" | grep -qx sim && fail "completion: rimodod offers sim, which it does not have"
+words=$(complete_words rimodo re)
+grep -qx replay <<<"$words" || fail "completion: 'rimodo re' gives '$words', not replay"
+words=$(complete_words rimodo replay --con)
+grep -qx -- --config <<<"$words" || fail "completion: 'rimodo replay --con' gives '$words', not --config"
+words=$(complete_words rimodod "")
+grep -qx control <<<"$words" || fail "completion: 'rimodod' gives '$words', not control"
+grep -qx sim <<<"$words" && fail "completion: rimodod offers sim, which it does not have"
 
 if command -v lintian >/dev/null; then
   lintian --tag-display-limit 0 "$deb" > "$work/lintian.txt" 2>&1 || true

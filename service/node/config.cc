@@ -2,12 +2,19 @@
 
 #include <toml++/toml.h>
 
+#include <sys/stat.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <set>
 #include <sstream>
 #include <variant>
 
+#include "dbc/secoc.h"
 #include "service/node/config_keys.h"
 
 namespace rimodo::service {
@@ -209,7 +216,48 @@ Status ServiceConfig::Check() const {
   }
   if (Status s = control_anchor.Check(); !s.ok()) return s;
   if (Status s = control.Check(); !s.ok()) return s;
+  if (security_require && security_key_file.empty()) {
+    return MakeError("security.require: needs security.key_file (no key, nothing can be authenticated)");
+  }
   return estimator.Check();
+}
+
+Expected<std::optional<std::array<uint8_t, 16>>> LoadSecOcKey(const std::string& key_file,
+                                                                const std::filesystem::path& config_dir) {
+  using Key = std::optional<std::array<uint8_t, 16>>;
+  if (key_file.empty()) return Key();
+  if (key_file == "demo") return Key(dbc::kDemoSecOcKey);
+  std::filesystem::path path;
+  if (key_file.rfind("credential:", 0) == 0) {
+    const char* dir = std::getenv("CREDENTIALS_DIRECTORY");
+    if (dir == nullptr) {
+      return MakeError(ErrorKind::kConfig, "security.key_file: '" + key_file +
+                                               "' names a systemd credential but CREDENTIALS_DIRECTORY is not set "
+                                               "(LoadCredential= in the unit)");
+    }
+    path = std::filesystem::path(dir) / key_file.substr(11);
+  } else {
+    path = std::filesystem::path(key_file);
+    if (path.is_relative()) path = config_dir / path;
+  }
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    return MakeError(ErrorKind::kConfig, "security.key_file: cannot read " + path.string() + ": " + std::strerror(errno));
+  }
+  if (!S_ISREG(st.st_mode)) return MakeError(ErrorKind::kConfig, "security.key_file: " + path.string() + " is not a file");
+  if ((st.st_mode & 077) != 0) {
+    char mode[8];
+    std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
+    return MakeError(ErrorKind::kConfig, "security.key_file: " + path.string() + " has mode " + mode +
+                                             ": others may read the key (chmod 600 it)");
+  }
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  if (!in && !in.eof()) return MakeError(ErrorKind::kConfig, "security.key_file: cannot read " + path.string());
+  auto key = dbc::ParseSecOcKey(text.str().substr(0, 256));
+  if (!key) return MakeError(ErrorKind::kConfig, "security.key_file: " + path.string() + ": " + key.error());
+  return Key(*key);
 }
 
 // ParseConfig without the error's kind: every error it returns is the config's (ParseConfig says so).
@@ -291,7 +339,12 @@ Expected<ServiceConfig> LoadConfig(const std::filesystem::path& path) {
   if (!in) return MakeError("cannot read config " + path.string());
   std::stringstream ss;
   ss << in.rdbuf();
-  return ParseConfig(ss.str(), path.string());
+  auto config = ParseConfig(ss.str(), path.string());
+  if (!config) return config;
+  auto key = LoadSecOcKey(config->security_key_file, path.parent_path());
+  if (!key) return MakeError(ErrorKind::kConfig, path.string() + ": " + key.error());
+  config->security_key = *key;
+  return config;
 }
 
 }  // namespace rimodo::service

@@ -3,7 +3,10 @@
 // their units and ranges are one table: config_keys.h.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -82,6 +85,17 @@ struct ServiceConfig {
   std::string control_path_frame = "map";       // [control] path_frame: an x_m,y_m path's frame: map or start
   control::PathAnchor::Options control_anchor;  // [control] reanchor_*: a map path's anchoring in odom
 
+  // [security]: SecOC (dbc/secoc.h) on the messages rimodo.dbc marks SecOC = 1.
+  //   key_file: "" no key (outputs not signed, authenticators ignored); "demo" the public demo
+  //   key the simulator signs with (benches and demos only: a warning); "credential:NAME" the
+  //   file NAME in $CREDENTIALS_DIRECTORY (systemd LoadCredential=); else a file of 32 hex digits
+  //   that only its owner may read (mode 0600 or 0400), relative to the config's directory.
+  std::string security_key_file;
+  bool security_require = false;  // drop frames of authenticated messages that are not authentic
+  bool security_sign = true;      // with a key, sign rimodo's authenticated outputs
+  std::string security_freshness_file;  // where `rimodo run` keeps its freshness across restarts ("" none)
+  std::optional<std::array<uint8_t, 16>> security_key;  // loaded from security_key_file by LoadConfig
+
   std::filesystem::path source;  // the file it was loaded from ("" = defaults)
 
   // Every field, the estimator's and the controllers' options included; the error names the
@@ -93,5 +107,9 @@ struct ServiceConfig {
 // default).
 Expected<ServiceConfig> LoadConfig(const std::filesystem::path& path);
 Expected<ServiceConfig> ParseConfig(std::string_view toml_text, const std::string& source_name);
+// security.key_file's key (ServiceConfig above): nullopt for "", the demo key for "demo", else
+// the file's, refused if others may read it. Relative paths from `config_dir`.
+Expected<std::optional<std::array<uint8_t, 16>>> LoadSecOcKey(const std::string& key_file,
+                                                                const std::filesystem::path& config_dir);
 
 }  // namespace rimodo::service

@@ -253,6 +253,11 @@ const ConfigKey kKeys[] = {
     KEY("trajectory.lookahead_max_m", control.trajectory.lookahead_max_m, "m", R::Positive()),
     DEG("trajectory.max_steer_deg", control.trajectory.max_steer_rad, "deg", R::Positive()),
     DEG("trajectory.max_steer_rate_degps", control.trajectory.max_steer_rate_radps, "deg/s", R::Positive()),
+    // [security]
+    KEY("security.key_file", security_key_file, "", R{}),
+    KEY("security.require", security_require, "", R{}),
+    KEY("security.sign", security_sign, "", R{}),
+    KEY("security.freshness_file", security_freshness_file, "", R{}),
 };
 
 #undef KEY

@@ -52,7 +52,35 @@ Expected<std::unique_ptr<Pipeline>> Pipeline::Create(const ServiceConfig& config
                                              " (vehicle.yaw_rate_message)");
   }
   if (Status s = EstimatorOptions(config, *catalog).yaw_rate.Check(); !s.ok()) return MakeError(ErrorKind::kConfig, s.message());
-  return std::unique_ptr<Pipeline>(new Pipeline(config, rimodo_dbc, vehicle_dbc, std::move(catalog).value()));
+  if (config.security_require && !config.security_key) {
+    return MakeError(ErrorKind::kConfig, "security.require: no key loaded (security.key_file = \"" +
+                                             config.security_key_file + "\")");
+  }
+  std::unique_ptr<dbc::SecOcDirectory> secoc;
+  if (config.security_key) {
+    auto directory = dbc::SecOcDirectory::Build(rimodo_dbc);
+    if (!directory) return MakeError(ErrorKind::kConfig, directory.error());
+    if (directory->empty() && config.security_require) {
+      return MakeError(ErrorKind::kConfig, "security.require: the rimodo DBC authenticates no message (attribute SecOC)");
+    }
+    secoc = std::make_unique<dbc::SecOcDirectory>(std::move(*directory));
+  }
+  auto pipeline = std::unique_ptr<Pipeline>(new Pipeline(config, rimodo_dbc, vehicle_dbc, std::move(catalog).value()));
+  if (secoc) {
+    pipeline->secoc_ = std::move(secoc);
+    auto make_cmac = [&]() -> Expected<dbc::Cmac> { return dbc::Cmac::Create(*config.security_key); };
+    if (config.security_require) {
+      auto cmac = make_cmac();
+      if (!cmac) return MakeError(cmac.error());
+      pipeline->gate_ = std::make_unique<can::SecOcGate>(*pipeline->secoc_, std::move(*cmac), can::SecOcGate::Options{});
+    }
+    if (config.security_sign) {
+      auto cmac = make_cmac();
+      if (!cmac) return MakeError(cmac.error());
+      pipeline->signer_ = std::make_unique<can::SecOcFrameSigner>(*pipeline->secoc_, std::move(*cmac));
+    }
+  }
+  return pipeline;
 }
 
 Pipeline::Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc, const dbc::Database& vehicle_dbc,
@@ -95,6 +123,15 @@ Pipeline::Pipeline(const ServiceConfig& config, const dbc::Database& rimodo_dbc,
 std::vector<std::pair<uint32_t, bool>> Pipeline::InputIds() const {
   std::vector<std::pair<uint32_t, bool>> ids;
   for (const auto& [key, r] : routes_) ids.push_back(key);
+  if (gate_) {  // the authenticators of the inputs
+    for (const auto& e : secoc_->entries()) {
+      const std::pair<uint32_t, bool> auth{e.auth->id, e.auth->is_extended};
+      if (routes_.count({e.message->id, e.message->is_extended}) > 0 &&
+          std::find(ids.begin(), ids.end(), auth) == ids.end()) {
+        ids.push_back(auth);
+      }
+    }
+  }
   return ids;
 }
 
@@ -111,6 +148,24 @@ void Pipeline::Process(const can::TimedFrame& frame, std::vector<can::TimedFrame
   AdvanceTo(frame.t_ns, out);
 }
 
+// With security.require every frame of an authenticated message waits in the gate for its
+// authenticator; what it proves authentic goes on, in order, with its own stamp.
+void Pipeline::SecOcIn(const can::TimedFrame& tf) {
+  released_.clear();
+  const can::SecOcGateCounters before = gate_->counters();
+  const can::SecOcGate::Route route = gate_->Offer(tf, &released_);
+  const can::SecOcGateCounters& after = gate_->counters();
+  counters_.unauthenticated += after.unauthenticated - before.unauthenticated;
+  counters_.bad_mac += (after.bad_mac - before.bad_mac) + (after.bad_auth_frame - before.bad_auth_frame);
+  counters_.replayed_auth += after.replayed - before.replayed;
+  if (route == can::SecOcGate::Route::kNotAuthenticated) {
+    OnFrameInTime(tf);
+    return;
+  }
+  for (const can::TimedFrame& f : released_) OnFrameInTime(f);
+}
+
+
 bool Pipeline::OnFrame(const can::TimedFrame& tf) {
   ++counters_.frames_in;
   if (newest_ns_ && tf.t_ns > *newest_ns_ + kFutureLimitNs) {
@@ -122,7 +177,11 @@ bool Pipeline::OnFrame(const can::TimedFrame& tf) {
   }
   future_run_ = 0;
   newest_ns_ = newest_ns_ ? std::max(*newest_ns_, tf.t_ns) : tf.t_ns;
-  OnFrameInTime(tf);
+  if (gate_) {
+    SecOcIn(tf);
+  } else {
+    OnFrameInTime(tf);
+  }
   return true;
 }
 
@@ -345,6 +404,15 @@ void Pipeline::Emit(const T& message, can::TimeNs t_ns, std::vector<can::TimedFr
   }
   ++counters_.frames_out;
   out->push_back(can::TimedFrame{t_ns, config_.output_interface, *f});
+  if (signer_) {  // an authenticated output is followed by its authenticator frame, stamped with it
+    auto auth = signer_->AuthFor(*f);
+    if (!auth) {
+      ++counters_.encode_errors;  // the freshness counter ran out: a new key is due
+    } else if (auth->has_value()) {
+      out->push_back(can::TimedFrame{t_ns, config_.output_interface, **auth});
+      ++counters_.auth_frames_out;
+    }
+  }
 }
 
 void Pipeline::EmitSpeed(can::TimeNs t_ns, std::vector<can::TimedFrame>* out) {

@@ -14,6 +14,7 @@
 
 #include "can/bus_state.h"
 #include "can/frame.h"
+#include "can/secoc_gate.h"
 #include "can/input_monitor.h"
 #include "can/message_codec.h"
 #include "can/messages/message_catalog.h"
@@ -58,8 +59,16 @@ struct PipelineCounters {
   uint64_t clock_steps = 0;          // runs of such frames taken as the clock having stepped forward
   uint64_t pose_std_beyond_field = 0;  // RIMODO_POSE frames sent not VALID: the std beyond RIMODO_POSE_STD's fields
   uint64_t odom_std_beyond_field = 0;  // RIMODO_ODOM frames sent not VALID: the std beyond its COV/YAW fields
+  // SecOC ([security] require): frames of authenticated messages dropped without a valid
+  // authenticator (forged, or their authenticator lost), authenticators that fit no frame or
+  // were replayed. Counted in dropped().
+  uint64_t unauthenticated = 0;
+  uint64_t bad_mac = 0;
+  uint64_t replayed_auth = 0;
+  uint64_t auth_frames_out = 0;  // authenticator frames rimodo sent for its outputs
   uint64_t dropped() const {
-    return bad_crc + too_short + too_long + missing_signals + unknown_id + future_frames + repeated + wrong_sequence;
+    return bad_crc + too_short + too_long + missing_signals + unknown_id + future_frames + repeated + wrong_sequence +
+           unauthenticated;
   }
 };
 
@@ -153,6 +162,14 @@ class Pipeline {
   void EmitOrigin(can::TimeNs t_ns, std::vector<can::TimedFrame>* out);
   void Judged(Input input, can::FrameVerdict verdict, can::TimeNs t_ns);
   bool Due(Schedule& s, can::TimeNs now_ns);
+
+  // SecOC: the directory of rimodo.dbc, the gate on the inputs (security.require) and the signer
+  // of the outputs (a key and security.sign). Null when off.
+  void SecOcIn(const can::TimedFrame& tf);
+  std::unique_ptr<dbc::SecOcDirectory> secoc_;
+  std::unique_ptr<can::SecOcGate> gate_;
+  std::unique_ptr<can::SecOcFrameSigner> signer_;
+  std::vector<can::TimedFrame> released_;
 
   ServiceConfig config_;
   const dbc::Database& rimodo_dbc_;

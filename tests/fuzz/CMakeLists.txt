@@ -46,9 +46,10 @@ find_package(spdlog REQUIRED)
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
 find_package(GeographicLib REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(OpenSSL 3 REQUIRED)
 set(MAIN_DEPS ${RIMODO_BUILD}/estimator/librimodo_estimator.a ${RIMODO_BUILD}/control/librimodo_control.a
   ${RIMODO_BUILD}/can/messages/librimodo_messages.a ${RIMODO_BUILD}/can/librimodo_can.a
-  ${RIMODO_BUILD}/dbc/librimodo_dbc.a Ceres::ceres ${GeographicLib_LIBRARIES} spdlog::spdlog fmt::fmt)
+  ${RIMODO_BUILD}/dbc/librimodo_dbc.a OpenSSL::Crypto Ceres::ceres ${GeographicLib_LIBRARIES} spdlog::spdlog fmt::fmt)
 
 add_executable(config_fuzzer config_fuzzer.cc ${ROOT}/service/node/config.cc ${ROOT}/service/node/config_keys.cc)
 target_compile_definitions(config_fuzzer PRIVATE TOML_HEADER_ONLY=1 TOML_EXCEPTIONS=1)
