@@ -66,6 +66,7 @@ class [[nodiscard]] Expected {
   }
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }
+  T&& operator*() && { return std::move(*this).value(); }  // as std::expected: *Make() moves out
   T* operator->() { return &value(); }
   const T* operator->() const { return &value(); }
 

@@ -67,6 +67,10 @@ if(TARGET rimodo)
   add_test(NAME real_wid_drives_replay_end_to_end
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/wid_test.sh $<TARGET_FILE:rimodo> ${CMAKE_CURRENT_BINARY_DIR}/wid_test)
   set_tests_properties(real_wid_drives_replay_end_to_end PROPERTIES LABELS integration SKIP_RETURN_CODE 77)
+  add_test(NAME secoc_drops_forged_wheel_frames_and_signs_the_outputs
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/secoc_replay_test.sh $<TARGET_FILE:rimodo> ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/secoc_replay_test)
+  set_tests_properties(secoc_drops_forged_wheel_frames_and_signs_the_outputs PROPERTIES LABELS integration TIMEOUT 300)
   add_test(NAME the_debian_package_installs_and_runs_from_a_scratch_root
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/package_test)
   set_tests_properties(the_debian_package_installs_and_runs_from_a_scratch_root PROPERTIES LABELS integration TIMEOUT 300)

@@ -89,6 +89,9 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
   options.pose_frame = config->control_pose_frame == "map" ? ControlNodeOptions::PoseFrame::kMap
                                                            : ControlNodeOptions::PoseFrame::kOdom;
   options.anchor = config->control_anchor;
+  options.secoc_key = config->security_key;
+  options.secoc_require = config->security_require;
+  if (config->security_key_file == "demo") spdlog::warn("security.key_file = \"demo\": the public demo key authenticates nothing in a car");
   auto created = ControlNode::Create(options, (*dbs)->rimodo, (*dbs)->vehicle, std::move(path->local),
                                      config->control_path_frame == "start" ? PathFrame::kStart : PathFrame::kMap);
   if (!created) {
@@ -156,6 +159,10 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
                  "commands out {}; engagements {}, rejected set points {}",
                  c.frames_in, c.frames_used, c.bad_e2e, c.unprotected, c.repeated, c.counter_jumps, c.syncing, c.frames_lost,
                  c.commands_out, node.loop().engagements(), node.loop().rejected_setpoints());
+    if (c.unauthenticated + c.bad_mac + c.replayed_auth > 0) {
+      spdlog::warn("control: SecOC: {} frames dropped unauthenticated, {} authenticators that fit no frame, {} replayed",
+                   c.unauthenticated, c.bad_mac, c.replayed_auth);
+    }
     shell.NotifyStatus(shell.notifier().ready()
                            ? (std::string(was_engaged ? "engaged" : "not engaged") + "; frames in " +
                               std::to_string(c.frames_in) + " used " + std::to_string(c.frames_used) + "; commands out " +

@@ -48,6 +48,11 @@ void LogCounters(const Pipeline& p, const DaemonShell& shell) {
                c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id,
                c.missing_signals, c.future_frames, c.repeated, c.wrong_sequence, c.syncing, c.counter_jumps, c.error_frames,
                c.clock_steps, c.pose_std_beyond_field, c.odom_std_beyond_field);
+  if (c.auth_frames_out + c.unauthenticated + c.bad_mac + c.replayed_auth > 0) {
+    spdlog::info("SecOC: {} authenticator frames out; in: {} frames dropped unauthenticated, {} authenticators that fit "
+                 "no frame, {} replayed",
+                 c.auth_frames_out, c.unauthenticated, c.bad_mac, c.replayed_auth);
+  }
   shell.LogChannelCounters();
   for (const auto& [name, bus] : p.bus()) {
     const auto& e = bus.counters();
@@ -67,6 +72,7 @@ int RunDaemon(const std::filesystem::path& config_path) {
     return ExitCode(config);
   }
   spdlog::set_level(spdlog::level::from_str(config->log_level));
+  if (config->security_key_file == "demo") spdlog::warn("security.key_file = \"demo\": the public demo key authenticates nothing in a car");
   auto dbs = LoadDatabases(*config);
   if (!dbs) {
     spdlog::error("{}", dbs.error());

@@ -78,8 +78,23 @@ Expected<std::unique_ptr<ControlNode>> ControlNode::Create(const ControlNodeOpti
   co.require_dbw = true;
   auto catalog = messages::Catalog::Bind(rimodo_dbc, vehicle_dbc, co);
   if (!catalog) return MakeError(catalog.kind(), catalog.error());
-  return std::unique_ptr<ControlNode>(
+  if (options.secoc_require && !options.secoc_key) {
+    return MakeError(ErrorKind::kConfig, "security.require: no key loaded (security.key_file)");
+  }
+  auto node = std::unique_ptr<ControlNode>(
       new ControlNode(options, rimodo_dbc, vehicle_dbc, std::move(catalog).value(), std::move(path), path_frame));
+  if (options.secoc_require) {
+    auto directory = dbc::SecOcDirectory::Build(rimodo_dbc);
+    if (!directory) return MakeError(ErrorKind::kConfig, directory.error());
+    if (directory->empty()) {
+      return MakeError(ErrorKind::kConfig, "security.require: the rimodo DBC authenticates no message (attribute SecOC)");
+    }
+    auto cmac = dbc::Cmac::Create(*options.secoc_key);
+    if (!cmac) return MakeError(cmac.error());
+    node->secoc_ = std::make_unique<dbc::SecOcDirectory>(std::move(*directory));
+    node->gate_ = std::make_unique<can::SecOcGate>(*node->secoc_, std::move(*cmac), can::SecOcGate::Options{});
+  }
+  return node;
 }
 
 ControlNode::ControlNode(const ControlNodeOptions& options, const dbc::Database& rimodo_dbc,
@@ -115,12 +130,40 @@ std::vector<std::pair<uint32_t, bool>> ControlNode::InputIds() const {
                        MessageId::kRimodoOdom, MessageId::kRimodoOdomYaw, MessageId::kRimodoMapOdom}) {
     if (const dbc::Message* m = catalog_.message(id)) ids.emplace_back(m->id, m->is_extended);
   }
+  if (gate_) {  // the authenticators of what it reads
+    for (const auto& e : secoc_->entries()) {
+      const std::pair<uint32_t, bool> auth{e.auth->id, e.auth->is_extended};
+      if (std::find(ids.begin(), ids.end(), std::make_pair(e.message->id, e.message->is_extended)) != ids.end() &&
+          std::find(ids.begin(), ids.end(), auth) == ids.end()) {
+        ids.push_back(auth);
+      }
+    }
+  }
   return ids;
 }
 
 void ControlNode::OnFrame(const can::TimedFrame& tf) {
-  using messages::MessageId;
   ++counters_.frames_in;
+  if (!gate_) {
+    OnFrameChecked(tf);
+    return;
+  }
+  released_.clear();
+  const can::SecOcGateCounters before = gate_->counters();
+  const can::SecOcGate::Route route = gate_->Offer(tf, &released_);
+  const can::SecOcGateCounters& after = gate_->counters();
+  counters_.unauthenticated += after.unauthenticated - before.unauthenticated;
+  counters_.bad_mac += (after.bad_mac - before.bad_mac) + (after.bad_auth_frame - before.bad_auth_frame);
+  counters_.replayed_auth += after.replayed - before.replayed;
+  if (route == can::SecOcGate::Route::kNotAuthenticated) {
+    OnFrameChecked(tf);
+    return;
+  }
+  for (const can::TimedFrame& f : released_) OnFrameChecked(f);
+}
+
+void ControlNode::OnFrameChecked(const can::TimedFrame& tf) {
+  using messages::MessageId;
   const dbc::Message* rm = rimodo_dbc_.FindMessage(tf.frame.id, tf.frame.extended);
   const dbc::Message* vm = rm ? nullptr : vehicle_dbc_.FindMessage(tf.frame.id, tf.frame.extended);
   const std::optional<MessageId> id = catalog_.Identify(rm ? rm : vm);

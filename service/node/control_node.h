@@ -28,7 +28,9 @@
 #include "common/expected.h"
 #include "control/control_loop.h"
 #include "control/path_anchor.h"
+#include "can/secoc_gate.h"
 #include "dbc/database.h"
+#include "dbc/secoc.h"
 
 namespace rimodo::service {
 
@@ -50,6 +52,11 @@ struct ControlNodeOptions {
   // corrections into the steering).
   enum class PoseFrame { kOdom, kMap } pose_frame = PoseFrame::kOdom;
   control::PathAnchor::Options anchor;  // the map path's re-anchoring in odom
+  // SecOC ([security]): with require, rimodo's authenticated messages (RIMODO_SPEED, RIMODO_ODOM,
+  // ...) are used only once their RIMODO_AUTH frame proved them; a spoofer's frames, with a right
+  // CRC and COUNTER but no MAC, are dropped and the input goes stale (the gate hands back).
+  std::optional<dbc::SecOcKey> secoc_key;
+  bool secoc_require = false;
   Status Check() const;
 };
 
@@ -72,6 +79,9 @@ struct ControlNodeCounters {
   uint64_t syncing = 0;           // a new COUNTER sequence (first frames, after a silence) not yet confirmed: held back
   uint64_t frames_lost = 0;       // frames missing before a used one (tolerated gaps)
   uint64_t commands_out = 0, encode_errors = 0;
+  uint64_t unauthenticated = 0;  // SecOC: frames dropped without a valid authenticator
+  uint64_t bad_mac = 0;          // authenticators that fit no frame (forged, or of another key)
+  uint64_t replayed_auth = 0;    // authenticators replayed
 };
 
 // The inputs the node watches (can::InputMonitor's numbering).
@@ -89,7 +99,7 @@ class ControlNode {
                                                        const dbc::Database& vehicle_dbc,
                                                        std::optional<control::Path> path,
                                                        PathFrame path_frame = PathFrame::kMap);
-  void OnFrame(const can::TimedFrame& frame);
+  void OnFrame(const can::TimedFrame& frame);  // through the SecOC gate when required
   // One control step at now_ns (the caller keeps the 50 Hz): appends DBW_LONG_CMD and DBW_STEER_CMD.
   const control::ControlOutputs& Step(can::TimeNs now_ns, std::vector<can::TimedFrame>* out);
   const control::ControlLoop& loop() const { return loop_; }
@@ -115,6 +125,7 @@ class ControlNode {
   ControlNode(const ControlNodeOptions& options, const dbc::Database& rimodo_dbc, const dbc::Database& vehicle_dbc,
               messages::Catalog catalog, std::optional<control::Path> path, PathFrame path_frame);
   void TrackedPose(can::TimeNs now_ns);
+  void OnFrameChecked(const can::TimedFrame& frame);
   void Use(messages::MessageId id, const can::DecodedFrame& d, bool ok, control::TimeNs t);
   template <typename T>
   void Emit(const T& message, can::TimeNs now_ns, std::vector<can::TimedFrame>* out);
@@ -145,6 +156,9 @@ class ControlNode {
   bool map_odom_new_ = false;  // a valid RIMODO_MAP_ODOM since the last step
   control::PathAnchor anchor_;
   ControlNodeCounters counters_;
+  std::unique_ptr<dbc::SecOcDirectory> secoc_;
+  std::unique_ptr<can::SecOcGate> gate_;
+  std::vector<can::TimedFrame> released_;
 };
 
 }  // namespace rimodo::service

@@ -427,3 +427,99 @@ TEST_F(ControlNodeOnFrames, JudgesItsInputsByTheEstimatorsRulesAndCountsThem) {
 
 }  // namespace
 }  // namespace rimodo::service
+
+namespace rimodo::service {
+namespace {
+
+// Issue 18's spoofer: rimodo is gone, and someone sends RIMODO_SPEED (and RIMODO_STATUS) at
+// 1 m/s with their CRC and COUNTER right. Without SecOC the controller stays engaged on it; with
+// security.require it takes only frames RIMODO_AUTH proved, so it hands back.
+class ControlNodeWithSecOc : public ::testing::Test {
+ protected:
+  dbc::Database rdb = *dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc");
+  dbc::Database vdb = *dbc::Database::LoadString(BuiltinVehicleDbc(), "e2o_dbw.dbc");
+  can::MessageCodec rtx{rdb}, vtx{vdb};
+  dbc::SecOcDirectory directory = *dbc::SecOcDirectory::Build(rdb);
+  can::SecOcFrameSigner rimodo{directory, std::move(*dbc::Cmac::Create(dbc::kDemoSecOcKey))};
+
+  std::unique_ptr<ControlNode> Make(bool require) {
+    ControlNodeOptions o;
+    o.secoc_key = dbc::kDemoSecOcKey;
+    o.secoc_require = require;
+    auto made = ControlNode::Create(o, rdb, vdb, std::nullopt);
+    EXPECT_TRUE(made) << made.error();
+    return std::move(*made);
+  }
+  // rimodo's frames (signed: each followed by its RIMODO_AUTH) or the spoofer's (not), and the car's.
+  void Feed(ControlNode& node, can::TimeNs t, bool signed_by_rimodo) {
+    for (const can::Frame& f :
+         {*rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", 1.0}, {"VALID", 1.0}, {"SOURCE", 3.0}, {"SPEED_STD_MPS", 0.01}}),
+          *rtx.Encode("RIMODO_STATUS", {{"PAGE", 0.0}, {"STATE", 2.0}})}) {
+      node.OnFrame({t, "can0", f});
+      if (signed_by_rimodo) node.OnFrame({t, "can0", **rimodo.AuthFor(f)});
+    }
+    node.OnFrame({t, "can0", *vtx.Encode("DBW_STATE", {{"ENGAGED", 1.0}})});
+    node.OnFrame({t, "can0", *vtx.Encode("CRUISE_SETPOINT", {{"ENGAGE", 1.0}, {"SET_SPEED_MPS", 2.0}})});
+  }
+  // Engaged at the end of [from, to), a step every 20 ms; `ramp_at`: when it began to ramp down.
+  bool EngagedAfter(ControlNode& node, can::TimeNs from, can::TimeNs to, bool signed_by_rimodo,
+                    std::optional<can::TimeNs>* ramp_at = nullptr) {
+    std::vector<can::TimedFrame> out;
+    bool engaged = false;
+    for (can::TimeNs t = from; t < to; t += 20 * kMs) {
+      Feed(node, t, signed_by_rimodo);
+      out.clear();
+      const control::ControlOutputs& o = node.Step(t + kMs, &out);
+      engaged = o.engaged;
+      if (ramp_at != nullptr && o.ramping && !*ramp_at) *ramp_at = t;
+    }
+    return engaged;
+  }
+};
+
+TEST_F(ControlNodeWithSecOc, EngagesOnRimodosSignedFramesAndHandsBackWhenASpooferTakesOver) {
+  auto node = Make(true);
+  ASSERT_TRUE(EngagedAfter(*node, 0, 1000 * kMs, true));
+  EXPECT_EQ(node->counters().unauthenticated, 0u);
+  // The spoofer's frames are never proved: the speed goes stale at once (max_input_age_s), the
+  // controller ramps down to a stop, holds, and hands back (ramp_hold_s).
+  std::optional<can::TimeNs> ramp_at;
+  EXPECT_FALSE(EngagedAfter(*node, 1000 * kMs, 4000 * kMs, false, &ramp_at)) << "the spoofer's frames were believed";
+  ASSERT_TRUE(ramp_at.has_value());
+  EXPECT_LE(*ramp_at, 1200 * kMs);
+  EXPECT_GE(node->counters().unauthenticated, 100u);  // held, never proved, pushed out
+  EXPECT_EQ(node->inputs().Health(static_cast<size_t>(ControlInput::kSpeed), 4000 * kMs), can::InputHealth::kStale);
+}
+
+TEST_F(ControlNodeWithSecOc, WithoutRequireTheSpooferKeepsItEngagedWhichIsWhySecOcIsThere) {
+  auto node = Make(false);
+  ASSERT_TRUE(EngagedAfter(*node, 0, 1000 * kMs, true));
+  std::optional<can::TimeNs> ramp_at;
+  EXPECT_TRUE(EngagedAfter(*node, 1000 * kMs, 4000 * kMs, false, &ramp_at));
+  EXPECT_FALSE(ramp_at.has_value());
+}
+
+TEST_F(ControlNodeWithSecOc, RefusesRimodosFramesPlayedAgainFromARecording) {
+  auto node = Make(true);
+  std::vector<can::TimedFrame> recorded;
+  std::vector<can::TimedFrame> out;
+  for (can::TimeNs t = 0; t < 1000 * kMs; t += 20 * kMs) {
+    for (const can::Frame& f :
+         {*rtx.Encode("RIMODO_SPEED", {{"SPEED_MPS", 1.0}, {"VALID", 1.0}, {"SOURCE", 3.0}, {"SPEED_STD_MPS", 0.01}}),
+          *rtx.Encode("RIMODO_STATUS", {{"PAGE", 0.0}, {"STATE", 2.0}})}) {
+      recorded.push_back({t, "can0", f});
+      recorded.push_back({t, "can0", **rimodo.AuthFor(f)});
+    }
+  }
+  for (const auto& f : recorded) node->OnFrame(f);
+  const uint64_t used = node->counters().frames_used;
+  for (auto f : recorded) {
+    f.t_ns += 1000 * kMs;  // played again a second later
+    node->OnFrame(f);
+  }
+  EXPECT_EQ(node->counters().frames_used, used);
+  EXPECT_EQ(node->counters().replayed_auth, recorded.size() / 2);
+}
+
+}  // namespace
+}  // namespace rimodo::service

@@ -150,7 +150,7 @@ void Pipeline::Process(const can::TimedFrame& frame, std::vector<can::TimedFrame
 
 // With security.require every frame of an authenticated message waits in the gate for its
 // authenticator; what it proves authentic goes on, in order, with its own stamp.
-void Pipeline::SecOcIn(const can::TimedFrame& tf) {
+bool Pipeline::SecOcIn(const can::TimedFrame& tf) {
   released_.clear();
   const can::SecOcGateCounters before = gate_->counters();
   const can::SecOcGate::Route route = gate_->Offer(tf, &released_);
@@ -160,9 +160,12 @@ void Pipeline::SecOcIn(const can::TimedFrame& tf) {
   counters_.replayed_auth += after.replayed - before.replayed;
   if (route == can::SecOcGate::Route::kNotAuthenticated) {
     OnFrameInTime(tf);
-    return;
+    return true;
   }
   for (const can::TimedFrame& f : released_) OnFrameInTime(f);
+  // A held frame makes nothing due yet: its authenticator, right behind it with its stamp, will
+  // (so the outputs are those of the same drive without SecOC, frame for frame).
+  return route != can::SecOcGate::Route::kHeld;
 }
 
 
@@ -177,11 +180,8 @@ bool Pipeline::OnFrame(const can::TimedFrame& tf) {
   }
   future_run_ = 0;
   newest_ns_ = newest_ns_ ? std::max(*newest_ns_, tf.t_ns) : tf.t_ns;
-  if (gate_) {
-    SecOcIn(tf);
-  } else {
-    OnFrameInTime(tf);
-  }
+  if (gate_) return SecOcIn(tf);
+  OnFrameInTime(tf);
   return true;
 }
 

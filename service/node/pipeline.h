@@ -100,6 +100,7 @@ class Pipeline {
   // dropped (false): one frame from the far future must neither reach the estimator nor move the
   // output schedule past every later frame. kClockStepFrames such frames in a row are the clock
   // having stepped (or a long pause): the last of them is taken, and time goes on from it.
+  // Also false for a frame the SecOC gate holds for its authenticator (security.require).
   bool OnFrame(const can::TimedFrame& frame);
   static constexpr can::TimeNs kFutureLimitNs = 2'000'000'000;
   // The newest stamp of the frames taken (a replay's end: where its last outputs are due).
@@ -165,7 +166,7 @@ class Pipeline {
 
   // SecOC: the directory of rimodo.dbc, the gate on the inputs (security.require) and the signer
   // of the outputs (a key and security.sign). Null when off.
-  void SecOcIn(const can::TimedFrame& tf);
+  bool SecOcIn(const can::TimedFrame& tf);  // false: the frame was held, nothing is due
   std::unique_ptr<dbc::SecOcDirectory> secoc_;
   std::unique_ptr<can::SecOcGate> gate_;
   std::unique_ptr<can::SecOcFrameSigner> signer_;

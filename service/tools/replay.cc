@@ -131,6 +131,12 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
                c.frames_in, c.frames_used, c.frames_out, c.bad_crc, c.too_short, c.too_long, c.unknown_id, c.missing_signals,
                c.future_frames, c.repeated, c.wrong_sequence, c.syncing, c.counter_jumps, c.other_interface, out_of_order,
                c.clock_steps, c.pose_std_beyond_field, c.odom_std_beyond_field);
+  if (config->security_key) {
+    spdlog::info("SecOC: {} authenticator frames out; in ({}): {} frames dropped unauthenticated, {} authenticators that "
+                 "fit no frame, {} replayed",
+                 c.auth_frames_out, config->security_require ? "required" : "not checked", c.unauthenticated, c.bad_mac,
+                 c.replayed_auth);
+  }
   if (config->estimator.localization_enabled) {
     const estimator::LocalizerCounters l = pipeline.estimator().localizer().counters();
     const auto cal = pipeline.estimator().localizer().calibration();
