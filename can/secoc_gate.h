@@ -63,6 +63,7 @@ class SecOcGate {
 
   const SecOcGateCounters& counters() const { return counters_; }
   dbc::SecOcVerifier& verifier() { return verifier_; }
+  const dbc::SecOcVerifier& verifier() const { return verifier_; }
 
  private:
   const dbc::SecOcDirectory& directory_;

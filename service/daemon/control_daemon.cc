@@ -14,6 +14,7 @@
 #include "common/exit_code.h"
 #include "service/daemon/daemon_commands.h"
 #include "service/daemon/daemon_shell.h"
+#include "service/daemon/freshness_store.h"
 #include "service/daemon/realtime.h"
 #include "service/node/config.h"
 #include "service/node/control_node.h"
@@ -99,6 +100,20 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
     return ExitCode(created);
   }
   ControlNode& node = **created;
+  std::optional<FreshnessKeeper> freshness;  // the accepted SecOC freshness across restarts
+  if (config->security_key && config->security_require && !config->security_freshness_file.empty()) {
+    freshness.emplace(config->security_freshness_file);
+    auto state = freshness->Start();
+    if (!state) {
+      spdlog::error("{}", state.error());
+      return ExitCode(state);
+    }
+    node.RestoreSecOcAccepted(state->rx_latest);
+  }
+  auto keep_freshness = [&](bool stopping) {
+    if (!freshness) return;
+    if (Status s = freshness->Keep(1, node.secoc_accepted(), stopping); !s.ok()) spdlog::error("{}", s.message());
+  };
   if (path->geodetic) node.SetGeodeticPath(std::move(*path->geodetic));
 
   // Under the unit's real-time policy: a bound on the CPU the loop may take without blocking.
@@ -154,6 +169,7 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
     was_engaged = out.engaged;
   };
   hooks.on_stats = [&] {
+    keep_freshness(false);
     const ControlNodeCounters& c = node.counters();
     spdlog::info("control: frames in {} used {} bad E2E {} unprotected {} repeated {} counter jumps {} new sequence {} lost {}; "
                  "commands out {}; engagements {}, rejected set points {}",
@@ -169,6 +185,7 @@ int RunControlDaemon(const std::filesystem::path& config_path) {
                               std::to_string(c.commands_out))
                            : "waiting for a good input frame: " + std::to_string(c.frames_in) + " in, none used");
   };
+  hooks.on_stop = [&] { keep_freshness(true); };
   spdlog::info("rimodo control {} running: {} speed, set speed {:.2f} m/s, {} (on the {} pose); commands on {}",
                RIMODO_VERSION, config->control_speed_source, config->control.set_speed_mps,
                options.loop.steering ? "following " + config->control_path_csv +

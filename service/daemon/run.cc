@@ -11,6 +11,7 @@
 #include "common/exit_code.h"
 #include "service/daemon/daemon_commands.h"
 #include "service/daemon/daemon_shell.h"
+#include "service/daemon/freshness_store.h"
 #include "service/daemon/realtime.h"
 #include "service/daemon/solver_worker.h"
 #include "service/node/config.h"
@@ -89,6 +90,27 @@ int RunDaemon(const std::filesystem::path& config_path) {
     return ExitCode(created);
   }
   Pipeline& pipeline = **created;
+  // SecOC's freshness across restarts: the signer starts above what the last run reserved, the
+  // gate refuses what it accepted before.
+  std::optional<FreshnessKeeper> freshness;
+  if (config->security_key && !config->security_freshness_file.empty()) {
+    freshness.emplace(config->security_freshness_file);
+    auto state = freshness->Start();
+    if (!state) {
+      spdlog::error("{}", state.error());
+      return ExitCode(state);
+    }
+    pipeline.StartSecOcFreshnessAt(state->tx_next);
+    pipeline.RestoreSecOcAccepted(state->rx_latest);
+    spdlog::info("SecOC: freshness from {}: signing from {}, {} data IDs accepted before", config->security_freshness_file,
+                 pipeline.secoc_next_freshness(), state->rx_latest.size());
+  }
+  auto keep_freshness = [&](bool stopping) {
+    if (!freshness) return;
+    if (Status s = freshness->Keep(pipeline.secoc_next_freshness(), pipeline.secoc_accepted(), stopping); !s.ok()) {
+      spdlog::error("{}", s.message());
+    }
+  };
   std::optional<SolverWorker> solver;
   if (solver_thread) solver.emplace(pipeline.SolverOptions());
 
@@ -148,6 +170,7 @@ int RunDaemon(const std::filesystem::path& config_path) {
   // Outputs no input frame came to carry (the inputs paused or stopped) go out this late.
   hooks.on_tick = [&] { step(nullptr, RealtimeNowNs() - max_output_delay_ns); };
   hooks.on_stats = [&] {
+    keep_freshness(false);
     LogCounters(pipeline, shell);
     const auto& c = pipeline.counters();
     if (shell.notifier().ready()) {
@@ -159,6 +182,7 @@ int RunDaemon(const std::filesystem::path& config_path) {
   };
   hooks.on_stop = [&] {
     if (solver) solver->Stop();
+    keep_freshness(true);
   };
 
   std::string names;

@@ -1,6 +1,14 @@
 #include "service/node/config.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "dbc/secoc.h"
 
 namespace rimodo::service {
 namespace {
@@ -92,6 +100,45 @@ TEST(Config, RefusesSafetyThresholdsThatWouldDisableFaultDetection) {
                              std::string(key).substr(std::string(key).find('\n') + 1);
     EXPECT_NE(c.error().find(name + ": must be"), std::string::npos) << c.error();  // its range, not an unknown key
   }
+}
+
+TEST(SecOcKeyFile, IsReadOnlyWhenOthersCannotReadItAndTheErrorSaysHowToFixIt) {
+  const auto dir = std::filesystem::temp_directory_path() / ("rimodo-key-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto key = dir / "secoc.key";
+  std::ofstream(key) << "000102030405060708090a0b0c0d0e0f\n";
+  ::chmod(key.c_str(), 0644);
+  auto open = LoadSecOcKey("secoc.key", dir);
+  ASSERT_FALSE(open);
+  EXPECT_EQ(open.kind(), ErrorKind::kConfig);
+  EXPECT_NE(open.error().find("mode 0644"), std::string::npos) << open.error();
+  EXPECT_NE(open.error().find("chmod 600"), std::string::npos) << open.error();
+  ::chmod(key.c_str(), 0600);
+  auto loaded = LoadSecOcKey("secoc.key", dir);  // relative to the config's directory
+  ASSERT_TRUE(loaded) << loaded.error();
+  ASSERT_TRUE(loaded->has_value());
+  EXPECT_EQ((**loaded)[15], 0x0F);
+  EXPECT_FALSE(LoadSecOcKey("", dir)->has_value());
+  EXPECT_EQ(**LoadSecOcKey("demo", dir), dbc::kDemoSecOcKey);
+  std::ofstream(key, std::ios::trunc) << "not a key\n";
+  EXPECT_FALSE(LoadSecOcKey(key.string(), "/"));
+  // systemd's LoadCredential=: the file in $CREDENTIALS_DIRECTORY.
+  ::unsetenv("CREDENTIALS_DIRECTORY");
+  auto no_dir = LoadSecOcKey("credential:secoc.key", dir);
+  ASSERT_FALSE(no_dir);
+  EXPECT_NE(no_dir.error().find("CREDENTIALS_DIRECTORY"), std::string::npos) << no_dir.error();
+  std::ofstream(key, std::ios::trunc) << "000102030405060708090a0b0c0d0e0f";
+  ::setenv("CREDENTIALS_DIRECTORY", dir.c_str(), 1);
+  EXPECT_TRUE(LoadSecOcKey("credential:secoc.key", "/"));
+  ::unsetenv("CREDENTIALS_DIRECTORY");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(SecOcConfig, RequireWithoutAKeyIsAConfigErrorNamingTheKey) {
+  auto c = ParseConfig("[security]\nrequire = true\n", "t.toml");
+  ASSERT_FALSE(c);
+  EXPECT_NE(c.error().find("security.require"), std::string::npos) << c.error();
+  EXPECT_TRUE(ParseConfig("[security]\nrequire = true\nkey_file = \"demo\"\n", "t.toml"));
 }
 
 }  // namespace

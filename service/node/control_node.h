@@ -15,6 +15,7 @@
 // No I/O: `rimodo control` owns the sockets, the closed-loop simulation feeds it frames directly.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -116,6 +117,14 @@ class ControlNode {
   // The path's anchor in the tracked pose's frame (T_path_pose), once placed.
   const control::PathAnchor& anchor() const { return anchor_; }
   const ControlNodeCounters& counters() const { return counters_; }
+  // SecOC's accepted freshness per data ID (security.freshness_file, kept by the daemon).
+  std::map<uint16_t, uint64_t> secoc_accepted() const {
+    return gate_ ? gate_->verifier().latest() : std::map<uint16_t, uint64_t>{};
+  }
+  void RestoreSecOcAccepted(const std::map<uint16_t, uint64_t>& latest) {
+    if (!gate_) return;
+    for (const auto& [id, value] : latest) gate_->verifier().Restore(id, value);
+  }
   // Each input's health and counts, by the rules the estimator's pipeline uses.
   const can::InputMonitor& inputs() const { return inputs_; }
   // The ids it reads, for kernel filters: (id, extended).

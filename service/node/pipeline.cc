@@ -1,5 +1,7 @@
 #include "service/node/pipeline.h"
 
+#include <cassert>
+
 #include <spdlog/spdlog.h>
 
 #include "service/node/databases.h"
@@ -146,6 +148,22 @@ Health Pipeline::InputHealth(Input input, can::TimeNs now_ns) const {
 void Pipeline::Process(const can::TimedFrame& frame, std::vector<can::TimedFrame>* out) {
   if (!OnFrame(frame)) return;  // from the far future: it makes nothing due
   AdvanceTo(frame.t_ns, out);
+}
+
+void Pipeline::StartSecOcFreshnessAt(uint64_t next) {
+  if (!signer_ || next <= signer_->next_freshness()) return;
+  auto cmac = dbc::Cmac::Create(*config_.security_key);
+  assert(cmac);
+  signer_ = std::make_unique<can::SecOcFrameSigner>(*secoc_, std::move(*cmac), next);
+}
+
+std::map<uint16_t, uint64_t> Pipeline::secoc_accepted() const {
+  return gate_ ? gate_->verifier().latest() : std::map<uint16_t, uint64_t>{};
+}
+
+void Pipeline::RestoreSecOcAccepted(const std::map<uint16_t, uint64_t>& latest) {
+  if (!gate_) return;
+  for (const auto& [id, value] : latest) gate_->verifier().Restore(id, value);
 }
 
 // With security.require every frame of an authenticated message waits in the gate for its

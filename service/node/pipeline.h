@@ -117,6 +117,12 @@ class Pipeline {
   void SetIoStatus(const IoStatus& status) { io_ = status; }
 
   const PipelineCounters& counters() const { return counters_; }
+  // SecOC's freshness (security.freshness_file, kept by the daemon): the signer's next value (0 if
+  // it does not sign), a start above what a previous run used, and the accepted values per data ID.
+  uint64_t secoc_next_freshness() const { return signer_ ? signer_->next_freshness() : 0; }
+  void StartSecOcFreshnessAt(uint64_t next);
+  std::map<uint16_t, uint64_t> secoc_accepted() const;
+  void RestoreSecOcAccepted(const std::map<uint16_t, uint64_t>& latest);
   // Each interface's bus state, from the error frames received on it.
   const std::map<std::string, can::BusStateTracker>& bus() const { return bus_; }
   can::BusState WorstBusState() const;
