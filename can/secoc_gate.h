@@ -60,6 +60,18 @@ class SecOcGate {
   SecOcGate(const dbc::SecOcDirectory& directory, dbc::Cmac cmac, Options options);
 
   Route Offer(const TimedFrame& frame, std::vector<TimedFrame>* released);
+  // Offer, then `use` the frame itself if it is not authenticated, or each frame it proved.
+  template <typename Use>
+  Route Pass(const TimedFrame& frame, Use&& use) {
+    released_.clear();
+    const Route route = Offer(frame, &released_);
+    if (route == Route::kNotAuthenticated) {
+      use(frame);
+    } else {
+      for (const TimedFrame& f : released_) use(f);
+    }
+    return route;
+  }
 
   const SecOcGateCounters& counters() const { return counters_; }
   dbc::SecOcVerifier& verifier() { return verifier_; }
@@ -70,6 +82,7 @@ class SecOcGate {
   dbc::SecOcVerifier verifier_;
   Options options_;
   std::map<const dbc::SecOcDirectory::Entry*, std::deque<TimedFrame>> held_;
+  std::vector<TimedFrame> released_;
   SecOcGateCounters counters_;
 };
 

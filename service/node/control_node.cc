@@ -148,18 +148,11 @@ void ControlNode::OnFrame(const can::TimedFrame& tf) {
     OnFrameChecked(tf);
     return;
   }
-  released_.clear();
-  const can::SecOcGateCounters before = gate_->counters();
-  const can::SecOcGate::Route route = gate_->Offer(tf, &released_);
-  const can::SecOcGateCounters& after = gate_->counters();
-  counters_.unauthenticated += after.unauthenticated - before.unauthenticated;
-  counters_.bad_mac += (after.bad_mac - before.bad_mac) + (after.bad_auth_frame - before.bad_auth_frame);
-  counters_.replayed_auth += after.replayed - before.replayed;
-  if (route == can::SecOcGate::Route::kNotAuthenticated) {
-    OnFrameChecked(tf);
-    return;
-  }
-  for (const can::TimedFrame& f : released_) OnFrameChecked(f);
+  gate_->Pass(tf, [this](const can::TimedFrame& f) { OnFrameChecked(f); });
+  const can::SecOcGateCounters& g = gate_->counters();
+  counters_.unauthenticated = g.unauthenticated;
+  counters_.bad_mac = g.bad_mac + g.bad_auth_frame;
+  counters_.replayed_auth = g.replayed;
 }
 
 void ControlNode::OnFrameChecked(const can::TimedFrame& tf) {

@@ -167,7 +167,6 @@ class ControlNode {
   ControlNodeCounters counters_;
   std::unique_ptr<dbc::SecOcDirectory> secoc_;
   std::unique_ptr<can::SecOcGate> gate_;
-  std::vector<can::TimedFrame> released_;
 };
 
 }  // namespace rimodo::service

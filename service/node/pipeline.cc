@@ -169,18 +169,11 @@ void Pipeline::RestoreSecOcAccepted(const std::map<uint16_t, uint64_t>& latest) 
 // With security.require every frame of an authenticated message waits in the gate for its
 // authenticator; what it proves authentic goes on, in order, with its own stamp.
 bool Pipeline::SecOcIn(const can::TimedFrame& tf) {
-  released_.clear();
-  const can::SecOcGateCounters before = gate_->counters();
-  const can::SecOcGate::Route route = gate_->Offer(tf, &released_);
-  const can::SecOcGateCounters& after = gate_->counters();
-  counters_.unauthenticated += after.unauthenticated - before.unauthenticated;
-  counters_.bad_mac += (after.bad_mac - before.bad_mac) + (after.bad_auth_frame - before.bad_auth_frame);
-  counters_.replayed_auth += after.replayed - before.replayed;
-  if (route == can::SecOcGate::Route::kNotAuthenticated) {
-    OnFrameInTime(tf);
-    return true;
-  }
-  for (const can::TimedFrame& f : released_) OnFrameInTime(f);
+  const auto route = gate_->Pass(tf, [this](const can::TimedFrame& f) { OnFrameInTime(f); });
+  const can::SecOcGateCounters& g = gate_->counters();
+  counters_.unauthenticated = g.unauthenticated;
+  counters_.bad_mac = g.bad_mac + g.bad_auth_frame;
+  counters_.replayed_auth = g.replayed;
   // A held frame makes nothing due yet: its authenticator, right behind it with its stamp, will
   // (so the outputs are those of the same drive without SecOC, frame for frame).
   return route != can::SecOcGate::Route::kHeld;

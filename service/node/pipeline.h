@@ -176,7 +176,6 @@ class Pipeline {
   std::unique_ptr<dbc::SecOcDirectory> secoc_;
   std::unique_ptr<can::SecOcGate> gate_;
   std::unique_ptr<can::SecOcFrameSigner> signer_;
-  std::vector<can::TimedFrame> released_;
 
   ServiceConfig config_;
   const dbc::Database& rimodo_dbc_;

@@ -15,6 +15,9 @@
 #   7. the left gyro reads 0 rad/s 15 s after engaging: rimodo excludes the left wheel and its speed
 #      stays VALID from the right wheel and the speedometer (SOURCE one_wheel_fused): control keeps
 #      the set speed on it, by design (a cross-checked source; issue 16: one wheel lost, speed available).
+#   8. SecOC (issue 18's spoofer): rimodo signs its outputs, control requires them authenticated;
+#      15 s after engaging rimodo is killed and a spoofer plays RIMODO_SPEED at 1 m/s and
+#      RIMODO_STATUS with CRC and COUNTER right but no RIMODO_AUTH: control hands back within 3 s.
 set -uo pipefail
 rimodo=$1
 work=$2
@@ -38,10 +41,10 @@ printf '[can]\ninterfaces = ["vcan0"]\noutput_interface = "vcan0"\n\n[control]\n
 # goes to the simulator. Between runs everything is stopped (a fresh estimator, a fresh controller).
 drive() {
   local name=$1; shift
-  "$rimodo" run --config "$work/rimodo.toml" > "$work/${name}_run.log" 2>&1 &
+  "$rimodo" run --config "${run_config:-$work/rimodo.toml}" > "$work/${name}_run.log" 2>&1 &
   rimodo_pid=$!
   pids+=($rimodo_pid)
-  "$rimodo" control --config "$work/control.toml" > "$work/${name}_control.log" 2>&1 &
+  "$rimodo" control --config "${control_config:-$work/control.toml}" > "$work/${name}_control.log" 2>&1 &
   pids+=($!)
   sleep 0.5
   "$rimodo" sim --live --iface vcan0 "$@" > "$work/${name}.json" 2> "$work/${name}_sim.log" || fail "$name: sim --live failed"
@@ -133,4 +136,22 @@ if grep -qE "(disengaged|ramping down): rimodo" "$work/gyro_control.log"; then f
 ok "$(field speed_rms_error_after_fault_mps "$j") >= 0 && $(field speed_rms_error_after_fault_mps "$j") < 0.1" ||
   fail "gyro: RMS speed error $(field speed_rms_error_after_fault_mps "$j") m/s after the fault"
 ok "$(field max_speed_after_fault_mps "$j") < 2.2" || fail "gyro: $(field max_speed_after_fault_mps "$j") m/s after the fault"
-echo "PASS: the loop closed on vcan by three processes; every disengagement cause handled; faulty wheel sensors caught"
+echo "== 8. SecOC: a spoofer takes rimodo's place 15 s after engaging =="
+{ cat "$work/rimodo.toml"; printf '\n[security]\nkey_file = "demo"\n'; } > "$work/rimodo_signed.toml"
+{ cat "$work/control.toml"; printf '\n[security]\nkey_file = "demo"\nrequire = true\n'; } > "$work/control_secure.toml"
+# The spoofer's frames: RIMODO_SPEED 1 m/s VALID and RIMODO_STATUS running, CRC and COUNTER right
+# (rimodo encode computes them, as anyone can), every 10 ms for 5 s; no authenticator.
+for k in $(seq 0 15); do
+  speed[$k]=$("$rimodo" encode --dbc "$root/dbc/rimodo.dbc" RIMODO_SPEED SPEED_MPS=1 VALID=1 SOURCE=3 SPEED_STD_MPS=0.01 --counter "$k")
+  status[$k]=$("$rimodo" encode --dbc "$root/dbc/rimodo.dbc" RIMODO_STATUS PAGE=0 STATE=2 --counter "$k")
+done
+for i in $(seq 0 499); do
+  printf '(%d.%06d) vcan0 %s\n(%d.%06d) vcan0 %s\n' $((1000 + i / 100)) $(((i % 100) * 10000)) "${speed[$((i % 16))]}" \
+    $((1000 + i / 100)) $(((i % 100) * 10000)) "${status[$((i % 16))]}"
+done > "$work/spoof.log"
+( sleep 20.5; pkill -f "rimodo run --config $work/rimodo_signed.toml"; canplayer -I "$work/spoof.log" ) &
+run_config=$work/rimodo_signed.toml control_config=$work/control_secure.toml \
+  drive spoof --set-speed 2 --duration 22 --fault-at 15
+grep -q "control: engaged" "$work/spoof_control.log" || fail "spoof: control never engaged on rimodo's signed frames"
+check_stop spoof "rimodo input stale"
+echo "PASS: the loop closed on vcan by three processes; every disengagement cause handled; faulty wheel sensors caught; a spoofer refused"
