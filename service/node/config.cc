@@ -262,6 +262,17 @@ Expected<std::optional<std::array<uint8_t, 16>>> LoadSecOcKey(const std::string&
 
 // ParseConfig without the error's kind: every error it returns is the config's (ParseConfig says so).
 static Expected<ServiceConfig> ParseConfigText(std::string_view toml_text, const std::string& source_name) {
+  // Debian's toml++ 3.2.0 reaches TOML_UNREACHABLE (undefined behaviour; found by config_fuzzer)
+  // in its whitespace check on code points U+00A1..U+049A, such as 'Æ' after a key. rimodo's
+  // keys, names and paths are ASCII: any other byte is refused before toml++ sees it.
+  for (size_t i = 0, line = 1; i < toml_text.size(); ++i) {
+    const auto c = static_cast<unsigned char>(toml_text[i]);
+    if (c == '\n') ++line;
+    if (c >= 0x80) {
+      return MakeError(source_name + ":" + std::to_string(line) +
+                       ": a non-ASCII character; the config is ASCII (write it as \\uXXXX in a string)");
+    }
+  }
   // Debian's toml++ is built with exceptions: the parse error is caught here and returned.
   toml::table root;
   try {

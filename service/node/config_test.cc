@@ -141,5 +141,13 @@ TEST(SecOcConfig, RequireWithoutAKeyIsAConfigErrorNamingTheKey) {
   EXPECT_TRUE(ParseConfig("[security]\nrequire = true\nkey_file = \"demo\"\n", "t.toml"));
 }
 
+TEST(ParseConfig, RefusesANonAsciiCharacterWithItsLineBeforeTomlppSeesIt) {
+  // "[cann]\nimterfaces \u00C6peedometer...": config_fuzzer's find, undefined behaviour in toml++ 3.2.0.
+  auto c = ParseConfig("[can]\ninterfaces = [\"can0\"]\n# \xC3\x86\n", "t.toml");
+  ASSERT_FALSE(c);
+  EXPECT_NE(c.error().find("t.toml:3: a non-ASCII character"), std::string::npos) << c.error();
+  EXPECT_TRUE(ParseConfig("[can]\ninterfaces = [\"can0\"]\n", "t.toml"));
+}
+
 }  // namespace
 }  // namespace rimodo::service
