@@ -11,6 +11,8 @@ PACKAGES=(
   libeigen3-dev libceres-dev libgeographiclib-dev
   # I/O, config, CLI, logging
   libboost-dev libtomlplusplus-dev libcli11-dev libspdlog-dev libfmt-dev
+  # the diagnostics tools: JSON, compressed logs, the live monitor, PNG plots (librsvg renders the SVG)
+  nlohmann-json3-dev zlib1g-dev libzstd-dev libncurses-dev librsvg2-dev
   # systemd: sd_notify and the journal (libsystemd), systemd-analyze for the units' checks
   libsystemd-dev systemd
   # SecOC's AES-128-CMAC (libcrypto)
