@@ -40,6 +40,9 @@ find_package(Ceres REQUIRED)
 find_package(OpenSSL 3 REQUIRED)  # libcrypto: AES-128-CMAC for SecOC (dbc/secoc.h)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # sd_notify, the journal (libsystemd-dev)
+find_package(ZLIB REQUIRED)                                      # gzip logs (can/compressed_input.h)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)         # zstd logs
+find_package(nlohmann_json 3 REQUIRED)                           # the tools' JSON output
 
 enable_testing()
 include(GoogleTest)

@@ -1,6 +1,9 @@
 #include "can/candump_log.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <ctime>
+#include <vector>
 #include <limits>
 #include <memory>
 
@@ -119,18 +122,16 @@ Expected<Frame> ParseFrameText(std::string_view text) {
   return f;
 }
 
-Expected<TimedFrame> ParseCandumpLine(std::string_view line) {
-  while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.remove_suffix(1);
-  if (line.empty() || line[0] != '(') return MakeError("line does not start with '(timestamp)'");
-  const size_t close = line.find(')');
-  if (close == std::string_view::npos) return MakeError("no ')' after the timestamp");
-  const std::string_view stamp = line.substr(1, close - 1);
+namespace {
+
+// "seconds.fraction" with 1..9 decimals, into nanoseconds.
+Expected<TimeNs> ParseSecondsStamp(std::string_view stamp) {
   const size_t dot = stamp.find('.');
   if (dot == std::string_view::npos || dot == 0) return MakeError("timestamp '" + std::string(stamp) + "' is not seconds.fraction");
   const std::string_view sec_text = stamp.substr(0, dot);
   const std::string_view frac_text = stamp.substr(dot + 1);
-  if (frac_text.size() != 6 && frac_text.size() != 9) {
-    return MakeError("timestamp '" + std::string(stamp) + "' must have 6 or 9 decimals");
+  if (frac_text.empty() || frac_text.size() > 9) {
+    return MakeError("timestamp '" + std::string(stamp) + "' must have 1 to 9 decimals");
   }
   int64_t sec = 0;
   int64_t frac = 0;
@@ -142,12 +143,142 @@ Expected<TimedFrame> ParseCandumpLine(std::string_view line) {
     if (c < '0' || c > '9') return MakeError("timestamp '" + std::string(stamp) + "' is not a number");
     frac = frac * 10 + (c - '0');
   }
-  if (frac_text.size() == 6) frac *= 1000;
+  for (size_t i = frac_text.size(); i < 9; ++i) frac *= 10;
   if (sec > 9'000'000'000LL) {  // beyond int64 nanoseconds (year 2255); found by the fuzzer
     return MakeError("timestamp '" + std::string(stamp) + "' is out of range");
   }
+  return sec * 1'000'000'000LL + frac;
+}
+
+// "YYYY-MM-DD HH:MM:SS.fraction" (candump -tA), local time as candump's localtime_r.
+Expected<TimeNs> ParseDateStamp(std::string_view stamp) {
+  auto bad = [&] { return MakeError("timestamp '" + std::string(stamp) + "' is not YYYY-MM-DD HH:MM:SS.fraction"); };
+  if (stamp.size() < 21 || stamp[4] != '-' || stamp[7] != '-' || stamp[10] != ' ' || stamp[13] != ':' ||
+      stamp[16] != ':' || stamp[19] != '.') {
+    return bad();
+  }
+  auto number = [&](size_t pos, size_t n, int* out) {
+    int v = 0;
+    for (size_t i = pos; i < pos + n; ++i) {
+      if (stamp[i] < '0' || stamp[i] > '9') return false;
+      v = v * 10 + (stamp[i] - '0');
+    }
+    *out = v;
+    return true;
+  };
+  std::tm tm{};
+  int year = 0, month = 0;
+  if (!number(0, 4, &year) || !number(5, 2, &month) || !number(8, 2, &tm.tm_mday) || !number(11, 2, &tm.tm_hour) ||
+      !number(14, 2, &tm.tm_min) || !number(17, 2, &tm.tm_sec)) {
+    return bad();
+  }
+  if (month < 1 || month > 12 || tm.tm_mday < 1 || tm.tm_mday > 31 || tm.tm_hour > 23 || tm.tm_min > 59 || tm.tm_sec > 60) {
+    return bad();
+  }
+  tm.tm_year = year - 1900;
+  tm.tm_mon = month - 1;
+  tm.tm_isdst = -1;
+  const std::time_t seconds = std::mktime(&tm);
+  if (seconds == static_cast<std::time_t>(-1) || seconds < 0) return bad();
+  Expected<TimeNs> fraction = ParseSecondsStamp("0" + std::string(stamp.substr(19)));
+  if (!fraction) return bad();
+  return static_cast<TimeNs>(seconds) * 1'000'000'000LL + *fraction;
+}
+
+bool IsHexText(std::string_view s) {
+  if (s.empty()) return false;
+  for (char c : s) {
+    if (HexValue(c) < 0) return false;
+  }
+  return true;
+}
+
+std::vector<std::string_view> SplitWhitespace(std::string_view s) {
+  std::vector<std::string_view> out;
+  size_t i = 0;
+  while (i < s.size()) {
+    while (i < s.size() && (s[i] == ' ' || s[i] == '\t')) ++i;
+    const size_t start = i;
+    while (i < s.size() && s[i] != ' ' && s[i] != '\t') ++i;
+    if (i > start) out.push_back(s.substr(start, i - start));
+  }
+  return out;
+}
+
+// candump's long format after the timestamp: "iface [TX|RX B|- E|-] id [len] data... [ascii|ERRORFRAME]".
+Expected<TimedFrame> ParseLongFrame(std::string_view text) {
+  const std::vector<std::string_view> tok = SplitWhitespace(text);
+  if (tok.size() < 3) return MakeError("not a candump frame line: expected 'iface id [len] data'");
   TimedFrame out;
-  out.t_ns = sec * 1'000'000'000LL + frac;
+  out.iface = std::string(tok[0]);
+  size_t i = 1;
+  uint8_t fd_flags = 0;
+  if (tok.size() >= 6 && (tok[1] == "TX" || tok[1] == "RX")) {  // candump -x
+    if ((tok[2] != "B" && tok[2] != "-") || (tok[3] != "E" && tok[3] != "-")) {
+      return MakeError("candump -x flags '" + std::string(tok[2]) + " " + std::string(tok[3]) + "' are not 'B|- E|-'");
+    }
+    if (tok[2] == "B") fd_flags |= Frame::kFdBrs;
+    if (tok[3] == "E") fd_flags |= Frame::kFdEsi;
+    i = 4;
+  }
+  const std::string_view id = tok[i];
+  if (!IsHexText(id)) return MakeError("id '" + std::string(id) + "' is not hex");
+  if (i + 1 >= tok.size()) return MakeError("no [length] after the id");
+  const std::string_view len_text = tok[i + 1];
+  if (len_text.size() < 3 || len_text.front() != '[' || len_text.back() != ']') {
+    return MakeError("'" + std::string(len_text) + "' is not a [length]");
+  }
+  const std::string_view digits = len_text.substr(1, len_text.size() - 2);
+  int len = 0;
+  for (char c : digits) {
+    if (c < '0' || c > '9' || len > 64) return MakeError("'" + std::string(len_text) + "' is not a [length]");
+    len = len * 10 + (c - '0');
+  }
+  const bool fd = digits.size() == 2;  // candump prints "[%02d]" for CAN FD, "[%d]" for classic
+  std::string frame_text(id);
+  frame_text += '#';
+  size_t j = i + 2;
+  if (!fd && j + 1 < tok.size() + 1 && j < tok.size() && tok[j] == "remote" && j + 1 < tok.size() && tok[j + 1] == "request") {
+    if (len > 8) return MakeError("remote frame length must be 0..8");
+    frame_text += 'R';
+    if (len > 0) frame_text += static_cast<char>('0' + len);
+    j += 2;
+  } else {
+    if (fd) {
+      frame_text += '#';
+      frame_text += "0123456789ABCDEF"[fd_flags & 0xF];
+    }
+    for (int b = 0; b < len; ++b, ++j) {
+      if (j >= tok.size()) return MakeError("[" + std::to_string(len) + "] but only " + std::to_string(b) + " data bytes");
+      if (tok[j].size() != 2 || !IsHexText(tok[j])) return MakeError("'" + std::string(tok[j]) + "' is not a hex byte");
+      frame_text += tok[j];
+    }
+  }
+  if (j < tok.size()) {
+    // What candump may print after the data: -a's ASCII in quotes, or ERRORFRAME.
+    const std::string_view extra = tok[j];
+    const bool ascii = extra.front() == '\'' || extra.front() == '`';
+    if (!ascii && !(extra == "ERRORFRAME" && j + 1 == tok.size())) {
+      return MakeError("unexpected text '" + std::string(extra) + "' after the data");
+    }
+  }
+  auto frame = ParseFrameText(frame_text);
+  if (!frame) return MakeError(frame.error());
+  out.frame = *frame;
+  return out;
+}
+
+}  // namespace
+
+Expected<TimedFrame> ParseCandumpLine(std::string_view line) {
+  while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.remove_suffix(1);
+  if (line.empty() || line[0] != '(') return MakeError("line does not start with '(timestamp)'");
+  const size_t close = line.find(')');
+  if (close == std::string_view::npos) return MakeError("no ')' after the timestamp");
+  Expected<TimeNs> t_ns = ParseSecondsStamp(line.substr(1, close - 1));
+  if (!t_ns) return MakeError(t_ns.error());
+  TimedFrame out;
+  out.t_ns = *t_ns;
   std::string_view rest = line.substr(close + 1);
   if (rest.empty() || rest[0] != ' ') return MakeError("no space after the timestamp");
   // candump pads the name on the left to the longest interface it records ("%*s"): "(t)  can0 ...".
@@ -166,6 +297,54 @@ Expected<TimedFrame> ParseCandumpLine(std::string_view line) {
   auto frame = ParseFrameText(frame_text);
   if (!frame) return MakeError(frame.error());
   out.frame = *frame;
+  return out;
+}
+
+const char* ToString(CandumpFormat format) {
+  switch (format) {
+    case CandumpFormat::kLog: return "candump -L";
+    case CandumpFormat::kLong: return "candump (no timestamp)";
+    case CandumpFormat::kLongTime: return "candump -ta";
+    case CandumpFormat::kLongDate: return "candump -tA";
+  }
+  return "?";
+}
+
+Expected<ParsedCandumpLine> ParseAnyCandumpLine(std::string_view line) {
+  while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.remove_suffix(1);
+  ParsedCandumpLine out;
+  std::string_view rest = line;
+  if (!line.empty() && line[0] == '(') {
+    const size_t close = line.find(')');
+    if (close == std::string_view::npos) return MakeError("no ')' after the timestamp");
+    const std::string_view stamp = line.substr(1, close - 1);
+    rest = line.substr(close + 1);
+    // The long formats have a "[length]" column; -L has "id#data".
+    const std::vector<std::string_view> tok = SplitWhitespace(rest);
+    const bool long_format = std::any_of(tok.begin(), tok.end(), [](std::string_view t) {
+      return t.size() >= 3 && t.front() == '[' && t.back() == ']';
+    });
+    if (!long_format) {
+      Expected<TimedFrame> tf = ParseCandumpLine(line);
+      if (!tf) return MakeError(tf.error());
+      out.frame = std::move(tf).value();
+      out.format = CandumpFormat::kLog;
+      return out;
+    }
+    const bool date = stamp.find(' ') != std::string_view::npos || stamp.find('-') != std::string_view::npos;
+    Expected<TimeNs> t_ns = date ? ParseDateStamp(stamp) : ParseSecondsStamp(stamp);
+    if (!t_ns) return MakeError(t_ns.error());
+    out.format = date ? CandumpFormat::kLongDate : CandumpFormat::kLongTime;
+    Expected<TimedFrame> tf = ParseLongFrame(rest);
+    if (!tf) return MakeError(tf.error());
+    out.frame = std::move(tf).value();
+    out.frame.t_ns = *t_ns;
+    return out;
+  }
+  Expected<TimedFrame> tf = ParseLongFrame(rest);
+  if (!tf) return MakeError(tf.error());
+  out.frame = std::move(tf).value();
+  out.format = CandumpFormat::kLong;
   return out;
 }
 
@@ -242,8 +421,9 @@ Expected<CandumpReader> CandumpReader::Open(const std::filesystem::path& path, C
   r.options_ = options;
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) return MakeError(ErrorKind::kInput, "candump log '" + path.string() + "' is a directory");
-  r.in_ = std::make_unique<std::ifstream>(path);
-  if (!*r.in_) return MakeError("cannot open candump log '" + path.string() + "'");
+  auto in = CompressedInput::Open(path);
+  if (!in) return MakeError(in.kind(), "candump log: " + in.error());
+  r.in_ = std::move(in).value();
   return r;
 }
 
@@ -280,13 +460,28 @@ std::optional<TimedFrame> CandumpReader::Next() {
       break;
     }
     // As canplayer: only a line that starts with '(' is a frame; DROPCOUNT lines, comments and
-    // blank lines are not.
+    // blank lines are not. With any_format, a line of candump's default format (it starts with a
+    // space, then the interface) is a frame without a time: malformed, not skipped.
     if (line.empty() || line[0] != '(') {
-      ++skipped_lines_;
-      continue;
+      const bool untimed_frame = options_.any_format && !too_long && line.size() > 1 && line[0] == ' ' &&
+                                 ParseAnyCandumpLine(line).has_value();
+      if (!untimed_frame) {
+        ++skipped_lines_;
+        continue;
+      }
     }
-    auto parsed = too_long ? Expected<TimedFrame>(MakeError(ErrorKind::kInput, "line longer than " + std::to_string(kMaxLineChars) + " characters: not a candump frame"))
-                           : ParseCandumpLine(line);
+    Expected<TimedFrame> parsed = MakeError(ErrorKind::kInput, "");
+    if (too_long) {
+      parsed = MakeError(ErrorKind::kInput, "line longer than " + std::to_string(kMaxLineChars) + " characters: not a candump frame");
+    } else if (!options_.any_format) {
+      parsed = ParseCandumpLine(line);
+    } else if (Expected<ParsedCandumpLine> any = ParseAnyCandumpLine(line); !any) {
+      parsed = MakeError(ErrorKind::kInput, any.error());
+    } else if (!any->has_timestamp()) {
+      parsed = MakeError(ErrorKind::kInput, "a frame without a timestamp (candump's default format): record with candump -L");
+    } else {
+      parsed = std::move(any->frame);
+    }
     if (parsed) return std::move(parsed).value();
     ++bad_lines_;
     last_error_ = path_.string() + ":" + std::to_string(line_number_) + ": " + parsed.error();
@@ -295,7 +490,11 @@ std::optional<TimedFrame> CandumpReader::Next() {
       return std::nullopt;
     }
   }
-  if (in_->bad()) status_ = MakeError(path_.string() + ":" + std::to_string(line_number_ + 1) + ": read error");
+  if (!in_->error().empty()) {
+    status_ = MakeError(ErrorKind::kInput, path_.string() + ":" + std::to_string(line_number_ + 1) + ": " + in_->error());
+  } else if (in_->bad()) {
+    status_ = MakeError(path_.string() + ":" + std::to_string(line_number_ + 1) + ": read error");
+  }
   return std::nullopt;
 }
 

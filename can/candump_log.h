@@ -7,7 +7,18 @@
 //   (1670001953.613500) can0 20000004#0000080000000000  error frame: CAN_ERR_FLAG | class bits
 //   (1670001953.613500)  can0 123#00          candump pads names to the longest one it records
 //   (1670001953.613500) can0 123#00 R         newer candump -x: direction (R/T), read and ignored
-// Timestamps with 6 or 9 decimals are read; 6 are written (as candump does) unless asked for 9.
+// Timestamps with 1 to 9 decimals are read; 6 are written (as candump does) unless asked for 9.
+//
+// candump's other output formats are read too (ParseAnyCandumpLine), as candump prints them:
+//    can0  123   [4]  DE AD BE EF                       the default: no timestamp
+//   (1670001953.613500)  can0  123   [4]  DE AD BE EF   -ta (also -tz, -td: seconds since start / delta)
+//   (2022-12-02 17:25:53.613500)  can0  123   [4]  ...  -tA: local date and time (TZ applies)
+//    can0  12345678   [8]  ...                          extended id
+//    can0  123  [12]  11 22 ...                         CAN FD (two-digit length)
+//    can0  123   [4]  remote request                    remote frame
+//    can0  TX B -  123  [12]  ...                       -x: direction, BRS and ESI
+//    can0  123   [2]  41 42                   'AB'      -a: ASCII after the data, ignored
+//    can0  20000004   [8]  00 00 ...   ERRORFRAME       error frame (-e's explanation lines start with a tab)
 #pragma once
 
 #include <cstdint>
@@ -18,6 +29,7 @@
 #include <string>
 #include <string_view>
 
+#include "can/compressed_input.h"
 #include "can/frame.h"
 #include "common/expected.h"
 
@@ -25,6 +37,23 @@ namespace rimodo::can {
 
 // Parses one log line (without the newline). The error says what is wrong with the line.
 Expected<TimedFrame> ParseCandumpLine(std::string_view line);
+
+enum class CandumpFormat {
+  kLog,        // candump -L
+  kLong,       // candump's default: no timestamp
+  kLongTime,   // candump -ta / -tz / -td: (seconds.fraction)
+  kLongDate,   // candump -tA: (YYYY-MM-DD HH:MM:SS.fraction), local time
+};
+const char* ToString(CandumpFormat format);
+
+struct ParsedCandumpLine {
+  TimedFrame frame;  // t_ns is 0 when the line has no timestamp
+  CandumpFormat format = CandumpFormat::kLog;
+  bool has_timestamp() const { return format != CandumpFormat::kLong; }
+};
+
+// Parses a line in any of candump's formats (above). The error says what is wrong with the line.
+Expected<ParsedCandumpLine> ParseAnyCandumpLine(std::string_view line);
 
 // Parses a frame in can-utils' "123#DEADBEEF" notation (as cansend takes it).
 Expected<Frame> ParseFrameText(std::string_view text);
@@ -37,11 +66,15 @@ struct CandumpReaderOptions {
   // true: malformed frame lines are skipped and counted in bad_lines() (the last one's error is
   // kept in last_error()); status() stays ok unless reading the file fails.
   bool skip_bad_lines = false;
+  // true: candump's other timestamped formats (-ta, -tA, ...) are frames too; a frame line without
+  // a timestamp (candump's default format) is then a malformed line, not a skipped one.
+  bool any_format = true;
 };
 
 // Reads a candump -L log as canplayer does: a line that does not start with '(' is not a frame
 // (candump's "DROPCOUNT: ..." lines, comments, blank lines); it is skipped and counted. A line
-// that starts with '(' must be a well-formed frame line.
+// that starts with '(' must be a well-formed frame line. The file may be gzip or zstd compressed
+// (can/compressed_input.h); corrupt or cut compressed data fails the reader with its reason.
 class CandumpReader {
  public:
   static Expected<CandumpReader> Open(const std::filesystem::path& path, CandumpReaderOptions options = {});
@@ -69,7 +102,7 @@ class CandumpReader {
   CandumpReader() = default;
   std::filesystem::path path_;
   CandumpReaderOptions options_;
-  std::unique_ptr<std::ifstream> in_;
+  std::unique_ptr<CompressedInput> in_;
   uint64_t line_number_ = 0;
   uint64_t skipped_lines_ = 0;
   uint64_t bad_lines_ = 0;

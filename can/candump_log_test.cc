@@ -233,8 +233,8 @@ TEST(CandumpLog, MalformedLinesSayWhatIsWrong) {
       {"(1.000000) can0 X23#00", "is not hex"},
       {"(1.000000) can0 1234#00", "3 (standard) or 8 (extended)"},
       {"(1.000000) can0 12#00", "3 (standard) or 8 (extended)"},
-      {"(1.0000000000) can0 123#00", "6 or 9 decimals"},
-      {"(1.00000) can0 123#00", "6 or 9 decimals"},
+      {"(1.0000000000) can0 123#00", "1 to 9 decimals"},
+      {"(1.) can0 123#00", "1 to 9 decimals"},
       {"(1.000000) can0 123##100112233445566778899AABBCC", "13 bytes is not a CAN FD length"},
       {"(1.000000) can0 123##", "hex flags digit"},
       {"(1.000000) can0 123##G00", "hex flags digit"},
@@ -505,6 +505,115 @@ TEST(CandumpLog, ReaderSkipsALineTooLongToBeAFrameWithoutStoringItAndGoesOn) {
   EXPECT_FALSE(strict->Next());
   EXPECT_NE(strict->status().message().find(":2: line longer than 4096 characters"), std::string::npos) << strict->status().message();
   std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace rimodo::can
+
+namespace rimodo::can {
+namespace {
+
+TEST(CandumpFormats, ReadsTimestampsWithAnyNumberOfDecimalsUpToNine) {
+  for (const auto& [line, t_ns] : std::vector<std::pair<std::string, TimeNs>>{
+           {"(12.5) can0 123#00", 12'500'000'000LL},
+           {"(12.125) can0 123#00", 12'125'000'000LL},
+           {"(12.1234567) can0 123#00", 12'123'456'700LL}}) {
+    auto tf = ParseCandumpLine(line);
+    ASSERT_TRUE(tf) << line << ": " << tf.error();
+    EXPECT_EQ(tf->t_ns, t_ns) << line;
+  }
+}
+
+TEST(CandumpFormats, ReadsCandumpsDefaultFormatWithoutATimestamp) {
+  auto p = ParseAnyCandumpLine("  vcan0  123   [4]  DE AD BE EF");
+  ASSERT_TRUE(p) << p.error();
+  EXPECT_EQ(p->format, CandumpFormat::kLong);
+  EXPECT_FALSE(p->has_timestamp());
+  EXPECT_EQ(p->frame.iface, "vcan0");
+  EXPECT_EQ(FormatCandumpLine(p->frame), "(0000000000.000000) vcan0 123#DEADBEEF");
+}
+
+TEST(CandumpFormats, ReadsTheLongFormatWithAnAbsoluteTimestamp) {
+  auto p = ParseAnyCandumpLine("(1670001953.613500)  can0  12345678   [8]  01 02 03 04 05 06 07 08");
+  ASSERT_TRUE(p) << p.error();
+  EXPECT_EQ(p->format, CandumpFormat::kLongTime);
+  EXPECT_EQ(p->frame.t_ns, 1670001953'613500000LL);
+  EXPECT_TRUE(p->frame.frame.extended);
+  EXPECT_EQ(FormatCandumpLine(p->frame), "(1670001953.613500) can0 12345678#0102030405060708");
+}
+
+TEST(CandumpFormats, ReadsTheDateFormatAsLocalTime) {
+  ::setenv("TZ", "UTC", 1);
+  ::tzset();
+  auto p = ParseAnyCandumpLine("(2022-12-02 17:25:53.613500)  can0  123   [2]  AA BB");
+  ASSERT_TRUE(p) << p.error();
+  EXPECT_EQ(p->format, CandumpFormat::kLongDate);
+  EXPECT_EQ(p->frame.t_ns, 1670001953'613500000LL);  // 2022-12-02T17:25:53Z
+  ::setenv("TZ", "CET-1", 1);
+  ::tzset();
+  auto cet = ParseAnyCandumpLine("(2022-12-02 18:25:53.613500)  can0  123   [2]  AA BB");
+  ASSERT_TRUE(cet) << cet.error();
+  EXPECT_EQ(cet->frame.t_ns, 1670001953'613500000LL);
+  ::unsetenv("TZ");
+  ::tzset();
+}
+
+TEST(CandumpFormats, ReadsRemoteFdErrorAsciiAndExtraInfoColumns) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"  can0  123   [4]  remote request", "(0000000000.000000) can0 123#R4"},
+      {"  can0  123   [0]  remote request", "(0000000000.000000) can0 123#R"},
+      {"  can0  123  [12]  00 11 22 33 44 55 66 77 88 99 AA BB", "(0000000000.000000) can0 123##000112233445566778899AABB"},
+      {"  can0  TX B E  123  [02]  AA BB", "(0000000000.000000) can0 123##3AABB"},
+      {"  can0  RX - -  123   [2]  AA BB", "(0000000000.000000) can0 123#AABB"},
+      {"  can0  123   [2]  41 42                     'AB'", "(0000000000.000000) can0 123#4142"},
+      {"  can0  20000004   [8]  00 00 08 00 00 00 00 00   ERRORFRAME", "(0000000000.000000) can0 20000004#0000080000000000"},
+  };
+  for (const auto& [line, want] : cases) {
+    auto p = ParseAnyCandumpLine(line);
+    ASSERT_TRUE(p) << line << ": " << p.error();
+    EXPECT_EQ(FormatCandumpLine(p->frame), want) << line;
+  }
+}
+
+TEST(CandumpFormats, TheLogFormatReadsTheSameThroughEitherParser) {
+  const std::string line = "(1670001953.613500) can0 123##1AABB";
+  auto any = ParseAnyCandumpLine(line);
+  ASSERT_TRUE(any) << any.error();
+  EXPECT_EQ(any->format, CandumpFormat::kLog);
+  EXPECT_EQ(FormatCandumpLine(any->frame), line);
+}
+
+TEST(CandumpFormats, BadLongLinesSayWhatIsWrong) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"  can0  123   [4]  DE AD BE", "only 3 data bytes"},
+      {"  can0  123   [4]  DE AD BE EFF", "not a hex byte"},
+      {"  can0  123   4  DE AD BE EF", "is not a [length]"},
+      {"  can0  1G3   [1]  00", "not hex"},
+      {"  can0  123   [1]  00 junk", "unexpected text 'junk'"},
+      {"(2022-13-02 17:25:53.613500)  can0  123   [1]  00", "YYYY-MM-DD"},
+      {"  can0  TX x E  123  [02]  AA BB", "-x flags"},
+      {"  can0", "expected 'iface id [len] data'"},
+  };
+  for (const auto& [line, want] : cases) {
+    auto p = ParseAnyCandumpLine(line);
+    ASSERT_FALSE(p) << line;
+    EXPECT_NE(p.error().find(want), std::string::npos) << line << ": " << p.error();
+  }
+}
+
+TEST(CandumpFormats, TheReaderTakesTimestampedLongLinesAndRefusesUntimedOnesByLine) {
+  TempLog log("formats", {"(1.500000)  can0  123   [1]  01", "  can0  123   [1]  02", "(2.000000) can0 123#03"});
+  auto reader = CandumpReader::Open(log.path(), {.skip_bad_lines = true});
+  ASSERT_TRUE(reader) << reader.error();
+  auto a = reader->Next();
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->t_ns, 1'500'000'000LL);
+  auto b = reader->Next();
+  ASSERT_TRUE(b);
+  EXPECT_EQ(b->frame.data[0], 3);
+  EXPECT_FALSE(reader->Next());
+  EXPECT_EQ(reader->bad_lines(), 1u);
+  EXPECT_NE(reader->last_error().find(":2: a frame without a timestamp"), std::string::npos) << reader->last_error();
 }
 
 }  // namespace

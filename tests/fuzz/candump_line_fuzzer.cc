@@ -1,5 +1,6 @@
-// libFuzzer target: can::ParseCandumpLine (and ParseFrameText) on arbitrary lines; a parsed frame
-// is formatted back, parsed again (same frame), and decoded with a small multiplexed DBC.
+// libFuzzer target: can::ParseCandumpLine, ParseAnyCandumpLine (candump's other formats) and
+// ParseFrameText on arbitrary lines; a parsed frame is formatted back as -L, parsed again (same
+// frame), and decoded with a small multiplexed DBC.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -33,6 +34,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const rimodo::dbc::DatabaseDecoder decoder(Db());
   const std::string_view line(reinterpret_cast<const char*>(data), size);
   (void)rimodo::can::ParseFrameText(line);
+  if (auto any = rimodo::can::ParseAnyCandumpLine(line)) {
+    const std::string text = rimodo::can::FormatCandumpLine(any->frame, 9);
+    auto again = rimodo::can::ParseCandumpLine(text);
+    if (!again || !(again->frame == any->frame.frame) || again->t_ns != any->frame.t_ns || again->iface != any->frame.iface) {
+      std::abort();  // any format, written as -L, reads back as the same frame
+    }
+  }
   auto tf = rimodo::can::ParseCandumpLine(line);
   if (!tf) return 0;
   const std::string text = rimodo::can::FormatCandumpLine(*tf, 9);
