@@ -144,13 +144,17 @@ int main(int argc, char** argv) {
   plot->add_option("--title", plot_options.title, "Title (default: made from the inputs)");
 
   rimodo::service::DecodeCommandOptions decode_options;
-  auto* decode = app.add_subcommand("decode", "Decode a candump -L log (or stdin) with DBC files, like cantools decode");
+  auto* decode = app.add_subcommand("decode", "Decode a candump log (or stdin) with DBC files, like cantools decode, checking E2E");
   decode->add_option("--dbc", decode_options.dbcs, "DBC file (repeatable; the first that knows an id decodes it)")
       ->required()->allow_extra_args(false)->check(CLI::ExistingFile);
-  decode->add_flag("--json", decode_options.json, "One JSON object a line");
+  decode->add_flag("--json", decode_options.json, "One JSON object a line (choice names as strings, E2E state)");
+  bool decode_numbers = false;
+  decode->add_flag("--no-choices", decode_numbers, "Print values with a VAL_ choice as numbers, not names");
   decode->add_flag("--strict", decode_options.strict,
                    "Exit 4 also when a frame has an unknown id or a problem (a bad line always does)");
-  decode->add_option("log", decode_options.input, "candump -L log, or - for stdin")->capture_default_str();
+  decode->add_option("log", decode_options.input,
+                     "candump log (-L, the default format, -ta or -tA; plain, gzip or zstd), or - for stdin")
+      ->capture_default_str();
 
   std::vector<std::filesystem::path> check_files;
   bool check_strict = false;
@@ -171,6 +175,7 @@ int main(int argc, char** argv) {
 
   if (auto rc = rimodo::service::ParseCommandLine(app, argc, argv)) return *rc;
 
+  decode_options.choices = !decode_numbers;
   if (*decode) return rimodo::service::RunDecode(decode_options, std::cin, std::cout, std::cerr);
   if (*dbc_check) return rimodo::service::RunDbcCheck(check_files, check_strict, std::cout, std::cerr);
   if (*encode) return rimodo::service::RunEncode(encode_options, std::cout, std::cerr);

@@ -8,9 +8,14 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <span>
+#include <utility>
 #include <string_view>
 
+#include <nlohmann/json.hpp>
+
 #include "can/candump_log.h"
+#include "can/compressed_input.h"
 #include "can/frame.h"
 #include "dbc/codec.h"
 #include "dbc/database.h"
@@ -25,41 +30,6 @@ std::string Number(double v) {
   std::array<char, 64> buf;
   const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), v);
   return std::string(buf.data(), r.ptr);
-}
-
-// A candump timestamp as a JSON number, exact: seconds, then the fraction without trailing zeros.
-std::string Seconds(can::TimeNs t_ns) {
-  const bool negative = t_ns < 0;
-  const uint64_t abs = negative ? static_cast<uint64_t>(-(t_ns + 1)) + 1 : static_cast<uint64_t>(t_ns);
-  char buf[48];
-  std::snprintf(buf, sizeof(buf), "%s%llu.%09llu", negative ? "-" : "", static_cast<unsigned long long>(abs / 1000000000ull),
-                static_cast<unsigned long long>(abs % 1000000000ull));
-  std::string s = buf;
-  while (s.back() == '0') s.pop_back();
-  if (s.back() == '.') s.pop_back();
-  return s;
-}
-
-void JsonString(std::string_view text, std::string* out) {
-  *out += '"';
-  for (const char c : text) {
-    switch (c) {
-      case '"': *out += "\\\""; break;
-      case '\\': *out += "\\\\"; break;
-      case '\n': *out += "\\n"; break;
-      case '\r': *out += "\\r"; break;
-      case '\t': *out += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x", static_cast<unsigned>(c));
-          *out += buf;
-        } else {
-          *out += c;
-        }
-    }
-  }
-  *out += '"';
 }
 
 struct LoadedDbc {
@@ -86,6 +56,66 @@ bool LoadAll(const std::vector<std::filesystem::path>& files, std::vector<Loaded
 
 }  // namespace
 
+namespace {
+
+// The E2E state of one frame of a protected message: its CRC, then its COUNTER against the
+// previous frame of the same message on the same interface (AUTOSAR E2E profile 1's rules, as
+// can::MessageCodec and can::InputMonitor apply them: gap 1 is in sequence, 0 a repeat, more is
+// frames lost).
+struct E2eState {
+  bool checked = false;  // the message has an E2E layout
+  std::string verdict;   // "ok", "bad CRC", "too short", "COUNTER repeated", "COUNTER jump of N"
+  bool ok = true;
+  int counter = -1;
+  int counter_gap = -1;  // -1: the first frame of its message
+  std::string crc = "ok";
+};
+
+class E2eChecker {
+ public:
+  E2eState Check(const std::string& iface, const dbc::Message& message, std::span<const uint8_t> payload) {
+    auto layout_it = layouts_.find(&message);
+    if (layout_it == layouts_.end()) layout_it = layouts_.emplace(&message, dbc::FindE2eLayout(message)).first;
+    E2eState state;
+    if (!layout_it->second) return state;
+    const dbc::E2eLayout& layout = *layout_it->second;
+    state.checked = true;
+    const dbc::E2eCheck crc = dbc::E2eVerify(layout, payload);
+    if (crc == dbc::E2eCheck::kTooShort) {
+      state.crc = "too short";
+      state.verdict = "too short";
+      state.ok = false;
+      return state;
+    }
+    state.counter = static_cast<int>(dbc::ExtractBits(payload, layout.counter->start_bit, layout.counter->length, layout.counter->byte_order) & 0xF);
+    int& last = last_counter_.try_emplace({iface, &message}, -1).first->second;
+    if (last >= 0) state.counter_gap = (state.counter - last + 16) % 16;
+    if (crc == dbc::E2eCheck::kBadCrc) {
+      state.crc = "bad";
+      state.verdict = "bad CRC";
+      state.ok = false;
+      return state;  // a corrupt frame's COUNTER means nothing: the sequence goes on from the last good one
+    }
+    last = state.counter;
+    if (state.counter_gap == 0) {
+      state.verdict = "COUNTER repeated";
+      state.ok = false;
+    } else if (state.counter_gap > 1) {
+      state.verdict = "COUNTER jump of " + std::to_string(state.counter_gap);
+      state.ok = false;
+    } else {
+      state.verdict = "ok";
+    }
+    return state;
+  }
+
+ private:
+  std::map<const dbc::Message*, std::optional<dbc::E2eLayout>> layouts_;
+  std::map<std::pair<std::string, const dbc::Message*>, int> last_counter_;
+};
+
+}  // namespace
+
 int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, std::ostream& out, std::ostream& err) {
   std::vector<LoadedDbc> dbcs;
   if (options.dbcs.empty()) {
@@ -97,26 +127,29 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
   for (const LoadedDbc& l : dbcs) max_signals = std::max(max_signals, l.decoder->max_signal_count());
   std::vector<dbc::DecodedSignal> decoded(max_signals);
 
-  std::ifstream file;
+  std::unique_ptr<can::CompressedInput> file;
   std::istream* in = &stdin_stream;
   const std::string source = options.input == "-" ? "<stdin>" : options.input;
   if (options.input != "-") {
-    file.open(options.input, std::ios::binary);
-    if (!file) {
-      err << "rimodo decode: cannot open '" << options.input << "'\n";
-      return ExitCode(ErrorKind::kRuntime);
+    auto opened = can::CompressedInput::Open(options.input);
+    if (!opened) {
+      err << "rimodo decode: " << opened.error() << "\n";
+      return ExitCode(opened.kind() == ErrorKind::kInput ? ErrorKind::kInput : ErrorKind::kRuntime);
     }
-    in = &file;
+    file = std::move(opened).value();
+    in = file.get();
   }
 
-  uint64_t line_number = 0, frames = 0, known = 0, bad = 0, problems = 0, skipped = 0;
+  E2eChecker e2e_checker;
+  uint64_t line_number = 0, frames = 0, known = 0, bad = 0, problems = 0, skipped = 0, e2e_checked = 0, e2e_failed = 0;
   std::string line, text;
   while (std::getline(*in, line)) {
     ++line_number;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const size_t first = line.find_first_not_of(" \t");
     if (first == std::string::npos) continue;
-    if (line[first] == '#' || line.compare(first, 9, "DROPCOUNT") == 0) {  // not frames
+    // Not frames: comments, DROPCOUNT lines, and candump -e's explanation lines (a tab first).
+    if (line[first] == '#' || line.compare(first, 9, "DROPCOUNT") == 0 || line[0] == '\t') {
       ++skipped;
       continue;
     }
@@ -126,14 +159,15 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
       err << source << ":" << line_number << ": the last line has no newline (a cut log): not read as a frame\n";
       break;
     }
-    Expected<can::TimedFrame> tf = can::ParseCandumpLine(line);
-    if (!tf) {
+    Expected<can::ParsedCandumpLine> parsed = can::ParseAnyCandumpLine(line);
+    if (!parsed) {
       ++bad;
-      err << source << ":" << line_number << ": " << tf.error() << "\n";
+      err << source << ":" << line_number << ": " << parsed.error() << "\n";
       continue;
     }
+    const can::TimedFrame& tf = parsed->frame;
     ++frames;
-    const can::Frame& f = tf->frame;
+    const can::Frame& f = tf.frame;
     const dbc::DecodePlan* plan = nullptr;
     if (!f.error && !f.remote) {
       for (const LoadedDbc& l : dbcs) {
@@ -142,9 +176,13 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
     }
     size_t n = 0;
     dbc::DecodeFlags flags;
+    E2eState e2e;
     if (plan != nullptr) {
       ++known;
       n = plan->DecodeInto(f.payload(), decoded, &flags);
+      e2e = e2e_checker.Check(tf.iface, plan->message(), f.payload());
+      if (e2e.checked) ++e2e_checked;
+      if (!e2e.ok) ++e2e_failed;
     }
     std::vector<std::string> notes;
     if (flags.truncated) {
@@ -155,34 +193,50 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
       const dbc::Signal& mux = plan->message().signals[static_cast<size_t>(flags.first_unknown_multiplexor)];
       notes.push_back("unknown multiplexor value " + std::to_string(flags.unknown_multiplexor_raw) + " for " + mux.name);
     }
+    if (!e2e.ok) notes.push_back("E2E: " + e2e.verdict);
     if (!notes.empty()) ++problems;
 
-    text.clear();
     if (options.json) {
-      text += "{\"t\": " + Seconds(tf->t_ns) + ", \"iface\": ";
-      JsonString(tf->iface, &text);
-      text += ", \"id\": " + std::to_string(f.id) + ", \"ext\": " + (f.extended ? "true" : "false") + ", \"name\": ";
-      if (plan == nullptr) {
-        text += "null";
+      nlohmann::ordered_json j;
+      if (parsed->has_timestamp()) {
+        j["t"] = static_cast<double>(tf.t_ns) * 1e-9;
+        j["t_ns"] = tf.t_ns;  // exact; "t" is a double (about 0.1 us at today's epoch)
       } else {
-        JsonString(plan->message().name, &text);
-        text += ", \"signals\": {";
+        j["t"] = nullptr;
+      }
+      j["iface"] = tf.iface;
+      j["id"] = f.id;
+      j["ext"] = f.extended;
+      if (plan == nullptr) {
+        j["name"] = nullptr;
+      } else {
+        j["name"] = plan->message().name;
+        nlohmann::ordered_json signals = nlohmann::ordered_json::object();
         for (size_t i = 0; i < n; ++i) {
-          if (i > 0) text += ", ";
-          JsonString(decoded[i].signal->name, &text);
-          text += ": " + Number(decoded[i].value);
+          const dbc::Signal& s = *decoded[i].signal;
+          auto choice = options.choices ? s.value_descriptions.find(decoded[i].raw) : s.value_descriptions.end();
+          if (choice != s.value_descriptions.end()) {
+            signals[s.name] = choice->second;
+          } else if (const double v = decoded[i].value; std::isfinite(v) && v == std::trunc(v) && std::fabs(v) < 0x1p53) {
+            signals[s.name] = static_cast<int64_t>(v);  // 15, not 15.0
+          } else if (std::isfinite(v)) {
+            signals[s.name] = v;
+          } else {
+            signals[s.name] = nullptr;  // JSON has no NaN or infinity
+          }
         }
-        text += "}";
-      }
-      if (!notes.empty()) {
-        text += ", \"problems\": [";
-        for (size_t i = 0; i < notes.size(); ++i) {
-          if (i > 0) text += ", ";
-          JsonString(notes[i], &text);
+        j["signals"] = std::move(signals);
+        if (e2e.checked) {
+          nlohmann::ordered_json e;
+          e["verdict"] = e2e.verdict;
+          e["crc"] = e2e.crc;
+          if (e2e.counter >= 0) e["counter"] = e2e.counter;
+          if (e2e.counter_gap >= 0) e["counter_gap"] = e2e.counter_gap;
+          j["e2e"] = std::move(e);
         }
-        text += "]";
       }
-      text += "}";
+      if (!notes.empty()) j["problems"] = notes;
+      text = j.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
     } else {
       text = line;
       if (plan != nullptr) {
@@ -191,7 +245,7 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
           const dbc::Signal& s = *decoded[i].signal;
           if (i > 0) text += ", ";
           text += s.name + ": ";
-          auto choice = s.value_descriptions.find(decoded[i].raw);
+          auto choice = options.choices ? s.value_descriptions.find(decoded[i].raw) : s.value_descriptions.end();
           if (choice != s.value_descriptions.end()) {
             text += "'" + choice->second + "'";
           } else {
@@ -200,6 +254,7 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
           }
         }
         text += ")";
+        if (e2e.ok && e2e.checked) text += " [E2E ok]";
         for (const std::string& note : notes) text += " [" + note + "]";
       }
     }
@@ -207,8 +262,13 @@ int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, s
     out << text;
   }
   out.flush();
+  if (file != nullptr && !file->error().empty()) {
+    err << "rimodo decode: " << source << ": " << file->error() << " after line " << line_number << "\n";
+    ++bad;
+  }
   err << "rimodo decode: " << frames << " frames, " << known << " decoded, " << (frames - known) << " unknown, "
       << problems << " with problems, " << bad << " bad lines";
+  if (e2e_checked > 0 || e2e_failed > 0) err << ", E2E " << (e2e_checked - std::min(e2e_checked, e2e_failed)) << " ok of " << e2e_checked;
   if (skipped > 0) err << ", " << skipped << " comment or DROPCOUNT lines skipped";
   err << "\n";
   if (bad > 0) {

@@ -16,11 +16,12 @@ namespace rimodo::service {
 struct DecodeCommandOptions {
   std::vector<std::filesystem::path> dbcs;  // looked up in order: the first that knows an id decodes it
   bool json = false;
-  bool strict = false;      // also fail on frames of unknown ids or with problems
-  std::string input = "-";  // a candump -L log, or "-" for stdin
+  bool strict = false;      // also fail on frames of unknown ids or with problems (E2E failures are problems)
+  bool choices = true;      // a value with a VAL_ choice prints as its name (false: the number)
+  std::string input = "-";  // a candump log in any of its formats (plain, gzip or zstd), or "-" for stdin (plain)
 };
 // rimodo decode --dbc FILE [--dbc FILE2 ...] [--json] [--strict] [LOG|-]: every frame decoded, one
-// a line. Bad lines are reported on `err` with their line number, counted, and skipped; blank
+// a line, with the E2E state (CRC and COUNTER, the DBC's E2EDataID) of each protected message's frame. Bad lines are reported on `err` with their line number, counted, and skipped; blank
 // lines, `#` comments and candump's DROPCOUNT lines are skipped. Exits with the input data's code
 // (4) after the whole input if a line was bad (or, --strict, a frame unknown or with problems).
 int RunDecode(const DecodeCommandOptions& options, std::istream& stdin_stream, std::ostream& out, std::ostream& err);

@@ -7,6 +7,8 @@
 #include <string>
 
 #include <gmock/gmock.h>
+#include <nlohmann/json.hpp>
+#include <zlib.h>
 #include <gtest/gtest.h>
 
 namespace rimodo::service {
@@ -59,13 +61,13 @@ class DbcCommands : public ::testing::Test {
 TEST_F(DbcCommands, DecodePrintsEachFrameAsJsonWithPhysicalValues) {
   ASSERT_EQ(Decode("(1670001953.613500) can0 109#1E00030000000000\n", true), 0);
   EXPECT_EQ(out_.str(),
-            "{\"t\": 1670001953.6135, \"iface\": \"can0\", \"id\": 265, \"ext\": false, \"name\": \"MSG\", "
-            "\"signals\": {\"SIG\": 15, \"GEAR\": 3}}\n");
+            "{\"t\":1670001953.6135,\"t_ns\":1670001953613500000,\"iface\":\"can0\",\"id\":265,\"ext\":false,"
+            "\"name\":\"MSG\",\"signals\":{\"SIG\":15,\"GEAR\":\"D\"}}\n");
 }
 
 TEST_F(DbcCommands, DecodeGivesUnknownFramesANullName) {
   ASSERT_EQ(Decode("(1.000000) vcan0 7FF#00\n", true), 0);
-  EXPECT_EQ(out_.str(), "{\"t\": 1, \"iface\": \"vcan0\", \"id\": 2047, \"ext\": false, \"name\": null}\n");
+  EXPECT_EQ(out_.str(), "{\"t\":1.0,\"t_ns\":1000000000,\"iface\":\"vcan0\",\"id\":2047,\"ext\":false,\"name\":null}\n");
 }
 
 TEST_F(DbcCommands, DecodePrintsTextWithUnitsAndChoiceNames) {
@@ -87,8 +89,8 @@ TEST_F(DbcCommands, DecodeReportsBadLinesWithTheirNumberGoesOnAndFailsWithTheInp
   EXPECT_THAT(err_.str(), HasSubstr("<stdin>:2: "));
   EXPECT_THAT(err_.str(), HasSubstr("<stdin>:4: "));
   EXPECT_THAT(err_.str(), HasSubstr("3 frames, 3 decoded, 0 unknown, 2 with problems, 2 bad lines"));
-  EXPECT_THAT(out_.str(), HasSubstr("\"signals\": {\"SIG\": 15}, \"problems\": [\"frame has 2 of the message's 8 bytes\"]"));
-  EXPECT_THAT(out_.str(), HasSubstr("\"signals\": {\"MUX\": 7}, \"problems\": [\"unknown multiplexor value 7 for MUX\"]"));
+  EXPECT_THAT(out_.str(), HasSubstr("\"signals\":{\"SIG\":15},\"problems\":[\"frame has 2 of the message's 8 bytes\"]"));
+  EXPECT_THAT(out_.str(), HasSubstr("\"signals\":{\"MUX\":7},\"problems\":[\"unknown multiplexor value 7 for MUX\"]"));
 }
 
 TEST_F(DbcCommands, DecodeTakesALastLineWithoutItsNewlineForACutLogNotAFrame) {
@@ -136,7 +138,7 @@ TEST_F(DbcCommands, DecodeReadsALogFile) {
   o.input = log.string();
   std::istringstream unused;
   ASSERT_EQ(RunDecode(o, unused, out_, err_), 0);
-  EXPECT_THAT(out_.str(), HasSubstr("\"iface\": \"can1\""));
+  EXPECT_THAT(out_.str(), HasSubstr("\"iface\":\"can1\""));
   o.input = (dir_ / "missing.log").string();
   EXPECT_EQ(RunDecode(o, unused, out_, err_), ExitCode(ErrorKind::kRuntime));
 }
@@ -205,6 +207,105 @@ TEST_F(DbcCommands, EncodeChecksRangesUnlessAskedToClamp) {
   EXPECT_EQ(RunEncode(o, out, err), ExitCode(ErrorKind::kUsage));
 }
 
+// The project's own DBC: RIMODO_SPEED is E2E protected (E2EDataID), encoded with its CRC by encode.
+std::string RimodoSpeedFrame(unsigned counter, double speed_mps) {
+  EncodeCommandOptions o;
+  o.dbcs = {RIMODO_SOURCE_DIR "/dbc/rimodo.dbc"};
+  o.message = "RIMODO_SPEED";
+  o.assignments = {"SPEED_MPS=" + std::to_string(speed_mps), "VALID=1"};
+  o.counter = counter;
+  std::ostringstream out, err;
+  EXPECT_EQ(RunEncode(o, out, err), 0) << err.str();
+  std::string frame = out.str();
+  while (!frame.empty() && frame.back() == '\n') frame.pop_back();
+  return frame;
+}
+
+TEST_F(DbcCommands, DecodeChecksTheCrcAndCounterOfEveryProtectedFrame) {
+  const std::string f0 = RimodoSpeedFrame(0, 2.5), f1 = RimodoSpeedFrame(1, 2.5), f4 = RimodoSpeedFrame(4, 2.5);
+  std::string corrupt = RimodoSpeedFrame(5, 2.5);
+  corrupt[9] = corrupt[9] == '0' ? '1' : '0';  // a bit of SPEED_MPS changed, the CRC left as it was
+  const std::string log = "(1.000000) can0 " + f0 + "\n(1.010000) can0 " + f1 + "\n(1.020000) can0 " + f1 +
+                          "\n(1.030000) can0 " + f4 + "\n(1.040000) can0 " + corrupt + "\n";
+  DecodeCommandOptions o;
+  o.dbcs = {RIMODO_SOURCE_DIR "/dbc/rimodo.dbc"};
+  o.json = true;
+  std::istringstream in(log);
+  ASSERT_EQ(RunDecode(o, in, out_, err_), 0) << err_.str();
+  std::istringstream lines(out_.str());
+  std::vector<nlohmann::json> j;
+  for (std::string line; std::getline(lines, line);) j.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(j.size(), 5u);
+  EXPECT_EQ(j[0]["e2e"]["verdict"], "ok");
+  EXPECT_FALSE(j[0]["e2e"].contains("counter_gap"));  // the first frame has nothing to follow
+  EXPECT_EQ(j[1]["e2e"]["verdict"], "ok");
+  EXPECT_EQ(j[1]["e2e"]["counter_gap"], 1);
+  EXPECT_EQ(j[2]["e2e"]["verdict"], "COUNTER repeated");
+  EXPECT_EQ(j[3]["e2e"]["verdict"], "COUNTER jump of 3");
+  EXPECT_EQ(j[4]["e2e"]["verdict"], "bad CRC");
+  EXPECT_EQ(j[4]["e2e"]["crc"], "bad");
+  EXPECT_EQ(j[4]["problems"][0], "E2E: bad CRC");
+  EXPECT_THAT(err_.str(), HasSubstr("5 frames, 5 decoded, 0 unknown, 3 with problems, 0 bad lines, E2E 2 ok of 5"));
+  // The text says so too, and --strict fails on it.
+  o.json = false;
+  o.strict = true;
+  std::istringstream again(log);
+  out_.str("");
+  EXPECT_EQ(RunDecode(o, again, out_, err_), ExitCode(ErrorKind::kInput));
+  EXPECT_THAT(out_.str(), HasSubstr(") [E2E ok]\n"));
+  EXPECT_THAT(out_.str(), HasSubstr("[E2E: bad CRC]\n"));
+}
+
+TEST_F(DbcCommands, DecodeReadsCandumpsDefaultAndDateFormats) {
+  ::setenv("TZ", "UTC", 1);
+  ::tzset();
+  const std::string log =
+      "  can0  109   [8]  1E 00 03 00 00 00 00 00\n"
+      "(2022-12-02 17:25:53.613500)  can0  109   [8]  1E 00 03 00 00 00 00 00\n"
+      "(1670001953.613500)  can0  109   [8]  1E 00 03 00 00 00 00 00\n";
+  ASSERT_EQ(Decode(log, true), 0) << err_.str();
+  std::istringstream lines(out_.str());
+  std::vector<nlohmann::json> j;
+  for (std::string line; std::getline(lines, line);) j.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(j.size(), 3u);
+  EXPECT_TRUE(j[0]["t"].is_null());
+  EXPECT_EQ(j[1]["t_ns"], 1670001953613500000LL);
+  EXPECT_EQ(j[2]["t_ns"], 1670001953613500000LL);
+  for (const auto& one : j) EXPECT_EQ(one["signals"]["GEAR"], "D");
+  ::unsetenv("TZ");
+  ::tzset();
+}
+
+TEST_F(DbcCommands, DecodePrintsChoiceNumbersWhenAskedTo) {
+  DecodeCommandOptions o;
+  o.dbcs = {dbc_};
+  o.json = true;
+  o.choices = false;
+  std::istringstream in("(1.000000) can0 109#1E00030000000000\n");
+  ASSERT_EQ(RunDecode(o, in, out_, err_), 0);
+  EXPECT_THAT(out_.str(), HasSubstr("\"GEAR\":3"));
+}
+
+TEST_F(DbcCommands, DecodeReadsAGzipLogAndFailsOnACutOne) {
+  const std::filesystem::path log = dir_ / "in.log.gz";
+  std::string text;
+  for (int i = 0; i < 2000; ++i) text += "(" + std::to_string(10 + i) + ".000000) can0 109#1E00030000000000\n";
+  gzFile gz = gzopen(log.c_str(), "wb");
+  ASSERT_NE(gz, nullptr);
+  ASSERT_EQ(gzwrite(gz, text.data(), static_cast<unsigned>(text.size())), static_cast<int>(text.size()));
+  gzclose(gz);
+  DecodeCommandOptions o;
+  o.dbcs = {dbc_};
+  o.input = log.string();
+  std::istringstream unused;
+  ASSERT_EQ(RunDecode(o, unused, out_, err_), 0) << err_.str();
+  EXPECT_THAT(err_.str(), HasSubstr("2000 frames, 2000 decoded"));
+  std::filesystem::resize_file(log, std::filesystem::file_size(log) - 12);
+  err_.str("");
+  EXPECT_EQ(RunDecode(o, unused, out_, err_), ExitCode(ErrorKind::kInput));
+  EXPECT_THAT(err_.str(), HasSubstr("gzip stream is cut short"));
+}
+
 // The real Kona EV log (opendbc's hyundai_kona_ev DBCs): every line parses and every frame the
 // DBCs know decodes with no unknown multiplexor value. The only problems are the short frames of
 // the four messages whose DBC length is longer than what the car sends; those decode what fits.
@@ -232,13 +333,12 @@ TEST(KonaEvLog, DecodesWithItsDbcsWithoutAnError) {
   std::map<std::string, size_t> short_frames;
   while (std::getline(lines, line)) {
     ++n;
-    const size_t problems = line.find("\"problems\": [\"");
-    if (problems == std::string::npos) continue;
-    const size_t name = line.find("\"name\": \"") + 9;
-    const std::string message = line.substr(name, line.find('"', name) - name);
+    const nlohmann::json j = nlohmann::json::parse(line);
+    if (!j.contains("problems")) continue;
+    const std::string message = j["name"];
     ASSERT_EQ(short_messages.count(message), 1u) << line.substr(0, 300);
-    const std::string problem = line.substr(problems + 14, line.find('"', problems + 14) - problems - 14);
-    ASSERT_EQ(problem, short_messages.at(message)) << line.substr(0, 300);
+    ASSERT_EQ(j["problems"].size(), 1u) << line.substr(0, 300);
+    ASSERT_EQ(j["problems"][0], short_messages.at(message)) << line.substr(0, 300);
     ++short_frames[message];
   }
   EXPECT_EQ(n, 39546u);

@@ -198,7 +198,7 @@ TEST_F(PlotOfASimulatedDrive, RefusesALogWithAMalformedLineNamingFileAndLine) {
   for (const char* name : {"out.log", "input.log"}) {
     std::string log = Slurp(*dir_ / name);
     const size_t second = log.find('\n', log.find('\n') + 1);  // end of line 2
-    log.insert(second + 1, "(1700000000.5) can0 123#00\n");
+    log.insert(second + 1, "(1700000000.5000000000) can0 123#00\n");  // 10 decimals
     const std::string bad_name = std::string("bad_") + name;
     std::ofstream(*dir_ / bad_name) << log;
     PlotOptions o = Options({});
