@@ -102,7 +102,40 @@ Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const Record
   }
   csv.flush();
   if (!csv) return MakeError("write error on " + (dir / "truth.csv").string());
+  if (Status s = WriteScenarioConfig(scenario, options, dir / "rimodo.toml"); !s.ok()) return MakeError(s.message());
   return summary;
+}
+
+Status WriteScenarioConfig(const Scenario& scenario, const RecordingOptions& options, const std::filesystem::path& path) {
+  std::ofstream toml(path, std::ios::trunc);
+  if (!toml) return MakeError("cannot create " + path.string());
+  const bool e2o = scenario.vehicle == "e2o";
+  char number[64];
+  auto fmt = [&](double v) {
+    std::snprintf(number, sizeof(number), "%.6g", v);
+    return std::string(number);
+  };
+  toml << "# rimodo for the simulator's " << (e2o ? "Mahindra e2o" : "Clearpath Husky") << ", written by `rimodo sim --scenario "
+       << scenario.name << "` (seed " << options.seed << ").\n"
+       << "# Replay: rimodo replay --config rimodo.toml input.log -o out.log. Every key not here is\n"
+       << "# deploy/rimodo.toml's default (it documents them all).\n\n"
+       << "[can]\ninterfaces = [\"" << options.iface << "\"]\noutput_interface = \"" << options.iface << "\"\n\n"
+       << "[vehicle]\ntrack_m = " << fmt(scenario.track_m) << "\n\n"
+       << "# The nominal tyre radius: the true rolling radii differ per seed and rimodo finds them.\n"
+       << "[wheels.left]\nradius_m = " << fmt(scenario.wheel_radius_m) << "\naxle_sign = 1\n\n"
+       << "[wheels.right]\nradius_m = " << fmt(scenario.wheel_radius_m) << "\naxle_sign = -1\n\n"
+       << "[sensor]\ngyro_rate_hz = " << fmt(options.sensors.gyro.rate_hz) << "\n";
+  if (e2o) {
+    // As tests/bench/e2o.toml, with which the README's e2o figures (e2o-rtk's too) were measured.
+    toml << "\n# The simulated consumer receiver's slow error is 2-5 m (sim/sensor_models.h): its worst case.\n"
+         << "[localization]\ngnss_bias_std_m = 5.0\n\n"
+         << "# Its wheel gyros saturate above ~35 km/h and their x/y heading with them: the car's yaw-rate\n"
+         << "# sensor's heading (the README's odom table: 0.24 % against 1.38 % of the distance).\n"
+         << "[heading]\nsource = \"yaw_rate\"\n";
+  }
+  toml.flush();
+  if (!toml) return MakeError("write error on " + path.string());
+  return Status::Ok();
 }
 
 }  // namespace rimodo::sim

@@ -47,9 +47,15 @@ struct RecordingSummary {
   uint64_t gnss_outages = 0;
 };
 
-// Writes input.log and truth.csv into `dir` (created if needed).
+// Writes input.log, truth.csv and rimodo.toml (WriteScenarioConfig) into `dir` (created if needed).
 Expected<RecordingSummary> WriteRecording(const Scenario& scenario, const RecordingOptions& options,
                                           const dbc::Database& rimodo_dbc, const dbc::Database& vehicle_dbc,
                                           const std::filesystem::path& dir);
+
+// DIR/rimodo.toml: the config for this scenario's car, so that `rimodo replay --config
+// DIR/rimodo.toml DIR/input.log` is right the first time: its interface, the nominal wheel radius
+// and track (never the per-seed true radii: rimodo finds them), the gyro rate, and for the e2o the
+// GNSS bias prior the benchmarks use (tests/bench/e2o.toml). Every other key is the default.
+Status WriteScenarioConfig(const Scenario& scenario, const RecordingOptions& options, const std::filesystem::path& path);
 
 }  // namespace rimodo::sim

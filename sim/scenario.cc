@@ -28,6 +28,7 @@ Scenario Husky() {
 
 Scenario E2o() {
   Scenario s;
+  s.vehicle = "e2o";
   s.wheel_radius_m = 0.28;  // Mahindra e2o: 155/70 R13 tyres
   s.track_m = 1.3;
   s.accel_mps2 = 1.5;

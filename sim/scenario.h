@@ -29,6 +29,7 @@ struct Scenario {
   };
   std::string name;
   std::string description;
+  std::string vehicle = "husky";  // "husky" or "e2o": which car (DIR/rimodo.toml's comment, its GNSS prior)
   std::vector<PathSegment> path;
   Profile profile = Profile::kDriveThePath;
   std::vector<SpeedLeg> timeline;

@@ -61,6 +61,10 @@ if(TARGET rimodo)
   add_test(NAME replay_is_bit_for_bit_repeatable_and_accurate
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/replay_test.sh $<TARGET_FILE:rimodo> ${CMAKE_CURRENT_BINARY_DIR}/replay_test)
   set_tests_properties(replay_is_bit_for_bit_repeatable_and_accurate PROPERTIES LABELS integration)
+  add_test(NAME sim_writes_a_config_its_first_replay_is_right_with
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sim_config_test.sh $<TARGET_FILE:rimodo> ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/sim_config_test)
+  set_tests_properties(sim_writes_a_config_its_first_replay_is_right_with PROPERTIES LABELS integration TIMEOUT 120)
   add_test(NAME injected_faults_reach_the_log_re_signed_and_replay
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/inject_test.sh $<TARGET_FILE:rimodo> ${CMAKE_CURRENT_BINARY_DIR}/inject_test)
   set_tests_properties(injected_faults_reach_the_log_re_signed_and_replay PROPERTIES LABELS integration TIMEOUT 60)

@@ -122,7 +122,10 @@ int main(int argc, char** argv) {
                    "For a pose in its start frame (no RIMODO_ORIGIN: dead reckoning without a compass), first turn "
                    "and move it onto the truth by the chord of its first this many metres")
       ->check(CLI::PositiveNumber);
-  std::string eval_gnss;
+  std::string eval_gnss, eval_speedometer;
+  eval->add_option("--speedometer", eval_speedometer,
+                   "An input log whose speedometer readings are scored too (the car's speedometer alone)")
+      ->check(CLI::ExistingFile);
   eval->add_option("--gnss", eval_gnss, "An input log whose GNSS_FIX fixes are scored too (the receiver alone)")
       ->check(CLI::ExistingFile);
   std::string eval_window;
@@ -226,6 +229,7 @@ int main(int argc, char** argv) {
     eval_options.output_log = eval_log;
     eval_options.input_log = eval_input;
     eval_options.gnss_log = eval_gnss;
+    eval_options.speedometer_log = eval_speedometer;
     eval_options.errors_csv = eval_errors_csv;
     if (!eval_window.empty()) {
       double from = 0.0, to = 0.0;

@@ -4,9 +4,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <climits>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "can/candump_log.h"
 #include "can/message_codec.h"
@@ -20,22 +24,69 @@ namespace rimodo::service {
 
 namespace {
 
-// Offset (recorded clock - input clock) from the input log's first frame, found again in the
-// recorded log by its id and payload.
-Expected<int64_t> ClockOffset(const std::filesystem::path& input_log, const std::filesystem::path& recorded_log) {
+// The recorded clock against the input's (canplayer restamps every frame with the time of play),
+// from the whole input log: every input frame whose bytes occur once in it is looked for in the
+// recorded log, and the offset (recorded - input) is the median over those found. So one lost or
+// repeated frame cannot move it, and frames lost on the bus are counted.
+struct ClockAlignment {
+  int64_t offset_ns = 0;
+  uint64_t input_frames = 0;    // frames in the input log
+  uint64_t unique_frames = 0;   // of them, with bytes (id, payload) that occur once
+  uint64_t found = 0;           // of those, found in the recording
+  int64_t spread_ns = 0;        // median absolute deviation of the found frames' offsets
+};
+
+uint64_t FrameKey(const can::Frame& f) {
+  uint64_t h = 1469598103934665603ull;  // FNV-1a
+  auto mix = [&](uint8_t b) { h = (h ^ b) * 1099511628211ull; };
+  for (int i = 0; i < 4; ++i) mix(static_cast<uint8_t>(f.id >> (8 * i)));
+  mix(static_cast<uint8_t>(f.extended | f.fd << 1 | f.remote << 2 | f.error << 3));
+  mix(f.len);
+  for (uint8_t i = 0; i < f.len; ++i) mix(f.data[i]);
+  return h;
+}
+
+Expected<ClockAlignment> AlignClocks(const std::filesystem::path& input_log, const std::filesystem::path& recorded_log) {
   auto in = can::CandumpReader::Open(input_log);
   if (!in) return MakeError(in.kind(), in.error());
-  auto first = in->Next();
+  std::vector<std::pair<uint64_t, int64_t>> keys;  // (key, t_ns)
+  while (auto f = in->Next()) keys.emplace_back(FrameKey(f->frame), f->t_ns);
   if (in->failed()) return MakeError(in->status().kind(), in->status().message());
-  if (!first) return MakeError(ErrorKind::kInput, input_log.string() + ": no frame");
+  if (keys.empty()) return MakeError(ErrorKind::kInput, input_log.string() + ": no frame");
+  ClockAlignment out;
+  out.input_frames = keys.size();
+  std::sort(keys.begin(), keys.end());
+  std::vector<std::pair<uint64_t, int64_t>> unique;
+  for (size_t i = 0; i < keys.size();) {
+    size_t j = i + 1;
+    while (j < keys.size() && keys[j].first == keys[i].first) ++j;
+    if (j == i + 1) unique.push_back(keys[i]);
+    i = j;
+  }
+  keys.clear();
+  keys.shrink_to_fit();
+  out.unique_frames = unique.size();
   auto rec = can::CandumpReader::Open(recorded_log);
   if (!rec) return MakeError(rec.kind(), rec.error());
+  std::vector<int64_t> offsets;
   while (auto f = rec->Next()) {
-    if (f->frame == first->frame) return f->t_ns - first->t_ns;
+    const uint64_t key = FrameKey(f->frame);
+    auto it = std::lower_bound(unique.begin(), unique.end(), std::pair<uint64_t, int64_t>{key, INT64_MIN});
+    if (it != unique.end() && it->first == key) offsets.push_back(f->t_ns - it->second);
   }
   if (rec->failed()) return MakeError(rec->status().kind(), rec->status().message());
-  return MakeError(ErrorKind::kInput, "the first frame of " + input_log.string() + " (" + can::Describe(first->frame) +
-                                          ") is not in " + recorded_log.string());
+  if (offsets.empty()) {
+    return MakeError(ErrorKind::kInput, "none of the " + std::to_string(out.unique_frames) + " distinct frames of " +
+                                            input_log.string() + " is in " + recorded_log.string() +
+                                            ": it was not recorded while that log played");
+  }
+  out.found = offsets.size();
+  std::nth_element(offsets.begin(), offsets.begin() + static_cast<std::ptrdiff_t>(offsets.size() / 2), offsets.end());
+  out.offset_ns = offsets[offsets.size() / 2];
+  for (int64_t& o : offsets) o = std::abs(o - out.offset_ns);
+  std::nth_element(offsets.begin(), offsets.begin() + static_cast<std::ptrdiff_t>(offsets.size() / 2), offsets.end());
+  out.spread_ns = offsets[offsets.size() / 2];
+  return out;
 }
 
 // RIMODO_ODOM against the truth: the odom frame starts where rimodo started, its x along the
@@ -137,13 +188,21 @@ int RunEval(const EvalOptions& options) {
     return ExitCode(reader.kind());
   }
   int64_t offset_ns = 0;
+  std::optional<ClockAlignment> clock;
   if (!options.input_log.empty()) {
-    auto offset = ClockOffset(options.input_log, options.output_log);
-    if (!offset) {
-      spdlog::error("{}", offset.error());
-      return ExitCode(offset.kind());
+    auto aligned_clock = AlignClocks(options.input_log, options.output_log);
+    if (!aligned_clock) {
+      spdlog::error("{}", aligned_clock.error());
+      return ExitCode(aligned_clock.kind());
     }
-    offset_ns = *offset;
+    clock = *aligned_clock;
+    offset_ns = clock->offset_ns;
+    const double found_pct = 100.0 * static_cast<double>(clock->found) / static_cast<double>(clock->unique_frames);
+    if (found_pct < 99.0) {
+      spdlog::warn("eval --input: only {} of the {} distinct input frames ({:.1f} %) are in {}: frames lost on the bus, "
+                   "or the recording started late or stopped early", clock->found, clock->unique_frames, found_pct,
+                   options.output_log.string());
+    }
   }
   can::MessageCodec codec((*dbs)->rimodo);
   const messages::Catalog& catalog = (*dbs)->catalog;
@@ -221,6 +280,13 @@ int RunEval(const EvalOptions& options) {
   }
   const Eigen::Rotation2Dd align_r(align_a);
   const dbc::Message* status_msg = catalog.message(messages::MessageId::kRimodoStatus);
+  const dbc::Message* wheels_msg = catalog.message(messages::MessageId::kRimodoWheels);
+  // The wheels alone: RIMODO_WHEELS' bias-removed wheel speeds, their mean, before the fusion with
+  // the speedometer (scored over the same time as the fused speed's valid frames).
+  double wheels_se = 0.0;
+  uint64_t wheels_n = 0;
+  // What the output covers of the truth: its first and last frame of RIMODO_SPEED or RIMODO_POSE.
+  std::optional<double> out_t0, out_t1;
   std::vector<double> speed_abs_err, speed_t, speed_est;
   double yaw_se = 0.0, max_pos_err = 0.0, bias_err_sum = 0.0;
   uint64_t bias_n = 0;
@@ -240,7 +306,8 @@ int RunEval(const EvalOptions& options) {
     const bool is_status = f->frame.id == status_msg->id;
     const bool is_odom = odom_msg && f->frame.id == odom_msg->id;
     const bool is_pose_std = pose_std_msg && f->frame.id == pose_std_msg->id;
-    if (!is_speed && !is_pose && !is_status && !is_odom && !is_pose_std) continue;
+    const bool is_wheels = wheels_msg && f->frame.id == wheels_msg->id;
+    if (!is_speed && !is_pose && !is_status && !is_odom && !is_pose_std && !is_wheels) continue;
     auto d = codec.Decode(f->frame);
     if (!d) continue;
     if (d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) {
@@ -248,6 +315,18 @@ int RunEval(const EvalOptions& options) {
       continue;
     }
     const double t = estimator::ToSeconds(f->t_ns - offset_ns);
+    if (is_speed || is_pose) {
+      if (!out_t0) out_t0 = t;
+      out_t1 = t;
+    }
+    if (is_wheels) {
+      if (const auto w = catalog.Decode<messages::RimodoWheels>(*d); w && speed_valid > 0) {
+        const double e = 0.5 * (w->left_mps + w->right_mps) - TruthAt(*truth, t).speed_mps;
+        wheels_se += e * e;
+        ++wheels_n;
+      }
+      continue;
+    }
     if (is_pose_std) {
       const auto ps = catalog.Decode<messages::RimodoPoseStd>(*d);
       if (ps && pose_error.pending) {
@@ -331,9 +410,20 @@ int RunEval(const EvalOptions& options) {
     spdlog::error("{}", reader->status().message());
     return ExitCode(reader->status());
   }
+  // The distance the truth drove while the output covered it (the %s are of it), and how much of the
+  // truth that is: a log of half the drive is scored over its half, and said so.
   double dist_truth = 0.0;
+  const double truth_t0 = truth->front().t_s, truth_t1 = truth->back().t_s;
+  const double cover_t0 = std::max(truth_t0, out_t0.value_or(truth_t0)), cover_t1 = std::min(truth_t1, out_t1.value_or(truth_t1));
   for (size_t i = 1; i < truth->size(); ++i) {
+    if ((*truth)[i - 1].t_s < cover_t0 || (*truth)[i].t_s > cover_t1) continue;
     dist_truth += std::hypot((*truth)[i].x_m - (*truth)[i - 1].x_m, (*truth)[i].y_m - (*truth)[i - 1].y_m);
+  }
+  const double coverage = truth_t1 > truth_t0 ? std::max(0.0, cover_t1 - cover_t0) / (truth_t1 - truth_t0) : 1.0;
+  if (coverage < 0.98) {
+    spdlog::warn("eval: {} covers {:.1f}-{:.1f} s of the truth's {:.1f} s ({:.0f} %): every figure is over that part only",
+                 options.output_log.string(), cover_t0 - truth_t0, cover_t1 - truth_t0, truth_t1 - truth_t0,
+                 100.0 * coverage);
   }
   // The distance the truth drove in the window.
   double window_dist = 0.0;
@@ -395,32 +485,69 @@ int RunEval(const EvalOptions& options) {
     }
     if (n > 0) gnss_rmse = std::pair{std::sqrt(se / static_cast<double>(n)), n};
   }
-  if (options.json) {
-    std::printf("{\"speed_rmse_mps\": %.6f, \"speed_p95_mps\": %.6f, \"speed_lag_s\": %.3f, \"yaw_rmse_rad\": %.6f, "
-                "\"position_rmse_m\": %.4f, \"dr_final_error_pct\": %.4f, \"dr_max_error_pct\": %.4f, "
-                "\"distance_m\": %.3f, \"bias_error_radps\": %s, \"speed_frames\": %llu, \"speed_valid\": %llu, "
-                "\"pose_valid\": %llu, \"gnss_rmse_m\": %s, \"frame\": \"%s\", \"odom_valid\": %llu, "
-                "\"odom_final_error_pct\": %s, \"odom_max_error_pct\": %s, \"odom_rmse_m\": %s",
-                std::sqrt(speed_se / static_cast<double>(speed_valid)), p95, lag_s,
-                std::sqrt(yaw_se / static_cast<double>(pose_valid)), std::sqrt(pose_se / static_cast<double>(pose_valid)),
-                dist_truth > 0 ? 100.0 * final_err / dist_truth : 0.0, dist_truth > 0 ? 100.0 * max_pos_err / dist_truth : 0.0,
-                dist_truth, bias_n ? std::to_string(bias_err_sum / static_cast<double>(bias_n)).c_str() : "null",
-                static_cast<unsigned long long>(speed_frames), static_cast<unsigned long long>(speed_valid),
-                static_cast<unsigned long long>(pose_valid),
-                gnss_rmse ? std::to_string(gnss_rmse->first).c_str() : "null", frame_json.c_str(),
-                static_cast<unsigned long long>(odom->valid), odom->aligned ? std::to_string(pct(odom->final_m)).c_str() : "null",
-                odom->aligned ? std::to_string(pct(odom->max_m)).c_str() : "null",
-                odom->aligned ? std::to_string(odom->rmse_m).c_str() : "null");
-    std::printf(", \"pose_std_scored\": %llu, \"pose_beyond_3sigma\": %llu", static_cast<unsigned long long>(pose_scored),
-                static_cast<unsigned long long>(pose_beyond_3sigma));
-    if (windowed) {
-      std::printf(", \"window_from_s\": %.3f, \"window_to_s\": %.3f, \"window_start_error_m\": %.4f, "
-                  "\"window_max_error_m\": %.4f, \"window_drift_m\": %.4f, \"window_distance_m\": %.3f, "
-                  "\"window_drift_pct\": %.4f",
-                  options.window_from_s, options.window_to_s, *window_start_err, window_max_err, window_drift, window_dist,
-                  window_dist > 0 ? 100.0 * window_drift / window_dist : 0.0);
+  // --speedometer: the car's own speedometer readings against the truth (what a controller without
+  // rimodo would act on), over the part the output covers.
+  std::optional<std::pair<double, size_t>> speedometer_rmse;  // RMSE, readings
+  if (!options.speedometer_log.empty()) {
+    auto readings = ReadSpeedometer(options.speedometer_log, catalog);
+    if (!readings) {
+      spdlog::error("eval --speedometer: {}", readings.error());
+      return ExitCode(readings.kind());
     }
-    std::printf("}\n");
+    double se = 0.0;
+    size_t n = 0;
+    for (const SpeedometerRecord& r : *readings) {
+      if (r.t_s < cover_t0 || r.t_s > cover_t1) continue;
+      se += std::pow(r.speed_mps - TruthAt(*truth, r.t_s).speed_mps, 2);
+      ++n;
+    }
+    if (n > 0) speedometer_rmse = std::pair{std::sqrt(se / static_cast<double>(n)), n};
+  }
+  const double speed_rmse = std::sqrt(speed_se / static_cast<double>(speed_valid));
+  const std::optional<double> wheels_rmse =
+      wheels_n > 0 ? std::optional<double>(std::sqrt(wheels_se / static_cast<double>(wheels_n))) : std::nullopt;
+  if (options.json) {
+    using Json = nlohmann::ordered_json;
+    auto optional = [](const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); };
+    Json j;
+    j["speed_rmse_mps"] = speed_rmse;
+    j["speed_p95_mps"] = p95;
+    j["speed_lag_s"] = lag_s;
+    j["yaw_rmse_rad"] = std::sqrt(yaw_se / static_cast<double>(pose_valid));
+    j["position_rmse_m"] = std::sqrt(pose_se / static_cast<double>(pose_valid));
+    j["dr_final_error_pct"] = pct(final_err);
+    j["dr_max_error_pct"] = pct(max_pos_err);
+    j["distance_m"] = dist_truth;
+    j["coverage"] = coverage;
+    j["bias_error_radps"] = optional(bias_n ? std::optional<double>(bias_err_sum / static_cast<double>(bias_n)) : std::nullopt);
+    j["speed_frames"] = speed_frames;
+    j["speed_valid"] = speed_valid;
+    j["pose_valid"] = pose_valid;
+    j["wheels_speed_rmse_mps"] = optional(wheels_rmse);
+    j["speedometer_speed_rmse_mps"] = optional(speedometer_rmse ? std::optional<double>(speedometer_rmse->first) : std::nullopt);
+    j["gnss_rmse_m"] = optional(gnss_rmse ? std::optional<double>(gnss_rmse->first) : std::nullopt);
+    j["frame"] = frame_json;
+    j["odom_valid"] = odom->valid;
+    j["odom_final_error_pct"] = optional(odom->aligned ? std::optional<double>(pct(odom->final_m)) : std::nullopt);
+    j["odom_max_error_pct"] = optional(odom->aligned ? std::optional<double>(pct(odom->max_m)) : std::nullopt);
+    j["odom_rmse_m"] = optional(odom->aligned ? std::optional<double>(odom->rmse_m) : std::nullopt);
+    j["pose_std_scored"] = pose_scored;
+    j["pose_beyond_3sigma"] = pose_beyond_3sigma;
+    if (clock) {
+      j["clock_offset_s"] = static_cast<double>(clock->offset_ns) * 1e-9;
+      j["input_frames_found"] = clock->found;
+      j["input_frames_distinct"] = clock->unique_frames;
+    }
+    if (windowed) {
+      j["window_from_s"] = options.window_from_s;
+      j["window_to_s"] = options.window_to_s;
+      j["window_start_error_m"] = *window_start_err;
+      j["window_max_error_m"] = window_max_err;
+      j["window_drift_m"] = window_drift;
+      j["window_distance_m"] = window_dist;
+      j["window_drift_pct"] = window_dist > 0 ? 100.0 * window_drift / window_dist : 0.0;
+    }
+    std::printf("%s\n", j.dump().c_str());
     return 0;
   }
   std::printf("rimodo eval: %s against %s\n", options.output_log.string().c_str(), options.truth_csv.string().c_str());
@@ -438,6 +565,21 @@ int RunEval(const EvalOptions& options) {
   std::printf("  speed p95 error      %8.4f m/s, lag %.2f s; yaw RMSE %.4f rad; max position error %.2f %% of distance\n",
               p95, lag_s, std::sqrt(yaw_se / static_cast<double>(pose_valid)),
               dist_truth > 0 ? 100.0 * max_pos_err / dist_truth : 0.0);
+  if (wheels_rmse) {
+    std::printf("  wheels alone         %8.4f m/s speed RMSE (RIMODO_WHEELS' mean, before the speedometer fusion)\n", *wheels_rmse);
+  }
+  if (speedometer_rmse) {
+    std::printf("  speedometer alone    %8.4f m/s speed RMSE over %zu readings (the car's own, %s)\n", speedometer_rmse->first,
+                speedometer_rmse->second, options.speedometer_log.string().c_str());
+  }
+  if (clock) {
+    std::printf("  clock                %+.6f s recorded - input, from %llu of %llu distinct input frames found (spread %.0f us)\n",
+                static_cast<double>(clock->offset_ns) * 1e-9, static_cast<unsigned long long>(clock->found),
+                static_cast<unsigned long long>(clock->unique_frames), static_cast<double>(clock->spread_ns) * 1e-3);
+  }
+  if (coverage < 0.98) {
+    std::printf("  coverage             %8.0f %% of the truth's time: the figures are over that part only\n", 100.0 * coverage);
+  }
   if (gnss_rmse) {
     std::printf("  GNSS alone RMSE      %8.3f m over %zu fixes (the receiver's fixes, %s)\n", gnss_rmse->first,
                 gnss_rmse->second, options.gnss_log.string().c_str());

@@ -2,9 +2,11 @@
 #include <GeographicLib/LocalCartesian.hpp>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -61,11 +63,11 @@ class EvalOfAHandMadeLog : public ::testing::Test {
   // announced by RIMODO_ORIGIN as valid or not.
   // turn_rad turns a start-frame pose about the start (dead reckoning that began with a wrong heading).
   std::filesystem::path WriteOutput(const std::string& name, const estimator::LocalFrame* frame, bool origin_valid,
-                                    double turn_rad = 0.0, double odom_drift_per_m = -1.0) {
+                                    double turn_rad = 0.0, double odom_drift_per_m = -1.0, double until_s = 1e9) {
     auto db = dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc").value();
     can::MessageCodec codec(db);
     auto writer = can::CandumpWriter::Create(dir_ / name).value();
-    for (int k = 0; k * 0.01 <= Drive::kDuration + 1e-9; ++k) {
+    for (int k = 0; k * 0.01 <= std::min(Drive::kDuration, until_s) + 1e-9; ++k) {
       const double t = 0.01 * k;
       const int64_t t_ns = kEpochNs + static_cast<int64_t>(k) * 10'000'000LL;
       if (k % 100 == 0) {
@@ -124,10 +126,21 @@ class EvalOfAHandMadeLog : public ::testing::Test {
     return {rc, ::testing::internal::GetCapturedStdout()};
   }
 
+  // The JSON object: the output's last line (a warning may come before it).
+  static nlohmann::json LastLine(const std::string& out) {
+    std::string text = out;
+    while (!text.empty() && text.back() == '\n') text.pop_back();
+    return nlohmann::json::parse(text.substr(text.rfind('\n') == std::string::npos ? 0 : text.rfind('\n') + 1), nullptr, false);
+  }
   static double JsonNumber(const std::string& json, const std::string& key) {
-    const size_t at = json.find("\"" + key + "\": ");
-    if (at == std::string::npos) return NAN;
-    return std::stod(json.substr(at + key.size() + 4));
+    const nlohmann::json j = LastLine(json);
+    if (j.is_discarded() || !j.contains(key) || !j[key].is_number()) return NAN;
+    return j[key].get<double>();
+  }
+  static std::string JsonString(const std::string& json, const std::string& key) {
+    const nlohmann::json j = LastLine(json);
+    if (j.is_discarded() || !j.contains(key)) return "<missing>";
+    return j[key].is_string() ? j[key].get<std::string>() : j[key].dump();
   }
 
   // A frame ~80 m north-east of the truth's origin, its lat/lon as RIMODO_ORIGIN carries them (1e-7 deg).
@@ -147,7 +160,7 @@ TEST_F(EvalOfAHandMadeLog, ScoresAPoseInTheOriginsFrameAgainstTheTruthPutInThatF
   EXPECT_LT(JsonNumber(out, "position_rmse_m"), 0.002) << out;
   EXPECT_LT(JsonNumber(out, "yaw_rmse_rad"), 2e-4) << out;
   EXPECT_LT(JsonNumber(out, "speed_rmse_mps"), 1e-3) << out;
-  EXPECT_THAT(out, HasSubstr("\"frame\": \"utm 45n 22.3156000 87.3109000\""));
+  EXPECT_EQ(JsonString(out, "frame"), "utm 45n 22.3156000 87.3109000");
 }
 
 TEST_F(EvalOfAHandMadeLog, FailsWithTheInputDataCodeOnAMalformedLogLine) {
@@ -207,7 +220,7 @@ TEST_F(EvalOfAHandMadeLog, WithoutAValidOriginScoresInTheStartFrameAsBefore) {
   ASSERT_EQ(rc, 0) << out;
   EXPECT_LT(JsonNumber(out, "position_rmse_m"), 0.002) << out;
   EXPECT_LT(JsonNumber(out, "yaw_rmse_rad"), 2e-4) << out;
-  EXPECT_THAT(out, HasSubstr("\"frame\": \"start\""));
+  EXPECT_EQ(JsonString(out, "frame"), "start");
   // The truth without lat/lon still works there.
   const auto [rc_old, out_old] = Eval(dir_ / "old_truth.csv", dir_ / "start.log", true);
   ASSERT_EQ(rc_old, 0) << out_old;
@@ -239,7 +252,7 @@ TEST_F(EvalOfAHandMadeLog, TurnsAStartFrameTrackOntoTheTruthByItsFirstMetresWhen
   ASSERT_EQ(rc2, 0) << out2;
   EXPECT_LT(JsonNumber(out2, "position_rmse_m"), 0.01) << out2;
   EXPECT_LT(JsonNumber(out2, "yaw_rmse_rad"), 1e-3) << out2;
-  EXPECT_THAT(out2, HasSubstr("\"frame\": \"start aligned\""));
+  EXPECT_EQ(JsonString(out2, "frame"), "start aligned");
   // A track that never moves that far cannot be aligned: an error, not a silent score.
   EXPECT_EQ(Eval(dir_ / "truth.csv", log, true, 500.0).first, ExitCode(ErrorKind::kInput));
 }
@@ -257,7 +270,7 @@ TEST_F(EvalOfAHandMadeLog, ScoresTheOdomDriftAfterTurningItsStartOntoTheTruth) {
   // Without RIMODO_ODOM: nothing scored, and said so.
   const auto [rc2, out2] = Eval(dir_ / "truth.csv", WriteOutput("no_odom.log", nullptr, false), true, 5.0);
   ASSERT_EQ(rc2, 0) << out2;
-  EXPECT_THAT(out2, HasSubstr("\"odom_final_error_pct\": null"));
+  EXPECT_EQ(JsonString(out2, "odom_final_error_pct"), "null");
 }
 
 TEST_F(EvalOfAHandMadeLog, ScoresThePosesDriftOverAWindowAsAShareOfTheDistanceDrivenInIt) {
@@ -278,6 +291,65 @@ TEST_F(EvalOfAHandMadeLog, ScoresThePosesDriftOverAWindowAsAShareOfTheDistanceDr
   EXPECT_THAT(text, HasSubstr("window 5.0-15.0 s"));
   // A window the output never reaches is an error, not an empty score.
   EXPECT_EQ(Eval(dir_ / "truth.csv", log, true, 0.0, {}, 100.0, 160.0).first, ExitCode(ErrorKind::kInput));
+}
+
+TEST_F(EvalOfAHandMadeLog, ScoresAnOutputThatCoversHalfTheTruthOverThatHalfAndSaysSo) {
+  const estimator::LocalFrame frame = OriginFrame();
+  const std::filesystem::path log = WriteOutput("half.log", &frame, true, 0.0, -1.0, 10.0);
+  const auto [rc, out] = Eval(dir_ / "truth.csv", log, true);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NEAR(JsonNumber(out, "coverage"), 0.5, 0.01) << out;
+  EXPECT_NEAR(JsonNumber(out, "distance_m"), 10.0, 0.05) << out;  // the half it covers, not all 20 m
+  const auto [rc_text, text] = Eval(dir_ / "truth.csv", log, false);
+  EXPECT_THAT(text, HasSubstr("coverage                   50 % of the truth's time"));
+  const auto [rc_full, full] = Eval(dir_ / "truth.csv", WriteOutput("full.log", &frame, true), false);
+  EXPECT_THAT(full, ::testing::Not(HasSubstr("coverage")));
+}
+
+// A bus recording: the input's frames and rimodo's output as canplayer and candump would have
+// them, every time shifted by the time of play; the input's first `lost` frames never made it.
+std::filesystem::path WriteBusRecording(const std::filesystem::path& path, const std::filesystem::path& input,
+                                        const std::filesystem::path& output, int64_t shift_ns, int lost) {
+  std::vector<can::TimedFrame> frames;
+  for (const auto& [log, skip] : {std::pair{input, lost}, std::pair{output, 0}}) {
+    auto reader = can::CandumpReader::Open(log).value();
+    int n = 0;
+    while (auto f = reader.Next()) {
+      if (n++ < skip) continue;
+      f->t_ns += shift_ns;
+      frames.push_back(*f);
+    }
+  }
+  std::stable_sort(frames.begin(), frames.end(), [](const auto& a, const auto& b) { return a.t_ns < b.t_ns; });
+  auto writer = can::CandumpWriter::Create(path).value();
+  for (const auto& f : frames) writer.Write(f);
+  EXPECT_TRUE(writer.Close().ok());
+  return path;
+}
+
+TEST_F(EvalOfAHandMadeLog, AlignsABusRecordingsClockByTheWholeInputLogEvenWithItsFirstFrameLost) {
+  const estimator::LocalFrame frame = OriginFrame();
+  const std::filesystem::path input = WriteFixes(dir_ / "in.log", enu_, 3.0);
+  const std::filesystem::path output = WriteOutput("out.log", &frame, true);
+  const int64_t shift_ns = 1'234'567'000'000LL;
+  const std::filesystem::path bus = WriteBusRecording(dir_ / "bus.log", input, output, shift_ns, 1);
+  EvalOptions o;
+  o.truth_csv = dir_ / "truth.csv";
+  o.output_log = bus;
+  o.input_log = input;
+  o.json = true;
+  ::testing::internal::CaptureStdout();
+  ASSERT_EQ(RunEval(o), 0);
+  std::fflush(stdout);
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  EXPECT_NEAR(JsonNumber(out, "clock_offset_s"), 1234.567, 1e-6) << out;
+  EXPECT_EQ(JsonNumber(out, "input_frames_found"), JsonNumber(out, "input_frames_distinct") - 1) << out;
+  EXPECT_LT(JsonNumber(out, "position_rmse_m"), 0.002) << out;
+  // A recording of another drive has none of the input's frames: an error, not a wrong clock.
+  o.output_log = output;
+  ::testing::internal::CaptureStdout();
+  EXPECT_EQ(RunEval(o), ExitCode(ErrorKind::kInput));
+  ::testing::internal::GetCapturedStdout();
 }
 
 }  // namespace

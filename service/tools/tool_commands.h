@@ -24,8 +24,9 @@ struct EvalOptions {
   std::filesystem::path truth_csv;
   std::filesystem::path output_log;
   // The input log that was played into the bus (canplayer restamps frames with the time of play):
-  // when given, the output's clock is aligned to the truth's by finding the input's first frame in
-  // the recorded log.
+  // when given, the output's clock is aligned to the truth's by finding the input's frames in the
+  // recorded log (the median offset over every input frame whose bytes occur once; frames not found
+  // are counted and warned about).
   std::filesystem::path input_log;
   bool json = false;  // one JSON object of metrics instead of the text summary
   // > 0, for a pose in its start frame only: the start frame's heading is unknown without a compass,
@@ -35,6 +36,9 @@ struct EvalOptions {
   // An input log whose GNSS_FIX fixes are scored against the truth too, in the pose's frame: the
   // receiver alone, for comparison with the fused pose.
   std::filesystem::path gnss_log;
+  // An input log whose speedometer readings are scored too (the car's speedometer alone, in m/s as
+  // read), beside the wheels alone (RIMODO_WHEELS) and rimodo's fused speed.
+  std::filesystem::path speedometer_log;
   // window_to_s > window_from_s: the pose's drift over [window_from_s, window_to_s] (seconds after
   // the truth's first row), e.g. a GNSS outage: its error at the window's start and its largest in
   // it, and the drift, the largest |e(t) - e(start)|, as a % of the distance the truth drove in it.

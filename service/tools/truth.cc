@@ -206,4 +206,24 @@ Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& 
   return fixes;
 }
 
+Expected<std::vector<SpeedometerRecord>> ReadSpeedometer(const std::filesystem::path& log, const messages::Catalog& catalog) {
+  const dbc::Message* msg = catalog.message(messages::MessageId::kSpeedometer);
+  if (msg == nullptr) return MakeError(ErrorKind::kConfig, "the vehicle DBC has no speedometer message");
+  auto reader = can::CandumpReader::Open(log);
+  if (!reader) return MakeError(reader.kind(), reader.error());
+  can::MessageCodec codec(catalog.database(messages::Bus::kVehicle));
+  std::vector<SpeedometerRecord> out;
+  while (auto f = reader->Next()) {
+    if (f->frame.id != msg->id || f->frame.extended != msg->is_extended) continue;
+    auto d = codec.Decode(f->frame);
+    if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
+    if (const auto s = catalog.Decode<messages::Speedometer>(*d)) {
+      out.push_back({static_cast<double>(f->t_ns) * 1e-9, s->speed_kph / 3.6});
+    }
+  }
+  if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
+  if (out.empty()) return MakeError(ErrorKind::kInput, log.string() + ": no speedometer frame (" + msg->name + ")");
+  return out;
+}
+
 }  // namespace rimodo::service

@@ -66,4 +66,11 @@ struct GnssFixRecord {
 };
 Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog);
 
+// The car's speedometer readings of an input log (the config's [vehicle] speedometer message and
+// signal, through the catalog), in m/s as read: what a controller without rimodo would act on.
+struct SpeedometerRecord {
+  double t_s, speed_mps;
+};
+Expected<std::vector<SpeedometerRecord>> ReadSpeedometer(const std::filesystem::path& log, const messages::Catalog& catalog);
+
 }  // namespace rimodo::service

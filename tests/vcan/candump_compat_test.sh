@@ -200,8 +200,8 @@ if start_candump "$work/cansend.log" 2 vcan0,0:0,#FFFFFFFF "$other"; then
   else
     ok "$summary"
   fi
-  n0=$(grep -c '"iface": "vcan0"' "$work/decode.json")
-  n1=$(grep -c "\"iface\": \"$other\"" "$work/decode.json")
+  n0=$(grep -c '"iface":"vcan0"' "$work/decode.json")
+  n1=$(grep -c "\"iface\":\"$other\"" "$work/decode.json")
   [ "$n0" = $((n_sends - 2)) ] && [ "$n1" = 2 ] ||
     fail "rimodo decode saw $n0 frames on vcan0 (want $((n_sends - 2))) and $n1 on $other (want 2)"
 

@@ -93,8 +93,8 @@ check_stop nan "not a number"
 # The rimodo frames of a run as `rimodo decode --json` lines: SOURCE and VALID of RIMODO_SPEED a
 # second (100 frames) before the record's end (clear of the inputs stopping at the car's end), and
 # whether a RIMODO_STATUS page 0 said SPEED_FAULT $2.
-last_speed() { grep '"RIMODO_SPEED"' "$1" | tail -n 100 | head -n 1 | sed -nE 's/.*"SOURCE": ([0-9]+), "VALID": ([0-9]+).*/\1 \2/p'; }
-said_fault() { grep -qE "\"RIMODO_STATUS\".*\"SPEED_FAULT\": $2[,}]" "$1"; }
+last_speed() { grep '"RIMODO_SPEED"' "$1" | tail -n 100 | head -n 1 | sed -nE 's/.*"SOURCE":([0-9]+),"VALID":([0-9]+).*/\1 \2/p'; }
+said_fault() { grep -qE "\"RIMODO_STATUS\".*\"SPEED_FAULT\":$2[,}]" "$1"; }
 # As drive, with rimodo's RIMODO_SPEED (0x300) and RIMODO_STATUS (0x304) recorded and decoded
 # (candump first in pids: cleanup stops it first, as the car ends).
 drive_recorded() {
@@ -103,7 +103,7 @@ drive_recorded() {
   local dump=$!
   pids+=($dump)
   drive "$@"
-  "$rimodo" decode --dbc "$root/dbc/rimodo.dbc" --json "$work/${name}_rimodo.log" > "$work/${name}_rimodo.json" 2>/dev/null
+  "$rimodo" decode --dbc "$root/dbc/rimodo.dbc" --json --no-choices "$work/${name}_rimodo.log" > "$work/${name}_rimodo.json" 2>/dev/null
 }
 
 echo "== 6. the left and right wheel frames swapped 15 s after engaging =="
@@ -113,7 +113,7 @@ echo "   $(cat "$j")"
 ok "$(field sensor_frames_changed "$j") > 1000" || fail "swap: the frames were not swapped"
 grep -q "integrity: both wheels excluded" "$work/swap_run.log" || fail "swap: rimodo did not exclude the wheels"
 said_fault "$work/swap_rimodo.json" 3 || fail "swap: no RIMODO_STATUS SPEED_FAULT both_wheels_excluded"
-grep -qE '"SOURCE": 2, "VALID": 1, "SPEED_MPS": [1-9]' "$work/swap_rimodo.json" || fail "swap: rimodo never moved on to the speedometer"
+grep -qE '"SOURCE":2,"VALID":1,"SPEED_MPS":[1-9]' "$work/swap_rimodo.json" || fail "swap: rimodo never moved on to the speedometer"
 grep -q "control: limited: rimodo speed from one sensor only" "$work/swap_control.log" || fail "swap: control not limited on the speedometer"
 [ "$(field commanded_at_end "$j")" = false ] || fail "swap: still commanded at the end"
 ok "$(field released_at_s "$j") >= 15" || fail "swap: released at $(field released_at_s "$j") s, before the swap"
