@@ -424,6 +424,8 @@ Expected<CandumpReader> CandumpReader::Open(const std::filesystem::path& path, C
   auto in = CompressedInput::Open(path);
   if (!in) return MakeError(in.kind(), "candump log: " + in.error());
   r.in_ = std::move(in).value();
+  r.file_size_ = std::filesystem::file_size(path, ec);
+  if (ec) r.file_size_ = 0;
   return r;
 }
 

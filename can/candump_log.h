@@ -97,9 +97,14 @@ class CandumpReader {
   // be cut short and still parse), counted and named in last_error().
   bool truncated_last_line() const { return truncated_last_line_; }
   const std::string& last_error() const { return last_error_; }
+  // How far the reader has come through the file, 0..1 (compressed files: by compressed bytes).
+  double progress() const {
+    return file_size_ > 0 ? static_cast<double>(in_->file_bytes_consumed()) / static_cast<double>(file_size_) : 1.0;
+  }
 
  private:
   CandumpReader() = default;
+  uint64_t file_size_ = 0;
   std::filesystem::path path_;
   CandumpReaderOptions options_;
   std::unique_ptr<CompressedInput> in_;

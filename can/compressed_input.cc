@@ -56,6 +56,7 @@ bool DecompressingBuffer::ReadInput() {
   if (in_pos_ < in_len_) return true;
   if (input_eof_) return false;
   in_len_ = std::fread(in_.data(), 1, in_.size(), file_);
+  file_bytes_read_ += in_len_;
   in_pos_ = 0;
   if (in_len_ == 0) {
     input_eof_ = true;
@@ -69,6 +70,7 @@ bool DecompressingBuffer::Fill() {
   if (!error_.empty()) return false;
   if (compression_ == Compression::kNone) {
     const size_t n = std::fread(out_.data(), 1, out_.size(), file_);
+    file_bytes_read_ += n;
     if (n == 0 && std::ferror(file_)) error_ = std::string("read error: ") + std::strerror(errno);
     setg(out_.data(), out_.data(), out_.data() + n);
     return n > 0;
@@ -116,6 +118,11 @@ bool DecompressingBuffer::Fill() {
       return true;
     }
   }
+}
+
+uint64_t DecompressingBuffer::file_bytes_consumed() const {
+  if (compression_ == Compression::kNone) return file_bytes_read_ - static_cast<uint64_t>(egptr() - gptr());
+  return file_bytes_read_ - (in_len_ - in_pos_);
 }
 
 DecompressingBuffer::int_type DecompressingBuffer::underflow() {

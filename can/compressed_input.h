@@ -33,6 +33,9 @@ class DecompressingBuffer : public std::streambuf {
   Compression compression() const { return compression_; }
   // Empty while the data is good; else what went wrong (corrupt data, a cut stream, a read error).
   const std::string& error() const { return error_; }
+  // Bytes of the file consumed so far (compressed bytes for gzip/zstd): with the file's size, how
+  // far a reader has come.
+  uint64_t file_bytes_consumed() const;
 
  protected:
   int_type underflow() override;
@@ -45,6 +48,7 @@ class DecompressingBuffer : public std::streambuf {
   Compression compression_;
   std::vector<char> in_, out_;
   size_t in_pos_ = 0, in_len_ = 0;
+  uint64_t file_bytes_read_ = 0;
   bool input_eof_ = false;
   bool stream_ended_ = true;  // between members/frames (true before the first byte: an empty file is fine)
   struct Codec;
@@ -58,6 +62,7 @@ class CompressedInput : public std::istream {
   static Expected<std::unique_ptr<CompressedInput>> Open(const std::filesystem::path& path);
   Compression compression() const { return buffer_.compression(); }
   const std::string& error() const { return buffer_.error(); }
+  uint64_t file_bytes_consumed() const { return buffer_.file_bytes_consumed(); }
 
  private:
   CompressedInput(std::FILE* file, Compression compression);

@@ -59,3 +59,39 @@ cmp "$work/sim/input.log" "$work/same.log" || { echo "FAIL: replay X -o X change
 grep -q "the last line has no newline" "$work/cut.err" || { echo "FAIL: the cut last line was not reported"; cat "$work/cut.err"; exit 1; }
 cmp "$work/out1.log" "$work/cut_out.log" || { echo "FAIL: the cut last line changed the output"; exit 1; }
 echo "PASS: replay X -o X refused, X kept; a cut last line reported, not read"
+
+# Issue 19: the summary as JSON, the track for evo (TUM) and as CSV, progress on stderr, a
+# compressed input, and many logs in one call (each output as its single replay's, byte for byte).
+cfg=$root/deploy/rimodo.toml
+"$rimodo" replay --config "$cfg" "$work/sim/input.log" -o "$work/s.log" --summary-json "$work/s.json" \
+  --track "$work/s.tum" --progress always 2> "$work/s.err"
+cmp "$work/out1.log" "$work/s.log" || { echo "FAIL: --summary-json/--track changed the output"; exit 1; }
+grep -q '% of the log' "$work/s.err" || { echo "FAIL: --progress always printed no progress"; cat "$work/s.err"; exit 1; }
+for key in '"version"' '"frames"' '"calibration"' '"time_share"' '"RIMODO_STATUS.STATE"' '"running"' '"gyro_bias_z_radps"' '"scale_std"'; do
+  grep -q "$key" "$work/s.json" || { echo "FAIL: the summary has no $key"; cat "$work/s.json"; exit 1; }
+done
+frames_out=$(wc -l < "$work/s.log")
+grep -q "\"out\": $frames_out" "$work/s.json" || { echo "FAIL: the summary's frames out is not the log's $frames_out"; exit 1; }
+poses=$("$rimodo" decode --dbc "$root/dbc/rimodo.dbc" --json "$work/s.log" 2>/dev/null | grep -c '"name":"RIMODO_POSE".*"VALID":1')
+rows=$(wc -l < "$work/s.tum")
+[ "$rows" = "$poses" ] || { echo "FAIL: the TUM track has $rows rows, the log $poses valid RIMODO_POSE"; exit 1; }
+awk 'NF != 8 { bad = 1 } END { exit bad }' "$work/s.tum" || { echo "FAIL: a TUM line without 8 fields"; exit 1; }
+"$rimodo" replay --config "$cfg" "$work/sim/input.log" -o "$work/o.log" --track "$work/o.csv" --track-frame odom 2>/dev/null
+head -n 1 "$work/o.csv" | grep -qx 't_s,x_m,y_m,yaw_rad' || { echo "FAIL: the CSV track has no header"; exit 1; }
+[ "$(sed -n 2p "$work/o.csv" | cut -d, -f2)" = "0.0000" ] || { echo "FAIL: the odom track does not start at 0"; head -3 "$work/o.csv"; exit 1; }
+echo "PASS: summary JSON ($frames_out frames out), TUM track ($rows poses), odom CSV, progress"
+
+gzip -c "$work/sim/input.log" > "$work/in_b.log.gz"
+cp "$work/sim/input.log" "$work/in_a.log"
+"$rimodo" replay --config "$cfg" "$work/in_a.log" "$work/in_b.log.gz" -o "$work/many" --jobs 2 --summary-json yes 2> "$work/many.err" ||
+  { cat "$work/many.err"; echo "FAIL: replay of two logs"; exit 1; }
+for n in in_a in_b; do
+  cmp "$work/out1.log" "$work/many/$n.log" || { echo "FAIL: many/$n.log differs from the single replay"; exit 1; }
+  [ -s "$work/many/$n.summary.json" ] || { echo "FAIL: no many/$n.summary.json"; exit 1; }
+done
+cp "$work/corrupt.log" "$work/many_bad.log"
+rc=0
+"$rimodo" replay --config "$cfg" "$work/in_a.log" "$work/many_bad.log" -o "$work/many2" 2> "$work/many2.err" || rc=$?
+[ "$rc" = 4 ] || { echo "FAIL: many logs with a corrupt one exited $rc, want 4"; cat "$work/many2.err"; exit 1; }
+cmp "$work/out1.log" "$work/many2/in_a.log" || { echo "FAIL: the good log of a batch with a bad one differs"; exit 1; }
+echo "PASS: two logs (one gzip) in one call, --jobs 2, byte for byte their single replays; a bad one fails the call with 4"

@@ -27,21 +27,32 @@ int main(int argc, char** argv) {
   rimodo::service::DaemonCli daemons(app);
   std::string config;
 
-  std::string in_log, out_log;
-  auto* replay = app.add_subcommand("replay", "Run the daemon's pipeline on a candump -L log, deterministically");
+  std::string out_log;
+  rimodo::service::ReplayOptions replay_options;
+  std::vector<std::string> replay_inputs;
+  auto* replay = app.add_subcommand("replay", "Run the daemon's pipeline on candump logs, deterministically");
   replay->add_option("--config,-c", config, "Config file (TOML)")->required()->check(CLI::ExistingFile);
-  replay->add_option("input", in_log, "Input candump -L log")->required()->check(CLI::ExistingFile);
-  replay->add_option("-o,--output", out_log, "Output candump -L log of what rimodo would have published")->required();
-  bool replay_batch = false;
-  replay->add_flag("--batch", replay_batch,
+  replay->add_option("input", replay_inputs, "Input candump log(s) (plain, gzip or zstd)")->required()->check(CLI::ExistingFile);
+  replay->add_option("-o,--output", out_log,
+                     "Output candump -L log of what rimodo would have published; with many inputs, a folder")
+      ->required();
+  replay->add_flag("--batch", replay_options.batch,
                    "Localise with the whole log at once (batch factor graph); RIMODO_POSE is then the smoothed path");
-  bool replay_strict = false;
-  replay->add_flag("--strict", replay_strict,
+  replay->add_flag("--strict", replay_options.strict,
                    "Exit 3 when the start-up check finds the config does not fit the data (swapped wheels, an "
                    "axle_sign, another car's radius)");
-  bool replay_skip_bad_lines = false;
-  replay->add_flag("--skip-bad-lines", replay_skip_bad_lines,
+  replay->add_flag("--skip-bad-lines", replay_options.skip_bad_lines,
                    "Skip (and count) malformed frame lines instead of failing at the first one");
+  replay->add_option("--jobs,-j", replay_options.jobs, "With many inputs: replays at once")->capture_default_str();
+  replay->add_option("--summary-json", replay_options.summary_json,
+                     "Write counters, calibrations and the time share of each state as JSON (many inputs: any value "
+                     "writes FOLDER/NAME.summary.json)");
+  replay->add_option("--track", replay_options.track,
+                     "Write the published track: FILE.tum (TUM, for evo) or CSV (many inputs: FOLDER/NAME with its extension)");
+  replay->add_option("--track-frame", replay_options.track_frame, "The track's frame: map (RIMODO_POSE) or odom (RIMODO_ODOM)")
+      ->capture_default_str();
+  replay->add_option("--progress", replay_options.progress, "Progress on stderr: auto (when a terminal), always, never")
+      ->capture_default_str();
 
   rimodo::service::InjectOptions inject_options;
   std::string inject_config, inject_in, inject_out;
@@ -194,7 +205,12 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sim: --fault goes with --scenario only (--closed-loop and --live have --inject)\n");
     return rimodo::ExitCode(rimodo::ErrorKind::kUsage);
   }
-  if (*replay) return rimodo::service::RunReplay(config, in_log, out_log, replay_batch, replay_skip_bad_lines, replay_strict);
+  if (*replay) {
+    replay_options.config = config;
+    replay_options.output = out_log;
+    for (const std::string& in : replay_inputs) replay_options.inputs.emplace_back(in);
+    return rimodo::service::RunReplay(replay_options);
+  }
   if (*sim && live) {
     rimodo::service::SimLiveOptions lo;
     lo.iface = iface;

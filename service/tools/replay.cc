@@ -1,5 +1,15 @@
 #include <spdlog/spdlog.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <map>
 #include <optional>
 
 #include "can/candump_log.h"
@@ -9,6 +19,8 @@
 #include "service/node/config.h"
 #include "service/node/databases.h"
 #include "service/node/pipeline.h"
+#include "service/tools/replay_summary.h"
+#include "service/tools/track_writer.h"
 
 namespace rimodo::service {
 
@@ -29,8 +41,126 @@ std::optional<Eigen::Vector3d> BatchPoseAt(const estimator::PoseGraph& g, can::T
 
 }  // namespace
 
-int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
-              const std::filesystem::path& out_log, bool batch, bool skip_bad_lines, bool strict) {
+namespace {
+
+// Progress on stderr: "\rreplay: 1.23 M frames, 35 % of the log, 410 k frames/s", at most twice a
+// second (the wall clock here is the user's, never the pipeline's).
+class Progress {
+ public:
+  explicit Progress(bool on) : on_(on), start_(std::chrono::steady_clock::now()), last_(start_) {}
+  void Tick(uint64_t frames, double fraction) {
+    if (!on_ || (frames & 0xFFF) != 0) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < std::chrono::milliseconds(500)) return;
+    last_ = now;
+    const double s = std::chrono::duration<double>(now - start_).count();
+    std::fprintf(stderr, "\rreplay: %.2f M frames, %3.0f %% of the log, %.0f k frames/s   ", 1e-6 * static_cast<double>(frames),
+                 100.0 * fraction, 1e-3 * static_cast<double>(frames) / std::max(s, 1e-9));
+    std::fflush(stderr);
+    shown_ = true;
+  }
+  void Done() {
+    if (shown_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  bool on_, shown_ = false;
+  std::chrono::steady_clock::time_point start_, last_;
+};
+
+int ReplayOne(const ReplayOptions& options, const std::filesystem::path& in_log, const std::filesystem::path& out_log,
+              const std::filesystem::path& summary_json, const std::filesystem::path& track_path, bool progress_on);
+
+}  // namespace
+
+int RunReplay(const ReplayOptions& options) {
+  if (options.inputs.empty()) {
+    spdlog::error("replay: no input log");
+    return ExitCode(ErrorKind::kUsage);
+  }
+  const bool progress = options.progress == "always" || (options.progress == "auto" && ::isatty(STDERR_FILENO) == 1);
+  if (options.progress != "auto" && options.progress != "always" && options.progress != "never") {
+    spdlog::error("replay --progress '{}' is not auto, always or never", options.progress);
+    return ExitCode(ErrorKind::kUsage);
+  }
+  if (auto f = ParseTrackFrame(options.track_frame); !f) {
+    spdlog::error("replay: {}", f.error());
+    return ExitCode(f.kind());
+  }
+  if (options.inputs.size() == 1) {
+    return ReplayOne(options, options.inputs[0], options.output, options.summary_json, options.track, progress);
+  }
+  // Many logs: -o is a folder; each log is its own process (a crash or a hang of one is its own,
+  // and the pipelines share nothing), at most `jobs` at once.
+  if (options.jobs < 1) {
+    spdlog::error("replay --jobs {}: give at least 1", options.jobs);
+    return ExitCode(ErrorKind::kUsage);
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(options.output, ec);
+  if (ec || !std::filesystem::is_directory(options.output)) {
+    spdlog::error("replay: with {} input logs -o must be a folder; cannot make '{}'", options.inputs.size(),
+                  options.output.string());
+    return ExitCode(ErrorKind::kUsage);
+  }
+  std::map<std::string, std::filesystem::path> names;  // two inputs named alike would write one output
+  for (const auto& in : options.inputs) {
+    std::string name = in.filename().string();
+    for (const char* ext : {".gz", ".zst", ".log"}) {
+      if (name.size() > std::strlen(ext) && name.ends_with(ext)) name.resize(name.size() - std::strlen(ext));
+    }
+    if (!names.emplace(name, in).second) {
+      spdlog::error("replay: '{}' and '{}' would both write {}/{}.log: rename one", names[name].string(), in.string(),
+                    options.output.string(), name);
+      return ExitCode(ErrorKind::kUsage);
+    }
+  }
+  std::fflush(nullptr);
+  int worst = kExitSuccess;
+  std::map<pid_t, std::string> running;
+  auto reap = [&](bool block) {
+    int status = 0;
+    const pid_t pid = ::waitpid(-1, &status, block ? 0 : WNOHANG);
+    if (pid <= 0) return false;
+    const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+    spdlog::info("replay: {} -> {}/{}.log: {}", names[running[pid]].string(), options.output.string(), running[pid],
+                 rc == 0 ? "done" : "exit " + std::to_string(rc));
+    worst = std::max(worst, rc);
+    running.erase(pid);
+    return true;
+  };
+  for (const auto& [name, in] : names) {
+    while (static_cast<int>(running.size()) >= options.jobs) reap(true);
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+      spdlog::error("replay: fork: {}", std::strerror(errno));
+      worst = std::max(worst, ExitCode(ErrorKind::kRuntime));
+      break;
+    }
+    if (pid == 0) {
+      spdlog::set_level(spdlog::level::warn);  // the children's info lines would interleave
+      const std::filesystem::path base = options.output / name;
+      const std::string track_ext = options.track.empty() ? "" : options.track.extension().string();
+      const int rc = ReplayOne(options, in, base.string() + ".log",
+                               options.summary_json.empty() ? std::filesystem::path() : std::filesystem::path(base.string() + ".summary.json"),
+                               options.track.empty() ? std::filesystem::path()
+                                                     : std::filesystem::path(base.string() + (track_ext.empty() ? ".csv" : track_ext)),
+                               false);
+      std::fflush(nullptr);
+      ::_exit(rc);
+    }
+    running[pid] = name;
+  }
+  while (!running.empty()) reap(true);
+  return worst;
+}
+
+namespace {
+
+int ReplayOne(const ReplayOptions& options, const std::filesystem::path& in_log, const std::filesystem::path& out_log,
+              const std::filesystem::path& summary_json, const std::filesystem::path& track_path, bool progress_on) {
+  const std::filesystem::path& config_path = options.config;
+  const bool batch = options.batch, skip_bad_lines = options.skip_bad_lines, strict = options.strict;
   auto config = LoadConfig(config_path);
   if (!config) {
     spdlog::error("{}", config.error());
@@ -68,6 +198,24 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     return 2;
   }
   Pipeline& pipeline = **created;
+  ReplaySummary summary(pipeline);
+  std::unique_ptr<TrackWriter> track;
+  if (!track_path.empty()) {
+    auto t = TrackWriter::Create(track_path, ParseTrackFrame(options.track_frame).value(), pipeline);
+    if (!t) {
+      spdlog::error("replay --track: {}", t.error());
+      return ExitCode(t.kind());
+    }
+    track = std::move(t).value();
+  }
+  // Every output frame goes through here: the log, the summary's time shares, the track.
+  auto write = [&](const can::TimedFrame& f) {
+    writer->Write(f);
+    summary.Observe(f);
+    if (track) track->Observe(f);
+  };
+  Progress progress(progress_on);
+  uint64_t frames_read = 0;
   std::vector<can::TimedFrame> out, held;  // batch: the output waits for the solve
   can::TimeNs last_ns = 0;
   uint64_t out_of_order = 0;
@@ -77,8 +225,10 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
     out.clear();
     pipeline.Process(*frame, &out);
     if (batch) held.insert(held.end(), out.begin(), out.end());
-    else for (const auto& f : out) writer->Write(f);
+    else for (const auto& f : out) write(f);
+    progress.Tick(++frames_read, reader->progress());
   }
+  progress.Done();
   if (reader->failed()) {
     // Not closed: the writer removes its .partial, and no output that looks complete is left.
     spdlog::error("{}{}", reader->status().message(), skip_bad_lines ? "" : " (--skip-bad-lines skips malformed lines)");
@@ -88,7 +238,7 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
   // The log's end: the newest frame the pipeline took (not one it dropped as from the far future).
   pipeline.AdvanceTo(pipeline.newest_ns().value_or(last_ns), &out);
   if (batch) held.insert(held.end(), out.begin(), out.end());
-  else for (const auto& f : out) writer->Write(f);
+  else for (const auto& f : out) write(f);
   if (batch) {
     // The localizer queued every node and factor (no inline solve): one solver takes them all.
     estimator::LocalizerSolver solver(pipeline.SolverOptions());
@@ -108,14 +258,22 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
           if (auto e = pipeline.catalog().Encode(messages::RimodoPose{}, codec)) f.frame = *e;
         }
       }
-      writer->Write(f);
+      write(f);
     }
   }
   if (Status s = writer->Close(); !s.ok()) {
     spdlog::error("{}", s.message());
     return ExitCode(s);
   }
+  if (track) {
+    if (Status s = track->Close(); !s.ok()) {
+      spdlog::error("replay --track: {}", s.message());
+      return ExitCode(s);
+    }
+    spdlog::info("replay --track: {} rows ({} frame) -> {}", track->rows(), options.track_frame, track_path.string());
+  }
   const auto& c = pipeline.counters();
+  int rc = kExitSuccess;
   if (reader->bad_lines() > 0) {
     spdlog::warn("{} malformed log lines skipped (last: {})", reader->bad_lines(), reader->last_error());
   }
@@ -173,14 +331,28 @@ int RunReplay(const std::filesystem::path& config_path, const std::filesystem::p
                  estimator::ToString(ig.fault()), ig.startup_verified() ? "passed" : "not passed");
     if (!ig.configuration_error().empty()) {
       spdlog::error("configuration check: {}", ig.configuration_error());
-      if (strict) return ExitCode(ErrorKind::kConfig);
+      if (strict) rc = ExitCode(ErrorKind::kConfig);
     }
   }
-  if (c.frames_in > 0 && c.other_interface == c.frames_in) {
+  if (rc == kExitSuccess && c.frames_in > 0 && c.other_interface == c.frames_in) {
     spdlog::error("no frame of {} came from the configured interfaces (can.interfaces)", in_log.string());
-    return ExitCode(ErrorKind::kInput);
+    rc = ExitCode(ErrorKind::kInput);
   }
-  return kExitSuccess;
+  if (!summary_json.empty()) {
+    nlohmann::ordered_json j = summary.ToJson(in_log, out_log, config_path, rc);
+    j["input_lines"] = {{"read", reader->lines_read()}, {"not_frames", reader->skipped_lines()}, {"malformed", reader->bad_lines()},
+                        {"cut_last_line", reader->truncated_last_line()}, {"out_of_order", out_of_order}};
+    std::ofstream f(summary_json, std::ios::trunc);
+    f << j.dump(2) << "\n";
+    f.flush();
+    if (!f) {
+      spdlog::error("replay --summary-json: cannot write '{}'", summary_json.string());
+      return ExitCode(ErrorKind::kRuntime);
+    }
+  }
+  return rc;
 }
+
+}  // namespace
 
 }  // namespace rimodo::service

@@ -12,12 +12,26 @@
 #include "sim/fault_injector.h"
 
 namespace rimodo::service {
+struct ReplayOptions {
+  std::filesystem::path config;
+  std::vector<std::filesystem::path> inputs;  // one log, or many (then `output` is a folder)
+  std::filesystem::path output;               // OUT.log, or with many inputs a folder: FOLDER/NAME.log each
+  bool batch = false;
+  bool skip_bad_lines = false;
+  bool strict = false;
+  int jobs = 1;                               // many inputs: replays at once (processes)
+  std::filesystem::path summary_json;         // one input: this file; many: FOLDER/NAME.summary.json if set
+  std::filesystem::path track;                // one input: .tum or CSV; many: FOLDER/NAME.EXT
+  std::string track_frame = "map";            // map (RIMODO_POSE) or odom (RIMODO_ODOM)
+  // Progress on stderr (frames, % of the log, rate) every half second: "auto" when stderr is a
+  // terminal, "always", "never".
+  std::string progress = "auto";
+};
 // rimodo replay --config FILE IN.log -o OUT.log: the daemon's pipeline on a log's timestamps.
 // A malformed frame line in IN.log is an input error (exit 4, "file:line: why") unless skip_bad_lines
-// (--skip-bad-lines), which skips and counts such lines.
-int RunReplay(const std::filesystem::path& config_path, const std::filesystem::path& in_log,
-              const std::filesystem::path& out_log, bool batch = false, bool skip_bad_lines = false,
-              bool strict = false);
+// (--skip-bad-lines), which skips and counts such lines. With many inputs, each is replayed on its
+// own (in `jobs` processes) into the output folder, and the exit code is the worst of theirs.
+int RunReplay(const ReplayOptions& options);
 
 struct EvalOptions {
   std::filesystem::path config;  // for the DBC; empty = built-in
