@@ -25,10 +25,14 @@ echo "demo: playing the ${duration} s drive into vcan0 in real time, rimodo runn
 "$root/tests/vcan/vcan-run" bash "$root/tests/demo/demo-bus.sh" "$rimodo" "$out" "$duration"
 
 echo
-"$rimodo" eval --truth "$out/sim/truth.csv" --input "$out/sim/input.log" "$out/bus.log" | tee "$out/summary.txt"
+"$rimodo" eval --truth "$out/sim/truth.csv" --input "$out/sim/input.log" "$out/bus.log" > "$out/eval.txt"
+# The verdict side by side: rimodo against the speedometer, the wheel IMUs and the GNSS alone.
+bash "$root/tests/demo/side_by_side.sh" "$rimodo" "$out/sim/truth.csv" "$out/sim/input.log" "$out/bus.log" --input |
+  tee "$out/summary.txt"
 echo
+echo "demo: the whole evaluation is in $out/eval.txt"
 echo "demo: done in $(( $(date +%s) - start )) s. Logs in $out:"
 echo "  sim/input.log   what the sensors sent (candump -L), sim/truth.csv the ground truth"
 echo "  bus.log         everything on vcan0 during the drive, rimodo's output included (candump -L)"
-echo "  rimodo.log      the daemon's log; summary.txt the figures above"
+echo "  rimodo.log      the daemon's log; summary.txt the figures above, eval.txt all of them"
 echo "  decode with:    $rimodo eval --truth $out/sim/truth.csv --input $out/sim/input.log $out/bus.log"
