@@ -24,8 +24,12 @@ include_directories(${ROOT})
 
 set(DBC_SOURCES ${ROOT}/dbc/database.cc ${ROOT}/dbc/parser.cc ${ROOT}/dbc/codec.cc ${ROOT}/dbc/plan.cc)
 add_executable(dbc_parser_fuzzer dbc_parser_fuzzer.cc ${DBC_SOURCES})
-add_executable(candump_line_fuzzer candump_line_fuzzer.cc ${ROOT}/can/candump_log.cc ${ROOT}/can/frame.cc
-  ${DBC_SOURCES})
+find_package(ZLIB REQUIRED)  # can/compressed_input.cc: gzip and zstd logs
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+add_executable(candump_line_fuzzer candump_line_fuzzer.cc ${ROOT}/can/candump_log.cc ${ROOT}/can/compressed_input.cc
+  ${ROOT}/can/frame.cc ${DBC_SOURCES})
+target_link_libraries(candump_line_fuzzer PRIVATE ZLIB::ZLIB PkgConfig::ZSTD)
 
 # The config and truth.csv readers sit on the estimator, the controllers and the CAN layer (their
 # Options checks, the message catalogue). Those are linked from the main build (RIMODO_BUILD, gcc,
@@ -49,7 +53,8 @@ find_package(Ceres REQUIRED)
 find_package(OpenSSL 3 REQUIRED)
 set(MAIN_DEPS ${RIMODO_BUILD}/estimator/librimodo_estimator.a ${RIMODO_BUILD}/control/librimodo_control.a
   ${RIMODO_BUILD}/can/messages/librimodo_messages.a ${RIMODO_BUILD}/can/librimodo_can.a
-  ${RIMODO_BUILD}/dbc/librimodo_dbc.a OpenSSL::Crypto Ceres::ceres ${GeographicLib_LIBRARIES} spdlog::spdlog fmt::fmt)
+  ${RIMODO_BUILD}/dbc/librimodo_dbc.a OpenSSL::Crypto Ceres::ceres ${GeographicLib_LIBRARIES} spdlog::spdlog fmt::fmt
+  ZLIB::ZLIB PkgConfig::ZSTD)
 
 add_executable(config_fuzzer config_fuzzer.cc ${ROOT}/service/node/config.cc ${ROOT}/service/node/config_keys.cc)
 target_compile_definitions(config_fuzzer PRIVATE TOML_HEADER_ONLY=1 TOML_EXCEPTIONS=1)
