@@ -54,26 +54,14 @@ OdomScore ScoreOdom(const std::vector<std::pair<double, Eigen::Vector2d>>& track
   score.frames = frames;
   score.valid = track.size();
   if (track.empty()) return score;
-  auto truth_xy = [&](double t) {
-    const TruthRow r = TruthAt(truth, t);
-    return Eigen::Vector2d(r.x_m, r.y_m);
-  };
-  const Eigen::Vector2d p0 = track.front().second, q0 = truth_xy(track.front().first);
-  double a = 0.0;
-  for (const auto& [t, p] : track) {
-    const Eigen::Vector2d q = truth_xy(t);
-    if ((q - q0).norm() >= align_m && (p - p0).norm() > 0.5 * align_m) {
-      a = std::atan2((q - q0).y(), (q - q0).x()) - std::atan2((p - p0).y(), (p - p0).x());
-      score.aligned = true;
-      break;
-    }
-  }
+  const StartChordAlignment alignment = AlignByStartChord(track, truth, align_m);
+  score.aligned = alignment.aligned;
   if (!score.aligned) return score;
-  score.align_deg = estimator::WrapAngle(a) * 180.0 / M_PI;
-  const Eigen::Rotation2Dd r(a);
+  score.align_deg = estimator::WrapAngle(alignment.angle_rad) * 180.0 / M_PI;
   double se = 0.0;
   for (const auto& [t, p] : track) {
-    const double e = (r * (p - p0) + q0 - truth_xy(t)).norm();
+    const TruthRow r = TruthAt(truth, t);
+    const double e = (alignment.Apply(p) - Eigen::Vector2d(r.x_m, r.y_m)).norm();
     se += e * e;
     score.max_m = std::max(score.max_m, e);
     score.final_m = e;

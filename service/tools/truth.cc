@@ -7,6 +7,8 @@
 #include <string>
 #include <string_view>
 
+#include <Eigen/Geometry>
+
 #include "can/candump_log.h"
 #include "can/message_codec.h"
 
@@ -204,6 +206,31 @@ Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& 
   if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
   if (fixes.empty()) return MakeError(ErrorKind::kInput, log.string() + ": no GNSS_FIX frame");
   return fixes;
+}
+
+Eigen::Vector2d StartChordAlignment::Apply(const Eigen::Vector2d& p) const {
+  return Eigen::Rotation2Dd(angle_rad) * (p - p0) + q0;
+}
+
+StartChordAlignment AlignByStartChord(const std::vector<std::pair<double, Eigen::Vector2d>>& track,
+                                      const std::vector<TruthRow>& truth, double align_m) {
+  StartChordAlignment a;
+  if (track.empty() || truth.empty()) return a;
+  auto truth_xy = [&](double t) {
+    const TruthRow r = TruthAt(truth, t);
+    return Eigen::Vector2d(r.x_m, r.y_m);
+  };
+  a.p0 = track.front().second;
+  a.q0 = truth_xy(track.front().first);
+  for (const auto& [t, p] : track) {
+    const Eigen::Vector2d q = truth_xy(t);
+    if ((q - a.q0).norm() >= align_m && (p - a.p0).norm() > 0.5 * align_m) {
+      a.angle_rad = std::atan2((q - a.q0).y(), (q - a.q0).x()) - std::atan2((p - a.p0).y(), (p - a.p0).x());
+      a.aligned = true;
+      break;
+    }
+  }
+  return a;
 }
 
 }  // namespace rimodo::service

@@ -13,7 +13,10 @@
 #include <istream>
 #include <string>
 #include <optional>
+#include <utility>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "can/messages/message_catalog.h"
 #include "common/expected.h"
@@ -65,5 +68,18 @@ struct GnssFixRecord {
   double t_s, lat_deg, lon_deg;
 };
 Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog);
+
+// The odom frame (RIMODO_ODOM) starts where rimodo started, its x along the heading it started
+// with: unobservable without a compass. It is put onto the truth as eval scores its drift: turned
+// about the track's first point by the chord of its first align_m metres and moved onto the truth
+// there, p -> R(angle) (p - p0) + q0. `track` is (t on the truth's clock, p_odom), in order.
+struct StartChordAlignment {
+  bool aligned = false;  // false: the track never moved align_m (and the truth with it)
+  double angle_rad = 0.0;
+  Eigen::Vector2d p0 = Eigen::Vector2d::Zero(), q0 = Eigen::Vector2d::Zero();
+  Eigen::Vector2d Apply(const Eigen::Vector2d& p) const;
+};
+StartChordAlignment AlignByStartChord(const std::vector<std::pair<double, Eigen::Vector2d>>& track,
+                                      const std::vector<TruthRow>& truth, double align_m);
 
 }  // namespace rimodo::service

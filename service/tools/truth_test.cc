@@ -6,9 +6,12 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "can/candump_log.h"
 #include "can/message_codec.h"
@@ -204,6 +207,27 @@ TEST_F(OutputOrigin, FailsOnAMalformedLineNamingFileAndLineAndSaysSo) {
   auto missing = ReadOutputOrigin(dir_ / "missing.log", *catalog);
   ASSERT_FALSE(missing);
   EXPECT_EQ(missing.kind(), ErrorKind::kRuntime) << "a missing file is not a malformed one";
+}
+
+TEST(AlignByStartChord, TurnsAndMovesTheOdomTrackOntoTheTruthByItsFirstMetres) {
+  // The truth drives north from (10, 5); the odom track drives along its own x from 0.
+  std::vector<TruthRow> truth;
+  for (int i = 0; i <= 40; ++i) {
+    TruthRow r;
+    r.t_s = i;
+    r.x_m = 10.0;
+    r.y_m = 5.0 + i;
+    truth.push_back(r);
+  }
+  std::vector<std::pair<double, Eigen::Vector2d>> track;
+  for (int i = 0; i <= 40; ++i) track.emplace_back(i, Eigen::Vector2d(i, 0.0));
+  const StartChordAlignment a = AlignByStartChord(track, truth, 20.0);
+  ASSERT_TRUE(a.aligned);
+  EXPECT_NEAR(a.angle_rad, M_PI / 2, 1e-9);
+  const Eigen::Vector2d p = a.Apply(Eigen::Vector2d(30.0, 0.0));
+  EXPECT_NEAR(p.x(), 10.0, 1e-9);
+  EXPECT_NEAR(p.y(), 35.0, 1e-9);
+  EXPECT_FALSE(AlignByStartChord(track, truth, 100.0).aligned) << "never 100 m from the start";
 }
 
 }  // namespace
