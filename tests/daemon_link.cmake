@@ -21,7 +21,8 @@ foreach(lib rimodo_sim rimodo_tools rimodo_simulation)
   endif()
 endforeach()
 
-# 2. The symbols: nothing of namespace rimodo::sim, nor the plotter, eval or the simulation commands.
+# 2. The symbols: nothing of namespace rimodo::sim, nor the plotter (nor librsvg, its PNG output), eval or
+# the simulation commands.
 execute_process(COMMAND "${NM}" -C "${BINARY}" OUTPUT_VARIABLE symbols RESULT_VARIABLE rc ERROR_VARIABLE err)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "${NM} -C ${BINARY} failed (${rc}): ${err}")
@@ -32,7 +33,7 @@ if(NOT symbols MATCHES "rimodo::service::RunDaemon")
 endif()
 string(REPLACE "\n" ";" lines "${symbols}")
 set(forbidden "rimodo::sim::" "rimodo::service::WritePlot" "rimodo::service::RunPlot" "rimodo::service::RunEval"
-              "rimodo::service::RunSim")
+              "rimodo::service::RunSim" "rsvg_handle_")
 set(found 0)
 foreach(line IN LISTS lines)
   foreach(f IN LISTS forbidden)

@@ -135,13 +135,30 @@ int main(int argc, char** argv) {
   eval->add_option("log", eval_log, "candump -L log with rimodo's output")->required()->check(CLI::ExistingFile);
 
   rimodo::service::PlotOptions plot_options;
-  std::string plot_truth, plot_gnss, plot_out;
-  auto* plot = app.add_subcommand("plot", "Plot truth, GNSS fixes and rimodo's pose and speed in one frame, as an SVG");
+  std::string plot_truth, plot_gnss, plot_out, plot_config;
+  std::vector<std::string> plot_logs, plot_dbcs;
+  auto* plot = app.add_subcommand(
+      "plot", "Plot truth, GNSS fixes, the speedometer and rimodo's pose, odom, speed and their errors, as SVG or PNG");
+  plot->add_option("--config,-c", plot_config, "rimodo config: its DBCs and [vehicle] speedometer (default: built-in)")
+      ->check(CLI::ExistingFile);
   plot->add_option("--truth,-t", plot_truth, "truth.csv from rimodo sim")->check(CLI::ExistingFile);
-  plot->add_option("--gnss,-g", plot_gnss, "candump -L log with GNSS_FIX (the input log)")->check(CLI::ExistingFile);
+  plot->add_option("--input,--gnss,-g", plot_gnss,
+                   "the input log (candump -L): its GNSS_FIX fixes and the speedometer's steps")
+      ->check(CLI::ExistingFile);
   plot->add_option("--track", plot_options.tracks, "LABEL=OUT.log: rimodo's output (repeatable)")->allow_extra_args(false);
-  plot->add_option("-o,--output", plot_out, "SVG file to write")->required();
-  plot->add_option("--title", plot_options.title, "Title (default: made from the inputs)");
+  plot->add_option("--signal", plot_options.signals,
+                   "MSG.SIG: a signal against time, one panel per unit (repeatable), e.g. RIMODO_STATUS.SPEEDO_SCALE")
+      ->allow_extra_args(false);
+  plot->add_option("--log", plot_logs, "candump -L log the --signal values are read from (repeatable; default: the "
+                                       "--track logs and the --input log)")
+      ->allow_extra_args(false)->check(CLI::ExistingFile);
+  plot->add_option("--dbc", plot_dbcs, "DBC the --signal names are looked up in (repeatable; default: the config's)")
+      ->allow_extra_args(false)->check(CLI::ExistingFile);
+  plot->add_option("--align-start-m", plot_options.align_start_m,
+                   "the odom track is put on the truth by the chord of its first metres, as eval scores it")
+      ->capture_default_str();
+  plot->add_option("-o,--output", plot_out, "file to write: .svg, or .png (rendered with librsvg)")->required();
+  plot->add_option("--title", plot_options.title, "Title (default: from the data: drive, duration, distance, date)");
 
   rimodo::service::DecodeCommandOptions decode_options;
   auto* decode = app.add_subcommand("decode", "Decode a candump -L log (or stdin) with DBC files, like cantools decode");
@@ -238,6 +255,9 @@ int main(int argc, char** argv) {
   if (*plot) {
     plot_options.truth_csv = plot_truth;
     plot_options.gnss_log = plot_gnss;
+    plot_options.config = plot_config;
+    plot_options.signal_logs.assign(plot_logs.begin(), plot_logs.end());
+    plot_options.signal_dbcs.assign(plot_dbcs.begin(), plot_dbcs.end());
     plot_options.output_svg = plot_out;
     return rimodo::service::RunPlot(plot_options);
   }

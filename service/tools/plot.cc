@@ -1,44 +1,56 @@
-// rimodo plot: the truth, the GNSS fixes and rimodo's published pose and speed as one SVG, all in
-// one frame (see truth.h): rimodo's local frame if any track has a valid RIMODO_ORIGIN, else the
-// start point's. Two panels: (a) the path, x-y at equal scales; (b) speed against time.
+// rimodo plot: the truth, the GNSS fixes, the car's speedometer and rimodo's published pose, odom
+// and speed as one SVG (or PNG), all in one frame (see truth.h): rimodo's local frame if any track
+// has a valid RIMODO_ORIGIN, else the start point's. Panels (plot_svg.h draws them):
+//   (a) the path, x-y at equal scales: truth, GNSS fixes, each track's map pose (RIMODO_POSE) and
+//       odom track (RIMODO_ODOM, put on the truth as eval scores it, else by RIMODO_MAP_ODOM);
+//   (b) speed against time: truth, the speedometer's 1 km/h staircase, each track;
+//   (c) speed error: RIMODO_SPEED minus the truth at its instants, in the ±1σ and ±2σ bands of
+//       the SPEED_STD_MPS sent with it, shaded where VALID=0;
+//   (d) position error: |map pose - truth| and |odom - truth| against time;
+//   then one panel per unit of the --signal MSG.SIG asked for.
+#include <Eigen/Geometry>
 #include <GeographicLib/LocalCartesian.hpp>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
+#include <map>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "can/candump_log.h"
 #include "can/message_codec.h"
-#include "service/tools/tool_commands.h"
+#include "dbc/plan.h"
 #include "service/node/config.h"
 #include "service/node/databases.h"
+#include "service/tools/plot_svg.h"
+#include "service/tools/tool_commands.h"
 #include "service/tools/truth.h"
 
 namespace rimodo::service {
 
 namespace {
 
-constexpr size_t kMaxPointsPerLine = 4000;
-constexpr double kGapS = 0.5;  // a longer gap between valid frames breaks the line
+using plot::Line;
+using plot::LineSeries;
+using plot::Panel;
+using plot::Point;
 
-struct Point {
-  double x, y;
-};
-using Line = std::vector<Point>;  // one unbroken stretch
+constexpr size_t kMaxPointsPerLine = 4000;  // per series: every line of it together
+constexpr double kGapS = 0.5;               // a longer gap between valid frames breaks the line
+constexpr double kSignalGapS = 5.0;         // the same for a --signal (multiplexed pages are slower)
+constexpr double kFadeAboveS = 600.0;       // a longer drive's path is drawn fading from early to late
+constexpr double kFadeStretchS = 300.0;     // ... in stretches of about this long (at most kMaxStretches)
+constexpr int kMaxStretches = 24;
 
-struct Series {
-  std::string id;       // data-series attribute: "truth", "gnss", "track-1", ...
-  std::string legend;   // shown in the legend
-  std::string colour;
-  std::vector<Line> path;   // panel (a): x, y in metres
-  std::vector<Line> speed;  // panel (b): t in seconds since t0, v in m/s
-  bool dots = false;        // the GNSS fixes: dots, not a line
+struct SpeedSample {
+  double t_s, speed_mps, std_mps;
+  bool valid;
 };
 
 struct Track {
@@ -46,46 +58,35 @@ struct Track {
   std::filesystem::path log;
   std::optional<OutputOrigin> origin;
   std::vector<double> pose_t;
-  std::vector<Point> pose;
-  std::vector<double> speed_t;
-  std::vector<double> speed;
+  std::vector<Point> pose;  // valid RIMODO_POSE, map frame
+  std::vector<SpeedSample> speed;  // every RIMODO_SPEED, VALID or not
+  std::vector<std::pair<double, Eigen::Vector2d>> odom;  // valid RIMODO_ODOM, odom frame
+  std::optional<Eigen::Vector3d> map_odom;  // the first valid RIMODO_MAP_ODOM: x_m, y_m, yaw_rad
 };
 
-std::string XmlEscape(std::string_view s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '\'': out += "&apos;"; break;
-      case '"': out += "&quot;"; break;
-      default:
-        // Control characters are not allowed in XML 1.0 text.
-        if (static_cast<unsigned char>(c) >= 0x20 || c == '\t') out += c;
-    }
-  }
-  return out;
-}
-
-// Splits at time gaps longer than kGapS.
-std::vector<Line> SplitAtGaps(const std::vector<double>& t, const std::vector<Point>& p) {
+// Splits at time gaps longer than gap_s.
+std::vector<Line> SplitAtGaps(const std::vector<double>& t, const std::vector<Point>& p, double gap_s = kGapS) {
   std::vector<Line> lines;
   for (size_t i = 0; i < p.size(); ++i) {
-    if (i == 0 || t[i] - t[i - 1] > kGapS) lines.emplace_back();
+    if (i == 0 || t[i] - t[i - 1] > gap_s) lines.emplace_back();
     lines.back().push_back(p[i]);
   }
   return lines;
 }
 
+// The stride that keeps `n` points to at most `max`.
+size_t Stride(size_t n, size_t max) { return n <= max ? 1 : (n + max - 1) / max; }
+
 // Keeps every k-th point (and each line's last) so that all lines together have at most `max` points.
-void Decimate(std::vector<Line>* lines, size_t max) {
+template <typename T>
+void Decimate(std::vector<std::vector<T>>* lines, size_t max) {
   size_t n = 0;
-  for (const Line& l : *lines) n += l.size();
-  if (n <= max) return;
-  const size_t stride = (n + max - 1) / max;
-  for (Line& l : *lines) {
-    Line kept;
+  for (const auto& l : *lines) n += l.size();
+  const size_t stride = Stride(n, max);
+  if (stride == 1) return;
+  for (auto& l : *lines) {
+    if (l.empty()) continue;
+    std::vector<T> kept;
     for (size_t i = 0; i < l.size(); i += stride) kept.push_back(l[i]);
     if ((l.size() - 1) % stride != 0) kept.push_back(l.back());
     l = std::move(kept);
@@ -110,27 +111,38 @@ Expected<Track> ReadTrack(const std::string& spec, const messages::Catalog& cata
   auto reader = can::CandumpReader::Open(track.log);
   if (!reader) return MakeError(reader.kind(), reader.error());
   can::MessageCodec codec(catalog.database(messages::Bus::kRimodo));
+  auto is = [](const can::Frame& f, const dbc::Message* m) {
+    return m != nullptr && f.id == m->id && f.extended == m->is_extended;
+  };
   const dbc::Message* speed_msg = catalog.message(messages::MessageId::kRimodoSpeed);
   const dbc::Message* pose_msg = catalog.message(messages::MessageId::kRimodoPose);
+  const dbc::Message* odom_msg = catalog.message(messages::MessageId::kRimodoOdom);
+  const dbc::Message* map_odom_msg = catalog.message(messages::MessageId::kRimodoMapOdom);
   uint64_t speed_frames = 0, pose_frames = 0;
   while (auto f = reader->Next()) {
-    const bool is_speed = f->frame.id == speed_msg->id && f->frame.extended == speed_msg->is_extended;
-    const bool is_pose = f->frame.id == pose_msg->id && f->frame.extended == pose_msg->is_extended;
-    if (!is_speed && !is_pose) continue;
+    const bool is_speed = is(f->frame, speed_msg), is_pose = is(f->frame, pose_msg);
+    const bool is_odom = is(f->frame, odom_msg), is_map_odom = is(f->frame, map_odom_msg);
+    if (!is_speed && !is_pose && !is_odom && !is_map_odom) continue;
     auto d = codec.Decode(f->frame);
     if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
     const double t = static_cast<double>(f->t_ns) * 1e-9;
-    (is_speed ? speed_frames : pose_frames) += 1;
     if (is_speed) {
-      const auto s = catalog.Decode<messages::RimodoSpeed>(*d);
-      if (!s || !s->valid) continue;
-      track.speed_t.push_back(t);
-      track.speed.push_back(s->speed_mps);
-    } else {
+      ++speed_frames;
+      if (const auto s = catalog.Decode<messages::RimodoSpeed>(*d)) {
+        track.speed.push_back({t, s->speed_mps, s->speed_std_mps, s->valid});
+      }
+    } else if (is_pose) {
+      ++pose_frames;
       const auto p = catalog.Decode<messages::RimodoPose>(*d);
       if (!p || !p->valid) continue;
       track.pose_t.push_back(t);
       track.pose.push_back({p->x_m, p->y_m});
+    } else if (is_odom) {
+      const auto o = catalog.Decode<messages::RimodoOdom>(*d);
+      if (o && o->valid) track.odom.emplace_back(t, Eigen::Vector2d(o->x_m, o->y_m));
+    } else if (!track.map_odom) {
+      const auto m = catalog.Decode<messages::RimodoMapOdom>(*d);
+      if (m && m->valid) track.map_odom = Eigen::Vector3d(m->x_m, m->y_m, m->yaw_rad);
     }
   }
   if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
@@ -138,203 +150,225 @@ Expected<Track> ReadTrack(const std::string& spec, const messages::Catalog& cata
     return MakeError(ErrorKind::kInput,
                      track.log.string() + ": no RIMODO_SPEED or RIMODO_POSE frame: not a log of rimodo's output");
   }
-  if (track.pose.empty() && track.speed.empty()) {
+  const bool any_valid_speed =
+      std::any_of(track.speed.begin(), track.speed.end(), [](const SpeedSample& s) { return s.valid; });
+  if (track.pose.empty() && !any_valid_speed) {
     spdlog::warn("plot: {}: no valid RIMODO_POSE ({} frames) or RIMODO_SPEED ({} frames)", track.log.string(),
                  pose_frames, speed_frames);
   }
   return track;
 }
 
-// A tick step of 1, 2 or 5 times a power of ten giving about `target` intervals over `range`.
-double NiceStep(double range, int target) {
-  const double raw = range / target;
-  const double p = std::pow(10.0, std::floor(std::log10(raw)));
-  for (double m : {1.0, 2.0, 5.0}) {
-    if (m * p >= raw) return m * p;
+struct SpeedometerSample {
+  double t_s, speed_mps;
+};
+// The car's speedometer in the input log: the config's [vehicle] speedometer_message and _signal.
+Expected<std::vector<SpeedometerSample>> ReadSpeedometer(const std::filesystem::path& log,
+                                                         const messages::Catalog& catalog) {
+  std::vector<SpeedometerSample> out;
+  const dbc::Message* m = catalog.message(messages::MessageId::kSpeedometer);
+  if (m == nullptr) return out;
+  auto reader = can::CandumpReader::Open(log);
+  if (!reader) return MakeError(reader.kind(), reader.error());
+  can::MessageCodec codec(catalog.database(messages::Bus::kVehicle));
+  while (auto f = reader->Next()) {
+    if (f->frame.id != m->id || f->frame.extended != m->is_extended) continue;
+    auto d = codec.Decode(f->frame);
+    if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
+    if (const auto s = catalog.Decode<messages::Speedometer>(*d)) {
+      out.push_back({static_cast<double>(f->t_ns) * 1e-9, s->speed_kph / 3.6});
+    }
   }
-  return 10.0 * p;
+  if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
+  return out;
 }
 
-struct Box {
-  double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
-  void Add(const Point& p) {
-    x0 = std::min(x0, p.x);
-    x1 = std::max(x1, p.x);
-    y0 = std::min(y0, p.y);
-    y1 = std::max(y1, p.y);
-  }
-  bool empty() const { return !(x0 <= x1); }
+// --signal MSG.SIG: the message and signal in the DBCs given.
+struct SignalRequest {
+  std::string text;
+  const dbc::Message* message = nullptr;
+  const dbc::Signal* signal = nullptr;
+  std::vector<double> t_s, value;
 };
 
-// One panel's mapping from data to pixels.
-struct Axes {
-  double left, top, width, height;  // pixels
-  double x0, x1, y0, y1;            // data
-  double X(double x) const { return left + (x - x0) / (x1 - x0) * width; }
-  double Y(double y) const { return top + (y1 - y) / (y1 - y0) * height; }
-};
-
-// Pads a degenerate or tight range to something plottable.
-void Pad(double* lo, double* hi, double min_span, double fraction) {
-  if (!(*hi - *lo >= min_span)) {
-    const double mid = 0.5 * (*lo + *hi);
-    *lo = mid - 0.5 * min_span;
-    *hi = mid + 0.5 * min_span;
+std::string MessageList(const std::vector<const dbc::Database*>& dbs) {
+  std::string names;
+  for (const dbc::Database* db : dbs) {
+    for (const dbc::Message& m : db->messages()) names += (names.empty() ? "" : ", ") + m.name;
   }
-  const double pad = fraction * (*hi - *lo);
-  *lo -= pad;
-  *hi += pad;
+  return names;
 }
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.1f", v);
+Expected<SignalRequest> FindSignal(const std::string& text, const std::vector<const dbc::Database*>& dbs) {
+  const size_t dot = text.find('.');
+  if (dot == std::string::npos || dot == 0 || dot + 1 == text.size()) {
+    return MakeError(ErrorKind::kUsage, "--signal '" + text + "': expected MESSAGE.SIGNAL, e.g. RIMODO_STATUS.SPEEDO_SCALE");
+  }
+  const std::string msg = text.substr(0, dot), sig = text.substr(dot + 1);
+  SignalRequest r;
+  r.text = text;
+  for (const dbc::Database* db : dbs) {
+    if ((r.message = db->FindMessage(msg)) != nullptr) break;
+  }
+  if (r.message == nullptr) {
+    return MakeError(ErrorKind::kUsage, "--signal " + text + ": no message " + msg + " in the DBCs; they have: " +
+                                            MessageList(dbs));
+  }
+  r.signal = r.message->FindSignal(sig);
+  if (r.signal == nullptr) {
+    std::string names;
+    for (const dbc::Signal& s : r.message->signals) names += (names.empty() ? "" : ", ") + s.name;
+    return MakeError(ErrorKind::kUsage, "--signal " + text + ": " + msg + " has no signal " + sig + "; it has: " + names);
+  }
+  return r;
+}
+
+// Each request's values from the logs (frames of a message whose multiplexor does not select the
+// signal are skipped; the CRC is not checked here: rimodo decode does that).
+Status ReadSignals(const std::vector<std::filesystem::path>& logs, std::vector<SignalRequest>* requests) {
+  std::map<const dbc::Message*, dbc::DecodePlan> plans;
+  for (const SignalRequest& r : *requests) plans.try_emplace(r.message, *r.message);
+  std::vector<dbc::DecodedSignal> out;
+  for (const auto& log : logs) {
+    auto reader = can::CandumpReader::Open(log);
+    if (!reader) return MakeError(reader.kind(), reader.error());
+    while (auto f = reader->Next()) {
+      for (auto& [message, plan] : plans) {
+        if (f->frame.id != message->id || f->frame.extended != message->is_extended) continue;
+        out.resize(plan.signal_count());
+        const size_t n = plan.DecodeInto(f->frame.payload(), out);
+        for (SignalRequest& r : *requests) {
+          if (r.message != message) continue;
+          for (size_t i = 0; i < n; ++i) {
+            if (out[i].signal == r.signal) {
+              r.t_s.push_back(static_cast<double>(f->t_ns) * 1e-9);
+              r.value.push_back(out[i].value);
+            }
+          }
+        }
+      }
+    }
+    if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
+  }
+  return Status::Ok();
+}
+
+// The drive's stretches for the fading path: nullopt = one stretch (a short drive).
+struct Fade {
+  double t_begin = 0.0, t_end = 0.0;
+  int stretches = 1;
+  double Opacity(int k) const { return 0.25 + 0.75 * (k + 1) / stretches; }
+  int StretchOf(double t) const {
+    const int k = static_cast<int>((t - t_begin) / (t_end - t_begin) * stretches);
+    return std::clamp(k, 0, stretches - 1);
+  }
+};
+
+// A path series (t, p) into the panel: one LineSeries per stretch of the fade, decimated together.
+void AddPath(Panel* panel, const LineSeries& base, const std::vector<double>& t, const std::vector<Point>& p,
+             const Fade& fade) {
+  std::vector<LineSeries> parts(static_cast<size_t>(fade.stretches), base);
+  for (int k = 0; k < fade.stretches; ++k) parts[static_cast<size_t>(k)].opacity = base.opacity * (fade.stretches > 1 ? fade.Opacity(k) : 1.0);
+  // Points per stretch; each stretch also takes the next one's first point, so that they join.
+  std::vector<std::vector<double>> ts(parts.size());
+  std::vector<std::vector<Point>> ps(parts.size());
+  for (size_t i = 0; i < p.size(); ++i) {
+    const size_t k = static_cast<size_t>(fade.StretchOf(t[i]));
+    if (i > 0 && k > 0 && !ps[k - 1].empty() && ts[k].empty() && t[i] - ts[k - 1].back() <= kGapS) {
+      ts[k - 1].push_back(t[i]);
+      ps[k - 1].push_back(p[i]);
+    }
+    ts[k].push_back(t[i]);
+    ps[k].push_back(p[i]);
+  }
+  size_t n = 0;
+  for (size_t k = 0; k < parts.size(); ++k) {
+    parts[k].lines = base.dots ? std::vector<Line>{ps[k]} : SplitAtGaps(ts[k], ps[k]);
+    n += ps[k].size();
+  }
+  const size_t stride = Stride(n, kMaxPointsPerLine);
+  for (size_t k = 0; k < parts.size(); ++k) {
+    if (stride > 1) Decimate(&parts[k].lines, std::max<size_t>(1, ps[k].size() / stride));
+    if (!parts[k].lines.empty()) panel->series.push_back(std::move(parts[k]));
+  }
+}
+
+std::string Format(const char* fmt, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), fmt, v);
   return buf;
 }
 
-std::string TickLabel(double v, double step) {
-  if (std::abs(v) < 1e-9 * step) v = 0.0;
-  const int decimals = step >= 1.0 ? 0 : static_cast<int>(std::ceil(-std::log10(step) - 1e-9));
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
-  return buf;
+// "husky-loop · 312 s · 1.42 km · 2023-11-14 22:13 UTC": the name of the drive (the folder
+// `rimodo sim -o DIR` or a recording wrote its truth.csv and input.log into), its duration and
+// distance (the truth's, else the first track's pose), its start date (the log's clock, if it is a
+// date: candump -L stamps are UNIX time).
+std::string MakeTitle(const std::string& name, double duration_s, double distance_m, double start_unix_s) {
+  std::string title = name.empty() ? "rimodo" : name;
+  if (duration_s > 0.0) title += " · " + Format(duration_s >= 100.0 ? "%.0f s" : "%.1f s", duration_s);
+  if (distance_m > 0.0) {
+    title += " · " + (distance_m >= 1000.0 ? Format("%.2f km", distance_m / 1000.0) : Format("%.0f m", distance_m));
+  }
+  if (start_unix_s > 946684800.0) {  // after 2000-01-01: a date, not a clock since boot
+    const std::time_t t = static_cast<std::time_t>(start_unix_s);
+    std::tm tm{};
+    gmtime_r(&t, &tm);
+    char buf[40];
+    std::strftime(buf, sizeof(buf), "%Y-%m-%d %H:%M UTC", &tm);
+    title += std::string(" · ") + buf;
+  }
+  return title;
 }
 
-void DrawAxes(std::ostringstream& o, const Axes& a, const std::string& xlabel, const std::string& ylabel) {
-  o << "<rect x='" << Num(a.left) << "' y='" << Num(a.top) << "' width='" << Num(a.width) << "' height='"
-    << Num(a.height) << "' fill='none' stroke='#444'/>\n";
-  const double xs = NiceStep(a.x1 - a.x0, 8), ys = NiceStep(a.y1 - a.y0, 6);
-  o << "<g stroke='#ddd' stroke-width='1'>\n";
-  for (double x = std::ceil(a.x0 / xs) * xs; x <= a.x1; x += xs) {
-    o << "<line x1='" << Num(a.X(x)) << "' y1='" << Num(a.top) << "' x2='" << Num(a.X(x)) << "' y2='"
-      << Num(a.top + a.height) << "'/>\n";
-  }
-  for (double y = std::ceil(a.y0 / ys) * ys; y <= a.y1; y += ys) {
-    o << "<line x1='" << Num(a.left) << "' y1='" << Num(a.Y(y)) << "' x2='" << Num(a.left + a.width) << "' y2='"
-      << Num(a.Y(y)) << "'/>\n";
-  }
-  o << "</g>\n<g fill='#222' font-size='11'>\n";
-  for (double x = std::ceil(a.x0 / xs) * xs; x <= a.x1; x += xs) {
-    o << "<text x='" << Num(a.X(x)) << "' y='" << Num(a.top + a.height + 14) << "' text-anchor='middle'>"
-      << TickLabel(x, xs) << "</text>\n";
-  }
-  for (double y = std::ceil(a.y0 / ys) * ys; y <= a.y1; y += ys) {
-    o << "<text x='" << Num(a.left - 5) << "' y='" << Num(a.Y(y) + 4) << "' text-anchor='end'>" << TickLabel(y, ys)
-      << "</text>\n";
-  }
-  o << "</g>\n";
-  o << "<text x='" << Num(a.left + 0.5 * a.width) << "' y='" << Num(a.top + a.height + 32)
-    << "' text-anchor='middle'>" << XmlEscape(xlabel) << "</text>\n";
-  o << "<text transform='translate(" << Num(a.left - 48) << "," << Num(a.top + 0.5 * a.height)
-    << ") rotate(-90)' text-anchor='middle'>" << XmlEscape(ylabel) << "</text>\n";
+double PathLength(const std::vector<Point>& p) {
+  double d = 0.0;
+  for (size_t i = 1; i < p.size(); ++i) d += std::hypot(p[i].x - p[i - 1].x, p[i].y - p[i - 1].y);
+  return d;
 }
 
-void DrawSeries(std::ostringstream& o, const Axes& a, const Series& s, const std::vector<Line>& lines,
-                const char* panel) {
-  if (s.dots) {
-    o << "<path class='" << panel << "' data-series='" << s.id << "' fill='none' stroke='" << s.colour
-      << "' stroke-width='3' stroke-linecap='round' d='";
-    for (const Line& l : lines) {
-      for (const Point& p : l) o << "M" << Num(a.X(p.x)) << " " << Num(a.Y(p.y)) << "h0";
-    }
-    o << "'/>\n";
-    return;
+// The drive's name: the folder holding the first input given, unless it is only "." or "build".
+std::string DriveName(const PlotOptions& o) {
+  for (const auto& p : {o.truth_csv, o.gnss_log}) {
+    if (p.empty()) continue;
+    const std::string dir = std::filesystem::absolute(p).parent_path().filename().string();
+    if (!dir.empty() && dir != "." && dir != "/") return dir;
   }
-  for (const Line& l : lines) {
-    if (l.empty()) continue;
-    o << "<polyline class='" << panel << "' data-series='" << s.id << "' fill='none' stroke='" << s.colour
-      << "' stroke-width='" << (s.id == "truth" ? "2" : "1.2") << "' stroke-linejoin='round' points='";
-    std::string last;
-    for (size_t i = 0; i < l.size(); ++i) {
-      std::string xy = Num(a.X(l[i].x)) + "," + Num(a.Y(l[i].y));
-      if (xy == last && i + 1 != l.size()) continue;  // the same pixel: standing still
-      o << (i ? " " : "") << xy;
-      last = std::move(xy);
-    }
-    o << "'/>\n";
-  }
-}
-
-std::string RenderSvg(const std::string& title, const std::string& frame_text, const std::vector<Series>& series) {
-  // Layout: title and frame at the top, the path panel, the speed panel, the legend on the right.
-  const double W = 1180, L = 80, plot_w = 800, legend_x = L + plot_w + 30;
-  const double path_top = 70, path_h = 600, speed_top = path_top + path_h + 70, speed_h = 260;
-  const double H = speed_top + speed_h + 50;
-
-  // (a) Equal scales: the data's box, padded, widened in x or y to the panel's aspect.
-  Box pb;
-  for (const Series& s : series) {
-    for (const Line& l : s.path) {
-      for (const Point& p : l) pb.Add(p);
-    }
-  }
-  std::ostringstream o;
-  o << "<?xml version='1.0' encoding='UTF-8'?>\n";
-  o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' viewBox='0 0 " << W << " "
-    << H << "' font-family='sans-serif' font-size='12'>\n";
-  o << "<rect width='100%' height='100%' fill='white'/>\n";
-  o << "<text x='" << L << "' y='26' font-size='16' font-weight='bold'>" << XmlEscape(title) << "</text>\n";
-  o << "<text x='" << L << "' y='46' fill='#444'>" << XmlEscape(frame_text) << "</text>\n";
-
-  if (!pb.empty()) {
-    double x0 = pb.x0, x1 = pb.x1, y0 = pb.y0, y1 = pb.y1;
-    Pad(&x0, &x1, 2.0, 0.04);
-    Pad(&y0, &y1, 2.0, 0.04);
-    const double m_per_px = std::max((x1 - x0) / plot_w, (y1 - y0) / path_h);
-    const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
-    const Axes a{L, path_top, plot_w, path_h, cx - 0.5 * plot_w * m_per_px, cx + 0.5 * plot_w * m_per_px,
-                 cy - 0.5 * path_h * m_per_px, cy + 0.5 * path_h * m_per_px};
-    o << "<g id='path-panel'>\n<text x='" << L << "' y='" << path_top - 8 << "' font-weight='bold'>(a) path</text>\n";
-    DrawAxes(o, a, "x, east (m)", "y, north (m)");
-    for (const Series& s : series) DrawSeries(o, a, s, s.path, "path");
-    o << "</g>\n";
-  }
-
-  Box sb;
-  for (const Series& s : series) {
-    for (const Line& l : s.speed) {
-      for (const Point& p : l) sb.Add(p);
-    }
-  }
-  if (!sb.empty()) {
-    double t0 = sb.x0, t1 = sb.x1, v0 = std::min(sb.y0, 0.0), v1 = sb.y1;
-    Pad(&t0, &t1, 1.0, 0.0);
-    Pad(&v0, &v1, 0.5, 0.05);
-    const Axes a{L, speed_top, plot_w, speed_h, t0, t1, v0, v1};
-    o << "<g id='speed-panel'>\n<text x='" << L << "' y='" << speed_top - 8
-      << "' font-weight='bold'>(b) speed</text>\n";
-    DrawAxes(o, a, "time since the start (s)", "speed (m/s)");
-    for (const Series& s : series) DrawSeries(o, a, s, s.speed, "speed");
-    o << "</g>\n";
-  }
-
-  o << "<g id='legend'>\n";
-  double y = path_top + 10;
-  for (const Series& s : series) {
-    if (s.dots) {
-      o << "<circle cx='" << legend_x + 12 << "' cy='" << y - 4 << "' r='2.5' fill='" << s.colour << "'/>\n";
-    } else {
-      o << "<line x1='" << legend_x << "' y1='" << y - 4 << "' x2='" << legend_x + 24 << "' y2='" << y - 4
-        << "' stroke='" << s.colour << "' stroke-width='2'/>\n";
-    }
-    o << "<text class='legend' data-series='" << s.id << "' x='" << legend_x + 32 << "' y='" << y << "'>"
-      << XmlEscape(s.legend) << "</text>\n";
-    y += 20;
-  }
-  o << "</g>\n</svg>\n";
-  return o.str();
+  return "";
 }
 
 }  // namespace
 
 Status WritePlot(const PlotOptions& options) {
   if (options.output_svg.empty()) return MakeError(ErrorKind::kUsage, "plot: no output file (-o plot.svg)");
-  if (options.truth_csv.empty() && options.gnss_log.empty() && options.tracks.empty()) {
-    return MakeError(ErrorKind::kUsage, "plot: nothing to plot: give --truth, --gnss or --track");
+  if (options.truth_csv.empty() && options.gnss_log.empty() && options.tracks.empty() && options.signals.empty()) {
+    return MakeError(ErrorKind::kUsage, "plot: nothing to plot: give --truth, --input, --track or --signal");
   }
-  auto dbs = LoadDatabases(ServiceConfig{});
+  ServiceConfig config;
+  if (!options.config.empty()) {
+    auto c = LoadConfig(options.config);
+    if (!c) return MakeError(c.kind(), c.error());
+    config = *c;
+  }
+  auto dbs = LoadDatabases(config);
   if (!dbs) return MakeError(dbs.kind(), dbs.error());
   const messages::Catalog& catalog = (*dbs)->catalog;
+
+  // --signal first: a misspelt name fails before the logs are read.
+  std::vector<dbc::Database> signal_dbs;
+  for (const auto& path : options.signal_dbcs) {
+    auto db = dbc::Database::LoadFile(path);
+    if (!db) return MakeError(db.kind(), db.error());
+    signal_dbs.push_back(std::move(db).value());
+  }
+  std::vector<const dbc::Database*> signal_db_ptrs;
+  for (const dbc::Database& db : signal_dbs) signal_db_ptrs.push_back(&db);
+  if (signal_db_ptrs.empty()) signal_db_ptrs = {&(*dbs)->rimodo, &(*dbs)->vehicle};
+  std::vector<SignalRequest> signals;
+  for (const std::string& text : options.signals) {
+    auto r = FindSignal(text, signal_db_ptrs);
+    if (!r) return MakeError(r.kind(), r.error());
+    signals.push_back(std::move(r).value());
+  }
 
   std::optional<Truth> truth;
   if (!options.truth_csv.empty()) {
@@ -349,10 +383,29 @@ Status WritePlot(const PlotOptions& options) {
     tracks.push_back(std::move(t).value());
   }
   std::vector<GnssFixRecord> fixes;
+  std::vector<SpeedometerSample> speedometer;
   if (!options.gnss_log.empty()) {
     auto f = ReadGnssFixes(options.gnss_log, catalog);
-    if (!f) return MakeError(f.kind(), f.error());
-    fixes = std::move(f).value();
+    if (!f) {
+      // An input log without GNSS (a dead-reckoning drive) still has its speedometer.
+      if (f.kind() != ErrorKind::kInput || f.error().find("no GNSS_FIX") == std::string::npos) {
+        return MakeError(f.kind(), f.error());
+      }
+    } else {
+      fixes = std::move(f).value();
+    }
+    auto s = ReadSpeedometer(options.gnss_log, catalog);
+    if (!s) return MakeError(s.kind(), s.error());
+    speedometer = std::move(s).value();
+  }
+  if (!signals.empty()) {
+    std::vector<std::filesystem::path> logs = options.signal_logs;
+    if (logs.empty()) {
+      for (const Track& t : tracks) logs.push_back(t.log);
+      if (!options.gnss_log.empty()) logs.push_back(options.gnss_log);
+    }
+    if (logs.empty()) return MakeError(ErrorKind::kUsage, "plot --signal: no log to read it from (--log OUT.log)");
+    if (Status s = ReadSignals(logs, &signals); !s.ok()) return s;
   }
 
   // The common frame: the first track's with a valid origin, else the start point's.
@@ -377,45 +430,90 @@ Status WritePlot(const PlotOptions& options) {
   spdlog::info("plot: {}", frame_text);
 
   // The time axis starts at the truth's first row, else at the first frame plotted.
-  double t0 = INFINITY;
-  if (truth) t0 = truth->rows.front().t_s;
-  else {
+  double t0 = INFINITY, t_last = -INFINITY;
+  if (truth) {
+    t0 = truth->rows.front().t_s;
+    t_last = truth->rows.back().t_s;
+  } else {
+    auto span = [&](double t) {
+      t0 = std::min(t0, t);
+      t_last = std::max(t_last, t);
+    };
     for (const Track& t : tracks) {
-      if (!t.speed_t.empty()) t0 = std::min(t0, t.speed_t.front());
+      for (const SpeedSample& s : t.speed) span(s.t_s);
+      for (double ts : t.pose_t) span(ts);
     }
+    for (const GnssFixRecord& f : fixes) span(f.t_s);
+    for (const SpeedometerSample& s : speedometer) span(s.t_s);
+    for (const SignalRequest& r : signals) {
+      for (double ts : r.t_s) span(ts);
+    }
+    if (!std::isfinite(t0)) t0 = t_last = 0.0;
+  }
+  Fade fade;
+  if (t_last - t0 > kFadeAboveS) {
+    fade.t_begin = t0;
+    fade.t_end = t_last;
+    fade.stretches = std::min(kMaxStretches, static_cast<int>(std::ceil((t_last - t0) / kFadeStretchS)));
   }
 
+  plot::Figure fig;
+  Panel path{.id = "path", .title = "(a) path", .x_label = "x, east (m)", .y_label = "y, north (m)",
+             .height_px = 600, .equal_scales = true};
+  Panel speed{.id = "speed", .title = "(b) speed", .x_label = "time since the start (s)", .y_label = "speed (m/s)",
+              .height_px = 260, .include_zero = true};
+  Panel speed_error{.id = "speed-error",
+                    .title = "(c) speed error: rimodo - truth, in rimodo's sent ±1σ and ±2σ (SPEED_STD_MPS); "
+                             "shaded: VALID=0",
+                    .x_label = "time since the start (s)", .y_label = "speed error (m/s)", .height_px = 220,
+                    .include_zero = true};
+  Panel position_error{.id = "position-error", .title = "(d) position error against the truth",
+                       .x_label = "time since the start (s)", .y_label = "position error (m)", .height_px = 220,
+                       .include_zero = true};
+  using Kind = plot::LegendEntry::Kind;
+
   const char* palette[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
-  std::vector<Series> series;
+  std::vector<double> truth_t;
+  std::vector<Point> truth_xy;
+  double distance_m = 0.0;
   if (truth) {
-    Series s{"truth", "truth", "#000000", {}, {}, false};
+    std::string legend = "truth";
     if (frame) {
       if (truth->has_geodetic) {
         if (Status st = ExpressInLocalFrame(*frame, &*truth); !st.ok()) return st;
       } else {
         spdlog::warn("plot: {} has no lat_deg,lon_deg columns: the truth is plotted in the start frame",
                      truth->path.string());
-        s.legend += " (start frame: no lat/lon in the file)";
+        legend += " (start frame: no lat/lon in the file)";
       }
     }
-    Line path, speed;
+    Line v;
     for (const TruthRow& r : truth->rows) {
-      path.push_back({r.x_m, r.y_m});
-      speed.push_back({r.t_s - t0, r.speed_mps});
+      truth_t.push_back(r.t_s);
+      truth_xy.push_back({r.x_m, r.y_m});
+      v.push_back({r.t_s - t0, r.speed_mps});
     }
-    s.path = {std::move(path)};
-    s.speed = {std::move(speed)};
-    series.push_back(std::move(s));
+    distance_m = PathLength(truth_xy);
+    AddPath(&path, {.id = "truth", .colour = "#000000", .width_px = 2}, truth_t, truth_xy, fade);
+    LineSeries s{.id = "truth", .colour = "#000000", .lines = {std::move(v)}, .width_px = 2};
+    Decimate(&s.lines, kMaxPointsPerLine);
+    speed.series.push_back(std::move(s));
+    fig.legend.push_back({"truth", legend, "#000000", Kind::kLine});
   }
   if (!fixes.empty()) {
-    Series s{"gnss", "GNSS fixes", "#8a8a8a", {}, {}, true};
-    Line dots;
+    std::string legend = "GNSS fixes";
+    std::vector<Point> dots;
+    std::vector<double> dots_t;
     uint64_t outside = 0;
     if (frame) {
       for (const GnssFixRecord& f : fixes) {
         auto p = frame->ToLocal(f.lat_deg, f.lon_deg);
-        if (p) dots.push_back({p->x(), p->y()});
-        else ++outside;
+        if (!p) {
+          ++outside;
+          continue;
+        }
+        dots.push_back({p->x(), p->y()});
+        dots_t.push_back(f.t_s);
       }
     } else {
       // ENU about the start point: the truth's first row if it has lat/lon, else the first fix.
@@ -426,30 +524,57 @@ Status WritePlot(const PlotOptions& options) {
         dx = truth->rows.front().x_m;
         dy = truth->rows.front().y_m;
       } else {
-        s.legend += " (about the first fix)";
+        legend += " (about the first fix)";
       }
       const GeographicLib::LocalCartesian enu(lat0, lon0, 0.0);
       for (const GnssFixRecord& f : fixes) {
         double x, y, z;
         enu.Forward(f.lat_deg, f.lon_deg, 0.0, x, y, z);
-        if (std::isfinite(x) && std::isfinite(y)) dots.push_back({x + dx, y + dy});
-        else ++outside;
+        if (!std::isfinite(x) || !std::isfinite(y)) {
+          ++outside;
+          continue;
+        }
+        dots.push_back({x + dx, y + dy});
+        dots_t.push_back(f.t_s);
       }
     }
-    if (outside > 0) spdlog::warn("plot: {}: {} GNSS fixes outside the frame, left out", options.gnss_log.string(), outside);
-    s.path = {std::move(dots)};
-    series.push_back(std::move(s));
+    if (outside > 0) {
+      spdlog::warn("plot: {}: {} GNSS fixes outside the frame, left out", options.gnss_log.string(), outside);
+    }
+    AddPath(&path, {.id = "gnss", .colour = "#8a8a8a", .dots = true}, dots_t, dots, Fade{});
+    fig.legend.push_back({"gnss", legend, "#8a8a8a", Kind::kDots});
   }
+  if (!speedometer.empty()) {
+    std::vector<double> t;
+    std::vector<Point> v;
+    for (const SpeedometerSample& s : speedometer) {
+      t.push_back(s.t_s);
+      v.push_back({s.t_s - t0, s.speed_mps});
+    }
+    LineSeries s{.id = "speedometer", .colour = "#e08a00", .lines = SplitAtGaps(t, v), .width_px = 1,
+                 .steps = true};
+    Decimate(&s.lines, kMaxPointsPerLine / 2);  // a step line draws two points for each
+    speed.series.push_back(std::move(s));
+    fig.legend.push_back({"speedometer", "speedometer (" + config.speedometer_message + "." + config.speedometer_signal +
+                                             ", 1 km/h steps)",
+                          "#e08a00", Kind::kLine});
+  }
+
+  const double align_m = options.align_start_m > 0.0 ? options.align_start_m : 20.0;
+  bool any_band = false, any_invalid = false;
   for (size_t k = 0; k < tracks.size(); ++k) {
     const Track& t = tracks[k];
-    Series s{"track-" + std::to_string(k + 1), t.label, palette[k % 8], {}, {}, false};
+    const std::string id = "track-" + std::to_string(k + 1), colour = palette[k % 8];
+    std::string legend = t.label;
     std::vector<Point> pose = t.pose;
     std::vector<double> pose_t = t.pose_t;
+    bool own_frame = true;  // the pose is in the plot's frame as published
     if (!t.origin) {
-      s.legend += " (start frame: no valid RIMODO_ORIGIN)";
+      legend += " (start frame: no valid RIMODO_ORIGIN)";
     } else if (t.origin->frame.lat0_deg() != frame->lat0_deg() || t.origin->frame.lon0_deg() != frame->lon0_deg()) {
       // Another origin: through WGS84 into the common frame.
-      s.legend += " (moved from its own origin)";
+      legend += " (moved from its own origin)";
+      own_frame = false;
       std::vector<Point> moved;
       std::vector<double> moved_t;
       for (size_t i = 0; i < pose.size(); ++i) {
@@ -466,25 +591,179 @@ Status WritePlot(const PlotOptions& options) {
       pose = std::move(moved);
       pose_t = std::move(moved_t);
     }
-    if (t.pose.empty() && t.speed.empty()) s.legend += " (no valid output)";
-    s.path = SplitAtGaps(pose_t, pose);
-    std::vector<Point> speed;
-    for (size_t i = 0; i < t.speed.size(); ++i) speed.push_back({t.speed_t[i] - t0, t.speed[i]});
-    s.speed = SplitAtGaps(t.speed_t, speed);
-    series.push_back(std::move(s));
+    const bool any_valid_speed =
+        std::any_of(t.speed.begin(), t.speed.end(), [](const SpeedSample& s) { return s.valid; });
+    if (t.pose.empty() && !any_valid_speed) legend += " (no valid output)";
+    AddPath(&path, {.id = id, .colour = colour}, pose_t, pose, fade);
+    fig.legend.push_back({id, legend, colour, Kind::kLine});
+
+    // The odom track: onto the truth as eval scores it, else by the first RIMODO_MAP_ODOM.
+    std::vector<Point> odom;
+    std::vector<double> odom_t;
+    std::string odom_how;
+    if (truth && !t.odom.empty()) {
+      const StartChordAlignment a = AlignByStartChord(t.odom, truth->rows, align_m);
+      if (a.aligned) {
+        for (const auto& [ts, p] : t.odom) {
+          const Eigen::Vector2d q = a.Apply(p);
+          odom.push_back({q.x(), q.y()});
+          odom_t.push_back(ts);
+        }
+        odom_how = "on the truth by its first " + Format("%.0f", align_m) + " m, as eval";
+      } else {
+        spdlog::warn("plot: {}: the odom track never moved {} m: not drawn", t.log.string(), align_m);
+      }
+    } else if (!t.odom.empty() && t.map_odom && own_frame) {
+      const Eigen::Rotation2Dd r((*t.map_odom)(2));
+      for (const auto& [ts, p] : t.odom) {
+        const Eigen::Vector2d q = r * p + t.map_odom->head<2>();
+        odom.push_back({q.x(), q.y()});
+        odom_t.push_back(ts);
+      }
+      odom_how = "by the first RIMODO_MAP_ODOM";
+    }
+    if (!odom.empty()) {
+      AddPath(&path, {.id = id + "-odom", .colour = colour, .width_px = 1, .dash = "5,3"}, odom_t, odom, fade);
+      fig.legend.push_back({id + "-odom", t.label + " odom (RIMODO_ODOM, " + odom_how + ")", colour, Kind::kDashed});
+    }
+
+    // Speed, and its error against the truth with the std bands and the VALID=0 spans.
+    std::vector<double> vt;
+    std::vector<Point> v;
+    std::vector<double> et;
+    std::vector<Point> e;
+    plot::Band band1{.id = id, .colour = colour, .opacity = 0.30, .sigma = 1};
+    plot::Band band2{.id = id, .colour = colour, .opacity = 0.12, .sigma = 2};
+    plot::Shading invalid{.id = id + "-invalid"};
+    double invalid_since = NAN;  // t of the first frame of a VALID=0 stretch (NAN: none open)
+    double last_et = -INFINITY;
+    for (const SpeedSample& s : t.speed) {
+      if (!s.valid) {
+        if (std::isnan(invalid_since)) invalid_since = s.t_s - t0;
+        continue;
+      }
+      if (!std::isnan(invalid_since)) {
+        invalid.spans.push_back({invalid_since, s.t_s - t0});
+        invalid_since = NAN;
+      }
+      vt.push_back(s.t_s);
+      v.push_back({s.t_s - t0, s.speed_mps});
+      if (!truth || s.t_s < truth->rows.front().t_s || s.t_s > truth->rows.back().t_s) continue;
+      const double err = s.speed_mps - TruthAt(truth->rows, s.t_s).speed_mps;
+      if (s.t_s - last_et > kGapS || band1.stretches.empty()) {
+        band1.stretches.emplace_back();
+        band2.stretches.emplace_back();
+      }
+      last_et = s.t_s;
+      et.push_back(s.t_s);
+      e.push_back({s.t_s - t0, err});
+      band1.stretches.back().push_back({s.t_s - t0, -s.std_mps, s.std_mps});
+      band2.stretches.back().push_back({s.t_s - t0, -2 * s.std_mps, 2 * s.std_mps});
+    }
+    if (!std::isnan(invalid_since)) invalid.spans.push_back({invalid_since, t.speed.back().t_s - t0});
+    LineSeries vs{.id = id, .colour = colour, .lines = SplitAtGaps(vt, v)};
+    Decimate(&vs.lines, kMaxPointsPerLine);
+    speed.series.push_back(std::move(vs));
+    if (!e.empty()) {
+      LineSeries es{.id = id, .colour = colour, .lines = SplitAtGaps(et, e), .width_px = 1};
+      Decimate(&es.lines, kMaxPointsPerLine);
+      Decimate(&band1.stretches, kMaxPointsPerLine);
+      Decimate(&band2.stretches, kMaxPointsPerLine);
+      speed_error.bands.push_back(std::move(band2));
+      speed_error.bands.push_back(std::move(band1));
+      speed_error.series.push_back(std::move(es));
+      any_band = true;
+    }
+    if (!invalid.spans.empty() && truth) {
+      speed_error.shadings.push_back(std::move(invalid));
+      any_invalid = true;
+    }
+
+    // Position errors: the map pose where it is in the truth's frame, and the odom track as drawn.
+    if (truth && (t.origin.has_value() == frame.has_value()) && (!frame || truth->has_geodetic)) {
+      auto errors = [&](const std::vector<double>& ts, const std::vector<Point>& ps) {
+        std::vector<double> tt;
+        std::vector<Point> ee;
+        for (size_t i = 0; i < ps.size(); ++i) {
+          if (ts[i] < truth->rows.front().t_s || ts[i] > truth->rows.back().t_s) continue;
+          const TruthRow r = TruthAt(truth->rows, ts[i]);
+          tt.push_back(ts[i]);
+          ee.push_back({ts[i] - t0, std::hypot(ps[i].x - r.x_m, ps[i].y - r.y_m)});
+        }
+        return SplitAtGaps(tt, ee);
+      };
+      LineSeries pe{.id = id, .colour = colour, .lines = errors(pose_t, pose), .width_px = 1.2};
+      Decimate(&pe.lines, kMaxPointsPerLine);
+      if (!pe.lines.empty()) position_error.series.push_back(std::move(pe));
+      if (!odom.empty()) {
+        LineSeries oe{.id = id + "-odom", .colour = colour, .lines = errors(odom_t, odom), .width_px = 1,
+                      .dash = "5,3"};
+        Decimate(&oe.lines, kMaxPointsPerLine);
+        if (!oe.lines.empty()) position_error.series.push_back(std::move(oe));
+      }
+    }
+    if (distance_m == 0.0) distance_m = PathLength(pose);
   }
-  for (Series& s : series) {
-    Decimate(&s.path, kMaxPointsPerLine);
-    Decimate(&s.speed, kMaxPointsPerLine);
+  if (any_band) {
+    fig.legend.push_back({"band-1", "±1σ sent (SPEED_STD_MPS)", "#555555", Kind::kBox});
+    fig.legend.push_back({"band-2", "±2σ sent", "#aaaaaa", Kind::kBox});
+  }
+  if (any_invalid) fig.legend.push_back({"invalid", "RIMODO_SPEED VALID=0", "#f4c7c3", Kind::kBox});
+  if (fade.stretches > 1) {
+    fig.legend.push_back({"fade", "path: fainter = earlier (" + std::to_string(fade.stretches) + " stretches of " +
+                                      Format("%.0f", (t_last - t0) / fade.stretches) + " s)",
+                          "#999999", Kind::kLine});
   }
 
-  std::string title = options.title;
-  if (title.empty()) {
-    title = "rimodo";
-    if (truth) title += " " + truth->path.string();
-    for (const Track& t : tracks) title += " " + t.label;
+  fig.panels.push_back(std::move(path));
+  fig.panels.push_back(std::move(speed));
+  fig.panels.push_back(std::move(speed_error));
+  fig.panels.push_back(std::move(position_error));
+
+  // --signal: one panel per unit, in the order first asked.
+  std::vector<std::string> units;
+  for (const SignalRequest& r : signals) {
+    if (std::find(units.begin(), units.end(), r.signal->unit) == units.end()) units.push_back(r.signal->unit);
+    if (r.value.empty()) spdlog::warn("plot --signal {}: no frame of {} in the logs", r.text, r.message->name);
   }
-  const std::string svg = RenderSvg(title, frame_text, series);
+  for (size_t u = 0; u < units.size(); ++u) {
+    Panel p{.id = "signal-" + std::to_string(u + 1),
+            .x_label = "time since the start (s)",
+            .y_label = units[u].empty() ? "value" : units[u],
+            .height_px = 180};
+    std::string names;
+    for (size_t i = 0; i < signals.size(); ++i) {
+      const SignalRequest& r = signals[i];
+      if (r.signal->unit != units[u]) continue;
+      const std::string id = "signal-" + r.text, colour = palette[(i + 3) % 8];
+      std::vector<Point> v;
+      for (size_t j = 0; j < r.value.size(); ++j) v.push_back({r.t_s[j] - t0, r.value[j]});
+      LineSeries s{.id = id, .colour = colour, .lines = SplitAtGaps(r.t_s, v, kSignalGapS), .width_px = 1.2};
+      Decimate(&s.lines, kMaxPointsPerLine);
+      p.series.push_back(std::move(s));
+      names += (names.empty() ? "" : ", ") + r.text;
+      fig.legend.push_back({id, r.text, colour, Kind::kLine});
+    }
+    p.title = "(?) " + names + (units[u].empty() ? "" : " (" + units[u] + ")");
+    fig.panels.push_back(std::move(p));
+  }
+  // Letters in the order drawn: a panel with nothing in it is left out.
+  {
+    char next = 'a';
+    for (Panel& p : fig.panels) {
+      if (p.empty()) continue;
+      const size_t close = p.title.find(") ");
+      if (p.title.rfind("(", 0) == 0 && close != std::string::npos) p.title = std::string("(") + next + p.title.substr(close);
+      ++next;
+    }
+  }
+
+  fig.title = options.title.empty() ? MakeTitle(DriveName(options), t_last - t0, distance_m, t0) : options.title;
+  fig.subtitle = frame_text;
+  const std::string svg = plot::RenderSvg(fig);
+  std::string ext = options.output_svg.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".png") return plot::WritePng(svg, options.output_svg);
   std::ofstream out(options.output_svg, std::ios::trunc);
   if (!out) return MakeError("cannot create " + options.output_svg.string());
   out << svg;

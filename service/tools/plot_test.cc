@@ -4,16 +4,24 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
+#include <utility>
 #include <fstream>
+#include <iomanip>
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "can/candump_log.h"
+#include "can/message_codec.h"
 #include "service/node/builtin_dbc.h"
+#include "service/tools/plot_svg.h"
 #include "service/tools/tool_commands.h"
 #include "service/node/pipeline.h"
 #include "sim/recording.h"
@@ -40,6 +48,68 @@ int Count(const std::string& s, const std::string& what) {
   int n = 0;
   for (size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
   return n;
+}
+
+
+// A number attribute of the first element that has `where` in it.
+double Attr(const std::string& svg, const std::string& where, const std::string& name) {
+  const size_t at = svg.find(where);
+  if (at == std::string::npos) return NAN;
+  const size_t end = svg.find('>', at);
+  const size_t a = svg.find(" " + name + "='", at);
+  if (a == std::string::npos || a > end) return NAN;
+  return std::strtod(svg.c_str() + a + name.size() + 3, nullptr);
+}
+
+// A panel's part of the SVG, and its mapping from pixels back to data units.
+struct PanelView {
+  std::string text;
+  double left = 0, top = 0, width = 0, height = 0, x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+  double X(double px) const { return x0 + (px - left) / width * (x1 - x0); }
+  double Y(double py) const { return y1 - (py - top) / height * (y1 - y0); }
+  double PixelX() const { return (x1 - x0) / width; }   // one pixel in data units
+  double PixelY() const { return (y1 - y0) / height; }
+};
+PanelView FindPanel(const std::string& svg, const std::string& id) {
+  PanelView v;
+  const std::string head = "<g id='" + id + "-panel'";
+  const size_t at = svg.find(head);
+  if (at == std::string::npos) return v;
+  const size_t end = svg.find("</svg>\n</g>\n", at);
+  v.text = svg.substr(at, end - at);
+  v.left = Attr(v.text, head, "data-left");
+  v.top = Attr(v.text, head, "data-top");
+  v.width = Attr(v.text, head, "data-width");
+  v.height = Attr(v.text, head, "data-height");
+  v.x0 = Attr(v.text, head, "data-x0");
+  v.x1 = Attr(v.text, head, "data-x1");
+  v.y0 = Attr(v.text, head, "data-y0");
+  v.y1 = Attr(v.text, head, "data-y1");
+  return v;
+}
+// Every `element` of the series in the panel, its points in data units.
+std::vector<std::vector<plot::Point>> ReadSeries(const PanelView& panel, const std::string& series,
+                                                 const std::string& element = "polyline",
+                                                 const std::string& also = "") {
+  std::vector<std::vector<plot::Point>> out;
+  const std::string head = "<" + element + " class='";
+  for (size_t at = panel.text.find(head); at != std::string::npos; at = panel.text.find(head, at + 1)) {
+    const size_t end = panel.text.find("/>", at);
+    const std::string el = panel.text.substr(at, end - at);
+    if (el.find("data-series='" + series + "'") == std::string::npos) continue;
+    if (!also.empty() && el.find(also) == std::string::npos) continue;
+    const size_t p = el.find(" points='");
+    if (p == std::string::npos) continue;
+    std::istringstream in(el.substr(p + 9, el.find('\'', p + 9) - p - 9));
+    std::vector<plot::Point> pts;
+    std::string xy;
+    while (in >> xy) {
+      const size_t comma = xy.find(',');
+      pts.push_back({panel.X(std::stod(xy.substr(0, comma))), panel.Y(std::stod(xy.substr(comma + 1)))});
+    }
+    out.push_back(std::move(pts));
+  }
+  return out;
 }
 
 class PlotOfASimulatedDrive : public ::testing::Test {
@@ -95,6 +165,8 @@ class PlotOfASimulatedDrive : public ::testing::Test {
   // Every coordinate of the SVG's polylines and paths: finite and inside the drawing.
   static void ExpectFiniteCoordinatesInside(const std::string& svg) {
     int numbers = 0;
+    const double limit = std::max(Attr(svg, "<svg xmlns", "width"), Attr(svg, "<svg xmlns", "height"));
+    ASSERT_TRUE(std::isfinite(limit));
     for (const std::string_view attr : {std::string_view(" points='"), std::string_view(" d='")}) {
       for (size_t at = svg.find(attr); at != std::string::npos; at = svg.find(attr, at + 1)) {
         const size_t begin = at + attr.size(), end = svg.find('\'', begin);
@@ -114,7 +186,7 @@ class PlotOfASimulatedDrive : public ::testing::Test {
           }
           ASSERT_TRUE(std::isfinite(v)) << std::string(p, static_cast<size_t>(next - p));
           EXPECT_GE(v, 0.0);
-          EXPECT_LE(v, 1200.0);
+          EXPECT_LE(v, limit);
           ++numbers;
           p = next;
         }
@@ -230,6 +302,286 @@ TEST_F(PlotOfASimulatedDrive, RefusesATrackWithoutALabelOrThatIsNotRimodosOutput
   PlotOptions nothing;
   nothing.output_svg = *dir_ / "plot.svg";
   EXPECT_THAT(WritePlot(nothing).message(), HasSubstr("nothing to plot"));
+}
+
+TEST_F(PlotOfASimulatedDrive, DrawsEachPanelWithTheMapAndOdomTracksAndTheSpeedometer) {
+  PlotOptions o = Options({"replay=" + (*dir_ / "out.log").string()});
+  o.align_start_m = 5.0;  // the Husky drives ~15 m: eval's 20 m chord is longer than the drive
+  ASSERT_TRUE(WritePlot(o).ok());
+  const std::string svg = Slurp(*dir_ / "plot.svg");
+  for (const char* id : {"path", "speed", "speed-error", "position-error"}) {
+    EXPECT_TRUE(Has(svg, std::string("<g id='") + id + "-panel'")) << id;
+  }
+  EXPECT_GE(Count(svg, "<polyline class='path' data-series='track-1-odom'"), 1);
+  EXPECT_GE(Count(svg, "<polyline class='speed' data-series='speedometer'"), 1);
+  EXPECT_GE(Count(svg, "<polyline class='speed-error' data-series='track-1'"), 1);
+  EXPECT_GE(Count(svg, "<polygon class='speed-error' data-series='track-1' data-sigma='1'"), 1);
+  EXPECT_GE(Count(svg, "<polygon class='speed-error' data-series='track-1' data-sigma='2'"), 1);
+  EXPECT_GE(Count(svg, "<polyline class='position-error' data-series='track-1'"), 1);
+  EXPECT_GE(Count(svg, "<polyline class='position-error' data-series='track-1-odom'"), 1);
+  EXPECT_TRUE(Has(svg, "replay odom (RIMODO_ODOM, on the truth by its first 5 m, as eval)"));
+  // The odom track, put on the truth, stays within a few metres of it on a 12 s drive.
+  const PanelView pe = FindPanel(svg, "position-error");
+  for (const auto& line : ReadSeries(pe, "track-1-odom")) {
+    for (const plot::Point& p : line) EXPECT_LT(p.y, 3.0);
+  }
+}
+
+TEST_F(PlotOfASimulatedDrive, DrawsTheSpeedometerAsAStaircaseOfOneKilometrePerHour) {
+  ASSERT_TRUE(WritePlot(Options({"replay=" + (*dir_ / "out.log").string()})).ok());
+  const PanelView speed = FindPanel(Slurp(*dir_ / "plot.svg"), "speed");
+  const auto lines = ReadSeries(speed, "speedometer");
+  ASSERT_FALSE(lines.empty());
+  std::vector<double> levels;
+  int risers = 0;
+  for (const auto& line : lines) {
+    for (size_t i = 1; i < line.size(); ++i) {
+      const bool flat = std::abs(line[i].y - line[i - 1].y) <= speed.PixelY();
+      const bool riser = std::abs(line[i].x - line[i - 1].x) <= speed.PixelX();
+      EXPECT_TRUE(flat || riser) << "a step line moves in x or in y, never both: point " << i;
+      if (riser && !flat) ++risers;
+    }
+    for (const plot::Point& p : line) levels.push_back(p.y);
+  }
+  EXPECT_GE(risers, 3) << "the Husky speeds up through several km/h";
+  for (double v_mps : levels) {
+    const double kph = v_mps * 3.6;
+    EXPECT_NEAR(kph, std::round(kph), 3.6 * speed.PixelY()) << "a speedometer level in whole km/h";
+  }
+}
+
+TEST_F(PlotOfASimulatedDrive, MakesTheTitleFromTheData) {
+  PlotOptions o = Options({"replay=" + (*dir_ / "out.log").string()});
+  o.title.clear();
+  ASSERT_TRUE(WritePlot(o).ok());
+  const std::string svg = Slurp(*dir_ / "plot.svg");
+  const size_t at = svg.find("<text id='title'");
+  ASSERT_NE(at, std::string::npos);
+  const std::string title = svg.substr(svg.find('>', at) + 1, svg.find("</text>", at) - svg.find('>', at) - 1);
+  // The drive's folder, its duration and distance from the truth, the date from the log's clock
+  // (the simulator starts at UNIX time 1700000000: 2023-11-14 22:13:20 UTC).
+  EXPECT_THAT(title, ::testing::MatchesRegex(dir_->filename().string() +
+                                             " · [0-9]+\\.[0-9] s · [0-9]+ m · 2023-11-14 22:13 UTC"));
+  EXPECT_THAT(title, ::testing::Not(HasSubstr(".csv")));
+}
+
+TEST_F(PlotOfASimulatedDrive, KeepsEveryLegendItemInsideTheSvg) {
+  PlotOptions o = Options({"a track with a long label, as users write them=" + (*dir_ / "out.log").string(),
+                           "no origin=" + (*dir_ / "no_origin.log").string()});
+  o.signals = {"RIMODO_STATUS.SPEEDO_SCALE", "RIMODO_SPEED.SPEED_STD_MPS"};
+  ASSERT_TRUE(WritePlot(o).ok());
+  const std::string svg = Slurp(*dir_ / "plot.svg");
+  const double width = Attr(svg, "<svg xmlns", "width");
+  int items = 0;
+  double first_y = NAN, last_y = NAN;
+  for (size_t at = svg.find("<g class='legend-item'"); at != std::string::npos;
+       at = svg.find("<g class='legend-item'", at + 1)) {
+    const std::string el = svg.substr(at, svg.find('>', at) - at + 1);
+    const double x = Attr(el, "<g", "data-x"), w = Attr(el, "<g", "data-width"), y = Attr(el, "<g", "data-y");
+    EXPECT_GE(x, 0.0);
+    EXPECT_LE(x + w, width) << el;
+    // The box is as wide as the swatch and the text measured.
+    const size_t text = svg.find("'>", svg.find("<text class='legend'", at)) + 2;
+    const std::string label = svg.substr(text, svg.find("</text>", text) - text);
+    EXPECT_GE(w, 24 + plot::TextWidthPx(label)) << label;
+    if (items == 0) first_y = y;
+    last_y = y;
+    ++items;
+  }
+  EXPECT_GE(items, 8);
+  EXPECT_GT(last_y, first_y) << "so many items wrap into more than one row";
+  // The panels start below the legend.
+  EXPECT_GT(Attr(svg, "<g id='path-panel'", "data-top"), last_y + 18);
+}
+
+TEST(PlotLegend, WrapsIntoRowsThatFitAndMeasuresWideTextWide) {
+  std::vector<plot::LegendEntry> legend;
+  for (int i = 0; i < 12; ++i) legend.push_back({"s" + std::to_string(i), std::string(40, 'W'), "#000", {}});
+  const auto boxes = plot::LayoutLegend(legend, 1180, 70);
+  ASSERT_EQ(boxes.size(), legend.size());
+  for (const auto& b : boxes) {
+    EXPECT_GE(b.x, plot::kLeftMarginPx);
+    EXPECT_LE(b.x + b.width, 1180 - plot::kRightMarginPx);
+  }
+  EXPECT_GT(boxes.back().y, boxes.front().y);
+  // DejaVu Sans' W is 0.99 em wide, its lower case up to 0.64 em: measured no narrower.
+  EXPECT_GE(plot::TextWidthPx("WWWW", 10), 39.6);
+  EXPECT_GE(plot::TextWidthPx("bdgnpqu", 10), 7 * 6.35);
+  EXPECT_LT(plot::TextWidthPx("iiii", 10), plot::TextWidthPx("WWWW", 10));
+}
+
+TEST_F(PlotOfASimulatedDrive, PlotsAnySignalOfTheLogAgainstTime) {
+  PlotOptions o = Options({});
+  o.truth_csv.clear();
+  o.gnss_log.clear();
+  o.signals = {"RIMODO_STATUS.SPEEDO_SCALE", "RIMODO_SPEED.SPEED_MPS", "RIMODO_SPEED.SPEED_STD_MPS"};
+  o.signal_logs = {*dir_ / "out.log"};
+  ASSERT_TRUE(WritePlot(o).ok());
+  const std::string svg = Slurp(*dir_ / "plot.svg");
+  // One panel per unit: SPEEDO_SCALE has none, the speed and its std are both m/s.
+  const PanelView scale = FindPanel(svg, "signal-1"), speed = FindPanel(svg, "signal-2");
+  ASSERT_FALSE(scale.text.empty());
+  ASSERT_FALSE(speed.text.empty());
+  EXPECT_FALSE(Has(svg, "<g id='signal-3-panel'"));
+  EXPECT_TRUE(Has(scale.text, "RIMODO_STATUS.SPEEDO_SCALE"));
+  const auto scales = ReadSeries(scale, "signal-RIMODO_STATUS.SPEEDO_SCALE");
+  ASSERT_FALSE(scales.empty());
+  for (const plot::Point& p : scales.front()) {
+    EXPECT_GE(p.y, 0.5 - scale.PixelY());  // the DBC's range [0.5, 1.81]
+    EXPECT_LE(p.y, 1.81 + scale.PixelY());
+  }
+  EXPECT_FALSE(ReadSeries(speed, "signal-RIMODO_SPEED.SPEED_MPS").empty());
+  EXPECT_FALSE(ReadSeries(speed, "signal-RIMODO_SPEED.SPEED_STD_MPS").empty());
+}
+
+TEST_F(PlotOfASimulatedDrive, RefusesAnUnknownSignalNamingItAndWhatThereIs) {
+  PlotOptions o = Options({"replay=" + (*dir_ / "out.log").string()});
+  o.signals = {"RIMODO_SPEEED.SPEED_MPS"};
+  Status s = WritePlot(o);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.kind(), ErrorKind::kUsage);
+  EXPECT_THAT(s.message(), HasSubstr("no message RIMODO_SPEEED"));
+  EXPECT_THAT(s.message(), HasSubstr("RIMODO_SPEED, "));
+  EXPECT_EQ(RunPlot(o), ExitCode(ErrorKind::kUsage));
+  o.signals = {"RIMODO_SPEED.SPEED_KPH"};
+  s = WritePlot(o);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.kind(), ErrorKind::kUsage);
+  EXPECT_THAT(s.message(), HasSubstr("RIMODO_SPEED has no signal SPEED_KPH"));
+  EXPECT_THAT(s.message(), HasSubstr("SPEED_STD_MPS"));
+  o.signals = {"SPEED_MPS"};
+  EXPECT_THAT(WritePlot(o).message(), HasSubstr("expected MESSAGE.SIGNAL"));
+}
+
+TEST_F(PlotOfASimulatedDrive, WritesAPngOfTheSvgsSize) {
+  PlotOptions o = Options({"replay=" + (*dir_ / "out.log").string()});
+  ASSERT_TRUE(WritePlot(o).ok());
+  const std::string svg = Slurp(*dir_ / "plot.svg");
+  o.output_svg = *dir_ / "plot.png";
+  const Status s = WritePlot(o);
+  ASSERT_TRUE(s.ok()) << s.message();
+  const std::string png = Slurp(*dir_ / "plot.png");
+  ASSERT_GT(png.size(), 24u + 1000u);
+  EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_EQ(png.substr(12, 4), "IHDR");
+  auto be32 = [&](size_t at) {
+    uint32_t v = 0;
+    for (size_t i = 0; i < 4; ++i) v = (v << 8) | static_cast<unsigned char>(png[at + i]);
+    return v;
+  };
+  EXPECT_EQ(be32(16), static_cast<uint32_t>(Attr(svg, "<svg xmlns", "width")));
+  EXPECT_EQ(be32(20), static_cast<uint32_t>(std::ceil(Attr(svg, "<svg xmlns", "height"))));
+}
+
+// A synthetic drive: the truth at a constant 2 m/s, rimodo's RIMODO_SPEED a known 0.05 m/s too
+// fast with a std of 0.02 m/s, VALID=0 from 3 s to 4 s.
+class PlotOfAKnownSpeedError : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("rimodo_plot_known_" + std::to_string(getpid()));
+    std::filesystem::create_directories(dir_);
+    std::ofstream truth(dir_ / "truth.csv");
+    truth << "t_s,x_m,y_m,yaw_rad,speed_mps\n" << std::fixed << std::setprecision(4);
+    for (int i = 0; i <= 100; ++i) truth << 1700000000.0 + 0.1 * i << "," << 0.2 * i << ",0,0,2\n";
+    truth.close();
+    auto db = dbc::Database::LoadString(BuiltinRimodoDbc(), "rimodo.dbc");
+    ASSERT_TRUE(db);
+    db_ = std::make_unique<dbc::Database>(std::move(db).value());
+    can::MessageCodec codec(*db_);
+    auto w = can::CandumpWriter::Create(dir_ / "out.log");
+    ASSERT_TRUE(w);
+    for (int i = 0; i <= 1000; ++i) {
+      const double t = 0.01 * i;
+      const bool valid = !(t >= 3.0 && t < 4.0);
+      auto f = codec.Encode("RIMODO_SPEED", {{"SOURCE", 0}, {"VALID", valid ? 1 : 0}, {"SPEED_MPS", 2.05},
+                                             {"ACCEL_MPS2", 0}, {"SPEED_STD_MPS", 0.02}});
+      ASSERT_TRUE(f) << f.error();
+      w->Write({static_cast<can::TimeNs>(1'700'000'000'000'000'000LL + 10'000'000LL * i), "can0", *f});
+    }
+    ASSERT_TRUE(w->Close().ok());
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+  std::unique_ptr<dbc::Database> db_;
+};
+
+TEST_F(PlotOfAKnownSpeedError, DrawsTheSpeedErrorWithItsStdBand) {
+  PlotOptions o;
+  o.truth_csv = dir_ / "truth.csv";
+  o.tracks = {"rimodo=" + (dir_ / "out.log").string()};
+  o.output_svg = dir_ / "plot.svg";
+  const Status s = WritePlot(o);
+  ASSERT_TRUE(s.ok()) << s.message();
+  const std::string svg = Slurp(dir_ / "plot.svg");
+  const PanelView panel = FindPanel(svg, "speed-error");
+  ASSERT_FALSE(panel.text.empty());
+  const auto error = ReadSeries(panel, "track-1");
+  ASSERT_EQ(error.size(), 2u) << "broken where VALID=0";
+  for (const auto& line : error) {
+    for (const plot::Point& p : line) EXPECT_NEAR(p.y, 0.05, panel.PixelY()) << "at t " << p.x;
+  }
+  for (const auto& [sigma, half_width] : {std::pair{"1", 0.02}, std::pair{"2", 0.04}}) {
+    const auto bands = ReadSeries(panel, "track-1", "polygon", std::string("data-sigma='") + sigma + "'");
+    ASSERT_EQ(bands.size(), 2u) << sigma;
+    for (const auto& band : bands) {
+      // The upper edge forwards, then the lower edge backwards.
+      const size_t n = band.size() / 2;
+      ASSERT_EQ(band.size(), 2 * n);
+      for (size_t i = 0; i < n; ++i) {
+        EXPECT_NEAR(band[i].y, half_width, panel.PixelY()) << sigma;
+        EXPECT_NEAR(band[2 * n - 1 - i].y, -half_width, panel.PixelY()) << sigma;
+      }
+    }
+  }
+  // VALID=0 from 3 s to 4 s, shaded.
+  const std::string shade = "<rect class='speed-error' data-series='track-1-invalid'";
+  ASSERT_EQ(Count(panel.text, shade), 1);
+  const double x = Attr(panel.text, shade, "x"), w = Attr(panel.text, shade, "width");
+  EXPECT_NEAR(panel.X(x), 3.0, 2 * panel.PixelX());
+  EXPECT_NEAR(panel.X(x + w), 4.0, 2 * panel.PixelX());
+  // And the --signal of the same log reads the values sent.
+  o.signals = {"RIMODO_SPEED.SPEED_MPS"};
+  ASSERT_TRUE(WritePlot(o).ok());
+  const PanelView sig = FindPanel(Slurp(dir_ / "plot.svg"), "signal-1");
+  const auto values = ReadSeries(sig, "signal-RIMODO_SPEED.SPEED_MPS");
+  ASSERT_EQ(values.size(), 1u);
+  for (const plot::Point& p : values.front()) EXPECT_NEAR(p.y, 2.05, sig.PixelY());
+}
+
+TEST(PlotOfALongDrive, DrawsTheLapsFadingFromEarlyToLate) {
+  const auto dir = std::filesystem::temp_directory_path() / ("rimodo_plot_long_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  {
+    // 20 laps of a 100 m circle in 1400 s, at 10 Hz.
+    std::ofstream truth(dir / "truth.csv");
+    truth << "t_s,x_m,y_m,yaw_rad,speed_mps\n" << std::fixed << std::setprecision(4);
+    const double r = 100.0 / (2 * M_PI), w = 2 * M_PI * 20 / 1400.0;
+    for (int i = 0; i <= 14000; ++i) {
+      const double t = 0.1 * i;
+      truth << 1700000000.0 + t << "," << r * std::sin(w * t) << "," << r * (1 - std::cos(w * t)) << ","
+            << w * t << "," << r * w << "\n";
+    }
+  }
+  PlotOptions o;
+  o.truth_csv = dir / "truth.csv";
+  o.output_svg = dir / "plot.svg";
+  ASSERT_TRUE(WritePlot(o).ok());
+  const std::string svg = Slurp(dir / "plot.svg");
+  std::filesystem::remove_all(dir);
+  const PanelView path = FindPanel(svg, "path");
+  std::vector<double> opacities;
+  size_t points = 0;
+  for (size_t at = path.text.find("<polyline class='path' data-series='truth'"); at != std::string::npos;
+       at = path.text.find("<polyline class='path' data-series='truth'", at + 1)) {
+    const double opacity = Attr(path.text.substr(at), "<polyline", "stroke-opacity");
+    opacities.push_back(std::isnan(opacity) ? 1.0 : opacity);  // none: opaque
+  }
+  for (const auto& l : ReadSeries(path, "truth")) points += l.size();
+  ASSERT_GE(opacities.size(), 4u);
+  EXPECT_LT(opacities.front(), opacities.back() - 0.3) << "earlier stretches fainter";
+  EXPECT_LE(points, 4000u + opacities.size());
+  EXPECT_TRUE(Has(svg, "path: fainter = earlier"));
+  EXPECT_LT(svg.size(), 400'000u);
 }
 
 }  // namespace

@@ -47,18 +47,30 @@ struct EvalOptions {
 int RunEval(const EvalOptions& options);
 
 struct PlotOptions {
+  std::filesystem::path config;     // for the DBCs and the speedometer's message; empty = built-in
   std::filesystem::path truth_csv;  // optional: truth.csv from rimodo sim
-  std::filesystem::path gnss_log;   // optional: a candump -L log with GNSS_FIX (the input log)
+  // optional: the input log (candump -L): its GNSS_FIX fixes and the car's speedometer (the config's
+  // [vehicle] speedometer_message, speedometer_signal) as a step line
+  std::filesystem::path gnss_log;
   std::vector<std::string> tracks;  // "LABEL=OUT.log": rimodo's output, each its own line
-  std::filesystem::path output_svg;
-  std::string title;                // empty: made from the inputs
+  // "MSG.SIG": any signal of the DBCs against time, one panel per unit, read from signal_logs
+  // (empty: the tracks' logs and the input log) and decoded with signal_dbcs (empty: the config's)
+  std::vector<std::string> signals;
+  std::vector<std::filesystem::path> signal_logs;
+  std::vector<std::filesystem::path> signal_dbcs;
+  std::filesystem::path output_svg;  // .svg, or .png: the same SVG rendered by librsvg
+  std::string title;                 // empty: made from the data (drive, duration, distance, date)
+  double align_start_m = 20.0;       // the odom track onto the truth by its first metres, as eval
 };
-// rimodo plot [--truth truth.csv] [--gnss input.log] [--track LABEL=OUT.log]... -o plot.svg: one
-// SVG with the path (x-y, equal scales) and the speed against time, in rimodo's local frame if a
-// track has a valid RIMODO_ORIGIN (tracks without one stay in the start frame, so marked).
+// rimodo plot [--truth truth.csv] [--input input.log] [--track LABEL=OUT.log]... [--signal MSG.SIG]...
+// -o plot.svg|png: the path (x-y, equal scales: truth, GNSS, each track's map pose and odom track),
+// the speed against time (with the speedometer's steps), the speed error with rimodo's sent ±1σ
+// and ±2σ, the position error, and the signals asked for; in rimodo's local frame if a track has a
+// valid RIMODO_ORIGIN (tracks without one stay in the start frame, so marked).
 int RunPlot(const PlotOptions& options);
 // What RunPlot does, with the error returned instead of printed (RunPlot exits with its kind's code).
-// A log with a malformed frame line fails with "file:line: why" (ErrorKind::kInput).
+// A log with a malformed frame line fails with "file:line: why" (ErrorKind::kInput); an unknown
+// --signal message or signal with ErrorKind::kUsage, naming it and what the DBC has.
 Status WritePlot(const PlotOptions& options);
 
 // rimodo inject --fault SPEC [--fault SPEC ...] [--seed N] [--config FILE] IN.log -o OUT.log: the
