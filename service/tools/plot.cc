@@ -561,6 +561,7 @@ Status WritePlot(const PlotOptions& options) {
   }
 
   const double align_m = options.align_start_m > 0.0 ? options.align_start_m : 20.0;
+  std::vector<double> abs_errors_mps, two_sigma_mps;  // for the speed error panel's y range
   bool any_band = false, any_invalid = false;
   for (size_t k = 0; k < tracks.size(); ++k) {
     const Track& t = tracks[k];
@@ -659,6 +660,8 @@ Status WritePlot(const PlotOptions& options) {
       e.push_back({s.t_s - t0, err});
       band1.stretches.back().push_back({s.t_s - t0, -s.std_mps, s.std_mps});
       band2.stretches.back().push_back({s.t_s - t0, -2 * s.std_mps, 2 * s.std_mps});
+      abs_errors_mps.push_back(std::abs(err));
+      two_sigma_mps.push_back(2 * s.std_mps);
     }
     if (!std::isnan(invalid_since)) invalid.spans.push_back({invalid_since, t.speed.back().t_s - t0});
     LineSeries vs{.id = id, .colour = colour, .lines = SplitAtGaps(vt, v)};
@@ -705,6 +708,21 @@ Status WritePlot(const PlotOptions& options) {
     if (distance_m == 0.0) distance_m = PathLength(pose);
   }
   if (any_band) {
+    // The y range: the errors' 99th percentile or the 2σ's 95th, the larger, so that a start-up
+    // transient (σ 0.15 m/s while the filter settles) does not flatten the mm/s of the drive.
+    auto quantile = [](std::vector<double> v, double q) {
+      const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+      return v[k];
+    };
+    const double limit = 1.15 * std::max({quantile(abs_errors_mps, 0.99), quantile(two_sigma_mps, 0.95), 0.002});
+    double largest = 0.0;
+    for (double e : abs_errors_mps) largest = std::max(largest, e);
+    for (double e : two_sigma_mps) largest = std::max(largest, e);
+    if (largest > limit) {
+      speed_error.y_limit = limit;
+      speed_error.title += Format("; clipped at ±%.3f m/s", limit);
+    }
     fig.legend.push_back({"band-1", "±1σ sent (SPEED_STD_MPS)", "#555555", Kind::kBox});
     fig.legend.push_back({"band-2", "±2σ sent", "#aaaaaa", Kind::kBox});
   }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <vector>
 
 namespace rimodo::service::plot {
 
@@ -110,7 +111,7 @@ void DrawAxes(std::ostringstream& o, const Axes& a, const std::string& xlabel, c
     << ") rotate(-90)' text-anchor='middle'>" << XmlEscape(ylabel) << "</text>\n";
 }
 
-void DrawLines(std::ostringstream& o, const Axes& a, const LineSeries& s, const std::string& panel) {
+void DrawLines(std::ostringstream& o, const Axes& a, const LineSeries& s, const std::string& panel, bool time_axis) {
   if (s.dots) {
     o << "<path class='" << panel << "' data-series='" << XmlEscape(s.id) << "' fill='none' stroke='" << s.colour
       << "' stroke-width='3' stroke-linecap='round' d='";
@@ -136,9 +137,30 @@ void DrawLines(std::ostringstream& o, const Axes& a, const LineSeries& s, const 
       first = false;
       last = std::move(xy);
     };
-    for (size_t i = 0; i < l.size(); ++i) {
-      if (s.steps && i > 0) put(l[i].x, l[i - 1].y, false);
-      put(l[i].x, l[i].y, i + 1 == l.size());
+    if (!time_axis || s.steps) {
+      for (size_t i = 0; i < l.size(); ++i) {
+        if (s.steps && i > 0) put(l[i].x, l[i - 1].y, false);
+        put(l[i].x, l[i].y, i + 1 == l.size());
+      }
+    } else {
+      // Against time: of the points falling in one pixel column, the first, the lowest, the
+      // highest and the last, in their order, so that no spike is lost and a smooth line costs
+      // about one point a column.
+      for (size_t i = 0; i < l.size();) {
+        const double column = std::floor(a.X(l[i].x));
+        size_t j = i, lo = i, hi = i;
+        while (j < l.size() && std::floor(a.X(l[j].x)) == column) {
+          if (l[j].y < l[lo].y) lo = j;
+          if (l[j].y > l[hi].y) hi = j;
+          ++j;
+        }
+        size_t keep[4] = {i, std::min(lo, hi), std::max(lo, hi), j - 1};
+        for (size_t k = 0; k < 4; ++k) {
+          if (k > 0 && keep[k] == keep[k - 1]) continue;
+          put(l[keep[k]].x, l[keep[k]].y, keep[k] + 1 == l.size());
+        }
+        i = j;
+      }
     }
     o << "'/>\n";
   }
@@ -149,10 +171,21 @@ void DrawBand(std::ostringstream& o, const Axes& a, const Band& b, const std::st
     if (stretch.size() < 2) continue;
     o << "<polygon class='" << panel << "' data-series='" << XmlEscape(b.id) << "' data-sigma='" << b.sigma
       << "' fill='" << b.colour << "' fill-opacity='" << b.opacity << "' stroke='none' points='";
+    // Of the points in one pixel column, the widest (and each stretch's ends).
+    std::vector<BandPoint> kept;
     for (size_t i = 0; i < stretch.size(); ++i) {
-      o << (i ? " " : "") << Num(a.X(stretch[i].x)) << "," << Num(a.Y(stretch[i].hi));
+      const bool same_column = !kept.empty() && i + 1 != stretch.size() && kept.size() > 1 &&
+                               std::floor(a.X(stretch[i].x)) == std::floor(a.X(kept.back().x));
+      if (!same_column) {
+        kept.push_back(stretch[i]);
+      } else if (stretch[i].hi - stretch[i].lo > kept.back().hi - kept.back().lo) {
+        kept.back() = stretch[i];
+      }
     }
-    for (size_t i = stretch.size(); i-- > 0;) o << " " << Num(a.X(stretch[i].x)) << "," << Num(a.Y(stretch[i].lo));
+    for (size_t i = 0; i < kept.size(); ++i) {
+      o << (i ? " " : "") << Num(a.X(kept[i].x)) << "," << Num(a.Y(kept[i].hi));
+    }
+    for (size_t i = kept.size(); i-- > 0;) o << " " << Num(a.X(kept[i].x)) << "," << Num(a.Y(kept[i].lo));
     o << "'/>\n";
   }
 }
@@ -296,6 +329,10 @@ std::string RenderSvg(const Figure& figure) {
       a.y0 = p.include_zero ? std::min(b.y0, 0.0) : b.y0;
       a.y1 = p.include_zero ? std::max(b.y1, 0.0) : b.y1;
       Pad(&a.y0, &a.y1, 1e-3, 0.06);
+      if (p.y_limit > 0.0) {
+        a.y0 = -p.y_limit;
+        a.y1 = p.y_limit;
+      }
     }
     body << "<g id='" << XmlEscape(p.id) << "-panel' data-left='" << Exact(a.left) << "' data-top='" << Exact(a.top)
          << "' data-width='" << Exact(a.width) << "' data-height='" << Exact(a.height) << "' data-x0='" << Exact(a.x0)
@@ -308,7 +345,7 @@ std::string RenderSvg(const Figure& figure) {
          << Num(a.height) << "' overflow='hidden'>\n";
     for (const Shading& s : p.shadings) DrawShading(body, a, s, p.id);
     for (const Band& band : p.bands) DrawBand(body, a, band, p.id);
-    for (const LineSeries& s : p.series) DrawLines(body, a, s, p.id);
+    for (const LineSeries& s : p.series) DrawLines(body, a, s, p.id, !p.equal_scales);
     body << "</svg>\n</g>\n";
     top += p.height_px + 70;
   }

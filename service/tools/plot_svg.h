@@ -62,6 +62,9 @@ struct Panel {
   double height_px = 240;
   bool equal_scales = false;  // the path: metres on both axes, the same scale
   bool include_zero = false;  // the y range includes 0
+  // > 0: the y range is [-y_limit, y_limit] (what lies beyond is clipped), e.g. the speed error's,
+  // so that a start-up transient does not flatten the mm/s the panel is for
+  double y_limit = 0.0;
   std::vector<Shading> shadings{};  // drawn first
   std::vector<Band> bands{};        // then the bands
   std::vector<LineSeries> series{};  // then the lines, in order
