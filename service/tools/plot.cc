@@ -326,9 +326,13 @@ double PathLength(const std::vector<Point>& p) {
   return d;
 }
 
-// The drive's name: the folder holding the first input given, unless it is only "." or "build".
+// The drive's name: the folder holding the first input given (the truth, the input log, a track's
+// log, a --log).
 std::string DriveName(const PlotOptions& o) {
-  for (const auto& p : {o.truth_csv, o.gnss_log}) {
+  std::vector<std::filesystem::path> inputs{o.truth_csv, o.gnss_log};
+  for (const std::string& spec : o.tracks) inputs.push_back(spec.substr(spec.find('=') + 1));
+  inputs.insert(inputs.end(), o.signal_logs.begin(), o.signal_logs.end());
+  for (const auto& p : inputs) {
     if (p.empty()) continue;
     const std::string dir = std::filesystem::absolute(p).parent_path().filename().string();
     if (!dir.empty() && dir != "." && dir != "/") return dir;
@@ -777,7 +781,8 @@ Status WritePlot(const PlotOptions& options) {
   }
 
   fig.title = options.title.empty() ? MakeTitle(DriveName(options), t_last - t0, distance_m, t0) : options.title;
-  fig.subtitle = frame_text;
+  const bool has_path = !fig.panels.front().empty();
+  fig.subtitle = has_path ? frame_text : "";
   const std::string svg = plot::RenderSvg(fig);
   std::string ext = options.output_svg.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });

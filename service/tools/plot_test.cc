@@ -434,6 +434,25 @@ TEST_F(PlotOfASimulatedDrive, PlotsAnySignalOfTheLogAgainstTime) {
   EXPECT_FALSE(ReadSeries(speed, "signal-RIMODO_SPEED.SPEED_STD_MPS").empty());
 }
 
+TEST_F(PlotOfASimulatedDrive, LooksTheSignalsUpInTheDbcGiven) {
+  PlotOptions o;
+  o.signals = {"RIMODO_STATUS.SPEEDO_SCALE"};
+  o.signal_logs = {*dir_ / "out.log"};
+  o.signal_dbcs = {std::filesystem::path(RIMODO_SOURCE_DIR) / "dbc/rimodo.dbc"};
+  o.output_svg = *dir_ / "plot.svg";
+  ASSERT_TRUE(WritePlot(o).ok());
+  const std::string svg = Slurp(*dir_ / "plot.svg");
+  EXPECT_FALSE(ReadSeries(FindPanel(svg, "signal-1"), "signal-RIMODO_STATUS.SPEEDO_SCALE").empty());
+  EXPECT_FALSE(Has(svg, "<g id='path-panel'"));
+  EXPECT_FALSE(Has(svg, "frame: ")) << "no path, no frame to name";
+  EXPECT_TRUE(Has(svg, ">" + dir_->filename().string() + " · ")) << "the title names the log's folder";
+  // The vehicle DBC's messages are not in rimodo.dbc.
+  o.signals = {"VEHICLE_SPEED.SPEED_KPH"};
+  const Status s = WritePlot(o);
+  ASSERT_FALSE(s.ok());
+  EXPECT_THAT(s.message(), HasSubstr("no message VEHICLE_SPEED"));
+}
+
 TEST_F(PlotOfASimulatedDrive, RefusesAnUnknownSignalNamingItAndWhatThereIs) {
   PlotOptions o = Options({"replay=" + (*dir_ / "out.log").string()});
   o.signals = {"RIMODO_SPEEED.SPEED_MPS"};
