@@ -61,6 +61,8 @@ expect 2 "sim --closed-loop: a bad --inject" "$rimodo" sim --closed-loop --injec
 expect 2 "inject: a bad --fault" "$rimodo" inject --fault gyro-zap@1 "$good_log" -o "$work/o.log"
 expect 2 "sim: a bad --fault" "$rimodo" sim --fault gyro-zero@1:0 -o "$work/sim"
 expect 2 "plot: a --track without a label" "$rimodo" plot --track "$good_log" -o "$work/p.svg"
+expect 2 "plot: a --signal the DBC lacks" "$rimodo" plot --signal RIMODO_STATUS.NO_SUCH_SIGNAL --log "$good_log" -o "$work/p.svg"
+grep -q "RIMODO_STATUS has no signal NO_SUCH_SIGNAL; it has: " "$work/last.err" || { echo "FAIL the error does not name the signal and list those there are"; failures=$((failures + 1)); }
 expect 2 "encode: a message the DBC lacks" "$rimodo" encode --dbc "$root/dbc/rimodo.dbc" NO_SUCH_MESSAGE
 
 # 3, config: the config file or a DBC it names is invalid.

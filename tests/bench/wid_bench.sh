@@ -56,8 +56,9 @@ for trial in trial02 trial04; do
   outage_rows+="| $trial | $("$rimodo" eval --truth "$d/truth.csv" --window 66:126 "$d/fused_outage.log" 2>&1 |
     sed -nE 's/.*error ([0-9.]+) m at its start, max ([0-9.]+) m in it; drift .* ([0-9.]+) m = ([0-9.]+) % of the ([0-9.]+) m driven.*/\5 | \1 | \2 | \3 | \4/p') |"$'\n'
   if [ "${DOCS:-0}" = 1 ]; then
-    "$rimodo" plot --truth "$d/truth.csv" --gnss "$d/input.log" --track "fused=$d/fused.log" --track "DR (wheels)=$d/dr_wheels_0.3.log" \
-      --title "WID $trial: RTK reference, degraded GNSS, rimodo" -o "$root/docs/wid-$trial.svg" 2>/dev/null && echo "(plot: docs/wid-$trial.svg)"
+    # The title from the data: "trial02 · 133 s · 527 m · ..." (the config for the speedometer's steps).
+    "$rimodo" plot --config "$d/rimodo.toml" --truth "$d/truth.csv" --input "$d/input.log" --track "fused=$d/fused.log" \
+      --track "DR (wheels)=$d/dr_wheels_0.3.log" -o "$root/docs/wid-$trial.svg" 2>/dev/null && echo "(plot: docs/wid-$trial.svg)"
   fi
 done
 printf '\n60 s GNSS outage (66-126 s), the map pose (rimodo eval --window 66:126):\n\n'
