@@ -389,18 +389,18 @@ Status WritePlot(const PlotOptions& options) {
   std::vector<GnssFixRecord> fixes;
   std::vector<SpeedometerSample> speedometer;
   if (!options.gnss_log.empty()) {
-    auto f = ReadGnssFixes(options.gnss_log, catalog);
-    if (!f) {
-      // An input log without GNSS (a dead-reckoning drive) still has its speedometer.
-      if (f.kind() != ErrorKind::kInput || f.error().find("no GNSS_FIX") == std::string::npos) {
-        return MakeError(f.kind(), f.error());
-      }
-    } else {
-      fixes = std::move(f).value();
-    }
+    // An input log without GNSS (a dead-reckoning drive) still has its speedometer.
+    auto f = ReadGnssFixes(options.gnss_log, catalog, /*require_fix=*/false);
+    if (!f) return MakeError(f.kind(), f.error());
+    fixes = std::move(f).value();
+    if (fixes.empty()) spdlog::warn("plot: {}: no GNSS_FIX frame: no fixes drawn", options.gnss_log.string());
     auto s = ReadSpeedometer(options.gnss_log, catalog);
     if (!s) return MakeError(s.kind(), s.error());
     speedometer = std::move(s).value();
+    if (speedometer.empty()) {
+      spdlog::warn("plot: {}: no {} frame: no speedometer drawn (the config's [vehicle] speedometer_message)",
+                   options.gnss_log.string(), config.speedometer_message);
+    }
   }
   if (!signals.empty()) {
     std::vector<std::filesystem::path> logs = options.signal_logs;

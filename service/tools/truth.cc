@@ -188,7 +188,8 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
   return out;
 }
 
-Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog) {
+Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog,
+                                                   bool require_fix) {
   const dbc::Message* fix_msg = catalog.message(messages::MessageId::kGnssFix);
   if (fix_msg == nullptr) return MakeError(ErrorKind::kConfig, "the DBC has no GNSS_FIX");
   auto reader = can::CandumpReader::Open(log);
@@ -204,7 +205,7 @@ Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& 
     }
   }
   if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
-  if (fixes.empty()) return MakeError(ErrorKind::kInput, log.string() + ": no GNSS_FIX frame");
+  if (fixes.empty() && require_fix) return MakeError(ErrorKind::kInput, log.string() + ": no GNSS_FIX frame");
   return fixes;
 }
 

@@ -63,11 +63,13 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
                                                        const messages::Catalog& catalog);
 
 // The GNSS_FIX positions of a candump -L log (an input log), in order; frames with a bad CRC are
-// left out. Fails if the log cannot be read, has a malformed line (ErrorKind::kInput) or holds no fix.
+// left out. Fails if the log cannot be read, has a malformed line (ErrorKind::kInput) or, when
+// require_fix, holds no fix (a plot of a drive without GNSS takes none).
 struct GnssFixRecord {
   double t_s, lat_deg, lon_deg;
 };
-Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog);
+Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog,
+                                                   bool require_fix = true);
 
 // The odom frame (RIMODO_ODOM) starts where rimodo started, its x along the heading it started
 // with: unobservable without a compass. It is put onto the truth as eval scores its drift: turned
