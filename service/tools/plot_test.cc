@@ -327,6 +327,22 @@ TEST_F(PlotOfASimulatedDrive, DrawsEachPanelWithTheMapAndOdomTracksAndTheSpeedom
   }
 }
 
+TEST_F(PlotOfASimulatedDrive, WithoutATruthPlacesTheOdomTrackByRimodoMapOdom) {
+  PlotOptions o = Options({"replay=" + (*dir_ / "out.log").string()});
+  o.truth_csv.clear();
+  ASSERT_TRUE(WritePlot(o).ok());
+  const std::string svg = Slurp(*dir_ / "plot.svg");
+  EXPECT_TRUE(Has(svg, "replay odom (RIMODO_ODOM, by the first RIMODO_MAP_ODOM)"));
+  // In the map frame: near the map pose, here the start of a 15 m straight.
+  const PanelView path = FindPanel(svg, "path");
+  const auto odom = ReadSeries(path, "track-1-odom"), map = ReadSeries(path, "track-1");
+  ASSERT_FALSE(odom.empty());
+  ASSERT_FALSE(map.empty());
+  EXPECT_LT(std::hypot(odom.front().front().x - map.front().front().x, odom.front().front().y - map.front().front().y),
+            5.0);
+  EXPECT_FALSE(Has(svg, "<g id='speed-error-panel'")) << "no truth, no error";
+}
+
 TEST_F(PlotOfASimulatedDrive, DrawsTheSpeedometerAsAStaircaseOfOneKilometrePerHour) {
   ASSERT_TRUE(WritePlot(Options({"replay=" + (*dir_ / "out.log").string()})).ok());
   const PanelView speed = FindPanel(Slurp(*dir_ / "plot.svg"), "speed");
