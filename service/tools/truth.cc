@@ -7,6 +7,8 @@
 #include <string>
 #include <string_view>
 
+#include <Eigen/Geometry>
+
 #include "can/candump_log.h"
 #include "can/message_codec.h"
 
@@ -186,7 +188,8 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
   return out;
 }
 
-Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog) {
+Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog,
+                                                   bool require_fix) {
   const dbc::Message* fix_msg = catalog.message(messages::MessageId::kGnssFix);
   if (fix_msg == nullptr) return MakeError(ErrorKind::kConfig, "the DBC has no GNSS_FIX");
   auto reader = can::CandumpReader::Open(log);
@@ -202,13 +205,17 @@ Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& 
     }
   }
   if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
-  if (fixes.empty()) return MakeError(ErrorKind::kInput, log.string() + ": no GNSS_FIX frame");
+  if (fixes.empty() && require_fix) return MakeError(ErrorKind::kInput, log.string() + ": no GNSS_FIX frame");
   return fixes;
 }
 
-Expected<std::vector<SpeedometerRecord>> ReadSpeedometer(const std::filesystem::path& log, const messages::Catalog& catalog) {
+Expected<std::vector<SpeedometerRecord>> ReadSpeedometer(const std::filesystem::path& log, const messages::Catalog& catalog,
+                                                         bool require) {
   const dbc::Message* msg = catalog.message(messages::MessageId::kSpeedometer);
-  if (msg == nullptr) return MakeError(ErrorKind::kConfig, "the vehicle DBC has no speedometer message");
+  if (msg == nullptr) {
+    if (!require) return std::vector<SpeedometerRecord>{};
+    return MakeError(ErrorKind::kConfig, "the vehicle DBC has no speedometer message");
+  }
   auto reader = can::CandumpReader::Open(log);
   if (!reader) return MakeError(reader.kind(), reader.error());
   can::MessageCodec codec(catalog.database(messages::Bus::kVehicle));
@@ -222,8 +229,33 @@ Expected<std::vector<SpeedometerRecord>> ReadSpeedometer(const std::filesystem::
     }
   }
   if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
-  if (out.empty()) return MakeError(ErrorKind::kInput, log.string() + ": no speedometer frame (" + msg->name + ")");
+  if (out.empty() && require) return MakeError(ErrorKind::kInput, log.string() + ": no speedometer frame (" + msg->name + ")");
   return out;
+}
+
+Eigen::Vector2d StartChordAlignment::Apply(const Eigen::Vector2d& p) const {
+  return Eigen::Rotation2Dd(angle_rad) * (p - p0) + q0;
+}
+
+StartChordAlignment AlignByStartChord(const std::vector<std::pair<double, Eigen::Vector2d>>& track,
+                                      const std::vector<TruthRow>& truth, double align_m) {
+  StartChordAlignment a;
+  if (track.empty() || truth.empty()) return a;
+  auto truth_xy = [&](double t) {
+    const TruthRow r = TruthAt(truth, t);
+    return Eigen::Vector2d(r.x_m, r.y_m);
+  };
+  a.p0 = track.front().second;
+  a.q0 = truth_xy(track.front().first);
+  for (const auto& [t, p] : track) {
+    const Eigen::Vector2d q = truth_xy(t);
+    if ((q - a.q0).norm() >= align_m && (p - a.p0).norm() > 0.5 * align_m) {
+      a.angle_rad = std::atan2((q - a.q0).y(), (q - a.q0).x()) - std::atan2((p - a.p0).y(), (p - a.p0).x());
+      a.aligned = true;
+      break;
+    }
+  }
+  return a;
 }
 
 }  // namespace rimodo::service
