@@ -44,13 +44,14 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # sd_notify, the
 enable_testing()
 include(GoogleTest)
 
-# rimodo_add_unit_test(NAME SOURCES... LIBS ...): a gtest binary beside its code, labelled "unit".
+# rimodo_add_unit_test(NAME [TEST_PREFIX P] SOURCES... LIBS ...): a gtest binary beside its code, labelled
+# "unit"; TEST_PREFIX is put before each discovered test's name (so that ctest -R finds a folder's).
 function(rimodo_add_unit_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TEST_PREFIX" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} TEST_PREFIX "${ARG_TEST_PREFIX}" PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 endfunction()
 
 # Layering: one library per folder, dependencies one way only:
