@@ -1,5 +1,6 @@
 # The daemon binary a car runs (rimodod, what deploy/ starts) carries only the daemons: it links
-# neither sim/ nor the offline tools (plot, eval) nor the simulation drivers (run as a test: cmake -P).
+# neither sim/ nor the offline tools (plot, eval) nor the simulation drivers nor the monitor's curses
+# (run as a test: cmake -P).
 #   -DBINARY=  the rimodod executable      -DNM= the nm to list its symbols with
 #   -DLINKED=  the targets in rimodod's link, transitively, ','-separated (tests/CMakeLists.txt)
 # Two checks, because a static library's unused objects never reach the binary: what CMake links
@@ -14,7 +15,7 @@ if(NOT "rimodo_daemon" IN_LIST linked)
   message(SEND_ERROR "rimodod's link as given (${LINKED}) lacks rimodo_daemon: the test does not see it")
   math(EXPR failures "${failures}+1")
 endif()
-foreach(lib rimodo_sim rimodo_tools rimodo_simulation)
+foreach(lib rimodo_sim rimodo_tools rimodo_simulation rimodo_monitor)
   if(lib IN_LIST linked)
     message(SEND_ERROR "rimodod links ${lib} (its link: ${LINKED}); the daemon binary must not carry it")
     math(EXPR failures "${failures}+1")
@@ -32,7 +33,7 @@ if(NOT symbols MATCHES "rimodo::service::RunDaemon")
 endif()
 string(REPLACE "\n" ";" lines "${symbols}")
 set(forbidden "rimodo::sim::" "rimodo::service::WritePlot" "rimodo::service::RunPlot" "rimodo::service::RunEval"
-              "rimodo::service::RunSim")
+              "rimodo::service::RunSim" "rimodo::service::RunMonitor" "initscr" "newterm")
 set(found 0)
 foreach(line IN LISTS lines)
   foreach(f IN LISTS forbidden)

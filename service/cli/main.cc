@@ -12,6 +12,7 @@
 #include "service/daemon/logging.h"
 #include "service/cli/daemon_cli.h"
 #include "service/cli/parse_command_line.h"
+#include "service/monitor/monitor.h"
 #include "service/simulation/sim_commands.h"
 #include "service/tools/tool_commands.h"
 #include "service/tools/dbc_commands.h"
@@ -152,6 +153,28 @@ int main(int argc, char** argv) {
                    "Exit 4 also when a frame has an unknown id or a problem (a bad line always does)");
   decode->add_option("log", decode_options.input, "candump -L log, or - for stdin")->capture_default_str();
 
+  rimodo::service::MonitorOptions monitor_options;
+  auto* monitor = app.add_subcommand("monitor", "A live terminal view of a CAN bus or a candump -L log played at its "
+                                                "pace: rate, age, E2E, SecOC and values per message, rimodo's health");
+  monitor->add_option("--iface,-i", monitor_options.iface, "SocketCAN interface to listen on (live)");
+  monitor->add_option("--log,-l", monitor_options.log, "candump -L log to play at real speed")->check(CLI::ExistingFile);
+  monitor->add_option("--speed", monitor_options.speed, "--log: playback speed factor")->capture_default_str();
+  monitor->add_option("--dbc", monitor_options.dbcs, "DBC file (repeatable; the first that knows an id decodes it; "
+                      "default: the config's, else the built-in ones)")->allow_extra_args(false)->check(CLI::ExistingFile);
+  monitor->add_option("--config,-c", monitor_options.config, "Config file: its DBCs (after --dbc), [health] and "
+                      "[security] key")->check(CLI::ExistingFile);
+  monitor->add_option("--key", monitor_options.key, "SecOC key: demo (the simulator's), none, or a file of 32 hex "
+                      "digits (default: the config's [security] key_file)");
+  monitor->add_option("--rate-window", monitor_options.rate_window_s, "Seconds of frames a rate is counted over")
+      ->capture_default_str();
+  monitor->add_option("--snapshot-after", monitor_options.snapshot_after_s,
+                      "No terminal: print the screen as text after this many seconds of input (a log is read as "
+                      "fast as it can be), or at the end of the log, and exit");
+  monitor->add_flag("--once", monitor_options.once, "--log: print the screen as text at the end of the log and exit");
+  monitor->add_option("--width", monitor_options.width, "Width of --once/--snapshot-after's text")->capture_default_str();
+  monitor->add_flag("--print-last-screen", monitor_options.print_last_screen,
+                    "After quitting, print the last screen as text (it stays in the scrollback)");
+
   std::vector<std::filesystem::path> check_files;
   bool check_strict = false;
   auto* dbc_cmd = app.add_subcommand("dbc", "DBC file tools");
@@ -171,6 +194,7 @@ int main(int argc, char** argv) {
 
   if (auto rc = rimodo::service::ParseCommandLine(app, argc, argv)) return *rc;
 
+  if (*monitor) return rimodo::service::RunMonitor(monitor_options);
   if (*decode) return rimodo::service::RunDecode(decode_options, std::cin, std::cout, std::cerr);
   if (*dbc_check) return rimodo::service::RunDbcCheck(check_files, check_strict, std::cout, std::cerr);
   if (*encode) return rimodo::service::RunEncode(encode_options, std::cout, std::cerr);
