@@ -78,6 +78,16 @@ if(TARGET rimodo)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/exit_code_test.sh $<TARGET_FILE:rimodo> $<TARGET_FILE:rimodod>
             ${CMAKE_CURRENT_BINARY_DIR}/exit_code_test)
   set_tests_properties(every_subcommand_exits_with_the_code_of_its_error_kind PROPERTIES LABELS integration TIMEOUT 60)
+  # rimodo monitor in a pseudo-terminal against a simulated log (forkpty: libutil).
+  add_executable(monitor_pty_test monitor_pty_test.cc)
+  target_link_libraries(monitor_pty_test PRIVATE GTest::gtest GTest::gtest_main util)
+  target_compile_definitions(monitor_pty_test PRIVATE RIMODO_BINARY="$<TARGET_FILE:rimodo>"
+                             RIMODO_WORK="${CMAKE_CURRENT_BINARY_DIR}/monitor_pty_test")
+  add_dependencies(monitor_pty_test rimodo)
+  add_test(NAME monitor_plays_a_log_in_a_pty_filters_pauses_quits_and_counts_bad_crcs
+    COMMAND monitor_pty_test)
+  set_tests_properties(monitor_plays_a_log_in_a_pty_filters_pauses_quits_and_counts_bad_crcs
+    PROPERTIES LABELS integration TIMEOUT 120)
   add_test(NAME vcan_daemon_end_to_end
     COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/daemon_e2e_test.sh $<TARGET_FILE:rimodo>
             ${CMAKE_CURRENT_BINARY_DIR}/daemon_e2e $<TARGET_FILE:notify_listener>)
