@@ -431,7 +431,7 @@ std::string RenderColumnHeader(int width) {
   return Fit(buf, static_cast<size_t>(std::max(width, 0)));
 }
 
-std::string RenderRow(const MonitorRow& r, int width) {
+std::string RenderRow(const MonitorRow& r, int width, size_t values_offset) {
   char buf[256];
   const std::string health = r.name == "?" ? "-" : can::ToString(r.health);
   std::snprintf(buf, sizeof(buf), "%-8s %-20.20s %8.1f %8llu %6.2f %-8.8s %-7.7s %-6.6s %6llu %5llu %5llu %6llu  ",
@@ -439,7 +439,8 @@ std::string RenderRow(const MonitorRow& r, int width) {
                 r.age_s, r.e2e.c_str(), health.c_str(), ToString(r.auth), static_cast<unsigned long long>(r.bad_crc),
                 static_cast<unsigned long long>(r.counter_jumps + r.wrong_sequence),
                 static_cast<unsigned long long>(r.repeated), static_cast<unsigned long long>(r.auth_failures));
-  return Fit(buf + r.values, static_cast<size_t>(std::max(width, 0)));
+  const std::string values = values_offset < r.values.size() ? r.values.substr(values_offset) : std::string();
+  return Fit(buf + values, static_cast<size_t>(std::max(width, 0)));
 }
 
 int RenderedChromeLines(const MonitorSnapshot& snapshot) {
@@ -468,11 +469,12 @@ std::vector<std::string> RenderScreen(const MonitorSnapshot& s, const MonitorVie
   const int chrome = RenderedChromeLines(s);
   const size_t room = view.height <= 0 ? rows.size() : static_cast<size_t>(std::max(view.height - chrome, 0));
   const size_t first = std::min(view.scroll, rows.size());
-  for (size_t i = first; i < rows.size() && i < first + room; ++i) lines.push_back(RenderRow(*rows[i], view.width));
+  for (size_t i = first; i < rows.size() && i < first + room; ++i) lines.push_back(RenderRow(*rows[i], view.width, view.values_offset));
   if (view.height > 0) {
     while (lines.size() + 1 < static_cast<size_t>(view.height)) lines.emplace_back();
   }
   std::string status = view.status;
+  if (view.values_offset > 0) status += "  values from column " + std::to_string(view.values_offset + 1);
   if (rows.size() > room) {
     std::snprintf(buf, sizeof(buf), "  rows %zu-%zu of %zu", rows.empty() ? 0 : first + 1,
                   std::min(rows.size(), first + room), rows.size());

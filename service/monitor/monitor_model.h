@@ -86,6 +86,7 @@ struct MonitorView {
   int height = 40;               // lines; <= 0: as many as needed (every row: the snapshot mode)
   std::string filter;            // case-insensitive substring of a row's name or hex id; "" all
   size_t scroll = 0;             // the first matching row shown
+  size_t values_offset = 0;      // characters of the VALUES column scrolled off to the left
   bool paused = false;
   std::string source;            // "log input.log x1", "can0"
   std::string status;            // the front end's line (end of log, the filter being typed, keys)
@@ -99,7 +100,7 @@ size_t MatchingRows(const MonitorSnapshot& snapshot, std::string_view filter);
 std::vector<std::string> RenderScreen(const MonitorSnapshot& snapshot, const MonitorView& view);
 // The message rows' lines only (what RenderScreen shows under the column header, unscrolled).
 std::string RenderColumnHeader(int width);
-std::string RenderRow(const MonitorRow& row, int width);
+std::string RenderRow(const MonitorRow& row, int width, size_t values_offset = 0);
 // Lines RenderScreen draws around the rows (for scrolling by a page).
 int RenderedChromeLines(const MonitorSnapshot& snapshot);
 

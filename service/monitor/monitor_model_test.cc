@@ -78,7 +78,8 @@ TEST(MonitorModel, SaysOkOnceTheCounterSequenceIsConfirmed) {
   EXPECT_EQ(Row(model->Snapshot(), "WHEEL_GYRO_L")->e2e, "syncing");  // one frame is not yet a sequence
   model->OnFrame(At(kT0 + 5 * kMs, s.Gyro()));
   model->OnFrame(At(kT0 + 10 * kMs, s.Gyro()));
-  const MonitorRow* row = Row(model->Snapshot(), "WHEEL_GYRO_L");
+  const MonitorSnapshot snap = model->Snapshot();
+  const MonitorRow* row = Row(snap, "WHEEL_GYRO_L");
   EXPECT_EQ(row->e2e, "ok");
   EXPECT_EQ(row->health, can::InputHealth::kOk);
   EXPECT_EQ(row->bad_crc + row->counter_jumps + row->repeated, 0u);
@@ -95,7 +96,8 @@ TEST(MonitorModel, CallsTheSameCounterARepeatAndALostFrameAJump) {
   EXPECT_EQ(Row(model->Snapshot(), "WHEEL_GYRO_L")->e2e, "repeat");
   (void)s.Gyro();                        // lost on the way: gap 2
   model->OnFrame(At(t += 10 * kMs, s.Gyro()));
-  const MonitorRow* row = Row(model->Snapshot(), "WHEEL_GYRO_L");
+  const MonitorSnapshot snap = model->Snapshot();
+  const MonitorRow* row = Row(snap, "WHEEL_GYRO_L");
   EXPECT_EQ(row->e2e, "jump");
   EXPECT_EQ(row->repeated, 1u);
   EXPECT_EQ(row->counter_jumps, 1u);
@@ -191,7 +193,8 @@ TEST(MonitorModel, CountsFramesSignedWithAnotherKeyAsBadMac) {
   SignedSender s(other);
   can::TimeNs t = kT0;
   for (const can::Frame& f : s.Gyro()) model->OnFrame(At(t += kMs, f));
-  const MonitorRow* row = Row(model->Snapshot(), "WHEEL_GYRO_L");
+  const MonitorSnapshot snap = model->Snapshot();
+  const MonitorRow* row = Row(snap, "WHEEL_GYRO_L");
   EXPECT_EQ(row->auth, AuthState::kBadMac);
   EXPECT_EQ(row->auth_failures, 1u);
   EXPECT_EQ(row->authentic, 0u);
@@ -278,6 +281,20 @@ TEST(MonitorModel, ScrollsRowsThatDoNotFitAndSaysWhichAreShown) {
   EXPECT_NE(screen.find(snap.rows[4].name), std::string::npos);
   EXPECT_EQ(screen.find(" " + snap.rows[5].name + " "), std::string::npos);
   EXPECT_NE(lines.back().find("rows 3-5 of " + std::to_string(snap.rows.size())), std::string::npos) << lines.back();
+}
+
+TEST(MonitorModel, ScrollsTheValuesColumnSidewaysForLongMessages) {
+  auto model = Model();
+  Sender s;
+  model->OnFrame(At(kT0, s.Gyro(2.5)));
+  const MonitorSnapshot snap = model->Snapshot();
+  const MonitorRow& row = *Row(snap, "WHEEL_GYRO_L");
+  const size_t at = row.values.find("GYRO_Z=");
+  ASSERT_NE(at, std::string::npos);
+  const std::string shifted = RenderRow(row, 200, at);
+  EXPECT_NE(shifted.find("  GYRO_Z=2.5 rad/s"), std::string::npos) << shifted;
+  EXPECT_EQ(shifted.find("SAMPLE_COUNTER"), std::string::npos) << shifted;
+  EXPECT_EQ(RenderRow(row, 200, 10000).substr(0, 13), RenderRow(row, 200).substr(0, 13));  // beyond: no values
 }
 
 TEST(MonitorModel, StartsItsCountsAgainWhenCleared) {
