@@ -51,6 +51,9 @@ Expected<Setup> Prepare(const MonitorOptions& options) {
     auto db = dbc::Database::LoadFile(file);
     if (!db) return MakeError(ErrorKind::kInput, db.error());
     for (const dbc::Diagnostic& d : db->warnings()) std::cerr << "warning: " << d.ToString() << "\n";
+    if (db->messages().empty()) {  // as rimodo decode: a file that warns and has no message is no DBC
+      return MakeError(ErrorKind::kInput, "--dbc " + file.string() + ": no message in it: not a DBC");
+    }
     setup.databases.push_back(std::move(db).value());
   }
   // The config's DBCs (or the built-in ones) name rimodo's messages for the header, and decode
@@ -293,6 +296,8 @@ int RunTerminal(const MonitorOptions& options, MonitorModel& model, Input& input
         case KEY_DOWN: ++view.scroll; break;
         case KEY_PPAGE: view.scroll -= std::min(view.scroll, static_cast<size_t>(page)); break;
         case KEY_NPAGE: view.scroll += static_cast<size_t>(page); break;
+        case KEY_LEFT: view.values_offset -= std::min(view.values_offset, size_t{20}); break;
+        case KEY_RIGHT: view.values_offset += 20; break;
         case KEY_HOME: view.scroll = 0; break;
         case KEY_END: view.scroll = static_cast<size_t>(-1); break;
         default: break;  // KEY_RESIZE and the rest: a redraw
@@ -311,7 +316,7 @@ int RunTerminal(const MonitorOptions& options, MonitorModel& model, Input& input
     if (editing) {
       view.status = "filter (Enter applies, Esc clears): " + view.filter + "_";
     } else {
-      view.status = "q quit  p/space pause  / filter  up/down PgUp/PgDn scroll  c clear counters";
+      view.status = "q quit  p/space pause  / filter  up/down PgUp/PgDn scroll  left/right values  c clear counters";
       const std::string note = flash.empty() ? input.status() : flash;
       if (!note.empty()) view.status += "  | " + note;
     }
