@@ -45,6 +45,9 @@ expect 0 "rimodo --help" "$rimodo" --help
 expect 0 "rimodo --version" "$rimodo" --version
 expect 0 "rimodo replay --help" "$rimodo" replay --help
 expect 0 "rimodod --help" "$rimodod" --help
+expect 0 "monitor --once: the screen as text" "$rimodo" monitor --once --log "$good_log"
+expect 0 "monitor --once: a bad line is counted and shown, not fatal" "$rimodo" monitor --once --log "$bad_log"
+grep -q "bad lines 1" "$work/last.out" || { echo "FAIL monitor does not show the bad line"; failures=$((failures + 1)); }
 
 # 2, usage: every command-line error, CLI11's or the subcommand's own.
 expect 2 "rimodo without a subcommand" "$rimodo"
@@ -61,6 +64,9 @@ expect 2 "sim --closed-loop: a bad --inject" "$rimodo" sim --closed-loop --injec
 expect 2 "inject: a bad --fault" "$rimodo" inject --fault gyro-zap@1 "$good_log" -o "$work/o.log"
 expect 2 "sim: a bad --fault" "$rimodo" sim --fault gyro-zero@1:0 -o "$work/sim"
 expect 2 "plot: a --track without a label" "$rimodo" plot --track "$good_log" -o "$work/p.svg"
+expect 2 "monitor: no input" "$rimodo" monitor --once
+expect 2 "monitor: no terminal for the live view" "$rimodo" monitor --log "$good_log"
+expect 2 "monitor: a key file that does not exist" "$rimodo" monitor --once --key "$work/missing.key" --log "$good_log"
 expect 2 "encode: a message the DBC lacks" "$rimodo" encode --dbc "$root/dbc/rimodo.dbc" NO_SUCH_MESSAGE
 
 # 3, config: the config file or a DBC it names is invalid.
@@ -74,6 +80,7 @@ expect 3 "inject: a config with an unknown key" "$rimodo" inject --config "$work
 expect 3 "sim --closed-loop: a config with an unknown key" "$rimodo" sim --closed-loop --config "$work/bad_key.toml" -o "$work/cl"
 expect 3 "rimodod run: a config with an unknown key" "$rimodod" run --config "$work/bad_key.toml"
 expect 3 "rimodo run: a config naming a DBC that lacks a message" "$rimodo" run --config "$work/bad_dbc.toml"
+expect 3 "monitor: a config with an unknown key" "$rimodo" monitor --once --config "$work/bad_key.toml" --log "$good_log"
 expect 3 "rimodod control: a config with an unknown key" "$rimodod" control --config "$work/bad_key.toml"
 # The start-up check: the husky's wheels (wheels.*.axle_sign) with their frames swapped, replayed
 # with --strict, is a config error that names the cause; without --strict the replay completes.
@@ -93,12 +100,14 @@ expect 4 "dbc check --strict: warnings" "$rimodo" dbc check --strict "$work/warn
 head -c 50000 /dev/urandom > "$work/garbage.bin"
 expect 4 "decode: a random file (not a candump log)" "$rimodo" decode --dbc "$root/dbc/rimodo.dbc" "$work/garbage.bin"
 expect 4 "decode: a malformed log line" "$rimodo" decode --dbc "$root/dbc/rimodo.dbc" "$bad_log"
+expect 4 "monitor: a --dbc that does not load" "$rimodo" monitor --once --dbc "$work/not_a.dbc" --log "$good_log"
 expect 4 "dbc check: a random file (not a DBC)" "$rimodo" dbc check "$work/garbage.bin"
 
 # 1, runtime: the run itself failed (here: an output that cannot be written, a CAN interface that
 # cannot be opened: this kernel's or a container's, either way no such interface).
 printf '[can]\ninterfaces = ["rimodo-none0"]\noutput_interface = "rimodo-none0"\n' > "$work/no_iface.toml"
 expect 1 "rimodod run: a CAN interface that cannot be opened" "$rimodod" run --config "$work/no_iface.toml"
+expect 1 "monitor: a CAN interface that cannot be opened" "$rimodo" monitor --iface rimodo-none0 --snapshot-after 0
 expect 1 "replay: an unwritable output" "$rimodo" replay --config "$cfg" "$good_log" -o "$work/no/such/dir/o.log"
 expect 1 "inject: an unwritable output" "$rimodo" inject -f gyro-zero@0 "$good_log" -o "$work/no/such/dir/o.log"
 expect 1 "plot: an unwritable output" "$rimodo" plot --truth "$work/truth.csv" -o "$work/no/such/dir/p.svg"
