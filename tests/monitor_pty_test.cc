@@ -219,6 +219,35 @@ TEST_F(MonitorPty, ShowsTheLogsMessagesAtTheirRatesFiltersPausesAndQuitsOnQ) {
   EXPECT_LT(t_s, paused_after_s + 0.6) << screen[0];
 }
 
+TEST_F(MonitorPty, ClearsTheFilterOnEscScrollsASmallTerminalAndClearsTheCounts) {
+  // 12 lines: 5 of chrome (title, counts, rimodo, columns, status), room for 7 of the log's 11 messages.
+  Pty pty({kRimodo, "monitor", "--log", Log().string(), "--speed", "4", "--print-last-screen"}, 12, 160);
+  ASSERT_TRUE(pty.WaitFor("WHEEL_GYRO_L", 10.0)) << pty.output();
+  pty.Send("fGNSS_FIX\x1b");  // typed, then Esc: no filter
+  pty.ReadFor(1.0);
+  pty.Send("c");               // the counts start again, 4 s or more into the log
+  pty.ReadFor(0.3);
+  pty.Send("\x1b[6~");         // PgDn
+  pty.ReadFor(0.5);
+  pty.Send("q");
+  ASSERT_EQ(pty.WaitExit(3.0), std::optional<int>(0));
+  const std::vector<std::string> screen = LastScreen(pty.output());
+  std::string text;
+  for (const auto& l : screen) text += l + "\n";
+  std::printf("the last screen:\n%s", text.c_str());
+  EXPECT_EQ(screen[0].find("filter:"), std::string::npos) << text;
+  // (Only the last screen can be read: ncurses draws the changes, not whole lines.)
+  EXPECT_NE(screen.back().find("rows 5-11 of 11"), std::string::npos) << text;
+  EXPECT_FALSE(RowOf(screen, "WHEEL_GYRO_L").has_value()) << "scrolled past:\n" << text;
+  const auto speedo = RowOf(screen, "VEHICLE_SPEED");
+  ASSERT_TRUE(speedo.has_value()) << text;
+  // Cleared 4 s or more into the log: the count (50 Hz) is of the frames since, not the log's.
+  const double count = std::atof(Words(*speedo)[3].c_str());
+  const double t_s = std::atof(screen[0].c_str() + screen[0].find("t=") + 2);
+  EXPECT_LT(count, 50.0 * (t_s - 3.0)) << *speedo << "\n" << screen[0];
+  EXPECT_GT(count, 0.0) << *speedo;
+}
+
 TEST_F(MonitorPty, ShowsTheBadCrcCountOfALogWithCorruptedFrames) {
   // One second of the speedometer's frames (50 Hz) corrupted at 4 s; played at ten times speed.
   Pty pty({kRimodo, "monitor", "--log", (kWork / "crc.log").string(), "--speed", "10", "--print-last-screen"});
