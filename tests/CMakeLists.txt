@@ -105,6 +105,10 @@ if(TARGET rimodo)
     COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/secoc_vcan_test.sh $<TARGET_FILE:rimodo> ${PROJECT_SOURCE_DIR}
             ${CMAKE_CURRENT_BINARY_DIR}/secoc_vcan)
   list(APPEND vcan_tests vcan_secoc_drops_forged_wheel_frames)
+  add_test(NAME vcan_live_view_shows_the_bus_as_played
+    COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/monitor_vcan_test.sh $<TARGET_FILE:rimodo>
+            ${CMAKE_CURRENT_BINARY_DIR}/monitor_vcan)
+  list(APPEND vcan_tests vcan_live_view_shows_the_bus_as_played)
   add_test(NAME vcan_closed_loop_three_processes
     COMMAND ${VCAN_RUN} bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/closed_loop_vcan_test.sh $<TARGET_FILE:rimodo>
             ${CMAKE_CURRENT_BINARY_DIR}/closed_loop_vcan)
