@@ -1,7 +1,10 @@
 #include "service/tools/plot_svg.h"
 
 #include <cairo.h>
+#include <dlfcn.h>
 #include <librsvg/rsvg.h>
+
+#include <type_traits>
 
 #include <algorithm>
 #include <cmath>
@@ -374,38 +377,92 @@ std::string RenderSvg(const Figure& figure) {
   return o.str();
 }
 
+namespace {
+
+// librsvg (and the cairo and GLib it brings) is opened when a PNG is asked for, not linked: its
+// 50 libraries made every start of `rimodo` slower (0.45 s in user-mode Linux, where
+// vcan_daemon_under_load_and_faults then saw half a second less output), and most runs draw none.
+struct Rsvg {
+  decltype(&rsvg_handle_new_from_data) new_from_data = nullptr;
+  decltype(&rsvg_handle_get_intrinsic_size_in_pixels) intrinsic_size = nullptr;
+  decltype(&rsvg_handle_render_document) render_document = nullptr;
+  decltype(&g_object_unref) object_unref = nullptr;
+  decltype(&g_error_free) error_free = nullptr;
+  decltype(&cairo_image_surface_create) image_surface_create = nullptr;
+  decltype(&cairo_create) create = nullptr;
+  decltype(&cairo_destroy) destroy = nullptr;
+  decltype(&cairo_surface_write_to_png) write_to_png = nullptr;
+  decltype(&cairo_surface_destroy) surface_destroy = nullptr;
+  decltype(&cairo_status_to_string) status_to_string = nullptr;
+};
+
+Expected<const Rsvg*> LoadRsvg() {
+  static const Expected<Rsvg> loaded = []() -> Expected<Rsvg> {
+    void* lib = ::dlopen("librsvg-2.so.2", RTLD_NOW | RTLD_LOCAL);
+    if (lib == nullptr) {
+      return MakeError("plot: PNG output needs librsvg (Debian: librsvg2-2): " + std::string(::dlerror()));
+    }
+    Rsvg r;
+    bool ok = true;
+    auto get = [&](auto& fn, const char* name) {
+      fn = reinterpret_cast<std::remove_reference_t<decltype(fn)>>(::dlsym(lib, name));
+      ok &= fn != nullptr;
+    };
+    get(r.new_from_data, "rsvg_handle_new_from_data");
+    get(r.intrinsic_size, "rsvg_handle_get_intrinsic_size_in_pixels");
+    get(r.render_document, "rsvg_handle_render_document");
+    get(r.object_unref, "g_object_unref");
+    get(r.error_free, "g_error_free");
+    get(r.image_surface_create, "cairo_image_surface_create");
+    get(r.create, "cairo_create");
+    get(r.destroy, "cairo_destroy");
+    get(r.write_to_png, "cairo_surface_write_to_png");
+    get(r.surface_destroy, "cairo_surface_destroy");
+    get(r.status_to_string, "cairo_status_to_string");
+    if (!ok) return MakeError("plot: librsvg-2.so.2 lacks a function PNG output needs (librsvg 2.52 or newer)");
+    return r;  // the library stays loaded for the process
+  }();
+  if (!loaded) return MakeError(loaded.kind(), loaded.error());
+  return &*loaded;
+}
+
+}  // namespace
+
 Status WritePng(const std::string& svg, const std::filesystem::path& png) {
+  auto rsvg = LoadRsvg();
+  if (!rsvg) return MakeError(rsvg.kind(), rsvg.error());
+  const Rsvg& r = **rsvg;
   GError* error = nullptr;
   RsvgHandle* handle =
-      rsvg_handle_new_from_data(reinterpret_cast<const guint8*>(svg.data()), static_cast<gsize>(svg.size()), &error);
+      r.new_from_data(reinterpret_cast<const guint8*>(svg.data()), static_cast<gsize>(svg.size()), &error);
   if (handle == nullptr) {
     std::string why = error ? error->message : "unknown error";
-    if (error) g_error_free(error);
+    if (error) r.error_free(error);
     return MakeError("plot: librsvg cannot read the SVG: " + why);
   }
   gdouble w = 0, h = 0;
-  if (!rsvg_handle_get_intrinsic_size_in_pixels(handle, &w, &h) || !(w > 0 && h > 0)) {
-    g_object_unref(handle);
+  if (!r.intrinsic_size(handle, &w, &h) || !(w > 0 && h > 0)) {
+    r.object_unref(handle);
     return MakeError("plot: the SVG has no size in pixels");
   }
   const int width = static_cast<int>(std::ceil(w)), height = static_cast<int>(std::ceil(h));
-  cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, width, height);
-  cairo_t* cr = cairo_create(surface);
+  cairo_surface_t* surface = r.image_surface_create(CAIRO_FORMAT_ARGB32, width, height);
+  cairo_t* cr = r.create(surface);
   const RsvgRectangle viewport{0.0, 0.0, static_cast<double>(width), static_cast<double>(height)};
-  const gboolean rendered = rsvg_handle_render_document(handle, cr, &viewport, &error);
+  const gboolean rendered = r.render_document(handle, cr, &viewport, &error);
   std::string why;
   if (!rendered) {
     why = error ? error->message : "unknown error";
-    if (error) g_error_free(error);
+    if (error) r.error_free(error);
   }
-  cairo_destroy(cr);
+  r.destroy(cr);
   cairo_status_t written = CAIRO_STATUS_SUCCESS;
-  if (rendered) written = cairo_surface_write_to_png(surface, png.c_str());
-  cairo_surface_destroy(surface);
-  g_object_unref(handle);
+  if (rendered) written = r.write_to_png(surface, png.c_str());
+  r.surface_destroy(surface);
+  r.object_unref(handle);
   if (!rendered) return MakeError("plot: librsvg cannot render the SVG: " + why);
   if (written != CAIRO_STATUS_SUCCESS) {
-    return MakeError("cannot write " + png.string() + ": " + cairo_status_to_string(written));
+    return MakeError("cannot write " + png.string() + ": " + r.status_to_string(written));
   }
   return Status::Ok();
 }
