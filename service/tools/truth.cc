@@ -188,23 +188,38 @@ Expected<std::optional<OutputOrigin>> ReadOutputOrigin(const std::filesystem::pa
   return out;
 }
 
+namespace {
+
+// Every intact frame (its CRC good, long enough) of one message in a log, decoded to its
+// messages-layer type T: fn(frame, value).
+template <typename T, typename Fn>
+Status ForEachMessage(const std::filesystem::path& log, const messages::Catalog& catalog, const dbc::Message& msg,
+                      messages::Bus bus, Fn&& fn) {
+  auto reader = can::CandumpReader::Open(log);
+  if (!reader) return MakeError(reader.kind(), reader.error());
+  can::MessageCodec codec(catalog.database(bus));
+  while (auto f = reader->Next()) {
+    if (f->frame.id != msg.id || f->frame.extended != msg.is_extended) continue;
+    auto d = codec.Decode(f->frame);
+    if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
+    if (const auto v = catalog.Decode<T>(*d)) fn(*f, *v);
+  }
+  if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
+  return Status::Ok();
+}
+
+}  // namespace
+
 Expected<std::vector<GnssFixRecord>> ReadGnssFixes(const std::filesystem::path& log, const messages::Catalog& catalog,
                                                    bool require_fix) {
   const dbc::Message* fix_msg = catalog.message(messages::MessageId::kGnssFix);
   if (fix_msg == nullptr) return MakeError(ErrorKind::kConfig, "the DBC has no GNSS_FIX");
-  auto reader = can::CandumpReader::Open(log);
-  if (!reader) return MakeError(reader.kind(), reader.error());
-  can::MessageCodec codec(catalog.database(messages::Bus::kRimodo));
   std::vector<GnssFixRecord> fixes;
-  while (auto f = reader->Next()) {
-    if (f->frame.id != fix_msg->id || f->frame.extended != fix_msg->is_extended) continue;
-    auto d = codec.Decode(f->frame);
-    if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
-    if (const auto fix = catalog.Decode<messages::GnssFix>(*d)) {
-      fixes.push_back({static_cast<double>(f->t_ns) * 1e-9, fix->lat_deg, fix->lon_deg});
-    }
-  }
-  if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
+  const Status s = ForEachMessage<messages::GnssFix>(log, catalog, *fix_msg, messages::Bus::kRimodo,
+                                                     [&](const can::TimedFrame& f, const messages::GnssFix& fix) {
+                                                       fixes.push_back({static_cast<double>(f.t_ns) * 1e-9, fix.lat_deg, fix.lon_deg});
+                                                     });
+  if (!s.ok()) return MakeError(s.kind(), s.message());
   if (fixes.empty() && require_fix) return MakeError(ErrorKind::kInput, log.string() + ": no GNSS_FIX frame");
   return fixes;
 }
@@ -216,19 +231,12 @@ Expected<std::vector<SpeedometerRecord>> ReadSpeedometer(const std::filesystem::
     if (!require) return std::vector<SpeedometerRecord>{};
     return MakeError(ErrorKind::kConfig, "the vehicle DBC has no speedometer message");
   }
-  auto reader = can::CandumpReader::Open(log);
-  if (!reader) return MakeError(reader.kind(), reader.error());
-  can::MessageCodec codec(catalog.database(messages::Bus::kVehicle));
   std::vector<SpeedometerRecord> out;
-  while (auto f = reader->Next()) {
-    if (f->frame.id != msg->id || f->frame.extended != msg->is_extended) continue;
-    auto d = codec.Decode(f->frame);
-    if (!d || d->e2e == can::E2eResult::kBadCrc || d->e2e == can::E2eResult::kTooShort) continue;
-    if (const auto s = catalog.Decode<messages::Speedometer>(*d)) {
-      out.push_back({static_cast<double>(f->t_ns) * 1e-9, s->speed_kph / 3.6});
-    }
-  }
-  if (reader->failed()) return MakeError(reader->status().kind(), reader->status().message());
+  const Status s = ForEachMessage<messages::Speedometer>(log, catalog, *msg, messages::Bus::kVehicle,
+                                                         [&](const can::TimedFrame& f, const messages::Speedometer& v) {
+                                                           out.push_back({static_cast<double>(f.t_ns) * 1e-9, v.speed_kph / 3.6});
+                                                         });
+  if (!s.ok()) return MakeError(s.kind(), s.message());
   if (out.empty() && require) return MakeError(ErrorKind::kInput, log.string() + ": no speedometer frame (" + msg->name + ")");
   return out;
 }
