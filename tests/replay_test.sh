@@ -14,7 +14,8 @@ cmp "$work/out1.log" "$work/out2.log" || { echo "FAIL: two replays of the same l
 echo "two replays identical: $(wc -l < "$work/out1.log") frames, sha256 $(sha256sum < "$work/out1.log" | cut -c1-16)"
 
 "$rimodo" eval --truth "$work/sim/truth.csv" "$work/out1.log" | tee "$work/eval.txt"
-speed_rmse=$(awk '/speed RMSE/ {print $3}' "$work/eval.txt")
+speed_rmse=$(awk '/^  speed RMSE/ {print $3}' "$work/eval.txt")
+[ "$(grep -c '^  speed RMSE' "$work/eval.txt")" = 1 ] || { echo "FAIL: eval printed more than one 'speed RMSE' line"; exit 1; }
 final_err=$(awk '/final position error/ {print $4}' "$work/eval.txt")
 # The skeleton's bounds: bias-removed gyro speed is within centimetres per second of the truth;
 # dead reckoning closes a 250 m loop within 2 % of the distance (the paper reports about 1.5 %).

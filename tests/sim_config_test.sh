@@ -29,8 +29,8 @@ done
 # make demo's verdict (tests/demo/side_by_side.sh) on this replay: every row, with figures.
 table=$(bash "$root/tests/demo/side_by_side.sh" "$rimodo" "$work/e2o-urban/truth.csv" "$work/e2o-urban/input.log" "$work/e2o-urban/out.log")
 echo "$table"
-for row in "speed RMSE (m/s)  *[0-9.]+  *[0-9.]+  *[0-9.]+" "position RMSE (m)  *[0-9.]+  *[0-9.]+" \
-           "odom drift \(% of the distance\)  *[0-9.]+  *[0-9.]+"; do
+for row in "speed RMSE \(m/s\) +[0-9.]+ +[0-9.]+ +[0-9.]+$" "position RMSE \(m\) +[0-9.]+ +[0-9.]+$" \
+           "odom drift \(% of the distance\) +[0-9.]+ +[0-9.]+$"; do
   grep -qE "^$row" <<<"$table" || fail "the demo's table has no row '$row'"
 done
 grep -q '^radius_m = 0.28$' "$work/e2o-urban/rimodo.toml" || fail "the e2o's config has not its radius"

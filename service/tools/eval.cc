@@ -554,10 +554,12 @@ int RunEval(const EvalOptions& options) {
               p95, lag_s, std::sqrt(yaw_se / static_cast<double>(pose_valid)),
               dist_truth > 0 ? 100.0 * max_pos_err / dist_truth : 0.0);
   if (wheels_rmse) {
-    std::printf("  wheels alone         %8.4f m/s speed RMSE (RIMODO_WHEELS' mean, before the speedometer fusion)\n", *wheels_rmse);
+    // Not "speed RMSE": scripts take rimodo's from the line that says so.
+    std::printf("  wheels alone         %8.4f m/s RMS speed error (RIMODO_WHEELS' mean, before the speedometer fusion)\n",
+                *wheels_rmse);
   }
   if (speedometer_rmse) {
-    std::printf("  speedometer alone    %8.4f m/s speed RMSE over %zu readings (the car's own, %s)\n", speedometer_rmse->first,
+    std::printf("  speedometer alone    %8.4f m/s RMS speed error over %zu readings (the car's own, %s)\n", speedometer_rmse->first,
                 speedometer_rmse->second, options.speedometer_log.string().c_str());
   }
   if (clock) {
