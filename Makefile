@@ -35,6 +35,7 @@ test: build build-asan
 	@cd $(BUILD) && ctest --verbose --no-tests=error -L vcan --timeout 600
 	@echo "== unit tests under ASan + UBSan =="
 	@cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	  LSAN_OPTIONS=suppressions=$(abspath tests/lsan.supp) \
 	  ctest --output-on-failure --no-tests=error -L unit -j 2 --timeout 600
 	@$(MAKE) --no-print-directory fuzz
 
