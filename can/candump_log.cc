@@ -475,14 +475,18 @@ std::optional<TimedFrame> CandumpReader::Next() {
     Expected<TimedFrame> parsed = MakeError(ErrorKind::kInput, "");
     if (too_long) {
       parsed = MakeError(ErrorKind::kInput, "line longer than " + std::to_string(kMaxLineChars) + " characters: not a candump frame");
-    } else if (!options_.any_format) {
-      parsed = ParseCandumpLine(line);
-    } else if (Expected<ParsedCandumpLine> any = ParseAnyCandumpLine(line); !any) {
-      parsed = MakeError(ErrorKind::kInput, any.error());
-    } else if (!any->has_timestamp()) {
-      parsed = MakeError(ErrorKind::kInput, "a frame without a timestamp (candump's default format): record with candump -L");
     } else {
-      parsed = std::move(any->frame);
+      // -L first: the replay's hot path, without the other formats' tokenising (it allocates).
+      parsed = line[0] == '(' ? ParseCandumpLine(line) : Expected<TimedFrame>(MakeError(ErrorKind::kInput, ""));
+      if (!parsed && options_.any_format) {
+        if (Expected<ParsedCandumpLine> any = ParseAnyCandumpLine(line); !any) {
+          parsed = MakeError(ErrorKind::kInput, any.error());
+        } else if (!any->has_timestamp()) {
+          parsed = MakeError(ErrorKind::kInput, "a frame without a timestamp (candump's default format): record with candump -L");
+        } else {
+          parsed = std::move(any->frame);
+        }
+      }
     }
     if (parsed) return std::move(parsed).value();
     ++bad_lines_;
