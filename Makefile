@@ -75,6 +75,7 @@ bench-localization: build
 	@cmake --build $(BUILD) --target localization_bench localization_timing_bench
 	@$(BUILD)/bin/localization_bench $(BUILD)/bench-localization 3
 	@$(BUILD)/bin/localization_timing_bench
+	@bash tests/bench/solver_instructions.sh $(BUILD)
 
 bench-fusion: build
 	@cmake --build $(BUILD) --target speed_fusion_bench

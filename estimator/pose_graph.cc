@@ -1,6 +1,7 @@
 #include "estimator/pose_graph.h"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 #include <map>
@@ -245,7 +246,24 @@ void PoseGraph::AddCourse(double yaw_grid_rad, double std_rad) {
 
 ceres::ResidualBlockId PoseGraph::Track(ceres::ResidualBlockId id) {
   added_[id] = next_added_++;
+  ChainSolver::Factor f;
+  f.cost = problem_->GetCostFunctionForResidualBlock(id);
+  f.loss = problem_->GetLossFunctionForResidualBlock(id);
+  std::vector<double*> blocks;
+  problem_->GetParameterBlocksForResidualBlock(id, &blocks);
+  assert(blocks.size() <= f.blocks.size());
+  f.num_blocks = static_cast<int>(std::min(blocks.size(), f.blocks.size()));
+  std::copy_n(blocks.begin(), f.num_blocks, f.blocks.begin());
+  chain_ids_.push_back(id);
+  chain_factors_.push_back(f);
   return id;
+}
+
+Status PoseGraph::BindChain() {
+  chain_nodes_.clear();
+  for (const auto& n : nodes_) chain_nodes_.push_back({n->pose, n->gnss_bias});
+  std::array<ChainSolver::Global, 3> globals{{{&scale_, 1}, {&compass_bias_, 1}, {heading_calib_, 2}}};
+  return chain_.Bind(chain_nodes_, std::span(globals.data(), has_heading_calibration() ? 3 : 2), chain_factors_);
 }
 
 void PoseGraph::InAddedOrder(std::vector<ceres::ResidualBlockId>* blocks) const {
@@ -317,6 +335,16 @@ void PoseGraph::MarginaliseOldest() {
     problem_->RemoveResidualBlock(rb);
     added_.erase(rb);
   }
+  // The same blocks out of the chain solver's list (they are the oldest: near its front).
+  size_t kept = 0;
+  for (size_t i = 0; i < chain_ids_.size(); ++i) {
+    if (std::find(blocks.begin(), blocks.end(), chain_ids_[i]) != blocks.end()) continue;
+    chain_ids_[kept] = chain_ids_[i];
+    chain_factors_[kept] = chain_factors_[i];
+    ++kept;
+  }
+  chain_ids_.resize(kept);
+  chain_factors_.resize(kept);
   problem_->RemoveParameterBlock(m.pose);
   problem_->RemoveParameterBlock(m.gnss_bias);
   Track(problem_->AddResidualBlock(new LinearPrior(sizes, x0, is_angle, Hs, gs), nullptr, sys.vars));
@@ -334,10 +362,26 @@ PoseGraph::Summary PoseGraph::Solve(int iterations) {
       ++out.marginalised;
     }
   }
+  const int max_iterations =
+      iterations > 0 ? iterations : options_.window_s > 0.0 ? options_.max_iterations : options_.batch_max_iterations;
+  if (options_.window_s > 0.0 && options_.fixed_lag_solver == Options::FixedLagSolver::kChain) {
+    const Status bound = BindChain();
+    assert(bound.ok());  // every factor of this graph joins a node to itself or its successor
+    if (bound.ok()) {
+      ChainSolver::Options co;
+      co.max_iterations = max_iterations;
+      co.function_tolerance = options_.function_tolerance;
+      const ChainSolver::Summary cs = chain_.Solve(co);
+      out.iterations = cs.iterations;
+      out.usable = cs.usable;
+      out.initial_cost = cs.initial_cost;
+      out.final_cost = cs.final_cost;
+      return out;
+    }
+  }
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  so.max_num_iterations = iterations > 0 ? iterations
-                                         : options_.window_s > 0.0 ? options_.max_iterations : options_.batch_max_iterations;
+  so.max_num_iterations = max_iterations;
   so.function_tolerance = options_.function_tolerance;
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
@@ -346,6 +390,7 @@ PoseGraph::Summary PoseGraph::Solve(int iterations) {
   ceres::Solve(so, problem_.get(), &summary);
   out.iterations = static_cast<int>(summary.iterations.size());
   out.usable = summary.IsSolutionUsable();
+  out.initial_cost = summary.initial_cost;
   out.final_cost = summary.final_cost;
   return out;
 }
@@ -355,51 +400,19 @@ Expected<PoseGraph::Marginals> PoseGraph::NewestMarginals() {
   // The newest node's marginal by eliminating the chain from the oldest node forward (a filter's
   // pass over the smoothed linearisation): O(window) small dense steps instead of a sparse
   // factorisation of the whole window. Exact for this graph's chain structure.
-  DenseSystem sys;
-  std::vector<ceres::ResidualBlockId> used;
-  for (size_t i = 0; i < nodes_.size(); ++i) {
-    Node& n = *nodes_[i];
-    std::vector<ceres::ResidualBlockId> blocks, more;
-    problem_->GetResidualBlocksForParameterBlock(n.pose, &blocks);
-    problem_->GetResidualBlocksForParameterBlock(n.gnss_bias, &more);
-    blocks.insert(blocks.end(), more.begin(), more.end());
-    InAddedOrder(&blocks);
-    for (auto rb : blocks) {
-      if (std::find(used.begin(), used.end(), rb) != used.end()) continue;
-      used.push_back(rb);
-      sys.AddFactor(*problem_, rb);
-    }
-    if (i + 1 < nodes_.size()) {
-      sys.Eliminate(*problem_, {n.pose, n.gnss_bias});
-      // Factors of node i are all in; only the ones reaching forward stay useful to remember.
-      used.erase(std::remove_if(used.begin(), used.end(), [&](ceres::ResidualBlockId rb) {
-                   std::vector<double*> ps;
-                   problem_->GetParameterBlocksForResidualBlock(rb, &ps);
-                   for (double* p : ps) {
-                     if (p == nodes_[i + 1]->pose || p == nodes_[i + 1]->gnss_bias) return false;
-                   }
-                   return true;
-                 }),
-                 used.end());
-    }
+  if (Status bound = BindChain(); !bound.ok()) return MakeError(bound.message());
+  auto m = chain_.NewestMarginal();
+  if (!m) return MakeError(m.error());
+  Marginals out;
+  out.pose_covariance = m->newest.topLeftCorner<3, 3>();
+  auto stdev = [&](int k) { return std::sqrt(std::max(0.0, m->globals(k, k))); };
+  out.scale_std = stdev(m->global_offset[0]);
+  out.compass_bias_std = stdev(m->global_offset[1]);
+  if (has_heading_calibration()) {
+    out.heading_scale_std = stdev(m->global_offset[2]);
+    out.heading_rate_bias_std = stdev(m->global_offset[2] + 1);
   }
-  Eigen::LDLT<Eigen::MatrixXd> ldlt(sys.H);
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return MakeError("pose graph: information is not positive definite");
-  const Eigen::MatrixXd cov = ldlt.solve(Eigen::MatrixXd::Identity(sys.dim, sys.dim));
-  double* p = nodes_.back()->pose;
-  Marginals m;
-  const int op = sys.offset[p];
-  m.pose_covariance = cov.block<3, 3>(op, op);
-  if (sys.offset.count(&scale_)) m.scale_std = std::sqrt(std::max(0.0, cov(sys.offset[&scale_], sys.offset[&scale_])));
-  if (sys.offset.count(&compass_bias_)) {
-    m.compass_bias_std = std::sqrt(std::max(0.0, cov(sys.offset[&compass_bias_], sys.offset[&compass_bias_])));
-  }
-  if (sys.offset.count(heading_calib_)) {
-    const int o = sys.offset[heading_calib_];
-    m.heading_scale_std = std::sqrt(std::max(0.0, cov(o, o)));
-    m.heading_rate_bias_std = std::sqrt(std::max(0.0, cov(o + 1, o + 1)));
-  }
-  return m;
+  return out;
 }
 
 Expected<PoseGraph::Marginals> PoseGraph::NewestMarginalsByCeres() {

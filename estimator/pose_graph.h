@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "common/expected.h"
+#include "estimator/chain_solver.h"
 #include "estimator/measurements.h"
 #include "estimator/odometry_preintegrator.h"
 
@@ -80,6 +81,10 @@ class PoseGraph {
     // The GNSS antenna in the body frame (x forward, y left of the rear axle, metres).
     double antenna_x_m = 0.0, antenna_y_m = 0.0;
     int max_iterations = 4;                // per fixed-lag update (warm-started: 1-3 usually suffice)
+    // What solves the fixed-lag window: the chain's own Levenberg-Marquardt (chain_solver.h), or
+    // Ceres's sparse one (as until issue 20: ~6x the time, the same optimum). Batch: always Ceres.
+    enum class FixedLagSolver { kChain, kCeres };
+    FixedLagSolver fixed_lag_solver = FixedLagSolver::kChain;
     int batch_max_iterations = 200;        // the batch solve starts from dead reckoning
     double function_tolerance = 1e-6;
     Status Check() const;
@@ -95,7 +100,7 @@ class PoseGraph {
     int iterations = 0;
     bool usable = false;
     size_t marginalised = 0;
-    double final_cost = 0.0;
+    double initial_cost = 0.0, final_cost = 0.0;
   };
 
   // The options must pass Check(); the constructor does not check them: the owner
@@ -128,7 +133,7 @@ class PoseGraph {
     Eigen::Matrix3d pose_covariance = Eigen::Matrix3d::Zero();
     double scale_std = 0.0, compass_bias_std = 0.0, heading_scale_std = 0.0, heading_rate_bias_std = 0.0;
   };
-  Expected<Marginals> NewestMarginals();          // forward elimination along the chain (fast)
+  Expected<Marginals> NewestMarginals();          // forward elimination along the chain (ChainSolver)
   Expected<Marginals> NewestMarginalsByCeres();   // Ceres's Covariance (the reference, slower)
 
   bool empty() const { return nodes_.empty(); }
@@ -149,6 +154,7 @@ class PoseGraph {
   // block's residuals in an order set by their addresses, and the linearised sums must not depend
   // on where the heap put them (a replay is bit-for-bit repeatable).
   ceres::ResidualBlockId Track(ceres::ResidualBlockId id);
+  Status BindChain();
   void InAddedOrder(std::vector<ceres::ResidualBlockId>* blocks) const;
   ceres::LossFunction* Loss(RobustLoss kind, double scale);
 
@@ -161,6 +167,11 @@ class PoseGraph {
   uint64_t marginalised_total_ = 0;
   std::unordered_map<ceres::ResidualBlockId, uint64_t> added_;
   uint64_t next_added_ = 0;
+  // The chain solver's view: every residual block in the order it was added.
+  std::vector<ceres::ResidualBlockId> chain_ids_;
+  std::vector<ChainSolver::Factor> chain_factors_;
+  std::vector<ChainSolver::Node> chain_nodes_;
+  ChainSolver chain_;
 };
 
 }  // namespace rimodo::estimator

@@ -91,9 +91,14 @@ long CurrentRssKb() {
   return rss * 4;
 }
 
+// Arg 0: the solver (0 the chain's LM, the default; 1 Ceres's sparse LM, as before issue 20);
+// arg 1: the newest pose's covariance once a second (1) or never (0). The four runs in one process
+// give what each step buys as a ratio measured on the same machine at the same time.
 void BM_FixedLagUpdate(benchmark::State& state) {
   estimator::Localizer::Options o;
-  if (std::getenv("NOCOV")) o.covariance_period_s = 1e9;
+  o.graph.fixed_lag_solver = state.range(0) == 0 ? estimator::PoseGraph::Options::FixedLagSolver::kChain
+                                                 : estimator::PoseGraph::Options::FixedLagSolver::kCeres;
+  if (state.range(1) == 0) o.covariance_period_s = 1e9;
   if (std::getenv("ITER")) o.graph.max_iterations = std::atoi(std::getenv("ITER"));
   estimator::Localizer l(o);
   SyntheticDrive d(&l);
@@ -104,11 +109,23 @@ void BM_FixedLagUpdate(benchmark::State& state) {
     times.push_back(s);
     state.SetIterationTime(s);
   }
+  state.SetLabel(std::string(state.range(0) == 0 ? "chain LM" : "Ceres sparse LM") +
+                 (state.range(1) == 0 ? ", no covariance" : ", covariance 1 Hz"));
   state.counters["median_ms"] = Percentile(times, 0.5) * 1e3;
   state.counters["p99_ms"] = Percentile(times, 0.99) * 1e3;
   state.counters["nodes"] = static_cast<double>(l.graph().size());
+  const auto p = l.graph().newest();
+  state.counters["x_m"] = p.pose[0];  // the same drive: the two solvers' end points side by side
+  state.counters["y_m"] = p.pose[1];
 }
-BENCHMARK(BM_FixedLagUpdate)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMicrosecond);
+// RIMODO_BENCH_UPDATES: fewer updates (tests/bench/solver_instructions.sh counts instructions
+// under callgrind, 50x slower).
+const int kUpdates = std::getenv("RIMODO_BENCH_UPDATES") ? std::max(10, std::atoi(std::getenv("RIMODO_BENCH_UPDATES"))) : 3000;
+BENCHMARK(BM_FixedLagUpdate)
+    ->ArgsProduct({{0, 1}, {1, 0}})
+    ->UseManualTime()
+    ->Iterations(kUpdates)
+    ->Unit(benchmark::kMicrosecond);
 
 void BM_FixedLagHour(benchmark::State& state) {
   for (auto _ : state) {
