@@ -8,11 +8,14 @@ Expected<Frame> MessageCodec::Encode(std::string_view message_name, const std::m
                                      const dbc::EncodeOptions& options) {
   const dbc::Message* m = database_.FindMessage(message_name);
   if (m == nullptr) return MakeError("message " + std::string(message_name) + " is not in the DBC");
-  auto payload = dbc::Encode(*m, values, options);
-  if (!payload) return MakeError(payload.error());
   auto [it, inserted] = tx_.try_emplace(m);
   Tx& tx = it->second;
-  if (inserted) tx.e2e = dbc::FindE2eLayout(*m);
+  if (inserted) {
+    tx.plan.emplace(*m);
+    tx.e2e = dbc::FindE2eLayout(*m);
+  }
+  auto payload = tx.plan->Encode(values, options);
+  if (!payload) return MakeError(payload.error());
   if (tx.e2e) {
     dbc::E2eProtect(*tx.e2e, *payload, tx.counter);
     tx.counter = static_cast<uint8_t>((tx.counter + 1) & 0xF);

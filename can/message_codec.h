@@ -49,6 +49,7 @@ class MessageCodec {
 
  private:
   struct Tx {
+    std::optional<dbc::EncodePlan> plan;  // compiled once per message, as Rx's
     std::optional<dbc::E2eLayout> e2e;
     uint8_t counter = 0;
   };

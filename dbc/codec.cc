@@ -25,33 +25,14 @@ std::string FormatDouble(double v) {
 
 std::string Name(const Message& m, const Signal& s) { return m.name + "." + s.name; }
 
-bool IsMultiplexed(const Signal& s) {
-  return s.mux_role == MuxRole::kMultiplexed || s.mux_role == MuxRole::kMultiplexedMultiplexor;
-}
-
-// True if `s` is present given the raw values of the multiplexors (`raw_of` returns nullopt for
-// a multiplexor that is not available). Follows mNM chains; a broken or cyclic chain is absent.
-template <typename RawOf>
-bool IsActive(const Message& m, const Signal& s, const RawOf& raw_of) {
-  const Signal* current = &s;
-  for (size_t depth = 0; depth <= m.signals.size(); ++depth) {
-    if (!IsMultiplexed(*current)) return true;
-    const Signal* mux = m.FindSignal(current->multiplexor);
-    if (mux == nullptr || mux == current) return false;
-    const std::optional<uint64_t> raw = raw_of(*mux);
-    if (!raw || !current->SelectedBy(*raw)) return false;
-    current = mux;
-  }
-  return false;
-}
-
 bool IsFloat(const Signal& s) {
   return (s.value_type == ValueType::kFloat32 && s.length == 32) ||
          (s.value_type == ValueType::kFloat64 && s.length == 64);
 }
 
-// Physical value -> raw bit pattern, or an error naming the message, signal and value.
-Expected<uint64_t> ToRaw(const Message& m, const Signal& s, double value, const EncodeOptions& options) {
+}  // namespace
+
+Expected<uint64_t> PhysicalToRaw(const Message& m, const Signal& s, double value, const EncodeOptions& options) {
   const bool clamp = options.range_policy == RangePolicy::kClamp;
   if (std::isnan(value)) return MakeError(Name(m, s) + ": value is NaN");
   if (s.has_range()) {
@@ -107,7 +88,6 @@ Expected<uint64_t> ToRaw(const Message& m, const Signal& s, double value, const 
   return static_cast<uint64_t>(rounded);
 }
 
-}  // namespace
 
 std::optional<double> DecodeResult::Get(std::string_view signal_name) const {
   for (const DecodedSignal& d : signals) {
@@ -172,30 +152,7 @@ DecodeResult Decode(const Message& message, std::span<const uint8_t> data) {
 
 Expected<std::vector<uint8_t>> Encode(const Message& message, const std::map<std::string, double>& values,
                                       const EncodeOptions& options) {
-  std::map<const Signal*, uint64_t> raws;
-  for (const auto& [name, value] : values) {
-    const Signal* s = message.FindSignal(name);
-    if (s == nullptr) return MakeError(message.name + " has no signal " + name);
-    if (!SignalFits(*s, message.length)) {
-      return MakeError(Name(message, *s) + ": signal does not fit in the " + std::to_string(message.length) +
-                       "-byte message");
-    }
-    Expected<uint64_t> raw = ToRaw(message, *s, value, options);
-    if (!raw) return MakeError(raw.error());
-    raws[s] = *raw;
-  }
-  auto raw_of = [&](const Signal& s) -> std::optional<uint64_t> {
-    auto it = raws.find(&s);
-    return it == raws.end() ? 0 : it->second;  // multiplexors not given are 0
-  };
-  std::vector<uint8_t> payload(message.length, 0);
-  for (const auto& [s, raw] : raws) {
-    if (!IsActive(message, *s, raw_of)) {
-      return MakeError(Name(message, *s) + ": signal is not selected by the given multiplexor value(s)");
-    }
-    InsertBits(payload, s->start_bit, s->length, s->byte_order, raw);
-  }
-  return payload;
+  return EncodePlan(message).Encode(values, options);
 }
 
 uint32_t DlcToLength(uint8_t dlc) {

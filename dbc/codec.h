@@ -42,9 +42,16 @@ struct EncodeOptions {
 // Encodes physical values into a payload of message.length bytes. Signals not given are 0 raw
 // (for multiplexed signals only those matching the given multiplexor value may be given). Values
 // are rounded to the nearest raw step; out of [minimum, maximum] or out of the raw range is an error
-// or clamped per options. Unknown signal names are an error.
+// or clamped per options. Unknown signal names are an error. Built on an EncodePlan (plan.h):
+// keep one to encode a message many times.
 Expected<std::vector<uint8_t>> Encode(const Message& message, const std::map<std::string, double>& values,
                                       const EncodeOptions& options = {});
+
+// Physical value -> raw bit pattern of `signal` (of `message`, for the error text): rounded to
+// the nearest raw step; NaN, out of [minimum, maximum] or of the raw range is an error or clamped.
+// Does not check that the signal fits the message (Encode does).
+Expected<uint64_t> PhysicalToRaw(const Message& message, const Signal& signal, double value,
+                                 const EncodeOptions& options = {});
 
 // Low-level bit access, exposed for tests and the E2E helpers.
 uint64_t ExtractBits(std::span<const uint8_t> data, uint32_t start_bit, uint32_t length, ByteOrder order);

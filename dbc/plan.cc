@@ -1,6 +1,8 @@
 #include "dbc/plan.h"
 
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cstring>
 #include <string>
 
@@ -13,19 +15,119 @@ constexpr size_t kPadded = kMaxPayload + 16;  // room for the 9th byte of a load
 bool IsMultiplexedRole(MuxRole r) { return r == MuxRole::kMultiplexed || r == MuxRole::kMultiplexedMultiplexor; }
 bool IsMultiplexorRole(MuxRole r) { return r == MuxRole::kMultiplexor || r == MuxRole::kMultiplexedMultiplexor; }
 
+// Byte-order loads and stores of an 8-byte window (memcpy + bswap: one instruction each).
 uint64_t LoadLittle(const uint8_t* p) {
   uint64_t v = 0;
-  for (int i = 7; i >= 0; --i) v = (v << 8) | p[i];
+  std::memcpy(&v, p, sizeof(v));
+  if constexpr (std::endian::native == std::endian::big) v = __builtin_bswap64(v);
   return v;
 }
 
 uint64_t LoadBig(const uint8_t* p) {
   uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v = (v << 8) | p[i];
+  std::memcpy(&v, p, sizeof(v));
+  if constexpr (std::endian::native == std::endian::little) v = __builtin_bswap64(v);
   return v;
 }
 
+void StoreLittle(uint64_t v, uint8_t* p) {
+  if constexpr (std::endian::native == std::endian::big) v = __builtin_bswap64(v);
+  std::memcpy(p, &v, sizeof(v));
+}
+
+void StoreBig(uint64_t v, uint8_t* p) {
+  if constexpr (std::endian::native == std::endian::little) v = __builtin_bswap64(v);
+  std::memcpy(p, &v, sizeof(v));
+}
+
+// The multiplexor chain of every signal as indexes (-1 = plain), and which chains never end in a
+// plain signal (broken or cyclic: such a signal is never present). Shared by both plans.
+template <typename Plan>
+void ResolveMultiplexors(const Message& message, std::vector<Plan>& plans) {
+  const std::vector<Signal>& sigs = message.signals;
+  for (size_t i = 0; i < sigs.size(); ++i) {
+    const Signal& s = sigs[i];
+    if (!IsMultiplexedRole(s.mux_role)) continue;
+    const Signal* mux = message.FindSignal(s.multiplexor);
+    if (mux == nullptr || mux == &s || s.multiplexor.empty()) {
+      plans[i].never_active = true;
+    } else {
+      plans[i].multiplexor = static_cast<int32_t>(mux - sigs.data());
+    }
+  }
+  for (size_t i = 0; i < plans.size(); ++i) {
+    size_t current = i;
+    size_t steps = 0;
+    while (!plans[current].never_active && plans[current].multiplexor >= 0 && steps <= plans.size()) {
+      current = static_cast<size_t>(plans[current].multiplexor);
+      ++steps;
+    }
+    if (plans[current].never_active || steps > plans.size()) plans[i].never_active = true;
+  }
+}
+
+std::string Name(const Message& m, const Signal& s) { return m.name + "." + s.name; }
+
 }  // namespace
+
+BitField BitField::Of(const Signal& s) {
+  BitField p;
+  const uint32_t length = std::clamp<uint32_t>(s.length, 1, 64);
+  p.length = static_cast<uint8_t>(length);
+  p.mask = length >= 64 ? ~uint64_t{0} : (uint64_t{1} << length) - 1;
+  uint64_t last_bit = 0;  // in the byte order's own contiguous numbering
+  uint64_t first_bit = 0;
+  if (s.byte_order == ByteOrder::kLittleEndian) {
+    first_bit = s.start_bit;
+    last_bit = uint64_t{s.start_bit} + length - 1;
+    p.shift = static_cast<uint8_t>(s.start_bit % 8);
+  } else {
+    p.big_endian = true;
+    first_bit = uint64_t{s.start_bit / 8} * 8 + (7 - s.start_bit % 8);  // the MSB, counted from byte 0's MSB
+    last_bit = first_bit + length - 1;
+    p.total = static_cast<uint8_t>(first_bit % 8 + length);
+  }
+  const bool fits = s.length >= 1 && s.length <= 64 && last_bit < uint64_t{kMaxPayload} * 8;
+  p.bytes_needed = fits ? static_cast<uint8_t>(last_bit / 8 + 1) : kMaxPayload + 1;
+  p.first_byte = fits ? static_cast<uint8_t>(first_bit / 8) : 0;
+  return p;
+}
+
+uint64_t BitField::Extract(const uint8_t* padded) const {
+  const uint8_t* at = padded + first_byte;
+  if (!big_endian) {
+    uint64_t w = LoadLittle(at) >> shift;
+    if (shift + length > 64) w |= uint64_t{at[8]} << (64 - shift);
+    return w & mask;
+  }
+  const uint64_t w = LoadBig(at);
+  if (total <= 64) return (w >> (64 - total)) & mask;
+  return ((w << (total - 64)) | (uint64_t{at[8]} >> (72 - total))) & mask;
+}
+
+void BitField::Insert(uint64_t raw, uint8_t* padded) const {
+  raw &= mask;
+  uint8_t* at = padded + first_byte;
+  if (!big_endian) {
+    StoreLittle((LoadLittle(at) & ~(mask << shift)) | (raw << shift), at);
+    if (shift + length > 64) {  // the top `shift + length - 64` bits go to the 9th byte
+      const auto spill = static_cast<uint8_t>(mask >> (64 - shift));
+      at[8] = static_cast<uint8_t>((at[8] & ~spill) | (raw >> (64 - shift)));
+    }
+    return;
+  }
+  if (total <= 64) {
+    const uint32_t pos = 64u - total;
+    StoreBig((LoadBig(at) & ~(mask << pos)) | (raw << pos), at);
+    return;
+  }
+  // 9 bytes: the high `length - (total - 64)` bits end the window, the low `total - 64` bits
+  // start the 9th byte (its most significant bits).
+  const uint32_t low = total - 64u;
+  StoreBig((LoadBig(at) & ~(mask >> low)) | (raw >> low), at);
+  const auto low_mask = static_cast<uint8_t>(((1u << low) - 1) << (8 - low));
+  at[8] = static_cast<uint8_t>((at[8] & ~low_mask) | ((raw << (8 - low)) & low_mask));
+}
 
 DecodePlan::DecodePlan(const Message& message) : message_(&message) {
   const std::vector<Signal>& sigs = message.signals;
@@ -33,12 +135,10 @@ DecodePlan::DecodePlan(const Message& message) : message_(&message) {
   for (size_t i = 0; i < sigs.size(); ++i) {
     const Signal& s = sigs[i];
     SignalPlan& p = signals_[i];
+    static_cast<BitField&>(p) = BitField::Of(s);
     p.signal = &s;
     p.factor = s.factor;
     p.offset = s.offset;
-    const uint32_t length = std::clamp<uint32_t>(s.length, 1, 64);
-    p.length = static_cast<uint8_t>(length);
-    p.mask = length >= 64 ? ~uint64_t{0} : (uint64_t{1} << length) - 1;
     if (s.value_type == ValueType::kFloat32 && s.length == 32) {
       p.kind = Kind::kFloat32;
     } else if (s.value_type == ValueType::kFloat64 && s.length == 64) {
@@ -46,58 +146,13 @@ DecodePlan::DecodePlan(const Message& message) : message_(&message) {
     } else {
       p.kind = s.is_signed ? Kind::kSigned : Kind::kUnsigned;
     }
-    uint64_t last_bit = 0;  // in the byte order's own contiguous numbering
-    uint64_t first_bit = 0;
-    if (s.byte_order == ByteOrder::kLittleEndian) {
-      first_bit = s.start_bit;
-      last_bit = uint64_t{s.start_bit} + length - 1;
-      p.shift = static_cast<uint8_t>(s.start_bit % 8);
-    } else {
-      p.big_endian = true;
-      first_bit = uint64_t{s.start_bit / 8} * 8 + (7 - s.start_bit % 8);  // the MSB, counted from byte 0's MSB
-      last_bit = first_bit + length - 1;
-      p.total = static_cast<uint8_t>(first_bit % 8 + length);
-    }
-    const bool fits = s.length >= 1 && s.length <= 64 && last_bit < uint64_t{kMaxPayload} * 8;
-    p.bytes_needed = fits ? static_cast<uint8_t>(last_bit / 8 + 1) : kMaxPayload + 1;
-    p.first_byte = fits ? static_cast<uint8_t>(first_bit / 8) : 0;
-
-    if (IsMultiplexedRole(s.mux_role)) {
-      const Signal* mux = message.FindSignal(s.multiplexor);
-      if (mux == nullptr || mux == &s || s.multiplexor.empty()) {
-        p.never_active = true;
-      } else {
-        p.multiplexor = static_cast<int32_t>(mux - sigs.data());
-      }
-    }
   }
-  // Chains (mNM) that do not end, or end in a signal that is never active, are never active.
-  for (size_t i = 0; i < signals_.size(); ++i) {
-    size_t current = i;
-    size_t steps = 0;
-    while (!signals_[current].never_active && signals_[current].multiplexor >= 0 && steps <= signals_.size()) {
-      current = static_cast<size_t>(signals_[current].multiplexor);
-      ++steps;
-    }
-    if (signals_[current].never_active || steps > signals_.size()) signals_[i].never_active = true;
-  }
+  ResolveMultiplexors(message, signals_);
   for (size_t i = 0; i < signals_.size(); ++i) {
     if (signals_[i].multiplexor >= 0 && IsMultiplexorRole(sigs[static_cast<size_t>(signals_[i].multiplexor)].mux_role)) {
       signals_[static_cast<size_t>(signals_[i].multiplexor)].has_children = true;
     }
   }
-}
-
-uint64_t DecodePlan::Extract(const SignalPlan& p, const uint8_t* padded) {
-  const uint8_t* at = padded + p.first_byte;
-  if (!p.big_endian) {
-    uint64_t w = LoadLittle(at) >> p.shift;
-    if (p.shift + p.length > 64) w |= uint64_t{at[8]} << (64 - p.shift);
-    return w & p.mask;
-  }
-  const uint64_t w = LoadBig(at);
-  if (p.total <= 64) return (w >> (64 - p.total)) & p.mask;
-  return ((w << (p.total - 64)) | (uint64_t{at[8]} >> (72 - p.total))) & p.mask;
 }
 
 bool DecodePlan::Active(size_t index, const uint8_t* padded, uint32_t available) const {
@@ -186,13 +241,135 @@ DecodeResult DecodePlan::Decode(std::span<const uint8_t> data) const {
   return result;
 }
 
-DatabaseDecoder::DatabaseDecoder(const Database& database) {
-  for (const Message& m : database.messages()) {
-    auto [it, added] = plans_.try_emplace(Key(m.id, m.is_extended));
-    if (!added) continue;  // a duplicate id: the first message wins, as Database::FindMessage
-    it->second = std::make_unique<DecodePlan>(m);
-    max_signals_ = std::max(max_signals_, m.signals.size());
+EncodePlan::EncodePlan(const Message& message) : message_(&message) {
+  const std::vector<Signal>& sigs = message.signals;
+  signals_.resize(sigs.size());
+  by_name_.reserve(sigs.size());
+  for (size_t i = 0; i < sigs.size(); ++i) {
+    static_cast<BitField&>(signals_[i]) = BitField::Of(sigs[i]);
+    signals_[i].fits = SignalFits(sigs[i], message.length);
+    by_name_.emplace_back(sigs[i].name, i);
   }
+  ResolveMultiplexors(message, signals_);
+  // Sorted by name, then index: the first of a duplicated name is found, as Message::FindSignal.
+  std::sort(by_name_.begin(), by_name_.end());
+}
+
+std::optional<size_t> EncodePlan::Find(std::string_view signal_name) const {
+  auto it = std::lower_bound(by_name_.begin(), by_name_.end(), signal_name,
+                             [](const auto& entry, std::string_view name) { return entry.first < name; });
+  if (it == by_name_.end() || it->first != signal_name) return std::nullopt;
+  return it->second;
+}
+
+Expected<uint64_t> EncodePlan::ToRaw(size_t index, double value, const EncodeOptions& options) const {
+  const Signal& s = message_->signals[index];
+  if (!signals_[index].fits) {
+    return MakeError(Name(*message_, s) + ": signal does not fit in the " + std::to_string(message_->length) +
+                     "-byte message");
+  }
+  return PhysicalToRaw(*message_, s, value, options);
+}
+
+void EncodePlan::Insert(size_t index, uint64_t raw, std::span<uint8_t> payload) const {
+  const SignalPlan& p = signals_[index];
+  if (p.bytes_needed > kMaxPayload) {  // beyond 64 bytes: only the bits that land in the payload
+    const Signal& s = message_->signals[index];
+    InsertBits(payload, s.start_bit, s.length, s.byte_order, raw);
+    return;
+  }
+  uint8_t padded[kPadded] = {};
+  const size_t size = std::min<size_t>(payload.size(), kMaxPayload);
+  if (size > 0) std::memcpy(padded, payload.data(), size);
+  p.Insert(raw, padded);
+  if (size > 0) std::memcpy(payload.data(), padded, size);
+}
+
+Status EncodePlan::EncodeRaw(std::span<RawSignal> values, std::span<uint8_t> payload) const {
+  std::sort(values.begin(), values.end(), [](const RawSignal& a, const RawSignal& b) { return a.index < b.index; });
+  // The raw value of a multiplexor: given, else 0 (values is sorted by index).
+  auto raw_of = [&](size_t index) -> uint64_t {
+    auto it = std::lower_bound(values.begin(), values.end(), index,
+                               [](const RawSignal& v, size_t i) { return v.index < i; });
+    return it != values.end() && it->index == index ? it->raw : 0;
+  };
+  for (const RawSignal& v : values) {
+    const SignalPlan* current = &signals_[v.index];
+    bool active = !current->never_active;
+    while (active && current->multiplexor >= 0) {
+      const auto mux = static_cast<size_t>(current->multiplexor);
+      active = message_->signals[static_cast<size_t>(current - signals_.data())].SelectedBy(raw_of(mux));
+      current = &signals_[mux];
+    }
+    if (!active) {
+      return MakeError(Name(*message_, message_->signals[v.index]) +
+                       ": signal is not selected by the given multiplexor value(s)");
+    }
+  }
+  uint8_t padded[kPadded] = {};
+  for (const RawSignal& v : values) {
+    if (signals_[v.index].bytes_needed <= kMaxPayload) signals_[v.index].Insert(v.raw, padded);
+  }
+  const size_t size = std::min<size_t>(payload.size(), kMaxPayload);
+  if (size > 0) std::memcpy(payload.data(), padded, size);
+  if (payload.size() > size) std::memset(payload.data() + size, 0, payload.size() - size);
+  for (const RawSignal& v : values) {  // rare: a signal reaching beyond 64 bytes, bit by bit
+    if (signals_[v.index].bytes_needed > kMaxPayload) Insert(v.index, v.raw, payload);
+  }
+  return Status::Ok();
+}
+
+Expected<std::vector<uint8_t>> EncodePlan::Encode(const std::map<std::string, double>& values,
+                                                  const EncodeOptions& options) const {
+  // Up to 64 values on the stack: encoding a frame allocates only its payload.
+  std::array<RawSignal, 64> fixed;
+  std::vector<RawSignal> more;
+  std::span<RawSignal> raws(fixed.data(), std::min(values.size(), fixed.size()));
+  if (values.size() > fixed.size()) {
+    more.resize(values.size());
+    raws = more;
+  }
+  size_t n = 0;
+  for (const auto& [name, value] : values) {
+    const std::optional<size_t> index = Find(name);
+    if (!index) return MakeError(message_->name + " has no signal " + name);
+    Expected<uint64_t> raw = ToRaw(*index, value, options);
+    if (!raw) return MakeError(raw.error());
+    raws[n++] = RawSignal{*index, *raw};
+  }
+  std::vector<uint8_t> payload(message_->length, 0);
+  if (Status st = EncodeRaw(raws.first(n), payload); !st.ok()) return MakeError(st.message());
+  return payload;
+}
+
+DatabaseDecoder::DatabaseDecoder(const Database& database) : DatabaseDecoder(std::span<const Database* const>(
+                                                                 std::array<const Database*, 1>{&database})) {}
+
+DatabaseDecoder::DatabaseDecoder(std::span<const Database* const> databases) : standard_(kStandardIds, nullptr) {
+  size_t count = 0;
+  for (const Database* db : databases) count += db->messages().size();
+  plans_.reserve(count);  // never reallocated: standard_ and other_ point into it
+  for (const Database* db : databases) {
+    for (const Message& m : db->messages()) {
+      // A duplicate id: the first message wins, as Database::FindMessage and the first database.
+      if (Find(m.id, m.is_extended) != nullptr) continue;
+      const DecodePlan* plan = &plans_.emplace_back(m);
+      max_signals_ = std::max(max_signals_, m.signals.size());
+      if (!m.is_extended && m.id < kStandardIds) {
+        standard_[m.id] = plan;
+      } else {
+        const uint64_t key = Key(m.id, m.is_extended);
+        other_.insert(std::lower_bound(other_.begin(), other_.end(), std::pair(key, plan),
+                                       [](const auto& a, const auto& b) { return a.first < b.first; }),
+                      {key, plan});
+      }
+    }
+  }
+}
+
+const DecodePlan* DatabaseDecoder::FindOther(uint64_t key) const {
+  auto it = std::lower_bound(other_.begin(), other_.end(), key, [](const auto& e, uint64_t k) { return e.first < k; });
+  return it != other_.end() && it->first == key ? it->second : nullptr;
 }
 
 }  // namespace rimodo::dbc

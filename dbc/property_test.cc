@@ -1,10 +1,13 @@
 // Property tests in the style of dbcppp's: thousands of random signal layouts (both byte orders,
 // signed and unsigned, 1..64 bits, float32/float64, 8- and 64-byte payloads). Every value encoded
 // decodes back exactly, and every decode agrees with a naive bit-by-bit reference decoder written
-// here from the DBC definition, independently of dbc/codec.cc and dbc/plan.cc.
+// here from the DBC definition, independently of dbc/codec.cc and dbc/plan.cc. The EncodePlan
+// writes the same bytes, with the same errors, as the bit-at-a-time encoder it replaced (kept here
+// as a reference).
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <map>
 #include <limits>
 #include <optional>
 #include <random>
@@ -289,6 +292,205 @@ TEST(Property, AFixedBufferSmallerThanTheMessageTakesTheFirstSignals) {
   ASSERT_EQ(plan.DecodeInto(data, out), 3u);
   EXPECT_EQ(out[0].value, 1.0);
   EXPECT_EQ(out[2].value, 3.0);
+}
+
+// --- The plan's encoder against the bit-at-a-time one ---------------------------------------------
+
+// dbc::Encode as it was before the EncodePlan: InsertBits per signal, multiplexing checked by
+// following the chain of names.
+Expected<Bytes> BitwiseEncode(const Message& message, const std::map<std::string, double>& values,
+                              const EncodeOptions& options = {}) {
+  auto multiplexed = [](const Signal& s) {
+    return s.mux_role == MuxRole::kMultiplexed || s.mux_role == MuxRole::kMultiplexedMultiplexor;
+  };
+  std::map<const Signal*, uint64_t> raws;
+  for (const auto& [name, value] : values) {
+    const Signal* s = message.FindSignal(name);
+    if (s == nullptr) return MakeError(message.name + " has no signal " + name);
+    if (!SignalFits(*s, message.length)) {
+      return MakeError(message.name + "." + s->name + ": signal does not fit in the " +
+                       std::to_string(message.length) + "-byte message");
+    }
+    Expected<uint64_t> raw = PhysicalToRaw(message, *s, value, options);
+    if (!raw) return MakeError(raw.error());
+    raws[s] = *raw;
+  }
+  Bytes payload(message.length, 0);
+  for (const auto& [s, raw] : raws) {
+    const Signal* current = s;
+    bool active = false;
+    for (size_t depth = 0; depth <= message.signals.size(); ++depth) {
+      if (!multiplexed(*current)) {
+        active = true;
+        break;
+      }
+      const Signal* mux = message.FindSignal(current->multiplexor);
+      if (mux == nullptr || mux == current) break;
+      auto it = raws.find(mux);
+      if (!current->SelectedBy(it == raws.end() ? 0 : it->second)) break;
+      current = mux;
+    }
+    if (!active) {
+      return MakeError(message.name + "." + s->name + ": signal is not selected by the given multiplexor value(s)");
+    }
+    InsertBits(payload, s->start_bit, s->length, s->byte_order, raw);
+  }
+  return payload;
+}
+
+TEST(Property, ThePlanInsertsEveryPlacementAsInsertBitsDoes) {
+  // Every order, length and start bit (also those that do not fit: their outside bits are
+  // dropped), into random payloads of 8, 13 and 64 bytes: the same bytes, and the bits around the
+  // signal untouched.
+  std::mt19937_64 rng(23);
+  for (ByteOrder order : {ByteOrder::kLittleEndian, ByteOrder::kBigEndian}) {
+    for (uint32_t length = 1; length <= 64; ++length) {
+      for (uint32_t start = 0; start < 512; ++start) {
+        Message m;
+        m.name = "M";
+        m.length = 64;
+        Signal s;
+        s.name = "S";
+        s.start_bit = start;
+        s.length = length;
+        s.byte_order = order;
+        m.signals.push_back(s);
+        const EncodePlan plan(m);
+        for (size_t size : {size_t{8}, size_t{13}, size_t{64}}) {
+          Bytes want(size);
+          for (uint8_t& b : want) b = static_cast<uint8_t>(rng());
+          Bytes got = want;
+          const uint64_t raw = rng();
+          InsertBits(want, start, length, order, raw);
+          plan.Insert(0, raw, got);
+          ASSERT_EQ(got, want) << start << "|" << length << "@" << (order == ByteOrder::kLittleEndian ? 1 : 0)
+                               << " in " << size << " bytes";
+        }
+      }
+    }
+  }
+}
+
+// A random message: plain signals, and sometimes a multiplexor with signals selected by its
+// values (one value, or SG_MUL_VAL_ ranges), overlapping as they fall.
+Message RandomMessage(std::mt19937_64& rng) {
+  Message m;
+  m.name = "M";
+  m.length = rng() % 2 ? 8 : 64;
+  const int count = 1 + static_cast<int>(rng() % 12);
+  for (int k = 0; k < count; ++k) m.signals.push_back(RandomSignal(rng, m.length, "S" + std::to_string(k)));
+  if (rng() % 2 == 0) {
+    Signal mux;
+    mux.name = "MUX";
+    mux.start_bit = 0;
+    mux.length = 2;
+    mux.mux_role = MuxRole::kMultiplexor;
+    m.signals.insert(m.signals.begin() + static_cast<long>(rng() % m.signals.size()), mux);
+    for (Signal& s : m.signals) {
+      if (s.name == "MUX" || rng() % 2 == 0) continue;
+      s.mux_role = MuxRole::kMultiplexed;
+      s.multiplexor = "MUX";
+      s.mux_value = rng() % 4;
+      if (rng() % 4 == 0) s.mux_ranges = {{0, 1}, {3, 3}};
+    }
+  }
+  return m;
+}
+
+// Physical values for some of the message's signals: exact raws, sometimes out of range.
+std::map<std::string, double> RandomValues(std::mt19937_64& rng, const Message& m) {
+  std::map<std::string, double> values;
+  for (const Signal& s : m.signals) {
+    if (rng() % 3 == 0) continue;
+    if (s.value_type == ValueType::kFloat32) {
+      values[s.name] = static_cast<double>(std::uniform_real_distribution<float>(-1e6f, 1e6f)(rng));
+    } else if (s.value_type == ValueType::kFloat64) {
+      values[s.name] = std::uniform_real_distribution<double>(-1e12, 1e12)(rng);
+    } else if (rng() % 16 == 0) {
+      values[s.name] = -1e30;  // outside the raw range: an error either way
+    } else {
+      values[s.name] = PhysicalOfRaw(s, RandomExactRaw(rng, s));
+    }
+  }
+  if (rng() % 16 == 0) values["NO_SUCH_SIGNAL"] = 1.0;
+  return values;
+}
+
+TEST(Property, EncodingThroughThePlanGivesTheBytesAndErrorsOfTheBitwiseEncoder) {
+  std::mt19937_64 rng(29);
+  size_t encoded = 0, failed = 0;
+  for (int iteration = 0; iteration < 5000; ++iteration) {
+    const Message m = RandomMessage(rng);
+    const EncodePlan plan(m);
+    for (int frame = 0; frame < 4; ++frame) {
+      const std::map<std::string, double> values = RandomValues(rng, m);
+      for (RangePolicy policy : {RangePolicy::kError, RangePolicy::kClamp}) {
+        const Expected<Bytes> want = BitwiseEncode(m, values, {policy});
+        const Expected<Bytes> got = plan.Encode(values, {policy});
+        const Expected<Bytes> convenient = Encode(m, values, {policy});
+        ASSERT_EQ(got.has_value(), want.has_value()) << iteration << (want ? "" : ": " + want.error());
+        ASSERT_EQ(convenient.has_value(), want.has_value());
+        if (want) {
+          ASSERT_EQ(*got, *want) << iteration;
+          ASSERT_EQ(*convenient, *want) << iteration;
+          ++encoded;
+        } else {
+          ASSERT_EQ(got.error(), want.error()) << iteration;
+          ++failed;
+        }
+      }
+    }
+  }
+  // Both outcomes were exercised.
+  EXPECT_GT(encoded, 5000u);
+  EXPECT_GT(failed, 1000u);
+}
+
+TEST(Property, RandomMessagesDecodeBackToTheValuesEncodedThroughThePlan) {
+  // Signals that share no bit (placed one after another, skipping those that would overlap) and
+  // values a double holds exactly: decode(encode(x)) == x for every signal, plain and multiplexed.
+  std::mt19937_64 rng(31);
+  size_t checked = 0;
+  for (int iteration = 0; iteration < 5000; ++iteration) {
+    Message candidate = RandomMessage(rng);
+    Message m;
+    m.name = candidate.name;
+    m.length = candidate.length;
+    std::vector<bool> used(m.length * 8, false);
+    for (const Signal& s : candidate.signals) {
+      const auto positions = Positions(s);
+      bool free = true;
+      for (const auto& [byte, bit] : positions) free = free && !used[byte * 8 + bit];
+      if (!free) continue;
+      for (const auto& [byte, bit] : positions) used[byte * 8 + bit] = true;
+      m.signals.push_back(s);
+    }
+    if (m.FindSignal("MUX") == nullptr) {  // it overlapped: its signals would be absent
+      std::erase_if(m.signals, [](const Signal& s) { return s.mux_role == MuxRole::kMultiplexed; });
+    }
+    if (m.signals.empty()) continue;
+    const EncodePlan encoder(m);
+    const DecodePlan decoder(m);
+    std::map<std::string, double> values = RandomValues(rng, m);
+    values.erase("NO_SUCH_SIGNAL");
+    std::erase_if(values, [](const auto& v) { return v.second == -1e30; });
+    const Signal* mux = m.FindSignal("MUX");
+    const uint64_t selector = mux != nullptr && values.count("MUX") ? static_cast<uint64_t>(values["MUX"]) : 0;
+    std::erase_if(values, [&](const auto& v) {  // only the signals the multiplexor value selects
+      const Signal* s = m.FindSignal(v.first);
+      return s->mux_role == MuxRole::kMultiplexed && !s->SelectedBy(selector);
+    });
+    const Expected<Bytes> payload = encoder.Encode(values);
+    ASSERT_TRUE(payload.has_value()) << iteration << ": " << payload.error();
+    const DecodeResult r = decoder.Decode(*payload);
+    for (const auto& [name, value] : values) {
+      const std::optional<double> back = r.Get(name);
+      ASSERT_TRUE(back.has_value()) << iteration << " " << name;
+      EXPECT_EQ(*back, value) << iteration << " " << name;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 5000u);
 }
 
 }  // namespace
