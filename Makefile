@@ -59,9 +59,12 @@ fuzz: build
 	@echo "== fuzzers ($(FUZZ_SECONDS) s each) =="
 	@RIMODO_BUILD=$(abspath $(BUILD)) JOBS=$(JOBS) bash tests/fuzz/run-fuzzers.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
 
-# Benchmarks (Google Benchmark): DBC decode throughput and parse times. Prints figures, asserts nothing.
+# DBC engine against dbcppp (built from ../shared into $(BUILD)/dbcppp once; skipped without
+# ../shared), both in this run with the ratio; then the Google Benchmark figures (decode
+# throughput, parse, encode). Prints figures, asserts nothing.
 bench: build
-	@cmake --build $(BUILD) -j $(JOBS) --target dbc_bench
+	@cmake --build $(BUILD) -j $(JOBS) --target dbc_bench dbc_vs_dbcppp
+	@bash tests/bench/dbc_vs_dbcppp.sh $(BUILD)
 	@$(BUILD)/bin/dbc_bench
 
 # Estimator accuracy against the simulator's ground truth: a table per scenario and an SVG plot.

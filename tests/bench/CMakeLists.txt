@@ -8,6 +8,10 @@ if(benchmark_FOUND)
   target_compile_definitions(dbc_bench PRIVATE RIMODO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
+# rimodo's side of the comparison with dbcppp (make bench, dbc_vs_dbcppp.sh): dbcppp's harness design.
+add_executable(dbc_vs_dbcppp EXCLUDE_FROM_ALL dbc_vs_dbcppp.cc)
+target_link_libraries(dbc_vs_dbcppp PRIVATE rimodo_can rimodo_dbc)
+
 # Accuracy against the simulator's truth (make bench-accuracy): prints a table, asserts nothing.
 add_executable(accuracy_bench EXCLUDE_FROM_ALL accuracy_bench.cc)
 target_link_libraries(accuracy_bench PRIVATE rimodo_tools rimodo_sim)
