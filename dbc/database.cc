@@ -51,7 +51,14 @@ Expected<Database> Database::LoadFile(const std::filesystem::path& path, const L
 }
 
 Expected<Database> Database::LoadString(std::string_view text, std::string_view name, const LoadOptions& options) {
-  const std::string utf8 = ToUtf8(text);
+  // Parsed in place when already UTF-8 (nearly always): no copy of the file.
+  std::string converted;
+  std::string_view utf8 = text;
+  if (utf8.substr(0, 3) == "\xEF\xBB\xBF") utf8.remove_prefix(3);
+  if (!IsValidUtf8(utf8)) {
+    converted = ToUtf8(text);
+    utf8 = converted;
+  }
   Database db = Parser(utf8, std::string(name)).Parse();
   if (options.strict && !db.warnings_.empty()) {
     std::string message = db.warnings_.front().ToString();

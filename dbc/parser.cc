@@ -6,7 +6,7 @@
 #include <cassert>
 #include <charconv>
 #include <cmath>
-#include <set>
+#include <cstring>
 #include <tuple>
 #include <unordered_map>
 #include <utility>
@@ -20,18 +20,22 @@ constexpr uint32_t kExtendedFlag = 0x80000000u;
 constexpr uint32_t kIndependentSignalsId = 0xC0000000u;  // CANdb++'s VECTOR__INDEPENDENT_SIG_MSG
 constexpr std::string_view kNoNode = "Vector__XXX";
 
-// Every keyword that may start a statement. Statements we do not use are skipped silently.
-const std::set<std::string, std::less<>>& Keywords() {
-  static const std::set<std::string, std::less<>> keywords = {
-      "VERSION",      "NS_",          "NS_DESC_",     "BS_",          "BU_",
-      "BO_",          "SG_",          "VAL_TABLE_",   "CM_",          "BA_DEF_",
-      "BA_DEF_DEF_",  "BA_",          "VAL_",         "SIG_VALTYPE_", "SG_MUL_VAL_",
-      "BO_TX_BU_",    "EV_",          "ENVVAR_DATA_", "EV_DATA_",     "SIG_GROUP_",
-      "BA_DEF_REL_",  "BA_DEF_DEF_REL_", "BA_REL_",   "BU_SG_REL_",   "BU_EV_REL_",
-      "BU_BO_REL_",   "CAT_DEF_",     "CAT_",         "FILTER",       "SGTYPE_",
-      "SGTYPE_VAL_",  "BA_DEF_SGTYPE_", "BA_SGTYPE_", "SIG_TYPE_REF_", "SIGTYPE_VALTYPE_",
-      "SIG_TYPE_DEF_", "BA_DEF_DEF_SGTYPE_"};
-  return keywords;
+// Every keyword that may start a statement, sorted. Statements we do not use are skipped silently.
+constexpr std::array<std::string_view, 37> kKeywords = {
+    "BA_",          "BA_DEF_",       "BA_DEF_DEF_",      "BA_DEF_DEF_REL_",    "BA_DEF_DEF_SGTYPE_",
+    "BA_DEF_REL_",  "BA_DEF_SGTYPE_", "BA_REL_",         "BA_SGTYPE_",         "BO_",
+    "BO_TX_BU_",    "BS_",           "BU_",              "BU_BO_REL_",         "BU_EV_REL_",
+    "BU_SG_REL_",   "CAT_",          "CAT_DEF_",         "CM_",                "ENVVAR_DATA_",
+    "EV_",          "EV_DATA_",      "FILTER",           "NS_",                "NS_DESC_",
+    "SGTYPE_",      "SGTYPE_VAL_",   "SG_",              "SG_MUL_VAL_",        "SIGTYPE_VALTYPE_",
+    "SIG_GROUP_",   "SIG_TYPE_DEF_", "SIG_TYPE_REF_",    "SIG_VALTYPE_",       "VAL_",
+    "VAL_TABLE_",   "VERSION"};
+
+// True if an identifier is a keyword: decided once per token, when it is made (a set lookup per
+// AtStatementStart was a tenth of the parse). All keywords end in '_' but two.
+bool IsKeyword(std::string_view text) {
+  if (text.empty() || (text.back() != '_' && text != "VERSION" && text != "FILTER")) return false;
+  return std::binary_search(kKeywords.begin(), kKeywords.end(), text);
 }
 
 bool IsIdentifierChar(char c) {
@@ -63,6 +67,16 @@ size_t ScanNumber(std::string_view s) {
 
 bool ParseDoubleText(std::string_view s, double* out) {
   if (!s.empty() && s[0] == '+') s.remove_prefix(1);
+  // Most factors, offsets and bounds are small integers: exact without from_chars.
+  const bool negative = !s.empty() && s[0] == '-';
+  const std::string_view digits = s.substr(negative ? 1 : 0);
+  if (!digits.empty() && digits.size() <= 15 &&
+      std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+    uint64_t v = 0;
+    for (const char c : digits) v = v * 10 + static_cast<uint64_t>(c - '0');
+    *out = negative ? -static_cast<double>(v) : static_cast<double>(v);
+    return true;
+  }
   const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
   return ec == std::errc() && end == s.data() + s.size();
 }
@@ -93,9 +107,20 @@ constexpr uint16_t kCp1252High[32] = {
     0x2039, 0x0152, 0,      0x017D, 0,      0,      0x2018, 0x2019, 0x201C, 0x201D, 0x2022,
     0x2013, 0x2014, 0x02DC, 0x2122, 0x0161, 0x203A, 0x0153, 0,      0x017E, 0x0178};
 
+}  // namespace
+
 bool IsValidUtf8(std::string_view s) {
   size_t i = 0;
   while (i < s.size()) {
+    // ASCII, 8 bytes at a time: DBC files are nearly all ASCII.
+    if (i + 8 <= s.size()) {
+      uint64_t w = 0;
+      std::memcpy(&w, s.data() + i, sizeof(w));
+      if ((w & 0x8080808080808080ull) == 0) {
+        i += 8;
+        continue;
+      }
+    }
     const auto c = static_cast<unsigned char>(s[i]);
     size_t extra = 0;
     uint32_t min = 0;
@@ -123,6 +148,8 @@ bool IsValidUtf8(std::string_view s) {
   }
   return true;
 }
+
+namespace {
 
 void AppendUtf8(uint32_t cp, std::string* out) {
   if (cp < 0x80) {
@@ -168,22 +195,19 @@ Parser::Parser(std::string_view text, std::string file_name) : text_(text), file
 // ---------------------------------------------------------------------------------------------
 // Tokenizer
 
-void Parser::Tokenize() {
+// Tokens are made as the parser asks for them, into a small array that Parse() empties between
+// statements: a whole file's tokens (40 bytes per 2-3 bytes of text, 12 MB for the 807 KB Ford
+// file) were most of `dbc check`'s time as page faults, and stayed out of the cache.
+void Parser::TokenizeNext() {
   const size_t n = text_.size();
-  size_t i = 0;
-  size_t line_begin = 0;
-  int line = 1;
-  bool line_start = true;
-  // About one token per 2.5-3 bytes in SG_ lines; reserving spares the copies of a growing vector
-  // (a quarter of `dbc check`'s time on a 100k-signal file). Untouched pages cost no memory.
-  tokens_.reserve(n / 2 + 64);
+  size_t i = lex_.at;
   while (i < n) {
     const char c = text_[i];
     if (c == '\n') {
-      ++line;
+      ++lex_.line;
       ++i;
-      line_begin = i;
-      line_start = true;
+      lex_.line_begin = i;
+      lex_.line_start = true;
       continue;
     }
     if (c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v') {
@@ -194,90 +218,105 @@ void Parser::Tokenize() {
       while (i < n && text_[i] != '\n') ++i;
       continue;
     }
-    Token token;
-    token.line = line;
-    token.column = static_cast<int>(i - line_begin) + 1;
-    token.line_start = line_start;
-    line_start = false;
-    if (c == '"') {
-      token.kind = TokenKind::kString;
-      ++i;
-      const size_t begin = i;
-      bool closed = false;
-      bool escaped = false;
-      std::string unescaped;
-      while (i < n) {
-        const char d = text_[i];
-        if (d == '\\' && i + 1 < n && (text_[i + 1] == '"' || text_[i + 1] == '\\')) {
-          if (!escaped) unescaped.assign(text_.substr(begin, i - begin));
-          escaped = true;
-          unescaped.push_back(text_[i + 1]);
-          i += 2;
-          continue;
-        }
-        if (d == '"') {
-          closed = true;
-          break;
-        }
-        if (d == '\n') {
-          ++line;
-          line_begin = i + 1;
-        }
-        if (escaped) unescaped.push_back(d);
-        ++i;
-      }
-      if (escaped) {
-        token.text = unescaped_.emplace_back(std::move(unescaped));
-      } else {
-        token.text = text_.substr(begin, i - begin);
-      }
-      if (closed) ++i;
-      if (!closed) Warn(token.line, token.column, "unterminated string");
-    } else {
-      const size_t number = ScanNumber(text_.substr(i));
-      const bool followed_by_name = i + number < n && IsIdentifierChar(text_[i + number]);
-      if (number > 0 && !followed_by_name) {
-        token.kind = TokenKind::kNumber;
-        token.text = text_.substr(i, number);
-        i += number;
-      } else if (IsIdentifierChar(c)) {  // names may start with a digit ("2017_6")
-        size_t j = i;
-        while (j < n && IsIdentifierChar(text_[j])) ++j;
-        token.kind = TokenKind::kIdentifier;
-        token.text = text_.substr(i, j - i);
-        i = j;
-      } else {
-        token.kind = TokenKind::kPunct;
-        token.text = text_.substr(i, 1);
-        ++i;
-      }
-    }
-    token.end_line = line;
-    token.end_column = static_cast<int>(i - line_begin) + 1;
-    tokens_.push_back(std::move(token));
+    break;
   }
-  Token end;
-  end.kind = TokenKind::kEnd;
-  end.line = line;
-  end.column = static_cast<int>(n - line_begin) + 1;
-  end.line_start = true;
-  tokens_.push_back(std::move(end));
+  Token token;
+  token.line = lex_.line;
+  token.column = static_cast<int>(i - lex_.line_begin) + 1;
+  token.line_start = lex_.line_start;
+  if (i >= n) {
+    token.kind = TokenKind::kEnd;
+    token.line_start = true;
+    lex_.done = true;
+    lex_.at = n;
+    tokens_.push_back(token);
+    return;
+  }
+  lex_.line_start = false;
+  const char c = text_[i];
+  if (c == '"') {
+    token.kind = TokenKind::kString;
+    ++i;
+    const size_t begin = i;
+    bool closed = false;
+    bool escaped = false;
+    std::string unescaped;
+    while (i < n) {
+      const char d = text_[i];
+      if (d == '\\' && i + 1 < n && (text_[i + 1] == '"' || text_[i + 1] == '\\')) {
+        if (!escaped) unescaped.assign(text_.substr(begin, i - begin));
+        escaped = true;
+        unescaped.push_back(text_[i + 1]);
+        i += 2;
+        continue;
+      }
+      if (d == '"') {
+        closed = true;
+        break;
+      }
+      if (d == '\n') {
+        ++lex_.line;
+        lex_.line_begin = i + 1;
+      }
+      if (escaped) unescaped.push_back(d);
+      ++i;
+    }
+    if (escaped) {
+      token.text = unescaped_.emplace_back(std::move(unescaped));
+    } else {
+      token.text = text_.substr(begin, i - begin);
+    }
+    if (closed) ++i;
+    if (!closed) Warn(token.line, token.column, "unterminated string");
+  } else {
+    const size_t number = ScanNumber(text_.substr(i));
+    const bool followed_by_name = i + number < n && IsIdentifierChar(text_[i + number]);
+    if (number > 0 && !followed_by_name) {
+      token.kind = TokenKind::kNumber;
+      token.text = text_.substr(i, number);
+      i += number;
+    } else if (IsIdentifierChar(c)) {  // names may start with a digit ("2017_6")
+      size_t j = i;
+      while (j < n && IsIdentifierChar(text_[j])) ++j;
+      token.kind = TokenKind::kIdentifier;
+      token.text = text_.substr(i, j - i);
+      token.keyword = IsKeyword(token.text);
+      i = j;
+    } else {
+      token.kind = TokenKind::kPunct;
+      token.text = text_.substr(i, 1);
+      ++i;
+    }
+  }
+  token.end_line = lex_.line;
+  token.end_column = static_cast<int>(i - lex_.line_begin) + 1;
+  lex_.at = i;
+  tokens_.push_back(token);
 }
 
-const Parser::Token& Parser::Peek(size_t ahead) const {
+const Parser::Token& Parser::PeekSlow(size_t ahead) {
+  while (pos_ + ahead >= tokens_.size() && !lex_.done) TokenizeNext();
   return tokens_[std::min(pos_ + ahead, tokens_.size() - 1)];
 }
 
 const Parser::Token& Parser::Next() {
-  const Token& token = tokens_[pos_];
-  if (pos_ + 1 < tokens_.size()) ++pos_;
+  const Token& token = Peek();
+  if (token.kind != TokenKind::kEnd) ++pos_;
   return token;
 }
 
-bool Parser::AtStatementStart() const {
+// Drops the tokens before the previous one (Fail() looks back one token). Only between statements:
+// statements hold no reference into the array.
+void Parser::DropConsumedTokens() {
+  if (pos_ < 1024) return;
+  tokens_.erase(tokens_.begin(), tokens_.begin() + static_cast<std::ptrdiff_t>(pos_ - 1));
+  pos_ = 1;
+}
+
+bool Parser::AtStatementStart() {
   const Token& t = Peek();
   if (t.kind == TokenKind::kEnd) return true;
-  return t.line_start && t.kind == TokenKind::kIdentifier && Keywords().count(t.text) > 0;
+  return t.line_start && t.keyword;
 }
 
 // Skips the rest of a statement: up to and including ';', or up to the next line-start keyword.
@@ -318,12 +357,12 @@ bool Parser::Fail(std::string_view expected) {
   return false;
 }
 
-bool Parser::PeekPunct(char c) const {
+bool Parser::PeekPunct(char c) {
   const Token& t = Peek();
   return t.kind == TokenKind::kPunct && t.text[0] == c;
 }
 
-bool Parser::PeekIdentifier(std::string_view text) const {
+bool Parser::PeekIdentifier(std::string_view text) {
   const Token& t = Peek();
   return t.kind == TokenKind::kIdentifier && t.text == text;
 }
@@ -391,16 +430,17 @@ bool Parser::SkipToSemicolon() {
 // Statements
 
 Database Parser::Parse() {
-  Tokenize();
+  tokens_.reserve(2048);
   while (Peek().kind != TokenKind::kEnd) {
+    DropConsumedTokens();
     const Token& t = Peek();
-    if (t.kind != TokenKind::kIdentifier || Keywords().count(t.text) == 0) {
+    if (!t.keyword) {
       Fail("a DBC keyword");
       Next();
       SkipStatement();
       continue;
     }
-    const std::string keyword(Next().text);
+    const std::string_view keyword = Next().text;
     if (keyword != "SG_") block_ = BlockState::kNone;
     if (!ParseStatement(keyword)) SkipStatement();
   }
@@ -415,8 +455,8 @@ Database Parser::Parse() {
   return db;
 }
 
-bool Parser::ParseStatement(const std::string& keyword) {
-  const Token& at = tokens_[pos_ - 1];
+bool Parser::ParseStatement(std::string_view keyword) {
+  const Token at = tokens_[pos_ - 1];  // a copy: more tokens may move the array
   if (keyword == "VERSION") return ParseVersion();
   if (keyword == "NS_") return ParseNewSymbols();
   if (keyword == "BS_") return ParseBitTiming();
@@ -488,7 +528,7 @@ bool Parser::ParseMessage(const Token& keyword) {
   uint32_t dbc_id = 0;
   if (!ExpectUint32(&dbc_id, "a message id")) return false;
   if (!ExpectIdentifier(&message.name, "a message name") || !ExpectPunct(':')) return false;
-  const Token& length_token = Peek();
+  const Token length_token = Peek();
   uint32_t length = 0;
   if (!ExpectUint32(&length, "a message length in bytes")) return false;
   if (length > 64) {
@@ -549,9 +589,9 @@ bool Parser::ParseSignal(const Token& keyword) {
     Next();
   }
   if (!ExpectPunct(':')) return false;
-  const Token& start_token = Peek();
+  const Token start_token = Peek();
   if (!ExpectUint32(&s.start_bit, "a start bit") || !ExpectPunct('|')) return false;
-  const Token& length_token = Peek();
+  const Token length_token = Peek();
   if (!ExpectUint32(&s.length, "a signal length") || !ExpectPunct('@')) return false;
   if (Peek().kind != TokenKind::kNumber || (Peek().text != "0" && Peek().text != "1")) {
     return Fail("byte order 0 (Motorola) or 1 (Intel)");
@@ -594,7 +634,7 @@ bool Parser::ParseSignal(const Token& keyword) {
 
 // CM_ [BU_ node | BO_ id | SG_ id name | EV_ name] "text";
 bool Parser::ParseComment() {
-  const Token& at = Peek();
+  const Token at = Peek();
   if (PeekIdentifier("BU_") || PeekIdentifier("EV_")) {
     Next();
     std::string name;
@@ -662,7 +702,7 @@ bool Parser::ParseAttributeDefinition() {
 bool Parser::ParseAttributeDefault() {
   std::string name;
   if (!ExpectString(&name, "an attribute name")) return false;
-  const Token& value = Peek();
+  const Token value = Peek();
   if (value.kind != TokenKind::kString && value.kind != TokenKind::kNumber) return Fail("a default value");
   Next();
   if (!ExpectPunct(';')) return false;
@@ -672,7 +712,7 @@ bool Parser::ParseAttributeDefault() {
 
 // BA_ "name" [BU_ node | BO_ id | SG_ id signal | EV_ name] value;
 bool Parser::ParseAttribute() {
-  const Token& at = Peek();
+  const Token at = Peek();
   std::string name;
   if (!ExpectString(&name, "an attribute name")) return false;
   enum { kNetwork, kNode, kMessage, kSignal } object = kNetwork;
@@ -687,7 +727,7 @@ bool Parser::ParseAttribute() {
     if (!ExpectUint32(&dbc_id, "a message id")) return false;
     if (object == kSignal && !ExpectIdentifier(&object_name, "a signal name")) return false;
   }
-  const Token& value = Peek();
+  const Token value = Peek();
   if (value.kind != TokenKind::kString && value.kind != TokenKind::kNumber) {
     return Fail("an attribute value");
   }
@@ -703,7 +743,7 @@ bool Parser::ParseAttribute() {
 
 // VAL_ id signal (value "text")* ;   or   VAL_ env_var (value "text")* ;
 bool Parser::ParseValueDescriptions() {
-  const Token& at = Peek();
+  const Token at = Peek();
   const bool for_signal = Peek().kind == TokenKind::kNumber;
   uint32_t dbc_id = 0;
   std::string name;
@@ -727,12 +767,12 @@ bool Parser::ParseValueDescriptions() {
 
 // SIG_VALTYPE_ id signal : type;   (0 integer, 1 float32, 2 float64)
 bool Parser::ParseSignalValueType() {
-  const Token& at = Peek();
+  const Token at = Peek();
   uint32_t dbc_id = 0;
   std::string name;
   if (!ExpectUint32(&dbc_id, "a message id") || !ExpectIdentifier(&name, "a signal name")) return false;
   AcceptPunct(':');
-  const Token& type_token = Peek();
+  const Token type_token = Peek();
   int64_t type = 0;
   if (!ExpectInt(&type, "a value type 0, 1 or 2") || !ExpectPunct(';')) return false;
   Signal* s = SignalOrWarn(at, dbc_id, name);
@@ -751,7 +791,7 @@ bool Parser::ParseSignalValueType() {
 
 // SG_MUL_VAL_ id signal multiplexor low-high[, low-high]* ;
 bool Parser::ParseExtendedMultiplexing() {
-  const Token& at = Peek();
+  const Token at = Peek();
   uint32_t dbc_id = 0;
   std::string name;
   std::string multiplexor;
@@ -967,16 +1007,44 @@ BitMask SignalBits(const Signal& s) {
   return mask;
 }
 
+// A message's signals by name, sorted, for lookups without a hash map per message: `Find` gives
+// the first signal of a name (n if none).
+class SignalNames {
+ public:
+  explicit SignalNames(const Message& m) : n_(m.signals.size()) {
+    sorted_.reserve(n_);
+    for (size_t k = 0; k < n_; ++k) sorted_.emplace_back(m.signals[k].name, k);
+    std::sort(sorted_.begin(), sorted_.end());
+  }
+  size_t Find(std::string_view name) const {
+    auto it = std::lower_bound(sorted_.begin(), sorted_.end(), name,
+                               [](const auto& e, std::string_view v) { return e.first < v; });
+    return it != sorted_.end() && it->first == name ? it->second : n_;
+  }
+  // first[k]: the index of the first signal named as signal k.
+  std::vector<size_t> FirstOfName() const {
+    std::vector<size_t> first(n_);
+    for (size_t a = 0; a < sorted_.size(); ++a) {
+      first[sorted_[a].second] = a > 0 && sorted_[a - 1].first == sorted_[a].first ? first[sorted_[a - 1].second]
+                                                                                   : sorted_[a].second;
+    }
+    return first;
+  }
+
+ private:
+  size_t n_;
+  std::vector<std::pair<std::string_view, size_t>> sorted_;
+};
+
 // The (multiplexor, selected signal) pairs that must hold for `s` to be present, innermost first.
-// `by_name` maps a signal name to its first index in `m`.
-std::vector<std::pair<std::string, const Signal*>> MuxConditions(
-    const Message& m, const Signal& s, const std::unordered_map<std::string_view, size_t>& by_name) {
-  std::vector<std::pair<std::string, const Signal*>> conditions;
+std::vector<std::pair<std::string_view, const Signal*>> MuxConditions(const Message& m, const Signal& s,
+                                                                      const SignalNames& names) {
+  std::vector<std::pair<std::string_view, const Signal*>> conditions;
   const Signal* current = &s;
   while (current != nullptr && !current->multiplexor.empty() && conditions.size() < m.signals.size()) {
     conditions.emplace_back(current->multiplexor, current);
-    auto it = by_name.find(current->multiplexor);
-    current = it == by_name.end() ? nullptr : &m.signals[it->second];
+    const size_t at = names.Find(current->multiplexor);
+    current = at == m.signals.size() ? nullptr : &m.signals[at];
   }
   return conditions;
 }
@@ -996,7 +1064,7 @@ bool DisjointSelection(const Signal& a, const Signal& b) {
   return true;
 }
 
-using Conditions = std::vector<std::pair<std::string, const Signal*>>;
+using Conditions = std::vector<std::pair<std::string_view, const Signal*>>;
 
 // True if the two signals with these conditions can never be present in the same frame.
 bool MutuallyExclusive(const Conditions& ca, const Conditions& cb) {
@@ -1008,56 +1076,20 @@ bool MutuallyExclusive(const Conditions& ca, const Conditions& cb) {
   return false;
 }
 
-}  // namespace
-
-// Duplicate ids and names, against the first message that has them: O(n) with hash maps (the
-// pairwise comparison took 49 s on 20k multiplexed signals, issue 18).
-void Parser::CheckMessages() {
-  std::unordered_map<uint64_t, size_t> first_with_id;
-  std::unordered_map<std::string_view, size_t> first_with_name;
-  for (size_t i = 0; i < messages_.size(); ++i) {
-    const Message& m = messages_[i];
-    const uint64_t key = (static_cast<uint64_t>(m.is_extended) << 32) | m.id;
-    if (auto [it, inserted] = first_with_id.emplace(key, i); !inserted) {
-      Warn(sources_[i].line, sources_[i].column,
-           "message " + m.name + " has the same id " + HexId(m.id) + " as message " + messages_[it->second].name +
-               " (line " + std::to_string(sources_[it->second].line) + ")");
-    }
-    if (auto [it, inserted] = first_with_name.emplace(m.name, i); !inserted) {
-      Warn(sources_[i].line, sources_[i].column,
-           "duplicate message name " + m.name + " (first at line " + std::to_string(sources_[it->second].line) + ")");
-    }
-    CheckSignals(i);
-  }
-}
-
-// Fit, multiplexor names, duplicate names and overlaps of one message's signals.
-// Overlaps without comparing every pair: the signals are bucketed by the bits they use, and at
-// each bit, signals selected by one value of the same multiplexor are compared only with each
-// other (two values of one multiplexor never share a frame). The rest, signals without a
-// multiplexor or selected by ranges, are compared with every signal at that bit, so the cost is
-// O(n) plus the overlaps found (and the pairs of rarer extended multiplexing).
-void Parser::CheckSignals(size_t index) {
-  const Message& m = messages_[index];
-  const MessageSource& source = sources_[index];
+// Overlaps of a message with many signals (a multiplexor with hundreds of values) without
+// comparing every pair: the signals are bucketed by the bits they use, and at each bit, signals
+// selected by one value of the same multiplexor are compared only with each other (two values of
+// one multiplexor never share a frame). The rest, signals without a multiplexor or selected by
+// ranges, are compared with every signal at that bit, so the cost is O(n) plus the overlaps found
+// (and the pairs of rarer extended multiplexing).
+void FindOverlapsByBit(const Message& m, const std::vector<BitMask>& masks, const std::vector<Conditions>& conditions,
+                       const SignalNames& names, std::vector<std::pair<size_t, size_t>>* out) {
   const size_t n = m.signals.size();
-
-  std::unordered_map<std::string_view, size_t> by_name;
-  by_name.reserve(n);
-  std::vector<size_t> first_of_name(n);
-  for (size_t k = 0; k < n; ++k) first_of_name[k] = by_name.emplace(m.signals[k].name, k).first->second;
-
-  std::vector<BitMask> masks(n);
-  std::vector<Conditions> conditions(n);
+  std::vector<std::pair<size_t, size_t>>& overlaps = *out;
   std::array<std::vector<size_t>, 512> at_bit;
   for (size_t k = 0; k < n; ++k) {
-    masks[k] = SignalBits(m.signals[k]);
-    conditions[k] = MuxConditions(m, m.signals[k], by_name);
     for (size_t b = masks[k]._Find_first(); b < 512; b = masks[k]._Find_next(b)) at_bit[b].push_back(k);
   }
-
-  // (k, j) with j < k: k duplicates j's name (j is the first of it), or k overlaps j.
-  std::vector<std::pair<size_t, size_t>> overlaps;
   auto consider = [&](size_t a, size_t b, size_t bit) {
     const size_t j = std::min(a, b);
     const size_t k = std::max(a, b);
@@ -1084,8 +1116,7 @@ void Parser::CheckSignals(size_t index) {
     for (size_t k : here) {
       const Signal& s = m.signals[k];
       if (!conditions[k].empty() && s.mux_ranges.empty()) {
-        auto it = by_name.find(conditions[k].front().first);
-        selected.push_back({it == by_name.end() ? n : it->second, s.mux_value, k});
+        selected.push_back({names.Find(conditions[k].front().first), s.mux_value, k});
       } else {
         others.push_back(k);
       }
@@ -1110,6 +1141,63 @@ void Parser::CheckSignals(size_t index) {
       for (size_t b = mux_end[a]; b < selected.size(); ++b) consider(selected[a].k, selected[b].k, bit);
     }
   }
+}
+
+}  // namespace
+
+// Duplicate ids and names, against the first message that has them: O(n) with hash maps (the
+// pairwise comparison took 49 s on 20k multiplexed signals, issue 18).
+void Parser::CheckMessages() {
+  std::unordered_map<uint64_t, size_t> first_with_id;
+  std::unordered_map<std::string_view, size_t> first_with_name;
+  for (size_t i = 0; i < messages_.size(); ++i) {
+    const Message& m = messages_[i];
+    const uint64_t key = (static_cast<uint64_t>(m.is_extended) << 32) | m.id;
+    if (auto [it, inserted] = first_with_id.emplace(key, i); !inserted) {
+      Warn(sources_[i].line, sources_[i].column,
+           "message " + m.name + " has the same id " + HexId(m.id) + " as message " + messages_[it->second].name +
+               " (line " + std::to_string(sources_[it->second].line) + ")");
+    }
+    if (auto [it, inserted] = first_with_name.emplace(m.name, i); !inserted) {
+      Warn(sources_[i].line, sources_[i].column,
+           "duplicate message name " + m.name + " (first at line " + std::to_string(sources_[it->second].line) + ")");
+    }
+    CheckSignals(i);
+  }
+}
+
+// Fit, multiplexor names, duplicate names and overlaps of one message's signals.
+void Parser::CheckSignals(size_t index) {
+  const Message& m = messages_[index];
+  const MessageSource& source = sources_[index];
+  const size_t n = m.signals.size();
+
+  const SignalNames names(m);
+  const std::vector<size_t> first_of_name = names.FirstOfName();
+
+  std::vector<BitMask> masks(n);
+  std::vector<uint64_t> bytes(n);  // bit b: the signal uses payload byte b
+  std::vector<Conditions> conditions(n);
+  for (size_t k = 0; k < n; ++k) {
+    masks[k] = SignalBits(m.signals[k]);
+    for (size_t b = masks[k]._Find_first(); b < 512; b = masks[k]._Find_next(b)) bytes[k] |= uint64_t{1} << (b / 8);
+    if (!m.signals[k].multiplexor.empty()) conditions[k] = MuxConditions(m, m.signals[k], names);
+  }
+
+  // (k, j) with j < k: k duplicates j's name (j is the first of it), or k overlaps j.
+  std::vector<std::pair<size_t, size_t>> overlaps;
+  if (n <= 64) {
+    // A usual message: every pair, most rejected by the bytes they use.
+    for (size_t k = 1; k < n; ++k) {
+      for (size_t j = 0; j < k; ++j) {
+        if ((bytes[j] & bytes[k]) == 0 || m.signals[j].name == m.signals[k].name) continue;
+        if ((masks[j] & masks[k]).none()) continue;
+        if (!MutuallyExclusive(conditions[j], conditions[k])) overlaps.emplace_back(k, j);
+      }
+    }
+  } else {
+    FindOverlapsByBit(m, masks, conditions, names, &overlaps);
+  }
   std::sort(overlaps.begin(), overlaps.end());
 
   size_t next_overlap = 0;
@@ -1122,8 +1210,8 @@ void Parser::CheckSignals(size_t index) {
                " bits) does not fit in the " + std::to_string(m.length) + "-byte message " + m.name);
     }
     if (!s.multiplexor.empty()) {
-      auto it = by_name.find(s.multiplexor);
-      const Signal* mux = it == by_name.end() ? nullptr : &m.signals[it->second];
+      const size_t at = names.Find(s.multiplexor);
+      const Signal* mux = at == n ? nullptr : &m.signals[at];
       if (mux == nullptr || mux == &s ||
           (mux->mux_role != MuxRole::kMultiplexor && mux->mux_role != MuxRole::kMultiplexedMultiplexor)) {
         Warn(signal_line, 1,

@@ -22,6 +22,7 @@ namespace rimodo::dbc {
 // `bytes` as UTF-8: returned as is if already valid UTF-8 (minus a leading BOM), otherwise decoded
 // as cp1252 (a superset of the printable latin-1 range).
 std::string ToUtf8(std::string_view bytes);
+bool IsValidUtf8(std::string_view bytes);
 
 class Parser {
  public:
@@ -32,15 +33,16 @@ class Parser {
   Database Parse();
 
  private:
-  enum class TokenKind { kIdentifier, kNumber, kString, kPunct, kEnd };
+  enum class TokenKind : uint8_t { kIdentifier, kNumber, kString, kPunct, kEnd };
   struct Token {
     TokenKind kind = TokenKind::kEnd;
     // Strings unquoted and unescaped. A view into the text, or into unescaped_ for a string with
-    // escapes: 40-byte tokens instead of 64 (the token array is most of a large file's memory).
+    // escapes.
     std::string_view text;
     int line = 0;
     int column = 0;
     bool line_start = false;  // first token on its line
+    bool keyword = false;     // an identifier that may start a statement (BO_, SG_, ...)
     int end_line = 0;         // just after the token
     int end_column = 0;
   };
@@ -59,11 +61,15 @@ class Parser {
   };
   enum class BlockState { kNone, kMessage, kDroppedMessage };
 
-  // Tokenizer.
-  void Tokenize();
-  const Token& Peek(size_t ahead = 0) const;
+  // Tokenizer: tokens are made on demand (Peek), and dropped between statements.
+  void TokenizeNext();
+  const Token& Peek(size_t ahead = 0) {
+    return pos_ + ahead < tokens_.size() ? tokens_[pos_ + ahead] : PeekSlow(ahead);
+  }
+  const Token& PeekSlow(size_t ahead);
   const Token& Next();
-  bool AtStatementStart() const;
+  void DropConsumedTokens();
+  bool AtStatementStart();
   void SkipStatement();
 
   // Diagnostics. Fail() reports at the current token and returns false.
@@ -78,11 +84,11 @@ class Parser {
   bool ExpectInt(int64_t* out, std::string_view what);
   bool ExpectUint32(uint32_t* out, std::string_view what);
   bool AcceptPunct(char c);
-  bool PeekPunct(char c) const;
-  bool PeekIdentifier(std::string_view text) const;
+  bool PeekPunct(char c);
+  bool PeekIdentifier(std::string_view text);
 
   // Statements; each returns false after reporting a syntax error.
-  bool ParseStatement(const std::string& keyword);
+  bool ParseStatement(std::string_view keyword);
   bool ParseVersion();
   bool ParseNewSymbols();
   bool ParseBitTiming();
@@ -115,9 +121,19 @@ class Parser {
 
   std::string_view text_;
   std::string file_;
+  // tokens_[pos_] is the next token. Hold a token by value, not by reference, across a Peek or
+  // Next: making more tokens may move the array.
   std::vector<Token> tokens_;
   std::deque<std::string> unescaped_;  // stable storage for strings with escapes
   size_t pos_ = 0;
+  struct Lexer {
+    size_t at = 0;          // next byte of text_
+    size_t line_begin = 0;  // byte where the current line begins
+    int line = 1;
+    bool line_start = true;  // no token yet on the current line
+    bool done = false;       // the kEnd token is made
+  };
+  Lexer lex_;
   std::vector<Diagnostic> diagnostics_;
 
   std::string version_;
