@@ -38,9 +38,21 @@ bool IsKeyword(std::string_view text) {
   return std::binary_search(kKeywords.begin(), kKeywords.end(), text);
 }
 
-bool IsIdentifierChar(char c) {
-  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
-}
+// Character classes by table: one load per character in the tokenizer's loops.
+enum : uint8_t { kSpace = 1, kName = 2, kNumberStart = 4 };
+constexpr std::array<uint8_t, 256> kCharClass = [] {
+  std::array<uint8_t, 256> t{};
+  for (const char c : {' ', '\t', '\r', '\f', '\v'}) t[static_cast<uint8_t>(c)] = kSpace;
+  for (int c = 'a'; c <= 'z'; ++c) t[static_cast<size_t>(c)] = kName;
+  for (int c = 'A'; c <= 'Z'; ++c) t[static_cast<size_t>(c)] = kName;
+  for (int c = '0'; c <= '9'; ++c) t[static_cast<size_t>(c)] = kName | kNumberStart;
+  t['_'] = kName;
+  for (const char c : {'+', '-', '.'}) t[static_cast<uint8_t>(c)] = kNumberStart;
+  return t;
+}();
+uint8_t ClassOf(char c) { return kCharClass[static_cast<uint8_t>(c)]; }
+
+bool IsIdentifierChar(char c) { return (ClassOf(c) & kName) != 0; }
 bool IsDigit(char c) { return c >= '0' && c <= '9'; }
 
 // Length of the number at the start of `s` (digits, fraction, exponent), 0 if none.
@@ -210,12 +222,13 @@ void Parser::TokenizeNext() {
       lex_.line_start = true;
       continue;
     }
-    if (c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v') {
+    if (ClassOf(c) & kSpace) {
       ++i;
       continue;
     }
     if (c == '/' && i + 1 < n && text_[i + 1] == '/') {  // comment to the end of the line
-      while (i < n && text_[i] != '\n') ++i;
+      const void* eol = std::memchr(text_.data() + i, '\n', n - i);
+      i = eol == nullptr ? n : static_cast<size_t>(static_cast<const char*>(eol) - text_.data());
       continue;
     }
     break;
@@ -269,7 +282,7 @@ void Parser::TokenizeNext() {
     if (closed) ++i;
     if (!closed) Warn(token.line, token.column, "unterminated string");
   } else {
-    const size_t number = ScanNumber(text_.substr(i));
+    const size_t number = ClassOf(c) & kNumberStart ? ScanNumber(text_.substr(i)) : 0;
     const bool followed_by_name = i + number < n && IsIdentifierChar(text_[i + number]);
     if (number > 0 && !followed_by_name) {
       token.kind = TokenKind::kNumber;
