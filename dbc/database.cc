@@ -1,8 +1,13 @@
 #include "dbc/database.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
-#include <fstream>
-#include <iterator>
+#include <cerrno>
+#include <cstring>
 #include <utility>
 
 #include "dbc/parser.h"
@@ -34,20 +39,65 @@ std::string Diagnostic::ToString() const {
   return file + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + message;
 }
 
+namespace {
+
+// The whole file at once: mapped (a regular file: no copy, and MAP_POPULATE maps it in one call
+// instead of a page fault per 4 KB), else read in blocks (a pipe, /dev/stdin). Growing a string
+// a character at a time from an istreambuf_iterator was a tenth of `dbc check` in copies and
+// page faults.
+class FileText {
+ public:
+  ~FileText() {
+    if (map_ != nullptr) ::munmap(map_, size_);
+  }
+  Status Open(const std::filesystem::path& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return MakeError("cannot open DBC file " + path.string());
+    struct stat st {};
+    if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+      size_ = static_cast<size_t>(st.st_size);
+      void* map = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      if (map != MAP_FAILED) {
+        ::close(fd);
+        map_ = map;
+        text_ = std::string_view(static_cast<const char*>(map), size_);
+        return Status::Ok();
+      }
+      size_ = 0;
+    }
+    char block[65536];
+    for (;;) {
+      const ssize_t n = ::read(fd, block, sizeof(block));
+      if (n == 0) break;
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        ::close(fd);
+        return MakeError("cannot read DBC file " + path.string() + ": " + std::strerror(errno));
+      }
+      copy_.append(block, static_cast<size_t>(n));
+    }
+    ::close(fd);
+    text_ = copy_;
+    return Status::Ok();
+  }
+  std::string_view text() const { return text_; }
+
+ private:
+  void* map_ = nullptr;
+  size_t size_ = 0;
+  std::string copy_;
+  std::string_view text_;
+};
+
+}  // namespace
+
 Expected<Database> Database::LoadFile(const std::filesystem::path& path, const LoadOptions& options) {
-  // A directory opens as a stream on Linux and throws on the first read (`dbc check /tmp` aborted).
+  // A directory opens on Linux and fails on the first read (`dbc check /tmp` aborted once).
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) return MakeError("DBC file " + path.string() + " is a directory");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return MakeError("cannot open DBC file " + path.string());
-  std::string bytes;
-  try {
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  } catch (const std::ios_base::failure& e) {
-    return MakeError("cannot read DBC file " + path.string() + ": " + e.what());
-  }
-  if (in.bad()) return MakeError("cannot read DBC file " + path.string());
-  return LoadString(bytes, path.string(), options);
+  FileText file;
+  if (Status st = file.Open(path); !st.ok()) return MakeError(st.message());
+  return LoadString(file.text(), path.string(), options);
 }
 
 Expected<Database> Database::LoadString(std::string_view text, std::string_view name, const LoadOptions& options) {
