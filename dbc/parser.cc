@@ -210,7 +210,7 @@ Parser::Parser(std::string_view text, std::string file_name) : text_(text), file
 // Tokens are made as the parser asks for them, into a small array that Parse() empties between
 // statements: a whole file's tokens (40 bytes per 2-3 bytes of text, 12 MB for the 807 KB Ford
 // file) were most of `dbc check`'s time as page faults, and stayed out of the cache.
-void Parser::TokenizeNext() {
+void Parser::TokenizeOne() {
   const size_t n = text_.size();
   size_t i = lex_.at;
   while (i < n) {
@@ -257,7 +257,7 @@ void Parser::TokenizeNext() {
     while (i < n) {
       const char d = text_[i];
       if (d == '\\' && i + 1 < n && (text_[i + 1] == '"' || text_[i + 1] == '\\')) {
-        if (!escaped) unescaped.assign(text_.substr(begin, i - begin));
+        if (!escaped) unescaped.assign(std::string_view(text_.data() + begin, i - begin));
         escaped = true;
         unescaped.push_back(text_[i + 1]);
         i += 2;
@@ -277,27 +277,27 @@ void Parser::TokenizeNext() {
     if (escaped) {
       token.text = unescaped_.emplace_back(std::move(unescaped));
     } else {
-      token.text = text_.substr(begin, i - begin);
+      token.text = std::string_view(text_.data() + begin, i - begin);
     }
     if (closed) ++i;
     if (!closed) Warn(token.line, token.column, "unterminated string");
   } else {
-    const size_t number = ClassOf(c) & kNumberStart ? ScanNumber(text_.substr(i)) : 0;
+    const size_t number = ClassOf(c) & kNumberStart ? ScanNumber(std::string_view(text_.data() + i, n - i)) : 0;
     const bool followed_by_name = i + number < n && IsIdentifierChar(text_[i + number]);
     if (number > 0 && !followed_by_name) {
       token.kind = TokenKind::kNumber;
-      token.text = text_.substr(i, number);
+      token.text = std::string_view(text_.data() + i, number);
       i += number;
     } else if (IsIdentifierChar(c)) {  // names may start with a digit ("2017_6")
       size_t j = i;
       while (j < n && IsIdentifierChar(text_[j])) ++j;
       token.kind = TokenKind::kIdentifier;
-      token.text = text_.substr(i, j - i);
+      token.text = std::string_view(text_.data() + i, j - i);
       token.keyword = IsKeyword(token.text);
       i = j;
     } else {
       token.kind = TokenKind::kPunct;
-      token.text = text_.substr(i, 1);
+      token.text = std::string_view(text_.data() + i, 1);
       ++i;
     }
   }
@@ -305,6 +305,11 @@ void Parser::TokenizeNext() {
   token.end_column = static_cast<int>(i - lex_.line_begin) + 1;
   lex_.at = i;
   tokens_.push_back(token);
+}
+
+// A few dozen tokens per call: a line or two, the lookahead a statement needs.
+void Parser::TokenizeNext() {
+  for (int k = 0; k < 32 && !lex_.done; ++k) TokenizeOne();
 }
 
 const Parser::Token& Parser::PeekSlow(size_t ahead) {

@@ -63,6 +63,7 @@ class Parser {
 
   // Tokenizer: tokens are made on demand (Peek), and dropped between statements.
   void TokenizeNext();
+  void TokenizeOne();
   const Token& Peek(size_t ahead = 0) {
     return pos_ + ahead < tokens_.size() ? tokens_[pos_ + ahead] : PeekSlow(ahead);
   }
