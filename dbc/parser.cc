@@ -233,7 +233,7 @@ void Parser::TokenizeOne() {
     }
     break;
   }
-  Token token;
+  Token& token = tokens_.emplace_back();  // filled in place
   token.line = lex_.line;
   token.column = static_cast<int>(i - lex_.line_begin) + 1;
   token.line_start = lex_.line_start;
@@ -242,7 +242,6 @@ void Parser::TokenizeOne() {
     token.line_start = true;
     lex_.done = true;
     lex_.at = n;
-    tokens_.push_back(token);
     return;
   }
   lex_.line_start = false;
@@ -304,7 +303,6 @@ void Parser::TokenizeOne() {
   token.end_line = lex_.line;
   token.end_column = static_cast<int>(i - lex_.line_begin) + 1;
   lex_.at = i;
-  tokens_.push_back(token);
 }
 
 // A few dozen tokens per call: a line or two, the lookahead a statement needs.
