@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <string>
 #include <vector>
@@ -119,6 +121,54 @@ TEST(Corpus, EveryFileLoadsWithExactlyTheWarningsListedForIt) {
     EXPECT_FALSE(Database::LoadFile(kCorpus / file, LoadOptions{.strict = true}).has_value());
   }
   EXPECT_EQ(listed_seen, ExpectedCorpusWarnings().size()) << "a file in the table is missing from the corpus";
+}
+
+// Every field of a signal, as text, for comparing two parses.
+std::string Describe(const Signal& s) {
+  std::string out = s.name + " " + std::to_string(s.start_bit) + "|" + std::to_string(s.length) + "@" +
+                    std::to_string(static_cast<int>(s.byte_order)) + (s.is_signed ? "-" : "+") + " type " +
+                    std::to_string(static_cast<int>(s.value_type)) + " (" + std::to_string(s.factor) + "," +
+                    std::to_string(s.offset) + ") [" + std::to_string(s.minimum) + "|" + std::to_string(s.maximum) +
+                    "] \"" + s.unit + "\" mux " + std::to_string(static_cast<int>(s.mux_role)) + " " +
+                    std::to_string(s.mux_value) + " by " + s.multiplexor + " comment " + s.comment + " to";
+  for (const std::string& r : s.receivers) out += " " + r;
+  for (const auto& [low, high] : s.mux_ranges) out += " range " + std::to_string(low) + "-" + std::to_string(high);
+  for (const auto& [raw, text] : s.value_descriptions) out += " " + std::to_string(raw) + "=" + text;
+  out += " attributes " + std::to_string(s.attributes.size());
+  return out;
+}
+
+TEST(Corpus, SignalLinesReadInOnePassEqualThoseReadThroughTheTokens) {
+  // The lexer reads a usual SG_ line in one pass (Parser::LexSignalLine); a comment at the end of
+  // the line sends it through the tokens instead. Both must give the same database and warnings.
+  if (!std::filesystem::is_directory(kCorpus)) GTEST_SKIP() << "no DBC corpus at " << kCorpus;
+  for (const std::string& file : CorpusFiles()) {
+    SCOPED_TRACE(file);
+    std::ifstream in(kCorpus / file, std::ios::binary);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::string tokens_only;
+    size_t line_begin = 0;
+    for (size_t i = 0; i <= text.size(); ++i) {
+      if (i < text.size() && text[i] != '\n') continue;
+      const std::string line = text.substr(line_begin, i - line_begin);
+      tokens_only += line;
+      const size_t first = line.find_first_not_of(" \t");
+      if (first != std::string::npos && line.compare(first, 4, "SG_ ") == 0) tokens_only += " //";
+      if (i < text.size()) tokens_only += '\n';
+      line_begin = i + 1;
+    }
+    Expected<Database> fast = Database::LoadString(text, file);
+    Expected<Database> slow = Database::LoadString(tokens_only, file);
+    ASSERT_TRUE(fast.has_value() && slow.has_value());
+    ASSERT_EQ(AllWarnings(*fast), AllWarnings(*slow));
+    ASSERT_EQ(fast->messages().size(), slow->messages().size());
+    for (size_t m = 0; m < fast->messages().size(); ++m) {
+      const Message& a = fast->messages()[m];
+      const Message& b = slow->messages()[m];
+      ASSERT_EQ(a.signals.size(), b.signals.size()) << a.name;
+      for (size_t k = 0; k < a.signals.size(); ++k) ASSERT_EQ(Describe(a.signals[k]), Describe(b.signals[k])) << a.name;
+    }
+  }
 }
 
 TEST(Corpus, KonaEvDatabasesLoadWithoutWarnings) {

@@ -294,6 +294,25 @@ void Parser::TokenizeOne() {
       token.text = std::string_view(text_.data() + i, j - i);
       token.keyword = IsKeyword(token.text);
       i = j;
+      if (token.keyword && token.line_start && token.text == "SG_") {
+        Signal signal;
+        size_t line_end = 0;
+        if (LexSignalLine(i, &signal, &line_end)) {
+          token.end_line = lex_.line;
+          token.end_column = static_cast<int>(i - lex_.line_begin) + 1;
+          Token& rest = tokens_.emplace_back();  // `token` may have moved
+          rest.kind = TokenKind::kSignal;
+          rest.text = std::string_view(text_.data() + i, line_end - i);
+          rest.line = lex_.line;
+          rest.column = static_cast<int>(i - lex_.line_begin) + 1;
+          rest.end_line = lex_.line;
+          rest.end_column = static_cast<int>(line_end - lex_.line_begin) + 1;
+          rest.index = static_cast<uint32_t>(signals_lexed_.size());
+          signals_lexed_.push_back(std::move(signal));
+          lex_.at = line_end;
+          return;
+        }
+      }
     } else {
       token.kind = TokenKind::kPunct;
       token.text = std::string_view(text_.data() + i, 1);
@@ -327,6 +346,121 @@ void Parser::DropConsumedTokens() {
   if (pos_ < 1024) return;
   tokens_.erase(tokens_.begin(), tokens_.begin() + static_cast<std::ptrdiff_t>(pos_ - 1));
   pos_ = 1;
+  // The signals of the kSignal tokens dropped go too: the rest are renumbered.
+  uint32_t first = static_cast<uint32_t>(signals_lexed_.size());
+  for (const Token& t : tokens_) {
+    if (t.kind == TokenKind::kSignal) first = std::min(first, t.index);
+  }
+  signals_lexed_.erase(signals_lexed_.begin(), signals_lexed_.begin() + first);
+  for (Token& t : tokens_) {
+    if (t.kind == TokenKind::kSignal) t.index -= first;
+  }
+}
+
+// The SG_ line after its keyword in one pass over the text, for the usual form
+//   name [M|mN|mNM] : start|length@order sign (factor,offset) [min|max] "unit" receivers
+// with spaces or tabs between the parts. Anything else (a comment, a line break, a string with
+// an escape, a name or number the tokenizer would read otherwise, a value the token path warns
+// about) returns false, and the tokens are made as usual: the token path decides, and reports,
+// everything that is not plain. Two thirds of a parse were SG_ lines through the tokens.
+bool Parser::LexSignalLine(size_t at, Signal* out, size_t* end) const {
+  const std::string_view t = text_;
+  const size_t n = t.size();
+  size_t i = at;
+  auto blanks = [&] {
+    while (i < n && (t[i] == ' ' || t[i] == '\t' || t[i] == '\r' || t[i] == '\f' || t[i] == '\v')) ++i;
+  };
+  // A name as the tokenizer reads it: must not start with a digit (it might be a number).
+  auto name = [&](std::string_view* v) {
+    if (i >= n || !IsIdentifierChar(t[i]) || IsDigit(t[i])) return false;
+    const size_t b = i;
+    while (i < n && IsIdentifierChar(t[i])) ++i;
+    *v = t.substr(b, i - b);
+    return true;
+  };
+  auto punct = [&](char c) {
+    blanks();
+    if (i >= n || t[i] != c) return false;
+    ++i;
+    return true;
+  };
+  // A number token exactly as the tokenizer cuts it.
+  auto number = [&](std::string_view* v) {
+    blanks();
+    const size_t len = i < n && (ClassOf(t[i]) & kNumberStart) ? ScanNumber(t.substr(i)) : 0;
+    if (len == 0 || (i + len < n && IsIdentifierChar(t[i + len]))) return false;
+    *v = t.substr(i, len);
+    i += len;
+    return true;
+  };
+  auto small_uint = [&](uint32_t* v) {
+    std::string_view digits;
+    if (!number(&digits) || digits.size() > 9 ||
+        !std::all_of(digits.begin(), digits.end(), [](char c) { return IsDigit(c); })) {
+      return false;
+    }
+    *v = 0;
+    for (const char c : digits) *v = *v * 10 + static_cast<uint32_t>(c - '0');
+    return true;
+  };
+  auto real = [&](double* v) {
+    std::string_view text;
+    return number(&text) && ParseDoubleText(text, v);
+  };
+
+  Signal s;
+  std::string_view v;
+  blanks();
+  if (!name(&v)) return false;
+  s.name = v;
+  blanks();
+  if (i < n && t[i] != ':') {
+    if (!name(&v)) return false;
+    if (v == "M") {
+      s.mux_role = MuxRole::kMultiplexor;
+    } else if (v.size() >= 2 && v[0] == 'm') {
+      const bool nested = v.back() == 'M';
+      const std::string_view digits = v.substr(1, v.size() - 1 - (nested ? 1 : 0));
+      const auto [p, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), s.mux_value);
+      if (digits.empty() || ec != std::errc() || p != digits.data() + digits.size()) return false;
+      s.mux_role = nested ? MuxRole::kMultiplexedMultiplexor : MuxRole::kMultiplexed;
+    } else {
+      return false;
+    }
+  }
+  if (!punct(':') || !small_uint(&s.start_bit) || !punct('|') || !small_uint(&s.length) || !punct('@')) return false;
+  blanks();
+  if (i + 1 >= n || (t[i] != '0' && t[i] != '1') || !(t[i + 1] == '+' || t[i + 1] == '-' || t[i + 1] == ' ')) {
+    return false;
+  }
+  s.byte_order = t[i] == '1' ? ByteOrder::kLittleEndian : ByteOrder::kBigEndian;
+  ++i;
+  blanks();
+  if (i >= n || (t[i] != '+' && t[i] != '-')) return false;
+  s.is_signed = t[i] == '-';
+  ++i;
+  if (!punct('(') || !real(&s.factor) || !punct(',') || !real(&s.offset) || !punct(')')) return false;
+  if (!punct('[') || !real(&s.minimum) || !punct('|') || !real(&s.maximum) || !punct(']')) return false;
+  if (!punct('"')) return false;
+  const size_t unit_begin = i;
+  while (i < n && t[i] != '"' && t[i] != '\\' && t[i] != '\n') ++i;
+  if (i >= n || t[i] != '"') return false;
+  s.unit = t.substr(unit_begin, i - unit_begin);
+  ++i;
+  for (;;) {  // receivers to the end of the line
+    blanks();
+    if (i >= n || t[i] == '\n') break;
+    if (t[i] == ',') {
+      ++i;
+      continue;
+    }
+    if (!name(&v)) return false;
+    if (v != kNoNode) s.receivers.emplace_back(v);
+  }
+  if (s.length == 0 || s.length > 64 || s.start_bit >= 512) return false;  // the token path reports it
+  *out = std::move(s);
+  *end = i;
+  return true;
 }
 
 bool Parser::AtStatementStart() {
@@ -361,6 +495,7 @@ bool Parser::Fail(std::string_view expected) {
       found = AtStatementStart() ? "the next statement '" + std::string(t.text) + "'" : DescribeToken("name", t.text);
       break;
     case TokenKind::kPunct: found = "'" + std::string(t.text) + "'"; break;
+    case TokenKind::kSignal: found = "a signal definition"; break;
   }
   if (AtStatementStart() && pos_ > 0) {
     // Something is missing at the end of the statement: point there, not at the next line.
@@ -583,6 +718,12 @@ bool Parser::ParseSignal(const Token& keyword) {
   if (block_ == BlockState::kNone) {
     Warn(keyword.line, keyword.column, "SG_ outside a BO_ message block");
     return false;
+  }
+  if (Peek().kind == TokenKind::kSignal) {  // read by the lexer already
+    Signal& lexed = signals_lexed_[Next().index];
+    messages_.back().signals.push_back(std::move(lexed));
+    sources_.back().signal_lines.push_back(keyword.line);
+    return true;
   }
   Signal s;
   if (!ExpectIdentifier(&s.name, "a signal name")) return false;

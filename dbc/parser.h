@@ -33,7 +33,9 @@ class Parser {
   Database Parse();
 
  private:
-  enum class TokenKind : uint8_t { kIdentifier, kNumber, kString, kPunct, kEnd };
+  // kSignal: the rest of a usual SG_ line, read by the lexer in one pass (LexSignalLine); its
+  // Signal is signals_lexed_[index].
+  enum class TokenKind : uint8_t { kIdentifier, kNumber, kString, kPunct, kSignal, kEnd };
   struct Token {
     TokenKind kind = TokenKind::kEnd;
     // Strings unquoted and unescaped. A view into the text, or into unescaped_ for a string with
@@ -45,6 +47,7 @@ class Parser {
     bool keyword = false;     // an identifier that may start a statement (BO_, SG_, ...)
     int end_line = 0;         // just after the token
     int end_column = 0;
+    uint32_t index = 0;       // kSignal: into signals_lexed_
   };
   enum class AttributeType { kInt, kHex, kFloat, kString, kEnum };
   struct AttributeDefinition {
@@ -64,6 +67,7 @@ class Parser {
   // Tokenizer: tokens are made on demand (Peek), and dropped between statements.
   void TokenizeNext();
   void TokenizeOne();
+  bool LexSignalLine(size_t at, Signal* out, size_t* end) const;
   const Token& Peek(size_t ahead = 0) {
     return pos_ + ahead < tokens_.size() ? tokens_[pos_ + ahead] : PeekSlow(ahead);
   }
@@ -135,6 +139,7 @@ class Parser {
     bool done = false;       // the kEnd token is made
   };
   Lexer lex_;
+  std::vector<Signal> signals_lexed_;  // of kSignal tokens; emptied with the tokens
   std::vector<Diagnostic> diagnostics_;
 
   std::string version_;
