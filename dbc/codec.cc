@@ -138,12 +138,10 @@ bool SignalFits(const Signal& signal, uint32_t length_bytes) {
   if (signal.byte_order == ByteOrder::kLittleEndian) {
     return uint64_t{signal.start_bit} + signal.length <= limit;
   }
-  uint64_t bit = signal.start_bit;
-  for (uint32_t k = 0; k < signal.length; ++k) {
-    if (bit >= limit) return false;
-    bit = NextMotorolaBit(static_cast<uint32_t>(bit));
-  }
-  return true;
+  // Motorola bits run on from the start bit in the order that counts from byte 0's MSB, so the
+  // last one is in byte (that position + length - 1) / 8.
+  const uint64_t first = uint64_t{signal.start_bit / 8} * 8 + (7 - signal.start_bit % 8);
+  return first + signal.length <= limit;
 }
 
 DecodeResult Decode(const Message& message, std::span<const uint8_t> data) {

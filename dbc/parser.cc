@@ -447,6 +447,8 @@ bool Parser::LexSignalLine(size_t at, Signal* out, size_t* end) const {
   if (i >= n || t[i] != '"') return false;
   s.unit = t.substr(unit_begin, i - unit_begin);
   ++i;
+  std::array<std::string_view, 8> receivers;  // more than 8: through the tokens
+  size_t count = 0;
   for (;;) {  // receivers to the end of the line
     blanks();
     if (i >= n || t[i] == '\n') break;
@@ -454,9 +456,10 @@ bool Parser::LexSignalLine(size_t at, Signal* out, size_t* end) const {
       ++i;
       continue;
     }
-    if (!name(&v)) return false;
-    if (v != kNoNode) s.receivers.emplace_back(v);
+    if (!name(&v) || count == receivers.size()) return false;
+    if (v != kNoNode) receivers[count++] = v;
   }
+  s.receivers.assign(receivers.begin(), receivers.begin() + static_cast<std::ptrdiff_t>(count));
   if (s.length == 0 || s.length > 64 || s.start_bit >= 512) return false;  // the token path reports it
   *out = std::move(s);
   *end = i;
@@ -608,18 +611,18 @@ Database Parser::Parse() {
 
 bool Parser::ParseStatement(std::string_view keyword) {
   const Token at = tokens_[pos_ - 1];  // a copy: more tokens may move the array
+  if (keyword == "SG_") return ParseSignal(at);  // most statements: signals, then attributes
+  if (keyword == "BA_") return ParseAttribute();
+  if (keyword == "BO_") return ParseMessage(at);
+  if (keyword == "VAL_") return ParseValueDescriptions();
   if (keyword == "VERSION") return ParseVersion();
   if (keyword == "NS_") return ParseNewSymbols();
   if (keyword == "BS_") return ParseBitTiming();
   if (keyword == "BU_") return ParseNodes();
   if (keyword == "VAL_TABLE_") return ParseValueTable();
-  if (keyword == "BO_") return ParseMessage(at);
-  if (keyword == "SG_") return ParseSignal(at);
   if (keyword == "CM_") return ParseComment();
   if (keyword == "BA_DEF_") return ParseAttributeDefinition();
   if (keyword == "BA_DEF_DEF_") return ParseAttributeDefault();
-  if (keyword == "BA_") return ParseAttribute();
-  if (keyword == "VAL_") return ParseValueDescriptions();
   if (keyword == "SIG_VALTYPE_") return ParseSignalValueType();
   if (keyword == "SG_MUL_VAL_") return ParseExtendedMultiplexing();
   return SkipToSemicolon();  // known but unused
@@ -721,7 +724,9 @@ bool Parser::ParseSignal(const Token& keyword) {
   }
   if (Peek().kind == TokenKind::kSignal) {  // read by the lexer already
     Signal& lexed = signals_lexed_[Next().index];
-    messages_.back().signals.push_back(std::move(lexed));
+    std::vector<Signal>& signals = messages_.back().signals;
+    if (signals.empty()) signals.reserve(8);  // spares the first three regrowths of most messages
+    signals.push_back(std::move(lexed));
     sources_.back().signal_lines.push_back(keyword.line);
     return true;
   }
@@ -1150,16 +1155,23 @@ namespace {
 
 using BitMask = std::bitset<512>;
 
-BitMask SignalBits(const Signal& s) {
+// The payload bits a signal uses (those below 512), and a mask of its bytes (bit b: byte b),
+// a byte at a time: Intel bits are a run from the start bit, Motorola bits a run in the order that
+// counts from byte 0's MSB (bit 8 * byte + 7 - bit % 8).
+BitMask SignalBits(const Signal& s, uint64_t* bytes) {
   BitMask mask;
-  uint32_t bit = s.start_bit;
-  for (uint32_t k = 0; k < s.length && bit < 512; ++k) {
-    mask.set(bit);
-    if (s.byte_order == ByteOrder::kLittleEndian) {
-      ++bit;
-    } else {
-      bit = bit % 8 == 0 ? bit + 15 : bit - 1;
-    }
+  *bytes = 0;
+  const bool intel = s.byte_order == ByteOrder::kLittleEndian;
+  const uint64_t lo = intel ? s.start_bit : uint64_t{s.start_bit / 8} * 8 + (7 - s.start_bit % 8);
+  const uint64_t hi = std::min<uint64_t>(lo + s.length, 512);
+  for (uint64_t b = lo / 8; b * 8 < hi; ++b) {
+    const uint64_t from = std::max(lo, b * 8) % 8;
+    const uint64_t to = (std::min(hi, b * 8 + 8) - 1) % 8;  // inclusive
+    // Intel: bits from..to of the byte; Motorola: the same run counted from the MSB.
+    const uint64_t low_bit = intel ? from : 7 - to;
+    const uint64_t bits = ((uint64_t{2} << (to - from)) - 1) << low_bit;
+    mask |= BitMask(bits) << (b * 8);
+    *bytes |= uint64_t{1} << b;
   }
   return mask;
 }
@@ -1336,8 +1348,7 @@ void Parser::CheckSignals(size_t index) {
   std::vector<uint64_t> bytes(n);  // bit b: the signal uses payload byte b
   std::vector<Conditions> conditions(n);
   for (size_t k = 0; k < n; ++k) {
-    masks[k] = SignalBits(m.signals[k]);
-    for (size_t b = masks[k]._Find_first(); b < 512; b = masks[k]._Find_next(b)) bytes[k] |= uint64_t{1} << (b / 8);
+    masks[k] = SignalBits(m.signals[k], &bytes[k]);
     if (!m.signals[k].multiplexor.empty()) conditions[k] = MuxConditions(m, m.signals[k], names);
   }
 
