@@ -286,7 +286,8 @@ void EncodePlan::Insert(size_t index, uint64_t raw, std::span<uint8_t> payload) 
 }
 
 Status EncodePlan::EncodeRaw(std::span<RawSignal> values, std::span<uint8_t> payload) const {
-  std::sort(values.begin(), values.end(), [](const RawSignal& a, const RawSignal& b) { return a.index < b.index; });
+  auto by_index = [](const RawSignal& a, const RawSignal& b) { return a.index < b.index; };
+  if (!std::is_sorted(values.begin(), values.end(), by_index)) std::sort(values.begin(), values.end(), by_index);
   // The raw value of a multiplexor: given, else 0 (values is sorted by index).
   auto raw_of = [&](size_t index) -> uint64_t {
     auto it = std::lower_bound(values.begin(), values.end(), index,
@@ -295,6 +296,7 @@ Status EncodePlan::EncodeRaw(std::span<RawSignal> values, std::span<uint8_t> pay
   };
   for (const RawSignal& v : values) {
     const SignalPlan* current = &signals_[v.index];
+    if (current->multiplexor < 0 && !current->never_active) continue;  // plain: always present
     bool active = !current->never_active;
     while (active && current->multiplexor >= 0) {
       const auto mux = static_cast<size_t>(current->multiplexor);
@@ -306,11 +308,15 @@ Status EncodePlan::EncodeRaw(std::span<RawSignal> values, std::span<uint8_t> pay
                        ": signal is not selected by the given multiplexor value(s)");
     }
   }
-  uint8_t padded[kPadded] = {};
-  for (const RawSignal& v : values) {
-    if (signals_[v.index].bytes_needed <= kMaxPayload) signals_[v.index].Insert(v.raw, padded);
-  }
+  // Only the bytes the payload keeps, and the 9 a window past its end may touch, are cleared:
+  // what a signal writes beyond the payload is dropped with them.
   const size_t size = std::min<size_t>(payload.size(), kMaxPayload);
+  uint8_t padded[kPadded];
+  std::memset(padded, 0, std::min(size + 9 + 8, kPadded));
+  for (const RawSignal& v : values) {
+    const SignalPlan& p = signals_[v.index];
+    if (p.bytes_needed <= std::min<size_t>(size + 8, kMaxPayload)) p.Insert(v.raw, padded);
+  }
   if (size > 0) std::memcpy(payload.data(), padded, size);
   if (payload.size() > size) std::memset(payload.data() + size, 0, payload.size() - size);
   for (const RawSignal& v : values) {  // rare: a signal reaching beyond 64 bytes, bit by bit

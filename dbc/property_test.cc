@@ -365,6 +365,13 @@ TEST(Property, ThePlanInsertsEveryPlacementAsInsertBitsDoes) {
           plan.Insert(0, raw, got);
           ASSERT_EQ(got, want) << start << "|" << length << "@" << (order == ByteOrder::kLittleEndian ? 1 : 0)
                                << " in " << size << " bytes";
+          // EncodeRaw starts from a cleared payload.
+          Bytes cleared(size, 0);
+          InsertBits(cleared, start, length, order, raw);
+          Bytes encoded(size, 0xFF);
+          RawSignal value{0, raw};
+          ASSERT_TRUE(plan.EncodeRaw(std::span(&value, 1), encoded).ok());
+          ASSERT_EQ(encoded, cleared) << start << "|" << length << " in " << size << " bytes";
         }
       }
     }

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <memory>
 #include <random>
 #include <string>
@@ -42,8 +43,14 @@ std::unique_ptr<Database> Load(const std::filesystem::path& path) {
 
 struct Corpus {
   std::vector<std::unique_ptr<Database>> dbs;
-  std::vector<std::unique_ptr<DatabaseDecoder>> decoders;
+  std::unique_ptr<DatabaseDecoder> decoder;  // over all of dbs: the first that has an id decodes it
   std::vector<rimodo::can::Frame> frames;
+
+  void MakeDecoder() {
+    std::vector<const Database*> views;
+    for (const auto& db : dbs) views.push_back(db.get());
+    decoder = std::make_unique<DatabaseDecoder>(views);
+  }
 };
 
 // The Kona EV log with its three DBCs (the first DBC that knows an id decodes it).
@@ -54,7 +61,7 @@ const Corpus* Kona() {
     for (const char* name : {"pcan.dbc", "ccan.dbc", "bcan.dbc"}) {
       if (auto db = Load(dir / name)) c->dbs.push_back(std::move(db));
     }
-    for (const auto& db : c->dbs) c->decoders.push_back(std::make_unique<DatabaseDecoder>(*db));
+    c->MakeDecoder();
     std::ifstream in(dir / "2019-pcan-ccan-power-off-on-ready-off.log");
     std::string line;
     while (std::getline(in, line)) {
@@ -93,7 +100,7 @@ const Corpus* Opendbc() {
       c->dbs.push_back(std::move(db));
     }
     std::shuffle(c->frames.begin(), c->frames.end(), rng);
-    for (const auto& db : c->dbs) c->decoders.push_back(std::make_unique<DatabaseDecoder>(*db));
+    c->MakeDecoder();
     return c->frames.empty() ? nullptr : std::move(c);
   }();
   return corpus.get();
@@ -110,10 +117,7 @@ void DecodeFrames(benchmark::State& state, const Corpus* c) {
   double sink = 0.0;
   for (auto _ : state) {
     for (const rimodo::can::Frame& f : c->frames) {
-      const DecodePlan* plan = nullptr;
-      for (const auto& d : c->decoders) {
-        if ((plan = d->Find(f.id, f.extended)) != nullptr) break;
-      }
+      const DecodePlan* plan = c->decoder->Find(f.id, f.extended);  // one lookup for all the DBCs
       ++frames;
       if (plan == nullptr) continue;
       const size_t n = plan->DecodeInto(f.payload(), out);
@@ -135,10 +139,7 @@ void DecodeFramesConvenient(benchmark::State& state, const Corpus* c) {
   uint64_t frames = 0, signals = 0;
   for (auto _ : state) {
     for (const rimodo::can::Frame& f : c->frames) {
-      const DecodePlan* plan = nullptr;
-      for (const auto& d : c->decoders) {
-        if ((plan = d->Find(f.id, f.extended)) != nullptr) break;
-      }
+      const DecodePlan* plan = c->decoder->Find(f.id, f.extended);
       ++frames;
       if (plan == nullptr) continue;
       const rimodo::dbc::DecodeResult r = plan->Decode(f.payload());
@@ -156,6 +157,98 @@ void BM_DecodeKonaLogWithDecodeResult(benchmark::State& state) { DecodeFramesCon
 BENCHMARK(BM_DecodeKonaLog)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_DecodeOpendbcMessages)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_DecodeKonaLogWithDecodeResult)->Unit(benchmark::kMillisecond);
+
+// Encoding the busy opendbc messages with every plain signal given a raw value: the bits set one
+// at a time (InsertBits per signal, what dbc::Encode did) against the EncodePlan (one 8-byte
+// store per signal, multiplexing checked), and the convenient map form on a kept plan.
+struct EncodeCase {
+  const rimodo::dbc::Message* message;
+  std::unique_ptr<rimodo::dbc::EncodePlan> plan;
+  std::vector<rimodo::dbc::RawSignal> raws;
+  std::map<std::string, double> values;
+};
+
+const std::vector<EncodeCase>* EncodeCases() {
+  static const std::unique_ptr<std::vector<EncodeCase>> cases = [] {
+    const Corpus* c = Opendbc();
+    if (c == nullptr) return std::unique_ptr<std::vector<EncodeCase>>();
+    auto out = std::make_unique<std::vector<EncodeCase>>();
+    std::mt19937_64 rng(3);
+    for (const auto& db : c->dbs) {
+      for (const rimodo::dbc::Message& m : db->messages()) {
+        if (m.signals.size() < 4 || m.length > 8) continue;
+        EncodeCase e{&m, std::make_unique<rimodo::dbc::EncodePlan>(m), {}, {}};
+        for (size_t k = 0; k < m.signals.size(); ++k) {
+          const rimodo::dbc::Signal& s = m.signals[k];
+          if (s.mux_role != rimodo::dbc::MuxRole::kPlain || !rimodo::dbc::SignalFits(s, m.length)) continue;
+          const uint64_t raw = s.length >= 64 ? 0 : rng() & ((uint64_t{1} << s.length) - 1);
+          e.raws.push_back({k, raw});
+          e.values[s.name] = s.has_range() ? s.minimum : s.offset;
+        }
+        if (!e.raws.empty()) out->push_back(std::move(e));
+        if (out->size() >= 64) break;
+      }
+    }
+    return out;
+  }();
+  return cases.get();
+}
+
+void BM_EncodeBitsOneAtATime(benchmark::State& state) {
+  const auto* cases = EncodeCases();
+  if (cases == nullptr) return state.SkipWithError("corpus not found under ../shared/corpus");
+  std::array<uint8_t, 8> payload{};
+  uint64_t signals = 0;
+  for (auto _ : state) {
+    for (const EncodeCase& e : *cases) {
+      payload.fill(0);
+      for (const auto& r : e.raws) {
+        const rimodo::dbc::Signal& s = e.message->signals[r.index];
+        rimodo::dbc::InsertBits(std::span(payload.data(), e.message->length), s.start_bit, s.length, s.byte_order, r.raw);
+      }
+      signals += e.raws.size();
+      benchmark::DoNotOptimize(payload.data());
+    }
+  }
+  state.counters["signals/s"] = benchmark::Counter(static_cast<double>(signals), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_EncodeBitsOneAtATime)->Unit(benchmark::kMicrosecond);
+
+void BM_EncodeThroughPlan(benchmark::State& state) {
+  const auto* cases = EncodeCases();
+  if (cases == nullptr) return state.SkipWithError("corpus not found under ../shared/corpus");
+  std::array<uint8_t, 8> payload{};
+  std::array<rimodo::dbc::RawSignal, 64> raws;
+  uint64_t signals = 0;
+  for (auto _ : state) {
+    for (const EncodeCase& e : *cases) {
+      std::copy(e.raws.begin(), e.raws.end(), raws.begin());
+      if (!e.plan->EncodeRaw(std::span(raws.data(), e.raws.size()), std::span(payload.data(), e.message->length)).ok()) {
+        return state.SkipWithError("EncodeRaw failed");
+      }
+      signals += e.raws.size();
+      benchmark::DoNotOptimize(payload.data());
+    }
+  }
+  state.counters["signals/s"] = benchmark::Counter(static_cast<double>(signals), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_EncodeThroughPlan)->Unit(benchmark::kMicrosecond);
+
+void BM_EncodeMapThroughPlan(benchmark::State& state) {
+  const auto* cases = EncodeCases();
+  if (cases == nullptr) return state.SkipWithError("corpus not found under ../shared/corpus");
+  uint64_t signals = 0;
+  for (auto _ : state) {
+    for (const EncodeCase& e : *cases) {
+      auto payload = e.plan->Encode(e.values);
+      if (!payload) return state.SkipWithError(payload.error().c_str());
+      signals += e.values.size();
+      benchmark::DoNotOptimize(payload->data());
+    }
+  }
+  state.counters["signals/s"] = benchmark::Counter(static_cast<double>(signals), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_EncodeMapThroughPlan)->Unit(benchmark::kMicrosecond);
 
 void BM_Parse(benchmark::State& state, const std::string& file) {
   const std::string text = ReadAll(kShared / "dbc" / "opendbc" / file);
