@@ -34,7 +34,12 @@ constexpr std::array<std::string_view, 37> kKeywords = {
 // True if an identifier is a keyword: decided once per token, when it is made (a set lookup per
 // AtStatementStart was a tenth of the parse). All keywords end in '_' but two.
 bool IsKeyword(std::string_view text) {
-  if (text.empty() || (text.back() != '_' && text != "VERSION" && text != "FILTER")) return false;
+  if (text.size() < 3 || (text.back() != '_' && text != "VERSION" && text != "FILTER")) return false;
+  if (text.size() == 3) {  // BO_, SG_, BA_, CM_ ...: the most frequent, without a search
+    const char a = text[0], b = text[1];
+    return (a == 'B' && (b == 'O' || b == 'A' || b == 'S' || b == 'U')) || (a == 'S' && b == 'G') ||
+           (a == 'C' && b == 'M') || (a == 'E' && b == 'V') || (a == 'N' && b == 'S');
+  }
   return std::binary_search(kKeywords.begin(), kKeywords.end(), text);
 }
 
@@ -295,9 +300,8 @@ void Parser::TokenizeOne() {
       token.keyword = IsKeyword(token.text);
       i = j;
       if (token.keyword && token.line_start && token.text == "SG_") {
-        Signal signal;
         size_t line_end = 0;
-        if (LexSignalLine(i, &signal, &line_end)) {
+        if (LexSignalLine(i, &signals_lexed_.emplace_back(), &line_end)) {
           token.end_line = lex_.line;
           token.end_column = static_cast<int>(i - lex_.line_begin) + 1;
           Token& rest = tokens_.emplace_back();  // `token` may have moved
@@ -307,11 +311,11 @@ void Parser::TokenizeOne() {
           rest.column = static_cast<int>(i - lex_.line_begin) + 1;
           rest.end_line = lex_.line;
           rest.end_column = static_cast<int>(line_end - lex_.line_begin) + 1;
-          rest.index = static_cast<uint32_t>(signals_lexed_.size());
-          signals_lexed_.push_back(std::move(signal));
+          rest.index = static_cast<uint32_t>(signals_lexed_.size() - 1);
           lex_.at = line_end;
           return;
         }
+        signals_lexed_.pop_back();
       }
     } else {
       token.kind = TokenKind::kPunct;
@@ -343,7 +347,7 @@ const Parser::Token& Parser::Next() {
 // Drops the tokens before the previous one (Fail() looks back one token). Only between statements:
 // statements hold no reference into the array.
 void Parser::DropConsumedTokens() {
-  if (pos_ < 1024) return;
+  if (pos_ < 1024 && signals_lexed_.size() < 64) return;
   tokens_.erase(tokens_.begin(), tokens_.begin() + static_cast<std::ptrdiff_t>(pos_ - 1));
   pos_ = 1;
   // The signals of the kSignal tokens dropped go too: the rest are renumbered.
@@ -408,7 +412,7 @@ bool Parser::LexSignalLine(size_t at, Signal* out, size_t* end) const {
     return number(&text) && ParseDoubleText(text, v);
   };
 
-  Signal s;
+  Signal& s = *out;  // a fresh Signal; left as is on failure (the caller drops it)
   std::string_view v;
   blanks();
   if (!name(&v)) return false;
@@ -461,7 +465,6 @@ bool Parser::LexSignalLine(size_t at, Signal* out, size_t* end) const {
   }
   s.receivers.assign(receivers.begin(), receivers.begin() + static_cast<std::ptrdiff_t>(count));
   if (s.length == 0 || s.length > 64 || s.start_bit >= 512) return false;  // the token path reports it
-  *out = std::move(s);
   *end = i;
   return true;
 }
@@ -584,7 +587,7 @@ bool Parser::SkipToSemicolon() {
 // Statements
 
 Database Parser::Parse() {
-  tokens_.reserve(2048);
+  tokens_.reserve(256);  // statements are short; a long VAL_ grows it
   while (Peek().kind != TokenKind::kEnd) {
     DropConsumedTokens();
     const Token& t = Peek();
