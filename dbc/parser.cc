@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <array>
-#include <bitset>
+#include <bit>
 #include <cassert>
 #include <charconv>
 #include <cmath>
@@ -1156,7 +1156,32 @@ void Parser::Finish() {
 
 namespace {
 
-using BitMask = std::bitset<512>;
+// The 512 bits of a 64-byte payload as eight words: a signal's bits are set a byte at a time
+// (std::bitset can only shift whole masks for that).
+struct BitMask {
+  std::array<uint64_t, 8> words{};
+
+  void SetByte(uint64_t byte, uint64_t bits) { words[byte / 8] |= bits << (byte % 8 * 8); }
+  bool Intersects(const BitMask& o) const {
+    uint64_t any = 0;
+    for (size_t k = 0; k < 8; ++k) any |= words[k] & o.words[k];
+    return any != 0;
+  }
+  // The first set bit at or after `from`, 512 if none.
+  size_t FindFrom(size_t from) const {
+    for (size_t k = from / 64; k < 8; ++k) {
+      const uint64_t w = from / 64 == k ? words[k] & (~uint64_t{0} << (from % 64)) : words[k];
+      if (w != 0) return k * 64 + static_cast<size_t>(std::countr_zero(w));
+    }
+    return 512;
+  }
+  size_t FirstCommon(const BitMask& o) const {
+    for (size_t k = 0; k < 8; ++k) {
+      if (const uint64_t w = words[k] & o.words[k]; w != 0) return k * 64 + static_cast<size_t>(std::countr_zero(w));
+    }
+    return 512;
+  }
+};
 
 // The payload bits a signal uses (those below 512), and a mask of its bytes (bit b: byte b),
 // a byte at a time: Intel bits are a run from the start bit, Motorola bits a run in the order that
@@ -1173,7 +1198,7 @@ BitMask SignalBits(const Signal& s, uint64_t* bytes) {
     // Intel: bits from..to of the byte; Motorola: the same run counted from the MSB.
     const uint64_t low_bit = intel ? from : 7 - to;
     const uint64_t bits = ((uint64_t{2} << (to - from)) - 1) << low_bit;
-    mask |= BitMask(bits) << (b * 8);
+    mask.SetByte(b, bits);
     *bytes |= uint64_t{1} << b;
   }
   return mask;
@@ -1260,13 +1285,13 @@ void FindOverlapsByBit(const Message& m, const std::vector<BitMask>& masks, cons
   std::vector<std::pair<size_t, size_t>>& overlaps = *out;
   std::array<std::vector<size_t>, 512> at_bit;
   for (size_t k = 0; k < n; ++k) {
-    for (size_t b = masks[k]._Find_first(); b < 512; b = masks[k]._Find_next(b)) at_bit[b].push_back(k);
+    for (size_t b = masks[k].FindFrom(0); b < 512; b = masks[k].FindFrom(b + 1)) at_bit[b].push_back(k);
   }
   auto consider = [&](size_t a, size_t b, size_t bit) {
     const size_t j = std::min(a, b);
     const size_t k = std::max(a, b);
     if (m.signals[j].name == m.signals[k].name) return;        // reported as a duplicate
-    if ((masks[j] & masks[k])._Find_first() != bit) return;    // counted at their lowest common bit
+    if (masks[j].FirstCommon(masks[k]) != bit) return;          // counted at their lowest common bit
     if (!MutuallyExclusive(conditions[j], conditions[k])) overlaps.emplace_back(k, j);
   };
   struct Selected {
@@ -1362,7 +1387,7 @@ void Parser::CheckSignals(size_t index) {
     for (size_t k = 1; k < n; ++k) {
       for (size_t j = 0; j < k; ++j) {
         if ((bytes[j] & bytes[k]) == 0 || m.signals[j].name == m.signals[k].name) continue;
-        if ((masks[j] & masks[k]).none()) continue;
+        if (!masks[j].Intersects(masks[k])) continue;
         if (!MutuallyExclusive(conditions[j], conditions[k])) overlaps.emplace_back(k, j);
       }
     }

@@ -326,39 +326,49 @@ TEST(Parser, WarnsAboutOverlappingSignalsAndSignalsThatDoNotFit) {
 }
 
 TEST(Parser, FindsOverlapsWithinOneMultiplexorValueAcrossMultiplexorsAndWithUnmultiplexedSignals) {
-  constexpr char kText[] =
-      "BO_ 2147483649 N: 8 A\n"                                          // 1
-      " SG_ SEL M : 0|8@1+ (1,0) [0|0] \"\" A\n"                         // 2
-      " SG_ X0 m0 : 8|8@1+ (1,0) [0|0] \"\" A\n"                         // 3
-      " SG_ X1 m1 : 8|8@1+ (1,0) [0|0] \"\" A\n"                         // 4 other value: fine
-      " SG_ Y0 m0 : 12|8@1+ (1,0) [0|0] \"\" A\n"                        // 5 same value: overlaps X0
-      " SG_ PLAIN : 30|4@1+ (1,0) [0|0] \"\" A\n"                        // 6
-      " SG_ Z1 m1 : 28|8@1+ (1,0) [0|0] \"\" A\n"                        // 7 overlaps PLAIN
-      " SG_ SUB m2M : 40|8@1+ (1,0) [0|0] \"\" A\n"                      // 8
-      " SG_ S5 m5 : 8|8@1+ (1,0) [0|0] \"\" A\n"                         // 9 SUB=5 within SEL=2: fine with X0, X1
-      " SG_ R : 16|8@1+ (1,0) [0|0] \"\" A\n"                            // 10 ranges below
-      " SG_ Q : 16|8@1+ (1,0) [0|0] \"\" A\n"                            // 11 ranges below
-      " SG_ T : 16|8@1+ (1,0) [0|0] \"\" A\n"                            // 12 no mux: overlaps Y0, R, Q
-      "SG_MUL_VAL_ 2147483649 SUB SEL 2-2;\n"
-      "SG_MUL_VAL_ 2147483649 S5 SUB 5-5;\n"
-      "SG_MUL_VAL_ 2147483649 R SEL 3-4;\n"
-      "SG_MUL_VAL_ 2147483649 Q SEL 4-6;\n";                              // R and Q share 4
-  const Database db = LoadOrDie(kText);
-  std::vector<std::pair<int, std::string>> found;
-  for (const Diagnostic& d : db.warnings()) found.emplace_back(d.line, d.message);
-  ASSERT_EQ(found.size(), 6u) << AllWarnings(db);
-  EXPECT_EQ(found[0].first, 5);
-  EXPECT_THAT(found[0].second, HasSubstr("Y0 overlaps signal X0"));
-  EXPECT_EQ(found[1].first, 7);
-  EXPECT_THAT(found[1].second, HasSubstr("Z1 overlaps signal PLAIN"));
-  EXPECT_EQ(found[2].first, 11);
-  EXPECT_THAT(found[2].second, HasSubstr("Q overlaps signal R"));
-  EXPECT_EQ(found[3].first, 12);
-  EXPECT_THAT(found[3].second, HasSubstr("T overlaps signal Y0"));
-  EXPECT_EQ(found[4].first, 12);
-  EXPECT_THAT(found[4].second, HasSubstr("T overlaps signal R"));
-  EXPECT_EQ(found[5].first, 12);
-  EXPECT_THAT(found[5].second, HasSubstr("T overlaps signal Q"));
+  // Twice: as is (up to 64 signals: every pair compared) and with 60 more signals of other
+  // multiplexor values on bits no other signal uses (more than 64: bucketed by bit). The same
+  // overlaps either way.
+  for (const int padding : {0, 60}) {
+    SCOPED_TRACE(padding);
+    std::string text =
+        "BO_ 2147483649 N: 8 A\n"                                          // 1
+        " SG_ SEL M : 0|8@1+ (1,0) [0|0] \"\" A\n"                         // 2
+        " SG_ X0 m0 : 8|8@1+ (1,0) [0|0] \"\" A\n"                         // 3
+        " SG_ X1 m1 : 8|8@1+ (1,0) [0|0] \"\" A\n"                         // 4 other value: fine
+        " SG_ Y0 m0 : 12|8@1+ (1,0) [0|0] \"\" A\n"                        // 5 same value: overlaps X0
+        " SG_ PLAIN : 30|4@1+ (1,0) [0|0] \"\" A\n"                        // 6
+        " SG_ Z1 m1 : 28|8@1+ (1,0) [0|0] \"\" A\n"                        // 7 overlaps PLAIN
+        " SG_ SUB m2M : 40|8@1+ (1,0) [0|0] \"\" A\n"                      // 8
+        " SG_ S5 m5 : 8|8@1+ (1,0) [0|0] \"\" A\n"                         // 9 SUB=5 within SEL=2: fine with X0, X1
+        " SG_ R : 16|8@1+ (1,0) [0|0] \"\" A\n"                            // 10 ranges below
+        " SG_ Q : 16|8@1+ (1,0) [0|0] \"\" A\n"                            // 11 ranges below
+        " SG_ T : 16|8@1+ (1,0) [0|0] \"\" A\n";                           // 12 no mux: overlaps Y0, R, Q
+    for (int k = 0; k < padding; ++k) {
+      text += " SG_ PAD" + std::to_string(k) + " m" + std::to_string(10 + k) + " : 48|8@1+ (1,0) [0|0] \"\" A\n";
+    }
+    text +=
+        "SG_MUL_VAL_ 2147483649 SUB SEL 2-2;\n"
+        "SG_MUL_VAL_ 2147483649 S5 SUB 5-5;\n"
+        "SG_MUL_VAL_ 2147483649 R SEL 3-4;\n"
+        "SG_MUL_VAL_ 2147483649 Q SEL 4-6;\n";                              // R and Q share 4
+    const Database db = LoadOrDie(text);
+    std::vector<std::pair<int, std::string>> found;
+    for (const Diagnostic& d : db.warnings()) found.emplace_back(d.line, d.message);
+    ASSERT_EQ(found.size(), 6u) << AllWarnings(db);
+    EXPECT_EQ(found[0].first, 5);
+    EXPECT_THAT(found[0].second, HasSubstr("Y0 overlaps signal X0"));
+    EXPECT_EQ(found[1].first, 7);
+    EXPECT_THAT(found[1].second, HasSubstr("Z1 overlaps signal PLAIN"));
+    EXPECT_EQ(found[2].first, 11);
+    EXPECT_THAT(found[2].second, HasSubstr("Q overlaps signal R"));
+    EXPECT_EQ(found[3].first, 12);
+    EXPECT_THAT(found[3].second, HasSubstr("T overlaps signal Y0"));
+    EXPECT_EQ(found[4].first, 12);
+    EXPECT_THAT(found[4].second, HasSubstr("T overlaps signal R"));
+    EXPECT_EQ(found[5].first, 12);
+    EXPECT_THAT(found[5].second, HasSubstr("T overlaps signal Q"));
+  }
 }
 
 TEST(Parser, InAMessageOfTwentyThousandMultiplexedSignalsReportsTheOneOverlapOnceAndEachDuplicateName) {
