@@ -52,5 +52,24 @@ TEST(SendQueue, WhenFullAFrameWithNothingOfItsIdPendingIsDropped) {
   EXPECT_EQ(Drain(q), (std::vector<std::pair<uint32_t, int>>{{0x300, 1}, {0x301, 2}}));
 }
 
+TEST(SendQueue, KeepsItsRulesWhenTheRingHasWrappedAround) {
+  // The ring's front is past its middle slot: order, replacement and refusal are the same.
+  SendQueue q(4);
+  for (int i = 0; i < 3; ++i) q.Push(F(0x3FF, 0));
+  for (int i = 0; i < 3; ++i) q.pop_front();
+  q.Push(F(0x300, 1));
+  q.Push(F(0x301, 2));
+  q.Push(F(0x300, 3));
+  q.Push(F(0x302, 4));
+  EXPECT_EQ(q.Push(F(0x300, 5)), SendQueue::PushResult::kReplaced);
+  EXPECT_EQ(q.Push(F(0x303, 6)), SendQueue::PushResult::kDropped);
+  EXPECT_EQ(q.size(), q.capacity());
+  EXPECT_EQ(q.at(3).data[0], 5);
+  EXPECT_EQ(Drain(q), (std::vector<std::pair<uint32_t, int>>{{0x301, 2}, {0x300, 3}, {0x302, 4}, {0x300, 5}}));
+  q.Push(F(0x304, 7));
+  q.clear();
+  EXPECT_TRUE(q.empty());
+}
+
 }  // namespace
 }  // namespace rimodo::can
