@@ -147,6 +147,7 @@ SocketCanChannel::SocketCanChannel(boost::asio::io_context& io, ChannelOptions o
       link_timer_(io),
       queue_(options_.send_queue_capacity),
       ifindex_(ifindex) {
+  received_.iface = options_.iface;
   CheckLink();  // an interface that exists but is down starts as down
   ArmLinkCheck(options_.link_check_ms);
 }
@@ -218,9 +219,13 @@ void SocketCanChannel::DrainReceive() {
       }
       return;  // the socket's pending error is consumed; the loop re-arms
     }
-    for (int i = 0; i < got; ++i) {
-      if (!Deliver(raws[i], msgs[i].msg_len, msgs[i].msg_hdr)) return;  // the handler closed the channel
-    }
+    ++counters_.rx_calls;
+    bool open = true;
+    for (int i = 0; i < got && open; ++i) open = Deliver(raws[i], msgs[i].msg_len, msgs[i].msg_hdr);
+    // The outputs these frames made due go out now, together (even if a handler closed or
+    // reopened this channel: they are the output channel's).
+    if (on_batch_) on_batch_();
+    if (!open) return;  // the handler closed the channel
     if (got < kBatch) return;
   }
 }
@@ -230,8 +235,7 @@ bool SocketCanChannel::Deliver(const struct canfd_frame& raw, unsigned n, struct
     ++counters_.rx_bad_frames;
     return true;
   }
-  TimedFrame tf;
-  tf.iface = options_.iface;
+  TimedFrame& tf = received_;
   bool stamped = false;
   for (struct cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
     if (c->cmsg_level != SOL_SOCKET) continue;
@@ -263,6 +267,7 @@ bool SocketCanChannel::Deliver(const struct canfd_frame& raw, unsigned n, struct
     ++counters_.rx_no_timestamp;
   }
   Frame& f = tf.frame;
+  f = Frame{};
   f.error = raw.can_id & CAN_ERR_FLAG;
   f.extended = !f.error && (raw.can_id & CAN_EFF_FLAG);
   f.remote = raw.can_id & CAN_RTR_FLAG;
@@ -294,6 +299,11 @@ void SocketCanChannel::Send(const Frame& frame) {
     case SendQueue::PushResult::kReplaced: ++counters_.tx_replaced; break;
     case SendQueue::PushResult::kDropped: ++counters_.tx_dropped_queue_full; return;
   }
+  if (!send_waiting_ && !held_) TrySend();
+}
+
+void SocketCanChannel::Release() {
+  held_ = false;
   if (!send_waiting_) TrySend();
 }
 
@@ -303,26 +313,46 @@ void SocketCanChannel::FlushQueue() {
 }
 
 void SocketCanChannel::TrySend() {
+  // Up to kBatch frames from the queue's front a call (sendmmsg): the kernel takes them in order
+  // and says how many it took; the first it refused is sent again in the next call, which then
+  // returns its error (ENOBUFS: wait and retry; a frame the interface cannot take: counted, dropped).
+  constexpr size_t kBatch = 32;
+  struct canfd_frame raws[kBatch];
+  struct iovec iovs[kBatch];
+  struct mmsghdr msgs[kBatch];
   while (!queue_.empty() && !closed_ && link_ == LinkState::kUp) {
-    const Frame& f = queue_.front();
-    struct canfd_frame raw{};
-    raw.can_id = f.id | (f.extended ? CAN_EFF_FLAG : 0u) | (f.remote ? CAN_RTR_FLAG : 0u) | (f.error ? CAN_ERR_FLAG : 0u);
-    raw.len = f.len;
-    std::copy(f.data.begin(), f.data.begin() + f.len, raw.data);
-    size_t size = CAN_MTU;
-    if (f.fd) {
-      raw.flags = f.fd_flags;
-      size = CANFD_MTU;
-    } else if (f.raw_dlc > 8 && f.len == 8) {
-      reinterpret_cast<struct can_frame*>(&raw)->len8_dlc = f.raw_dlc;
+    const size_t n = std::min(kBatch, queue_.size());
+    for (size_t i = 0; i < n; ++i) {
+      const Frame& f = queue_.at(i);
+      struct canfd_frame& raw = raws[i];
+      raw = {};
+      raw.can_id = f.id | (f.extended ? CAN_EFF_FLAG : 0u) | (f.remote ? CAN_RTR_FLAG : 0u) | (f.error ? CAN_ERR_FLAG : 0u);
+      raw.len = f.len;
+      std::copy(f.data.begin(), f.data.begin() + f.len, raw.data);
+      size_t size = CAN_MTU;
+      if (f.fd) {
+        raw.flags = f.fd_flags;
+        size = CANFD_MTU;
+      } else if (f.raw_dlc > 8 && f.len == 8) {
+        reinterpret_cast<struct can_frame*>(&raw)->len8_dlc = f.raw_dlc;
+      }
+      iovs[i] = {&raw, size};
+      msgs[i] = {};
+      msgs[i].msg_hdr.msg_iov = &iovs[i];
+      msgs[i].msg_hdr.msg_iovlen = 1;
     }
-    const ssize_t n = ::write(socket_.native_handle(), &raw, size);
-    if (n == static_cast<ssize_t>(size)) {
-      ++counters_.tx_frames;
-      queue_.pop_front();
+    const int sent = ::sendmmsg(socket_.native_handle(), msgs, static_cast<unsigned>(n), MSG_DONTWAIT);
+    ++counters_.tx_calls;
+    if (sent > 0) {
+      for (int i = 0; i < sent; ++i) {
+        // A raw CAN socket takes a frame whole or not at all; a short count is a lost frame.
+        if (msgs[i].msg_len == iovs[i].iov_len) ++counters_.tx_frames;
+        else ++counters_.tx_errors;
+        queue_.pop_front();
+      }
       continue;
     }
-    const int err = n < 0 ? errno : EIO;
+    const int err = sent < 0 ? errno : EIO;
     if (err == EAGAIN || err == EWOULDBLOCK || err == ENOBUFS) {
       // ENOBUFS (device queue full) is not signalled through writability on every driver: poll by timer.
       ++counters_.tx_retries;

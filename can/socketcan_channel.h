@@ -61,6 +61,8 @@ struct ChannelCounters {
   uint64_t tx_dropped_link = 0;       // sent or pending while the link was down or gone
   uint64_t tx_errors = 0;             // write failures other than "try again" and the link's state
   uint64_t tx_retries = 0;            // ENOBUFS / EAGAIN waits
+  uint64_t tx_calls = 0;              // sendmmsg calls (tx_frames / tx_calls: the frames per call)
+  uint64_t rx_calls = 0;              // recvmmsg calls that returned frames
   uint64_t link_down = 0;             // times the link went down (or away)
   uint64_t reopen_attempts = 0;
   uint64_t reopens = 0;               // the interface came back and was opened again
@@ -72,6 +74,9 @@ class SocketCanChannel {
   using Handler = std::function<void(const TimedFrame&)>;
   // Called on every change of the link's state, with the reason.
   using LinkHandler = std::function<void(const std::string& iface, LinkState state, const std::string& why)>;
+  // Called after the frames of one receive call (recvmmsg, up to 32) were handed to Handler: where
+  // the outputs they made due are released together (DaemonShell).
+  using BatchHandler = std::function<void()>;
 
   // Opens and binds a raw CAN socket on options.iface. Fails with the reason (no such interface,
   // no CAN support in the kernel, ...): at start-up a missing interface is a configuration error.
@@ -85,8 +90,19 @@ class SocketCanChannel {
   // thread. A channel that is not started still sends and still watches its link.
   void Start();
   // Queues a frame for sending; never blocks. Dropped (and counted) while the link is not up.
+  // Not held, it goes out now; held (Hold), with the others at Release.
   void Send(const Frame& frame);
+  // Hold() ... Release(): the frames sent in between go out together at Release, in one sendmmsg
+  // (per 32 frames) instead of a write each: the outputs due after a batch of received frames.
+  // The queue's rules are the same (bounded, the newest of an id replaces its oldest pending one
+  // when full, ENOBUFS waits and retries). Holding twice is holding; Release without Hold sends
+  // what is pending.
+  void Hold() { held_ = true; }
+  void Release();
   void Close();
+
+  // Set before Start(); none by default.
+  void set_batch_handler(BatchHandler on_batch) { on_batch_ = std::move(on_batch); }
 
   const ChannelCounters& counters() const { return counters_; }
   const std::string& iface() const { return options_.iface; }
@@ -111,6 +127,8 @@ class SocketCanChannel {
   ChannelOptions options_;
   Handler on_frame_;
   LinkHandler on_link_;
+  BatchHandler on_batch_;
+  TimedFrame received_;  // the frame handed to on_frame_ (iface set once: no copy per frame)
   boost::asio::posix::stream_descriptor socket_;
   boost::asio::steady_timer retry_timer_;
   boost::asio::steady_timer link_timer_;
@@ -119,6 +137,7 @@ class SocketCanChannel {
   uint64_t generation_ = 0;  // bumped on every reopen: handlers of the old socket do nothing
   bool receiving_ = false;
   bool send_waiting_ = false;
+  bool held_ = false;
   bool closed_ = false;
   LinkState link_ = LinkState::kUp;
   int backoff_ms_ = 0;

@@ -27,13 +27,19 @@ Status DaemonShell::Open() {
   for (const std::string& iface : ifaces) {
     can::ChannelOptions co = options_.channel;
     co.iface = iface;
+    // The outputs a batch of received frames makes due are held, and go out together once the
+    // batch is handled (one sendmmsg, not a write each).
     auto channel = can::SocketCanChannel::Open(
         io_, co,
         [this](const can::TimedFrame& f) {
+          if (output_ != nullptr) output_->Hold();
           if (hooks_.on_frame) hooks_.on_frame(f);
         },
         [this](const std::string& name, can::LinkState state, const std::string& why) { OnLink(name, state, why); });
     if (!channel) return MakeError(channel.error());
+    (*channel)->set_batch_handler([this] {
+      if (output_ != nullptr) output_->Release();
+    });
     channels_[iface] = std::move(channel).value();
   }
   if (!options_.output_interface.empty()) output_ = channels_.at(options_.output_interface).get();
@@ -54,7 +60,9 @@ void DaemonShell::ArmTick() {
   }
   tick_.async_wait([this](const boost::system::error_code& ec) {
     if (ec || stopped_) return;
+    if (output_ != nullptr) output_->Hold();  // what the tick makes due goes out in one call
     hooks_.on_tick();
+    if (output_ != nullptr) output_->Release();
     if (!stopped_) ArmTick();
   });
 }
@@ -142,10 +150,11 @@ void DaemonShell::LogChannelCounters() const {
   for (const auto& [name, ch] : channels_) {
     const auto& k = ch->counters();
     spdlog::info("{} ({}): rx {} (kernel dropped {}, error frames {}, errors {}), tx {} (replaced {}, dropped: "
-                 "queue full {}, link down {}, errors {}; retries {}); outages {}, reopened {}",
+                 "queue full {}, link down {}, errors {}; retries {}); outages {}, reopened {}; calls: recvmmsg {}, "
+                 "sendmmsg {}",
                  name, can::ToString(ch->link()), k.rx_frames, k.rx_kernel_dropped, k.rx_error_frames, k.rx_errors,
                  k.tx_frames, k.tx_replaced, k.tx_dropped_queue_full, k.tx_dropped_link, k.tx_errors, k.tx_retries,
-                 k.link_down, k.reopens);
+                 k.link_down, k.reopens, k.rx_calls, k.tx_calls);
   }
 }
 
