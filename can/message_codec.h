@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <unordered_map>
@@ -41,9 +42,18 @@ class MessageCodec {
   Expected<Frame> Encode(std::string_view message_name, const std::map<std::string, double>& values,
                          const dbc::EncodeOptions& options = {});
 
+  // The same, for a message of this database and its signals' values (dbc::EncodeInto): allocates
+  // nothing unless it fails. The daemon's outputs go this way (messages::Catalog::Encode).
+  Expected<Frame> Encode(const dbc::Message& message, std::span<const dbc::SignalValue> values,
+                         const dbc::EncodeOptions& options = {});
+
   // Decodes a received frame. An error if the id is not in the database or the frame kind does not
   // match the message (the error names the frame).
   Expected<DecodedFrame> Decode(const Frame& frame);
+  // The same into `out`, whose signal vector keeps its capacity from one frame to the next: once
+  // it has held the largest message, a frame is decoded without allocating (but for the text of a
+  // decode problem, an unknown multiplexor value). The pipeline's frame path goes this way.
+  Status DecodeInto(const Frame& frame, DecodedFrame* out);
 
   const dbc::Database& database() const { return database_; }
 

@@ -198,6 +198,47 @@ Expected<std::vector<uint8_t>> Encode(const Message& message, const std::map<std
   return payload;
 }
 
+Status EncodeInto(const Message& message, std::span<const SignalValue> values, std::span<uint8_t> payload,
+                  const EncodeOptions& options) {
+  if (payload.size() < message.length) {
+    return MakeError(message.name + ": a " + std::to_string(payload.size()) + "-byte buffer for a " +
+                     std::to_string(message.length) + "-byte message");
+  }
+  // The raw values by their place in `values` (a frame has at most 64 bytes, so at most 512 signals).
+  constexpr size_t kMaxSignals = 512;
+  if (values.size() > kMaxSignals) return MakeError(message.name + ": more than 512 signals to encode");
+  std::array<uint64_t, kMaxSignals> raws;
+  for (size_t i = 0; i < values.size(); ++i) {
+    const Signal& s = *values[i].signal;
+    if (&s < message.signals.data() || &s >= message.signals.data() + message.signals.size()) {
+      return MakeError(message.name + " has no signal " + s.name);
+    }
+    if (!SignalFits(s, message.length)) {
+      return MakeError(Name(message, s) + ": signal does not fit in the " + std::to_string(message.length) +
+                       "-byte message");
+    }
+    Expected<uint64_t> raw = ToRaw(message, s, values[i].value, options);
+    if (!raw) return MakeError(raw.error());
+    raws[i] = *raw;
+  }
+  auto raw_of = [&](const Signal& s) -> std::optional<uint64_t> {
+    for (size_t i = 0; i < values.size(); ++i) {
+      if (values[i].signal == &s) return raws[i];
+    }
+    return 0;  // multiplexors not given are 0
+  };
+  std::fill(payload.begin(), payload.begin() + message.length, uint8_t{0});
+  const std::span<uint8_t> out = payload.first(message.length);
+  for (size_t i = 0; i < values.size(); ++i) {
+    const Signal& s = *values[i].signal;
+    if (!IsActive(message, s, raw_of)) {
+      return MakeError(Name(message, s) + ": signal is not selected by the given multiplexor value(s)");
+    }
+    InsertBits(out, s.start_bit, s.length, s.byte_order, raws[i]);
+  }
+  return Status::Ok();
+}
+
 uint32_t DlcToLength(uint8_t dlc) {
   static constexpr std::array<uint32_t, 16> kLengths = {0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64};
   return kLengths[std::min<uint8_t>(dlc, 15)];

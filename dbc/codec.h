@@ -46,6 +46,18 @@ struct EncodeOptions {
 Expected<std::vector<uint8_t>> Encode(const Message& message, const std::map<std::string, double>& values,
                                       const EncodeOptions& options = {});
 
+// A signal of a message (a pointer into its signals) and the physical value to send.
+struct SignalValue {
+  const Signal* signal = nullptr;
+  double value = 0.0;
+};
+
+// Encode's rules and errors, without allocating unless it fails (the error's text): `values`
+// (each signal at most once) into payload[0, message.length), which is zeroed first; the payload
+// must hold message.length bytes. The daemon's outputs go through this once per frame.
+Status EncodeInto(const Message& message, std::span<const SignalValue> values, std::span<uint8_t> payload,
+                  const EncodeOptions& options = {});
+
 // Low-level bit access, exposed for tests and the E2E helpers.
 uint64_t ExtractBits(std::span<const uint8_t> data, uint32_t start_bit, uint32_t length, ByteOrder order);
 void InsertBits(std::span<uint8_t> data, uint32_t start_bit, uint32_t length, ByteOrder order, uint64_t raw);

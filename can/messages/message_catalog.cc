@@ -1,8 +1,10 @@
 #include "can/messages/message_catalog.h"
 
+#include <cassert>
 #include <cmath>
 #include <bitset>
 #include <map>
+#include <span>
 
 #include "dbc/e2e.h"
 
@@ -185,11 +187,22 @@ class Fields {
 };
 
 // The values to encode, by field index (only those set are given to the codec: the others are 0 raw).
+// A fixed array (as Fields): encoding an output frame allocates nothing.
 struct Values {
-  std::vector<std::pair<int, double>> set;
-  void Set(int field, double v) { set.emplace_back(field, v); }
-  void Set(int field, bool v) { set.emplace_back(field, v ? 1.0 : 0.0); }
-  void Set(int field, int v) { set.emplace_back(field, static_cast<double>(v)); }
+  std::array<std::pair<int, double>, 32> set;
+  size_t size = 0;
+  void Set(int field, double v) {
+    for (size_t i = 0; i < size; ++i) {
+      if (set[i].first == field) {  // set again: the last value counts
+        set[i].second = v;
+        return;
+      }
+    }
+    assert(size < set.size() && "more fields than Fields holds");
+    set[size++] = {field, v};
+  }
+  void Set(int field, bool v) { Set(field, v ? 1.0 : 0.0); }
+  void Set(int field, int v) { Set(field, static_cast<double>(v)); }
 };
 
 // ---- Per type: which message(s) it is, and its fields. ----------------------------------------------
@@ -613,6 +626,9 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
     b.name = spec.name;
     b.signal_names.assign(spec.signals.begin(), spec.signals.end());
     b.field_of_signal.assign(m->signals.size(), -1);
+    b.signal_of_field.assign(spec.signals.size(), nullptr);
+    b.round_up_field.assign(spec.signals.size(), 0);
+    if (spec.signals.size() > 32) return MakeError(spec.name + ": more than 32 fields in the schema");  // Fields, Values
     for (size_t field = 0; field < spec.signals.size(); ++field) {
       const dbc::Signal* s = m->FindSignal(spec.signals[field]);
       if (s == nullptr) {
@@ -623,6 +639,8 @@ Expected<Catalog> Catalog::Bind(const dbc::Database& rimodo, const dbc::Database
         return MakeError(ErrorKind::kConfig, db_name + ": message " + spec.name + " has no signal " + spec.signals[field]);
       }
       b.field_of_signal[static_cast<size_t>(s - m->signals.data())] = static_cast<int>(field);
+      b.signal_of_field[field] = s;
+      b.round_up_field[field] = s->name.find("_STD") != std::string::npos && s->factor > 0.0;
     }
     // The contract's E2E is part of the schema: a DBC that drops it for one of these messages would
     // turn the CRC and COUNTER checks off without a word. (The car's speedometer and yaw-rate
@@ -683,8 +701,23 @@ Expected<can::Frame> Catalog::Encode(const T& message, can::MessageCodec& codec,
   if (messages_[static_cast<size_t>(id)] == nullptr) return MakeError("message " + b.name + " is not in the DBC");
   Values values;
   Traits<T>::To(message, &values);
+  const dbc::Message* m = messages_[static_cast<size_t>(id)];
+  if (&codec.database() == &database(b.bus)) {
+    // The frame path: the bound signals, no names looked up, nothing allocated.
+    std::array<dbc::SignalValue, 32> given;
+    for (size_t i = 0; i < values.size; ++i) {
+      const auto field = static_cast<size_t>(values.set[i].first);
+      double v = values.set[i].second;
+      const dbc::Signal& sig = *b.signal_of_field[field];
+      // An uncertainty is rounded up to its field's resolution (as below).
+      if (b.round_up_field[field] && std::isfinite(v)) v = sig.offset + std::ceil((v - sig.offset) / sig.factor - 1e-9) * sig.factor;
+      given[i] = {&sig, v};
+    }
+    return codec.Encode(*m, std::span<const dbc::SignalValue>(given.data(), values.size), options);
+  }
+  // A codec of another database (a copy of the DBC): by the message's and the signals' names.
   std::map<std::string, double> physical;
-  for (const auto& [field, v] : values.set) physical[b.signal_names[static_cast<size_t>(field)]] = v;
+  for (size_t i = 0; i < values.size; ++i) physical[b.signal_names[static_cast<size_t>(values.set[i].first)]] = values.set[i].second;
   // An uncertainty is rounded up to its field's resolution, never to the nearest step: a 0.014 m
   // std sent as 0.01 m would claim more than the estimate knows (an RTK pose was beyond 3 sent
   // sigma in 6 % of its frames for that alone).

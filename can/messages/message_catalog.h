@@ -116,6 +116,10 @@ class Catalog {
     std::vector<std::string> signal_names;  // by field index
     // For each signal of the DBC message (by index), the schema's field index, or -1.
     std::vector<int> field_of_signal;
+    // By field index: the DBC's signal, and whether it is an uncertainty (a name with _STD and a
+    // positive factor: rounded up on encoding, see Encode).
+    std::vector<const dbc::Signal*> signal_of_field;
+    std::vector<uint8_t> round_up_field;
   };
   const dbc::Database* rimodo_ = nullptr;
   const dbc::Database* vehicle_ = nullptr;

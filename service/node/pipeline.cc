@@ -225,8 +225,9 @@ void Pipeline::OnFrameInTime(const can::TimedFrame& tf) {
     Judged(route.input, *length, tf.t_ns);
     return;
   }
-  auto decoded = route.codec->Decode(tf.frame);
-  if (!decoded) {
+  // Into the pipeline's own DecodedFrame: its signal vector is reused, no allocation per frame.
+  can::DecodedFrame* decoded = &decoded_;
+  if (!route.codec->DecodeInto(tf.frame, decoded).ok()) {
     ++counters_.unknown_id;
     return;
   }

@@ -186,6 +186,7 @@ class Pipeline {
   can::MessageCodec tx_;
   estimator::OdometryEstimator estimator_;
   std::map<std::pair<uint32_t, bool>, Route> routes_;
+  can::DecodedFrame decoded_;  // the frame being handled, decoded (reused: no allocation per frame)
   can::InputMonitor inputs_;
   std::optional<int> gnss_fix_type_;
   std::optional<double> gnss_h_acc_m_;
