@@ -42,8 +42,8 @@ void ZeroVelocityDetector::Window::Resum() {
   sum2_.setZero();
   if (q_.empty()) return;
   ref_ = q_.front().v;
-  for (const Sample& s : q_) {
-    const Eigen::Vector3d d = s.v - ref_;
+  for (size_t i = 0; i < q_.size(); ++i) {
+    const Eigen::Vector3d d = q_[i].v - ref_;
     sum_ += d;
     sum2_ += d.cwiseProduct(d);
   }

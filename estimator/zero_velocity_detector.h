@@ -9,9 +9,9 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <deque>
 
 #include "common/expected.h"
+#include "common/ring_buffer.h"
 #include "estimator/measurements.h"
 
 namespace rimodo::estimator {
@@ -59,7 +59,7 @@ class ZeroVelocityDetector {
    private:
     static constexpr int kResum = 4096;
     void Resum();
-    std::deque<Sample> q_;
+    RingBuffer<Sample> q_;  // not a std::deque: it allocated a block every 16 samples
     Eigen::Vector3d ref_ = Eigen::Vector3d::Zero(), sum_ = Eigen::Vector3d::Zero(), sum2_ = Eigen::Vector3d::Zero();
     int removals_ = 0;
   };
