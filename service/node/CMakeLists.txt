@@ -14,3 +14,6 @@ target_compile_definitions(rimodo_node PUBLIC RIMODO_VERSION="${PROJECT_VERSION}
 
 rimodo_add_unit_test(node_test SOURCES config_test.cc config_keys_test.cc pipeline_test.cc control_node_test.cc
   LIBS rimodo_node rimodo_sim)
+# Its own binary: it replaces malloc to count the frame path's heap allocations (no other test
+# binary gets the counting allocator).
+rimodo_add_unit_test(node_alloc_test SOURCES pipeline_alloc_test.cc LIBS rimodo_node rimodo_sim)
