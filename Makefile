@@ -8,7 +8,7 @@ FUZZ_SECONDS ?= 60
 GENERATOR  ?= Ninja
 JOBS       ?= $(shell nproc)
 
-.PHONY: package all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io bench-wid bench-odom bench-control bench-integrity fuzz clean
+.PHONY: package all deps build build-asan test test-unit test-asan demo bench bench-accuracy bench-fusion bench-localization bench-io bench-cost bench-wid bench-odom bench-control bench-integrity fuzz clean
 
 all: build
 
@@ -84,6 +84,12 @@ bench-fusion: build
 # vcan (user-mode Linux here) the latency from input frame to RIMODO_SPEED and rimodo run's CPU.
 bench-io: build
 	@bash tests/bench/io_bench.sh $(BUILD)
+
+# What a frame costs, in counts (issue 20): instructions and system calls per input frame of
+# `rimodo replay` on the e2o at the nominal rates, then rimodo run's system calls per input frame
+# on vcan (user-mode Linux here; COST_BENCH_LIVE=0 skips it).
+bench-cost: build
+	@bash tests/bench/cost_bench.sh $(BUILD)
 
 # The real drives of WID (../shared/data/wid): accuracy against the RTK reference, per trial.
 bench-wid: build
