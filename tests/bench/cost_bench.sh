@@ -9,16 +9,17 @@
 #  - system calls per input frame of `rimodo replay` (strace -f -c, minus the empty log's);
 #  - unless COST_BENCH_LIVE=0, system calls per input frame of `rimodo run` on vcan
 #    (tests/bench/cost_live_bench.sh through tests/vcan/vcan-run).
-# usage: cost_bench.sh BUILD_DIR [LIVE_SECONDS]
+# usage: cost_bench.sh BUILD_DIR [LIVE_SECONDS]; RIMODO=path measures another rimodo binary (an
+# older build, to compare) with BUILD_DIR's work files.
 # Asserts nothing: it prints figures.
 set -euo pipefail
 build=$1
 live_seconds=${2:-20}
 root=$(cd "$(dirname "$0")/../.." && pwd)
-rimodo=$build/bin/rimodo
+rimodo=${RIMODO:-$build/bin/rimodo}
 work=$build/bench-cost
 mkdir -p "$work"
-if [ ! -s "$work/sim/input.log" ] || [ "$work/sim/input.log" -ot "$rimodo" ]; then
+if [ ! -s "$work/sim/input.log" ]; then
   "$rimodo" sim --scenario e2o-urban --seed 3 -o "$work/sim" --iface vcan0 >/dev/null 2>&1 || { echo "sim failed"; exit 1; }
 fi
 log=$work/sim/input.log
