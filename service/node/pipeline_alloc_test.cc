@@ -57,13 +57,16 @@ thread_local uint64_t t_allocations = 0;
 // RIMODO_ALLOC_TRAP=1: an allocation inside a counted sensor-frame step raises SIGTRAP, so that
 // gdb shows where it is (gdb -ex run --args node_alloc_test).
 thread_local bool t_trap = false;
+}  // namespace
+
+#if RIMODO_COUNTING_ALLOCATOR
+namespace {
 void Counted() {
   ++t_allocations;
   if (t_trap) __builtin_trap();
 }
 }  // namespace
 
-#if RIMODO_COUNTING_ALLOCATOR
 // glibc's own entry points (exported for exactly this: a replacement malloc that forwards).
 extern "C" {
 void* __libc_malloc(size_t size);
