@@ -153,6 +153,11 @@ Expected<std::vector<uint8_t>> Encode(const Message& message, const std::map<std
   return EncodePlan(message).Encode(values, options);
 }
 
+Status EncodeInto(const Message& message, std::span<const SignalValue> values, std::span<uint8_t> payload,
+                  const EncodeOptions& options) {
+  return EncodePlan(message).EncodeInto(values, payload, options);
+}
+
 uint32_t DlcToLength(uint8_t dlc) {
   static constexpr std::array<uint32_t, 16> kLengths = {0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64};
   return kLengths[std::min<uint8_t>(dlc, 15)];

@@ -325,6 +325,30 @@ Status EncodePlan::EncodeRaw(std::span<RawSignal> values, std::span<uint8_t> pay
   return Status::Ok();
 }
 
+Status EncodePlan::EncodeInto(std::span<const SignalValue> values, std::span<uint8_t> payload,
+                              const EncodeOptions& options) const {
+  const Message& m = *message_;
+  if (payload.size() < m.length) {
+    return MakeError(m.name + ": a " + std::to_string(payload.size()) + "-byte buffer for a " + std::to_string(m.length) +
+                     "-byte message");
+  }
+  // A frame has at most 64 bytes, so at most 512 signals.
+  constexpr size_t kMaxSignals = 512;
+  if (values.size() > kMaxSignals) return MakeError(m.name + ": more than 512 signals to encode");
+  std::array<RawSignal, kMaxSignals> raws;
+  for (size_t i = 0; i < values.size(); ++i) {
+    const Signal* s = values[i].signal;
+    if (s < m.signals.data() || s >= m.signals.data() + m.signals.size()) {
+      return MakeError(m.name + " has no signal " + (s != nullptr ? s->name : std::string("(null)")));
+    }
+    const auto index = static_cast<size_t>(s - m.signals.data());
+    Expected<uint64_t> raw = ToRaw(index, values[i].value, options);
+    if (!raw) return MakeError(raw.error());
+    raws[i] = RawSignal{index, *raw};
+  }
+  return EncodeRaw(std::span<RawSignal>(raws.data(), values.size()), payload.first(m.length));
+}
+
 Expected<std::vector<uint8_t>> EncodePlan::Encode(const std::map<std::string, double>& values,
                                                   const EncodeOptions& options) const {
   // Up to 64 values on the stack: encoding a frame allocates only its payload.

@@ -118,6 +118,12 @@ class EncodePlan {
   // `values` by index. Never allocates.
   Status EncodeRaw(std::span<RawSignal> values, std::span<uint8_t> payload) const;
 
+  // dbc::EncodeInto through the plan: physical values of this message's signals (pointers into
+  // message.signals) into payload[0, message.length), cleared first. Never allocates unless it
+  // fails (the error's text). The daemon's outputs, once per frame.
+  Status EncodeInto(std::span<const SignalValue> values, std::span<uint8_t> payload,
+                    const EncodeOptions& options = {}) const;
+
   // What dbc::Encode does, through the plan: same bytes, same errors.
   Expected<std::vector<uint8_t>> Encode(const std::map<std::string, double>& values,
                                         const EncodeOptions& options = {}) const;
