@@ -1,15 +1,17 @@
 # Install rules and the Debian package (CPack DEB): `make package` builds build/rimodo_VERSION_ARCH.deb.
 #   /usr/bin/rimodo, /usr/bin/rimodod           the tools and the daemons' binary
+#   /usr/bin/rimodo-full                        every subcommand: /usr/bin/rimodo, a small front end that
+#                                               runs decode, dbc and encode itself, execs it for the rest
 #   /lib/systemd/system/*.service               the units (Debian 12's unit path for packages)
 #   /etc/rimodo/*.toml                          example configs, conffiles (kept on upgrade if edited)
 #   /usr/libexec/rimodo/can-link-setup.sh       the CAN link script rimodo-can@.service runs
 #   /usr/share/rimodo/networkd/                 systemd-networkd .network/.netdev examples for CAN
-#   /usr/share/man/man1/rimodo{,d}.1.gz         man pages from --help (help2man)
+#   /usr/share/man/man1/rimodo{,d,-full}.1.gz   man pages from --help (help2man)
 #   /usr/share/bash-completion/completions/     completion for rimodo and rimodod
 include(GNUInstallDirs)
 
 set(DEPLOY ${PROJECT_SOURCE_DIR}/deploy)
-install(TARGETS rimodo rimodod RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS rimodo rimodo-full rimodod RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${DEPLOY}/rimodo.service ${DEPLOY}/rimodo-control.service ${DEPLOY}/rimodo-can@.service
         DESTINATION /lib/systemd/system)
 install(FILES ${DEPLOY}/rimodo.toml ${DEPLOY}/rimodo-control.toml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/rimodo)
@@ -27,9 +29,11 @@ find_program(GZIP gzip REQUIRED)
 set(MAN_DIR ${CMAKE_BINARY_DIR}/man)
 set(MAN_PAGES "")
 if(HELP2MAN)
-  foreach(prog rimodo rimodod)
+  foreach(prog rimodo rimodo-full rimodod)
     if(prog STREQUAL "rimodo")
       set(what "wheel-rim IMU odometry: the daemons, the simulator and the offline tools")
+    elseif(prog STREQUAL "rimodo-full")
+      set(what "every rimodo subcommand in one binary: what rimodo runs for all but decode, dbc and encode")
     else()
       set(what "the rimodo daemons a car runs (run, control)")
     endif()
@@ -62,7 +66,8 @@ speed and pose with their std and E2E protection on SocketCAN for cruise and
 trajectory controllers.
 
 The package holds the daemons (rimodod, as systemd units) and the rimodo tool
-(replay, simulation, evaluation, DBC and candump tools).")
+(replay, simulation, evaluation, DBC and candump tools; rimodo runs the DBC
+and candump tools itself and rimodo-full, which it execs, for the rest).")
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_PACKAGE_PRIORITY optional)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)

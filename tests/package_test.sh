@@ -19,10 +19,10 @@ root="$work/root"
 dpkg-deb -x "$deb" "$root"
 dpkg-deb -e "$deb" "$work/control"
 
-for f in usr/bin/rimodo usr/bin/rimodod lib/systemd/system/rimodo.service lib/systemd/system/rimodo-control.service \
+for f in usr/bin/rimodo usr/bin/rimodo-full usr/bin/rimodod lib/systemd/system/rimodo.service lib/systemd/system/rimodo-control.service \
          lib/systemd/system/rimodo-can@.service etc/rimodo/rimodo.toml etc/rimodo/rimodo-control.toml \
          usr/libexec/rimodo/can-link-setup.sh usr/share/rimodo/networkd/80-rimodo-can.network \
-         usr/share/man/man1/rimodo.1.gz usr/share/man/man1/rimodod.1.gz \
+         usr/share/man/man1/rimodo.1.gz usr/share/man/man1/rimodod.1.gz usr/share/man/man1/rimodo-full.1.gz \
          usr/share/bash-completion/completions/rimodo usr/share/bash-completion/completions/rimodod \
          usr/share/doc/rimodo/copyright usr/share/doc/rimodo/changelog.gz; do
   [ -e "$root/$f" ] || fail "not in the package: /$f"
@@ -49,6 +49,16 @@ case "$kind" in *"not stripped"*) fail "rimodod is not stripped" ;; esac
 "$root/usr/bin/rimodo" replay --config "$root/etc/rimodo/rimodo.toml" "$work/sim/input.log" -o "$work/out.log" \
   >/dev/null 2>"$work/replay.err" || { cat "$work/replay.err"; fail "installed rimodo replay with /etc/rimodo/rimodo.toml"; }
 [ -s "$work/out.log" ] || fail "the installed replay wrote nothing"
+# The front end runs dbc check itself (sim and replay above went through it to rimodo-full); with
+# rimodo-full gone, dbc check still runs and every other command fails with a message, not silently.
+printf 'BO_ 1 M: 1 X\n SG_ S : 0|8@1+ (1,0) [0|0] "" X\n' > "$work/one.dbc"
+check=$("$root/usr/bin/rimodo" dbc check "$work/one.dbc") || fail "installed rimodo dbc check"
+grep -q "1 messages, 1 signals, 0 warnings" <<<"$check" || fail "installed rimodo dbc check says '$check'"
+mkdir -p "$work/alone" && cp "$root/usr/bin/rimodo" "$work/alone/rimodo"
+"$work/alone/rimodo" dbc check "$work/one.dbc" >/dev/null || fail "rimodo dbc check without rimodo-full next to it"
+rc=0; "$work/alone/rimodo" --version >/dev/null 2>"$work/alone.err" || rc=$?
+[ "$rc" = 1 ] && grep -q "rimodo-full" "$work/alone.err" ||
+  fail "rimodo --version without rimodo-full: exit $rc, '$(cat "$work/alone.err")' (want 1, naming rimodo-full)"
 # The man pages are man pages of these binaries.
 man_rimodod=$(zcat "$root/usr/share/man/man1/rimodod.1.gz")
 man_rimodo=$(zcat "$root/usr/share/man/man1/rimodo.1.gz")

@@ -1,4 +1,5 @@
-// rimodo: wheel-rim IMU odometry daemon. See README.md.
+// rimodo-full: every subcommand of rimodo (wheel-rim IMU odometry; see README.md). The rimodo front
+// end (front_main.cc) runs the DBC commands itself and execs this binary for everything else.
 #include <CLI/CLI.hpp>
 #include <filesystem>
 #include <cstdio>
@@ -11,11 +12,11 @@
 #include "common/exit_code.h"
 #include "service/daemon/logging.h"
 #include "service/cli/daemon_cli.h"
+#include "service/cli/dbc_cli.h"
 #include "service/cli/parse_command_line.h"
 #include "service/monitor/monitor.h"
 #include "service/simulation/sim_commands.h"
 #include "service/tools/tool_commands.h"
-#include "service/tools/dbc_commands.h"
 
 int main(int argc, char** argv) {
   rimodo::service::InstallLogger();  // the journal, with priorities, under systemd; else stderr
@@ -175,18 +176,7 @@ int main(int argc, char** argv) {
   plot->add_option("-o,--output", plot_out, "file to write: .svg, or .png (rendered with librsvg)")->required();
   plot->add_option("--title", plot_options.title, "Title (default: from the data: drive, duration, distance, date)");
 
-  rimodo::service::DecodeCommandOptions decode_options;
-  auto* decode = app.add_subcommand("decode", "Decode a candump log (or stdin) with DBC files, like cantools decode, checking E2E");
-  decode->add_option("--dbc", decode_options.dbcs, "DBC file (repeatable; the first that knows an id decodes it)")
-      ->required()->allow_extra_args(false)->check(CLI::ExistingFile);
-  decode->add_flag("--json", decode_options.json, "One JSON object a line (choice names as strings, E2E state)");
-  bool decode_numbers = false;
-  decode->add_flag("--no-choices", decode_numbers, "Print values with a VAL_ choice as numbers, not names");
-  decode->add_flag("--strict", decode_options.strict,
-                   "Exit 4 also when a frame has an unknown id or a problem (a bad line always does)");
-  decode->add_option("log", decode_options.input,
-                     "candump log (-L, the default format, -ta or -tA; plain, gzip or zstd), or - for stdin")
-      ->capture_default_str();
+  rimodo::service::DbcCli dbc_tools(app);  // decode, dbc check, encode: as the rimodo front end has them
 
   rimodo::service::MonitorOptions monitor_options;
   auto* monitor = app.add_subcommand("monitor", "A live terminal view of a CAN bus or a candump -L log played at its "
@@ -210,30 +200,10 @@ int main(int argc, char** argv) {
   monitor->add_flag("--print-last-screen", monitor_options.print_last_screen,
                     "After quitting, print the last screen as text (it stays in the scrollback)");
 
-  std::vector<std::filesystem::path> check_files;
-  bool check_strict = false;
-  auto* dbc_cmd = app.add_subcommand("dbc", "DBC file tools");
-  dbc_cmd->require_subcommand(1);
-  auto* dbc_check = dbc_cmd->add_subcommand("check", "Print a DBC file's warnings and a summary");
-  dbc_check->add_flag("--strict", check_strict, "Fail (exit 4, input data) if there are warnings");
-  dbc_check->add_option("file", check_files, "DBC file(s)")->required();
-
-  rimodo::service::EncodeCommandOptions encode_options;
-  auto* encode = app.add_subcommand("encode", "Encode a message from physical values; prints 123#0102... for cansend");
-  encode->add_option("--dbc", encode_options.dbcs, "DBC file (repeatable)")
-      ->required()->allow_extra_args(false)->check(CLI::ExistingFile);
-  encode->add_flag("--clamp", encode_options.clamp, "Clamp values outside [min, max] instead of failing");
-  encode->add_option("--counter", encode_options.counter, "COUNTER of an E2E-protected message")->capture_default_str();
-  encode->add_option("message", encode_options.message, "Message name")->required();
-  encode->add_option("values", encode_options.assignments, "SIGNAL=VALUE (a number or a choice name)");
-
   if (auto rc = rimodo::service::ParseCommandLine(app, argc, argv)) return *rc;
 
-  decode_options.choices = !decode_numbers;
   if (*monitor) return rimodo::service::RunMonitor(monitor_options);
-  if (*decode) return rimodo::service::RunDecode(decode_options, std::cin, std::cout, std::cerr);
-  if (*dbc_check) return rimodo::service::RunDbcCheck(check_files, check_strict, std::cout, std::cerr);
-  if (*encode) return rimodo::service::RunEncode(encode_options, std::cout, std::cerr);
+  if (auto rc = dbc_tools.Dispatch()) return *rc;
 
   if (auto rc = daemons.Dispatch()) return *rc;
   if (*inject) {
