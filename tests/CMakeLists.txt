@@ -47,6 +47,17 @@ if(TARGET rimodod)
   set_tests_properties(daemon_link_carries_only_the_daemons PROPERTIES LABELS integration)
 endif()
 
+# rimodo, the front end that runs decode, dbc check and encode itself (service/cli/front_main.cc),
+# carries only dbc/ and can/: not Ceres and its solver stack, in its link, its NEEDED or its symbols.
+if(TARGET rimodo AND TARGET rimodo-full)
+  rimodo_link_closure(rimodo rimodo_front_links)
+  string(REPLACE ";" "," rimodo_front_links "${rimodo_front_links}")
+  add_test(NAME dbc_front_end_links_no_ceres
+    COMMAND ${CMAKE_COMMAND} -DBINARY=$<TARGET_FILE:rimodo> -DNM=${CMAKE_NM} -DOBJDUMP=${CMAKE_OBJDUMP}
+            "-DLINKED=${rimodo_front_links}" -P ${CMAKE_CURRENT_SOURCE_DIR}/dbc_front_link.cmake)
+  set_tests_properties(dbc_front_end_links_no_ceres PROPERTIES LABELS integration)
+endif()
+
 set(VCAN_RUN ${CMAKE_CURRENT_SOURCE_DIR}/vcan/vcan-run)
 
 # vcan tests: each boots its own vcan (natively or in user-mode Linux), so they run one at a time.
