@@ -61,10 +61,12 @@ fuzz: build
 
 # DBC engine against dbcppp (built from ../shared into $(BUILD)/dbcppp once; skipped without
 # ../shared), both in this run with the ratio; then the Google Benchmark figures (decode
-# throughput, parse, encode). Prints figures, asserts nothing.
+# throughput, parse, encode), and a whole `rimodo dbc check` of the Ford file as a process next to
+# `rimodo --help` (tests/bench/dbc_launch_bench.sh). Prints figures, asserts nothing.
 bench: build
-	@cmake --build $(BUILD) -j $(JOBS) --target dbc_bench dbc_vs_dbcppp
+	@cmake --build $(BUILD) -j $(JOBS) --target dbc_bench dbc_vs_dbcppp rimodo
 	@bash tests/bench/dbc_vs_dbcppp.sh $(BUILD)
+	@bash tests/bench/dbc_launch_bench.sh $(BUILD)
 	@$(BUILD)/bin/dbc_bench
 
 # Estimator accuracy against the simulator's ground truth: a table per scenario and an SVG plot.
