@@ -20,8 +20,19 @@ fi
 frames=$(wc -l < "$log")
 size_mb=$(du -m "$log" | cut -f1)
 # The e2o's wheels (tests/bench/e2o.toml) and the gyros' rate.
-e2o() {  # file [localization TOML]
-  { cat "$root/tests/bench/e2o.toml"; printf '\n[sensor]\ngyro_rate_hz = 1000.0\n\n[localization]\n%s\n' "$2"; } > "$1"
+# key = value under [section] of a TOML file: after the section's header if the file has one
+# (TOML forbids a table twice: tests/bench/e2o.toml has [localization]), else in a new section.
+toml_set() {  # file section line
+  if grep -q "^\[$2\]" "$1"; then
+    awk -v sec="[$2]" -v line="$3" '{ print } $0 == sec { print line }' "$1" > "$1.tmp" && mv "$1.tmp" "$1"
+  else
+    printf '\n[%s]\n%s\n' "$2" "$3" >> "$1"
+  fi
+}
+e2o() {  # file [localization line]
+  cp "$root/tests/bench/e2o.toml" "$1"
+  toml_set "$1" sensor "gyro_rate_hz = 1000.0"
+  toml_set "$1" localization "$2"
 }
 e2o "$work/every_fix.toml" "solve_period_s = 0.0"
 e2o "$work/every_second.toml" "solve_period_s = 1.0"
