@@ -57,7 +57,7 @@ echo "|---|---|---|---|---|---|---|---|"
 run "whole: the graph solved after every fix" "$work/every_fix.toml"
 run "whole: the graph solved once a second" "$work/every_second.toml"
 run "without the factor graph" "$work/no_graph.toml"
-echo "(target: >= 1 M frames/s, under 8 s for about 7.5 M frames)"
+echo "(target, issue 20: >= 1 M frames/s with the default config)"
 
 if [ "${IO_BENCH_LIVE:-1}" != 0 ]; then
   echo
