@@ -245,7 +245,7 @@ bool ChainSolver::SolveLinear(const Normal& h, double radius) {
     for (int k = 0; k < M.rows(); ++k) M(k, k) += std::clamp(M(k, k), kMinDiagonal, kMaxDiagonal) / radius;
   };
   MatG Ct = h.C;
-  for (int k = 0; k < global_dim_; ++k) Ct(k, k) += std::clamp(h.C(k, k), kMinDiagonal, kMaxDiagonal) / radius;
+  damp(Ct);  // the padding's rows too: its gradient is 0, so its step stays 0
   VecG gGt = h.gG;
   Mat5 S = h.D[0];
   damp(S);
@@ -346,9 +346,9 @@ ChainSolver::Summary ChainSolver::Solve(const Options& options) {
   // Warm-started from the last solution. The window has directions the data hardly pin (a common
   // shift of the poses against the GNSS bias, held by the priors alone), and the damping of 1e-4
   // diag(J^T J) walks along them a few centimetres a step: a fixed-lag update takes its 4 steps
-  // nearly always, each kept with rho ~ 1 (Ceres's did the same). Options::warm_start_radius
-  // says why the trust region is not carried over.
-  double radius = options.warm_start_radius && radius_ > 0.0 ? radius_ : options.initial_trust_region_radius;
+  // nearly always, each kept with rho ~ 1 (Ceres's did the same).
+  // Options::initial_trust_region_radius says why the trust region is not carried over.
+  double radius = options.initial_trust_region_radius;
   double decrease_factor = 2.0;
   assert(radius > 0.0);
   for (int step = 0; step < options.max_iterations; ++step) {
@@ -401,7 +401,6 @@ ChainSolver::Summary ChainSolver::Solve(const Options& options) {
     }
   }
   s.final_cost = cost;
-  radius_ = std::max(radius, options.initial_trust_region_radius);
   return s;
 }
 

@@ -76,12 +76,10 @@ class ChainSolver {
     double parameter_tolerance = 1e-8;
     double gradient_tolerance = 1e-10;
     double initial_trust_region_radius = 1e4;
-    // Start from the radius the previous solve ended with (at least the initial one). Off: tried
-    // for issue 20, it made a warm-started window converge in fewer steps, but near-undamped
-    // Gauss-Newton steps through the Cauchy loss's non-convex region took other minima (1.4 m
-    // from Ceres's path on chain_solver_test's multipath drive; the lever-arm test's RMSE 1.11 m
-    // instead of < 0.9): every solve starts at initial_trust_region_radius, as Ceres's does.
-    bool warm_start_radius = false;
+    // Every solve starts here, as Ceres's does. Carrying the last solve's radius over was tried
+    // (issue 20): a warm-started window converged in fewer steps, but near-undamped Gauss-Newton
+    // steps through the Cauchy loss's non-convex region took other minima (1.4 m from Ceres's path
+    // on chain_solver_test's multipath drive; the lever-arm test's RMSE 1.11 m instead of < 0.9).
     double min_relative_decrease = 1e-3;
   };
   struct Summary {
@@ -161,7 +159,6 @@ class ChainSolver {
   std::vector<Vec5> dx_;
   VecG dxG_;
   std::vector<double> saved_;
-  double radius_ = 0.0;  // the last solve's trust region
 };
 
 }  // namespace rimodo::estimator
