@@ -578,13 +578,20 @@ void OdometryEstimator::StepDeadReckoningSources(TimeNs t_ns) {
     const double v_raw = 0.5 * (std::abs(wheels_[0].raw_speed_mps) + std::abs(wheels_[1].raw_speed_mps));
     // The wheels' speeds have the estimated ratio taken out: what is left is its 3 sigma.
     const double ratio_doubt = 3.0 * wheel_ratio_.ratio_error_std();
-    const auto turned = yaw_rate_check_.Add(t_ns, *w, wheel_yaw_rate, ratio_doubt * v_raw / options_.track_m);
-    if (turned) {
-      // It turned the heading by this much before it was caught: the frames it moved keep it in their std.
-      dead_reckoning_[3].AddHeadingVariance(*turned * *turned);
-      dead_reckoning_[4].AddHeadingVariance(*turned * *turned);  // its weight at most 1
+    const auto missed = yaw_rate_check_.Add(t_ns, *w, wheel_yaw_rate, ratio_doubt * v_raw / options_.track_m, v_raw);
+    if (missed) {
+      // It turned the heading by this much before it was caught, and moved the position across the
+      // track by driving on that heading: the frames it moved keep both in their std (the position's
+      // in x and y, whichever way the track ran).
+      const double heading_var = missed->heading_rad * missed->heading_rad;
+      const double lateral_var = missed->lateral_m * missed->lateral_m;
+      dead_reckoning_[3].AddHeadingVariance(heading_var);
+      dead_reckoning_[3].AddUnknownMotion(lateral_var, 0.0);
+      dead_reckoning_[4].AddHeadingVariance(heading_var);  // its weight at most 1
+      dead_reckoning_[4].AddUnknownMotion(lateral_var, 0.0);
       if (OdomSource() == HeadingSource::kYawRate || OdomSource() == HeadingSource::kFused) {
-        odom_.AddHeadingVariance(*turned * *turned);
+        odom_.AddHeadingVariance(heading_var);
+        odom_.AddUnknownMotion(lateral_var, 0.0);
       }
     }
   }

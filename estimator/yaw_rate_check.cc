@@ -22,8 +22,21 @@ Status YawRateCheck::Options::Check() const {
   return Status::Ok();
 }
 
-std::optional<double> YawRateCheck::Add(TimeNs t_ns, double sensor_radps, double wheels_radps, double wheels_margin_radps) {
+double YawRateCheck::WindowLateral(int64_t index) const {
+  double heading_rad = 0.0, lateral_m = 0.0;
+  for (int64_t i = index - kBins + 1; i <= index; ++i) {
+    const Bin& b = window_[static_cast<size_t>(((i % kBins) + kBins) % kBins)];
+    if (b.index != i) continue;  // empty (nothing compared in it) or stale
+    lateral_m += b.lateral_m + b.distance_m * heading_rad;
+    heading_rad += b.residual_rad;
+  }
+  return lateral_m;
+}
+
+std::optional<YawRateCheck::Missed> YawRateCheck::Add(TimeNs t_ns, double sensor_radps, double wheels_radps,
+                                                      double wheels_margin_radps, double speed_mps) {
   if (!std::isfinite(sensor_radps) || !std::isfinite(wheels_radps)) return std::nullopt;
+  const double v_mps = std::isfinite(speed_mps) ? std::abs(speed_mps) : 0.0;
   const double dt = last_t_ns_ ? std::clamp(static_cast<double>(t_ns - *last_t_ns_) * 1e-9, 0.0, 0.1) : 0.0;
   last_t_ns_ = t_ns;
   ++checks_;
@@ -34,6 +47,9 @@ std::optional<double> YawRateCheck::Add(TimeNs t_ns, double sensor_radps, double
   const int64_t index = static_cast<int64_t>(std::floor(static_cast<double>(t_ns) / bin_ns));
   Bin& bin = window_[static_cast<size_t>(((index % kBins) + kBins) % kBins)];
   if (bin.index != index) bin = Bin{index};
+  // The bin's own residual so far, before this step's: the step drives on it (and half of its own).
+  bin.lateral_m += v_mps * dt * (bin.residual_rad + 0.5 * r * dt);
+  bin.distance_m += v_mps * dt;
   bin.residual_rad += r * dt;
   bin.turned_rad += std::abs(wheels_radps) * dt;
   bin.margin_rad += wheels_margin * dt;
@@ -51,15 +67,17 @@ std::optional<double> YawRateCheck::Add(TimeNs t_ns, double sensor_radps, double
     ++faults_;
     ++heading_faults_;
     agree_since_ns_.reset();
+    const Missed missed{residual, WindowLateral(index)};
     // The window starts afresh: the disagreement it held is returned once.
     ClearWindow();
-    return residual;
+    return missed;
   }
   const bool disagrees =
       std::abs(r) > options_.margin_radps + options_.relative * std::abs(wheels_radps) + wheels_margin;
   if (!disagrees && !heading_disagrees) {
     disagree_since_ns_.reset();
     disagree_rad_ = 0.0;
+    disagree_lateral_m_ = 0.0;
     if (!agree_since_ns_) agree_since_ns_ = t_ns;
     if (faulted_ && static_cast<double>(t_ns - *agree_since_ns_) * 1e-9 >= options_.recover_s) {
       faulted_ = false;
@@ -69,11 +87,16 @@ std::optional<double> YawRateCheck::Add(TimeNs t_ns, double sensor_radps, double
   }
   agree_since_ns_.reset();
   if (!disagree_since_ns_) disagree_since_ns_ = t_ns;
+  disagree_lateral_m_ += v_mps * dt * (disagree_rad_ + 0.5 * r * dt);
   disagree_rad_ += r * dt;
   if (!faulted_ && static_cast<double>(t_ns - *disagree_since_ns_) * 1e-9 >= options_.persist_s) {
     faulted_ = true;
     ++faults_;
-    return disagree_rad_;
+    // The larger of the disagreement's and the window's (which also holds what came before it,
+    // under the margin).
+    const double window_lateral_m = WindowLateral(index);
+    return Missed{std::abs(residual) > std::abs(disagree_rad_) ? residual : disagree_rad_,
+                  std::abs(window_lateral_m) > std::abs(disagree_lateral_m_) ? window_lateral_m : disagree_lateral_m_};
   }
   return std::nullopt;
 }

@@ -30,17 +30,19 @@ TEST(YawRateCheck, FaultsAStuckSensorAfterPersistSAndReturnsWhatItTurnedTheHeadi
   TimeNs t = 0;
   for (int i = 0; i < 100; ++i, t += kStepNs) check.Add(t, 0.0, 0.0, 0.0);
   // The car turns at 0.2 rad/s; the sensor is stuck at 0.
-  std::optional<double> turned;
+  std::optional<YawRateCheck::Missed> turned;
   int steps = 0;
   for (; !turned && steps < 200; ++steps, t += kStepNs) turned = check.Add(t, 0.0, 0.2, 0.0);
   ASSERT_TRUE(turned);
   EXPECT_TRUE(check.faulted());
   EXPECT_EQ(check.faults(), 1u);
-  // The headings part by 0.03 rad + 10 % of the turn in 0.17 s, before the rate's persist_s.
+  // The headings part by heading_margin_rad + 10 % of the turn (0.2 t = 0.02 + 0.1 * 0.2 t: 0.11 s),
+  // before the rate's persist_s.
   EXPECT_EQ(check.heading_faults(), 1u);
   EXPECT_LT(steps * 0.01, o.persist_s);
-  EXPECT_NEAR(steps * 0.01, 0.17, 0.011);
-  EXPECT_NEAR(*turned, -0.2 * steps * 0.01, 0.2 * 0.011) << "it missed 0.2 rad/s until found";
+  EXPECT_NEAR(steps * 0.01, o.heading_margin_rad / (0.2 * (1.0 - o.heading_relative)), 0.011);
+  EXPECT_NEAR(turned->heading_rad, -0.2 * steps * 0.01, 0.2 * 0.011) << "it missed 0.2 rad/s until found";
+  EXPECT_EQ(turned->lateral_m, 0.0) << "no speed given: the car did not move on the wrong heading";
   // Still stuck: no second fault while faulted; agreeing again: believed again once the window has
   // let go of the disagreement and recover_s have passed since.
   for (int i = 0; i < 300; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.0, 0.2, 0.0));
@@ -75,7 +77,7 @@ TEST(YawRateCheck, FaultsASlowDriftUnderTheRateMarginByTheHeadingsOverItsWindow)
   YawRateCheck::Options o;
   YawRateCheck check(o);
   TimeNs t = 0;
-  std::optional<double> turned;
+  std::optional<YawRateCheck::Missed> turned;
   double at_s = 0.0, missed_rad = 0.0;
   for (int i = 0; i < 3000 && !turned; ++i, t += kStepNs) {
     at_s = i * 0.01;
@@ -87,7 +89,28 @@ TEST(YawRateCheck, FaultsASlowDriftUnderTheRateMarginByTheHeadingsOverItsWindow)
   EXPECT_EQ(check.heading_faults(), 1u);
   EXPECT_LT(at_s, 8.0) << "found by the headings";
   EXPECT_LT((at_s - 1.0) * 0.002, 0.5 * o.margin_radps) << "the rate alone was far inside its margin";
-  EXPECT_NEAR(*turned, missed_rad, 0.2 * missed_rad) << "what the window saw is most of what it missed";
+  EXPECT_NEAR(turned->heading_rad, missed_rad, 0.2 * missed_rad) << "what the window saw is most of what it missed";
+}
+
+TEST(YawRateCheck, ReturnsTheSidewaysErrorTheCarDroveIntoOnTheSensorsWrongHeading) {
+  // The drift of the test above at 8 m/s: by the time it is found, the heading it turned has moved
+  // the pose sideways by integral v (integral drift dt) dt, which the caller adds to the position's
+  // variance (without it, odom was 1.5 m off at a 0.3 m std on the simulated long cruise).
+  YawRateCheck check({});
+  TimeNs t = 0;
+  std::optional<YawRateCheck::Missed> missed;
+  double heading_rad = 0.0, lateral_m = 0.0;
+  constexpr double kSpeedMps = 8.0;
+  for (int i = 0; i < 3000 && !missed; ++i, t += kStepNs) {
+    const double drift = std::max(0.0, i * 0.01 - 1.0) * 0.002;
+    lateral_m += kSpeedMps * 0.01 * (heading_rad + 0.5 * drift * 0.01);
+    heading_rad += drift * 0.01;
+    missed = check.Add(t, drift, 0.0, 0.0005, -kSpeedMps);  // reversing: the speed's sign does not matter
+  }
+  ASSERT_TRUE(missed);
+  EXPECT_GT(missed->lateral_m, 0.0) << "the same side as the heading's error";
+  EXPECT_NEAR(missed->lateral_m, lateral_m, 0.25 * lateral_m) << "what the window saw is most of the sideways error";
+  EXPECT_GT(missed->lateral_m, 0.2) << "tens of centimetres: a sideways error the std must carry";
 }
 
 TEST(YawRateCheck, RefusesOptionsThatCannotCheck) {
