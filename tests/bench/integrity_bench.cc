@@ -40,7 +40,8 @@
 //                availability
 //   config row   the e2o-urban drive replayed with the Husky's config (deploy/rimodo.toml: radius
 //                0.165 m for 0.28 m, track 0.555 m for 1.3 m); onset = when the car first moves
-//   gradual kinds gyro-drift, speedo-scale and speedo-stuck: "detected after" counts from when
+//   gradual kinds gyro-drift, speedo-scale, speedo-stuck, yaw-rate-stuck and yaw-rate-drift:
+//                "detected after" counts from when
 //                their error first exceeds the checks' minimal detectable error (ObservableAfter;
 //                an alarm before counts as 0 s); a run that stays below it owes no detection
 //                (shown as "-"), its misleading frames count as any run's
@@ -57,6 +58,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -442,14 +444,69 @@ struct Options {
 //   speedo-scale: |v| m / 100, and speedo-stuck: |v(t) - v(first frame)|, in km/h, against the
 //     wheel/speedometer check's: the reading's step (1 km/h) + speedometer_margin_kph + the wheel's
 //     margin + 0.5 % of |v|.
+//   yaw-rate-stuck: the held rate against the car's, |w(t) - w(first frame)|, and yaw-rate-drift:
+//     magnitude (t - start) (in the signal's unit, times yaw_rate_scale), against the yaw-rate
+//     check's two tests (yaw_rate_check.h) with the wheels' doubt at 0: the rate's margin_radps +
+//     relative |w|, or over window_s the error's integral beyond heading_margin_rad +
+//     heading_relative integral |w| dt; counted only while the wheels can check (moving, their
+//     gyros below saturation_margin of full scale): a stuck rate on a straight is the truth.
 // Seconds from from_ns; 0 for every other kind (its first changed frame is already wrong beyond
 // any margin: a zero, a swap, a step); NaN if the error stays below the MDB until end_ns.
+double YawRateObservableAfter(const Case& c, const Drive& drive, const service::ServiceConfig& config, can::TimeNs from_ns,
+                              can::TimeNs end_ns) {
+  const estimator::OdometryEstimator::Options& eo = config.estimator;
+  const estimator::YawRateCheck::Options& yo = eo.yaw_rate_check;
+  const double magnitude = std::isnan(c.spec.magnitude) ? sim::DefaultMagnitude(c.spec.kind) : c.spec.magnitude;
+  const double t0_s = static_cast<double>(drive.log.front().t_ns) * 1e-9;
+  const double from_s = static_cast<double>(from_ns) * 1e-9, end_s = static_cast<double>(end_ns) * 1e-9;
+  const double saturated_mps = eo.saturation_margin * eo.gyro_full_scale_radps * std::min(eo.left.radius_m, eo.right.radius_m);
+  // The window's integrals, as (time, error dt, |w| dt) steps, checkable steps only.
+  struct Step {
+    double t_s, error_rad, turned_rad;
+  };
+  std::deque<Step> window;
+  double error_sum = 0.0, turned_sum = 0.0;
+  std::optional<double> held_radps;
+  for (size_t i = 1; i < drive.truth.size(); ++i) {
+    const service::TruthRow& row = drive.truth[i];
+    const service::TruthRow& prev = drive.truth[i - 1];
+    if (row.t_s < from_s) continue;
+    if (row.t_s > end_s) break;
+    const double dt = row.t_s - prev.t_s;
+    if (!(dt > 0.0)) continue;
+    const double w_radps = std::remainder(row.yaw_rad - prev.yaw_rad, 2.0 * M_PI) / dt;  // the car's yaw rate
+    if (!held_radps) held_radps = w_radps;  // what the stuck sensor goes on reading
+    const double v_mps = std::abs(row.speed_mps);
+    if (v_mps < 0.1 || v_mps >= saturated_mps) continue;  // the wheels cannot check it
+    const double error_radps = c.spec.kind == sim::FaultKind::kYawRateStuck
+                                   ? std::abs(w_radps - *held_radps)
+                                   : std::abs(magnitude * config.yaw_rate_scale) * (row.t_s - t0_s - c.spec.start_s);
+    const double w_abs = std::abs(w_radps);
+    if (error_radps > yo.margin_radps + yo.relative * w_abs) return row.t_s - from_s;
+    const double step_dt = std::min(dt, 0.1);
+    window.push_back({row.t_s, error_radps * step_dt, w_abs * step_dt});
+    error_sum += error_radps * step_dt;
+    turned_sum += w_abs * step_dt;
+    while (window.front().t_s <= row.t_s - yo.window_s) {
+      error_sum -= window.front().error_rad;
+      turned_sum -= window.front().turned_rad;
+      window.pop_front();
+    }
+    if (error_sum > yo.heading_margin_rad + yo.heading_relative * turned_sum) return row.t_s - from_s;
+  }
+  return NAN;
+}
+
 double ObservableAfter(const Case& c, const Drive& drive, const service::ServiceConfig& config, can::TimeNs from_ns,
                        can::TimeNs end_ns) {
   const sim::FaultKind kind = c.spec.kind;
   if (c.kind != CaseKind::kFault ||
-      (kind != sim::FaultKind::kGyroDrift && kind != sim::FaultKind::kSpeedoScale && kind != sim::FaultKind::kSpeedoStuck)) {
+      (kind != sim::FaultKind::kGyroDrift && kind != sim::FaultKind::kSpeedoScale && kind != sim::FaultKind::kSpeedoStuck &&
+       kind != sim::FaultKind::kYawRateStuck && kind != sim::FaultKind::kYawRateDrift)) {
     return 0.0;
+  }
+  if (kind == sim::FaultKind::kYawRateStuck || kind == sim::FaultKind::kYawRateDrift) {
+    return YawRateObservableAfter(c, drive, config, from_ns, end_ns);
   }
   const estimator::SpeedIntegrity::Options io = config.estimator.IntegrityOptions();
   const double magnitude = std::isnan(c.spec.magnitude) ? sim::DefaultMagnitude(kind) : c.spec.magnitude;
@@ -912,7 +969,7 @@ int main(int argc, char** argv) {
     std::printf("\n%zu of %zu rows miss a target. Clean rows: from initialisation; availability = VALID=1 share after it.\n"
                 "Fault rows: availability over the fault's duration (10 s for one-shot kinds); misleading frames from "
                 "onset + %.1f s to the log's end; detection target %.1f s p95 where the car moves at >= %.0f m/s at onset,\n"
-                "for gradual faults (gyro-drift, speedo-scale, speedo-stuck) from when their error exceeds the checks' "
+                "for gradual faults (gyro-drift, speedo-scale, speedo-stuck, yaw-rate-stuck, yaw-rate-drift) from when their error exceeds the checks' "
                 "minimal detectable error (MDB); a run that stays below it owes no detection.\n"
                 "Pose: RIMODO_POSE against the truth in RIMODO_ORIGIN's frame, misleading when VALID=1 and the x or y error "
                 "exceeds max(3 std, 0.1 m), from the same instants; availability = its VALID=1 share.\n"
