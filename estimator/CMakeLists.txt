@@ -30,6 +30,6 @@ rimodo_add_unit_test(estimator_test
           rls_rate_filter_test.cc zero_velocity_detector_test.cc wheel_odometry_test.cc dead_reckoning_test.cc
           odometry_estimator_test.cc interval_update_test.cc speedometer_model_test.cc speed_fusion_test.cc speed_integrity_test.cc yaw_rate_sensor_test.cc yaw_rate_check_test.cc
           wheel_ratio_estimator_test.cc local_frame_test.cc localizer_test.cc odometry_preintegrator_test.cc
-          pose_graph_test.cc chain_solver_test.cc spin_axis_leak_test.cc gnss_speed_scale_test.cc options_check_test.cc
+          pose_graph_test.cc pose_graph_factors_test.cc chain_solver_test.cc spin_axis_leak_test.cc gnss_speed_scale_test.cc options_check_test.cc
           gravity_phase_check_test.cc heading_fusion_test.cc
   LIBS rimodo_estimator)

@@ -20,6 +20,12 @@
 //     north, declination applied) turned to the grid (local_frame.h).
 //   prior: the first pose, s and b, and later the marginal prior of everything marginalised:
 //       r = J (x - x0) + e,  J^T J = H, J^T e = g  (a linear factor, analytic Jacobian).
+//
+// Each functor's residual is written once, templated (doubles for the cost, Jets for autodiff);
+// the graph evaluates them through AnalyticCostFunction: the residual from the functor on doubles
+// (the same bits as autodiff's value part) and the Jacobians by hand (Jacobians(), the equations
+// next to each). Autodiff's Jets were a third of a fixed-lag update's instructions (issue 20);
+// pose_graph_factors_test checks every Jacobian against autodiff's.
 #pragma once
 
 #include <ceres/ceres.h>
@@ -27,6 +33,8 @@
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <memory>
+#include <utility>
 #include <vector>
 
 #include "estimator/dead_reckoning.h"
@@ -47,6 +55,40 @@ template <int N>
 Eigen::Matrix<double, N, N> SqrtInformation(const Eigen::Matrix<double, N, N>& covariance) {
   const Eigen::Matrix<double, N, N> info = covariance.inverse();
   return Eigen::LLT<Eigen::Matrix<double, N, N>>(info).matrixU();
+}
+
+// A cost function from a functor F with a residual operator() (F(p_0, ..., p_{k-1}, r)) and
+// bool Jacobians(double const* const* p, double** J, int num_blocks) (each J[k] row-major
+// NR x N_k, nullptr: not wanted).
+template <typename F, int NR, int... Ns>
+class AnalyticCostFunction final : public ceres::SizedCostFunction<NR, Ns...> {
+ public:
+  explicit AnalyticCostFunction(F* f) : f_(f) {}  // takes f
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    if (!Residual(p, r, std::make_index_sequence<sizeof...(Ns)>{})) return false;
+    return J == nullptr || f_->Jacobians(p, J, static_cast<int>(sizeof...(Ns)));
+  }
+  const F& functor() const { return *f_; }
+
+ private:
+  template <size_t... I>
+  bool Residual(double const* const* p, double* r, std::index_sequence<I...>) const {
+    return (*f_)(p[I]..., r);
+  }
+  std::unique_ptr<F> f_;
+};
+
+// out (R x C, row-major) = L (R x R) * in (R x C, row-major); out may be nullptr.
+template <int R, int C>
+void LeftMultiply(const Eigen::Matrix<double, R, R>& L, const double (&in)[R][C], double* out) {
+  if (out == nullptr) return;
+  for (int i = 0; i < R; ++i) {
+    for (int j = 0; j < C; ++j) {
+      double v = 0.0;
+      for (int k = 0; k < R; ++k) v += L(i, k) * in[k][j];
+      out[i * C + j] = v;
+    }
+  }
 }
 
 // The increment as the graph believes it: the translation scaled by s, the turn corrected by
@@ -94,12 +136,44 @@ struct OdometryFactor {
     }
     return true;
   }
+  // With d = the corrected increment (OdometryIncrementCorrected), c, s = cos, sin theta_i:
+  //   e_xy = R(theta_i)^T (p_i + R(theta_i) d_xy - p_j),  e_theta = wrap(theta_i + d_theta - theta_j)
+  //   de/dp_i = [R^T | (e_y - d_y, -e_x + d_x, 1)^T],  de/dp_j = [-R^T | (0, 0, -1)^T],
+  //   de/ds = (C dx0 - S dy0, S dx0 + C dy0, 0) (dx0, dy0 the increment, C, S = cos, sin dpsi/2),
+  //   de/dpsi = (-d_y / 2, d_x / 2, 1), dpsi = k dtheta - w_b T: de/dk = de/dpsi dtheta,
+  //   de/dw_b = -de/dpsi T;  and r = L e, so every J = L de/d(.).
+  bool Jacobians(double const* const* p, double** J, int num_blocks) const {
+    const double* p_i = p[0];
+    const double* p_j = p[1];
+    const double scale = p[2][0];
+    const double dpsi = num_blocks == 4 ? p[3][0] * delta_[2] - p[3][1] * duration_s_ : 0.0;
+    double d[3];
+    OdometryIncrementCorrected(delta_.data(), scale, dpsi, d);
+    const double c = std::cos(p_i[2]), s = std::sin(p_i[2]);
+    const double dxw = p_i[0] - p_j[0], dyw = p_i[1] - p_j[1];
+    const double ex = c * dxw + s * dyw + d[0], ey = -s * dxw + c * dyw + d[1];
+    const double de_pi[3][3] = {{c, s, ey - d[1]}, {-s, c, -ex + d[0]}, {0.0, 0.0, 1.0}};
+    const double de_pj[3][3] = {{-c, -s, 0.0}, {s, -c, 0.0}, {0.0, 0.0, -1.0}};
+    const double C = std::cos(0.5 * dpsi), S = std::sin(0.5 * dpsi);
+    const double de_s[3][1] = {{C * delta_[0] - S * delta_[1]}, {S * delta_[0] + C * delta_[1]}, {0.0}};
+    LeftMultiply<3, 3>(sqrt_info_, de_pi, J[0]);
+    LeftMultiply<3, 3>(sqrt_info_, de_pj, J[1]);
+    LeftMultiply<3, 1>(sqrt_info_, de_s, J[2]);
+    if (num_blocks == 4) {
+      const double de_dpsi[3] = {-0.5 * d[1], 0.5 * d[0], 1.0};
+      const double de_c[3][2] = {{de_dpsi[0] * delta_[2], -de_dpsi[0] * duration_s_},
+                                 {de_dpsi[1] * delta_[2], -de_dpsi[1] * duration_s_},
+                                 {de_dpsi[2] * delta_[2], -de_dpsi[2] * duration_s_}};
+      LeftMultiply<3, 2>(sqrt_info_, de_c, J[3]);
+    }
+    return true;
+  }
   static ceres::CostFunction* Create(const Eigen::Vector3d& delta, const Eigen::Matrix3d& covariance) {
-    return new ceres::AutoDiffCostFunction<OdometryFactor, 3, 3, 3, 1>(new OdometryFactor(delta, covariance));
+    return new AnalyticCostFunction<OdometryFactor, 3, 3, 3, 1>(new OdometryFactor(delta, covariance));
   }
   static ceres::CostFunction* CreateWithHeadingCalibration(const Eigen::Vector3d& delta, const Eigen::Matrix3d& covariance,
                                                            double duration_s) {
-    return new ceres::AutoDiffCostFunction<OdometryFactor, 3, 3, 3, 1, 2>(new OdometryFactor(delta, covariance, duration_s));
+    return new AnalyticCostFunction<OdometryFactor, 3, 3, 3, 1, 2>(new OdometryFactor(delta, covariance, duration_s));
   }
 
   Eigen::Vector3d delta_;
@@ -123,9 +197,18 @@ struct GnssFactor {
     residual[1] = T(sqrt_info_(1, 0)) * ex + T(sqrt_info_(1, 1)) * ey;
     return true;
   }
+  // de/dp = [[1, 0, -s l_x - c l_y], [0, 1, c l_x - s l_y]], de/dbeta = I; J = L de/d(.).
+  bool Jacobians(double const* const* p, double** J, int /*num_blocks*/) const {
+    const double c = std::cos(p[0][2]), s = std::sin(p[0][2]);
+    const double de_p[2][3] = {{1.0, 0.0, -s * lever_[0] - c * lever_[1]}, {0.0, 1.0, c * lever_[0] - s * lever_[1]}};
+    const double de_b[2][2] = {{1.0, 0.0}, {0.0, 1.0}};
+    LeftMultiply<2, 3>(sqrt_info_, de_p, J[0]);
+    LeftMultiply<2, 2>(sqrt_info_, de_b, J[1]);
+    return true;
+  }
   static ceres::CostFunction* Create(const Eigen::Vector2d& z_m, const Eigen::Matrix2d& covariance,
                                      const Eigen::Vector2d& p_AinB_m) {
-    return new ceres::AutoDiffCostFunction<GnssFactor, 2, 3, 2>(new GnssFactor(z_m, covariance, p_AinB_m));
+    return new AnalyticCostFunction<GnssFactor, 2, 3, 2>(new GnssFactor(z_m, covariance, p_AinB_m));
   }
   Eigen::Vector2d z_;
   Eigen::Matrix2d sqrt_info_;
@@ -146,11 +229,20 @@ struct GnssBiasFactor {
     residual[1] = T(inv_std_) * (bj[1] - T(phi_) * bi[1]);
     return true;
   }
+  // dr/dbeta_i = -phi / sigma_w I, dr/dbeta_j = 1 / sigma_w I.
+  bool Jacobians(double const* const* /*p*/, double** J, int /*num_blocks*/) const {
+    if (J[0] != nullptr) {
+      const double a = -inv_std_ * phi_;
+      J[0][0] = a, J[0][1] = 0.0, J[0][2] = 0.0, J[0][3] = a;
+    }
+    if (J[1] != nullptr) J[1][0] = inv_std_, J[1][1] = 0.0, J[1][2] = 0.0, J[1][3] = inv_std_;
+    return true;
+  }
   static ceres::CostFunction* Create(double dt_s, double sigma_m, double tau_s) {
-    return new ceres::AutoDiffCostFunction<GnssBiasFactor, 2, 2, 2>(new GnssBiasFactor(dt_s, sigma_m, tau_s));
+    return new AnalyticCostFunction<GnssBiasFactor, 2, 2, 2>(new GnssBiasFactor(dt_s, sigma_m, tau_s));
   }
   static ceres::CostFunction* CreateIndependent(double sigma_m) {
-    return new ceres::AutoDiffCostFunction<GnssBiasFactor, 2, 2, 2>(new GnssBiasFactor(Independent{}, sigma_m));
+    return new AnalyticCostFunction<GnssBiasFactor, 2, 2, 2>(new GnssBiasFactor(Independent{}, sigma_m));
   }
   double phi_, inv_std_;
 };
@@ -162,8 +254,14 @@ struct HeadingFactor {
     residual[0] = T(inv_std_) * WrapAngleT(p[2] + bias[0] - T(z_));
     return true;
   }
+  // dr/dp = (0, 0, 1 / sigma), dr/db = 1 / sigma (the wrap's slope is 1).
+  bool Jacobians(double const* const* /*p*/, double** J, int /*num_blocks*/) const {
+    if (J[0] != nullptr) J[0][0] = 0.0, J[0][1] = 0.0, J[0][2] = inv_std_;
+    if (J[1] != nullptr) J[1][0] = inv_std_;
+    return true;
+  }
   static ceres::CostFunction* Create(double yaw_grid_rad, double std_rad) {
-    return new ceres::AutoDiffCostFunction<HeadingFactor, 1, 3, 1>(new HeadingFactor(yaw_grid_rad, std_rad));
+    return new AnalyticCostFunction<HeadingFactor, 1, 3, 1>(new HeadingFactor(yaw_grid_rad, std_rad));
   }
   double z_, inv_std_;
 };
@@ -177,8 +275,13 @@ struct CourseFactor {
     residual[0] = T(inv_std_) * WrapAngleT(p[2] - T(z_));
     return true;
   }
+  // dr/dp = (0, 0, 1 / sigma).
+  bool Jacobians(double const* const* /*p*/, double** J, int /*num_blocks*/) const {
+    if (J[0] != nullptr) J[0][0] = 0.0, J[0][1] = 0.0, J[0][2] = inv_std_;
+    return true;
+  }
   static ceres::CostFunction* Create(double yaw_grid_rad, double std_rad) {
-    return new ceres::AutoDiffCostFunction<CourseFactor, 1, 3>(new CourseFactor(yaw_grid_rad, std_rad));
+    return new AnalyticCostFunction<CourseFactor, 1, 3>(new CourseFactor(yaw_grid_rad, std_rad));
   }
   double z_, inv_std_;
 };
