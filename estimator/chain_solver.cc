@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 namespace rimodo::estimator {
@@ -50,36 +51,52 @@ bool InvertSpd(const Eigen::Matrix<double, 5, 5>& S, Eigen::Matrix<double, 5, 5>
 }
 
 // out(oa.., ob..) += A' B for row-major A (nr x NA) and B (nr x NB), block sizes known at compile
-// time (unrolled), the residual count not.
-template <int NA, int NB, typename Out>
+// time (unrolled), the residual count not. kMirror: out(ob.., oa..) += B' A too (a block pair on
+// one node or on the globals: both halves of a symmetric matrix); kSelf: B is A (a block with
+// itself), its upper triangle computed and mirrored. Each entry is the same sum in the same order
+// as computed on its own, so the bits do not depend on which half was computed.
+enum class Half { kOne, kMirror, kSelf };
+
+template <int NA, int NB, Half kHalf, typename Out>
 void AddAtBFixed(const double* A, const double* B, int nr, int oa, int ob, Out& out) {
   double v[NA][NB] = {};
   for (int k = 0; k < nr; ++k) {
     for (int i = 0; i < NA; ++i) {
-      for (int j = 0; j < NB; ++j) v[i][j] += A[k * NA + i] * B[k * NB + j];
+      for (int j = kHalf == Half::kSelf ? i : 0; j < NB; ++j) v[i][j] += A[k * NA + i] * B[k * NB + j];
     }
   }
   for (int i = 0; i < NA; ++i) {
-    for (int j = 0; j < NB; ++j) out(oa + i, ob + j) += v[i][j];
+    for (int j = kHalf == Half::kSelf ? i : 0; j < NB; ++j) {
+      out(oa + i, ob + j) += v[i][j];
+      if (kHalf == Half::kMirror || (kHalf == Half::kSelf && j != i)) out(ob + j, oa + i) += v[i][j];
+    }
   }
 }
 
-template <int NA, typename Out>
+template <int NA, Half kHalf, typename Out>
 void AddAtBRows(const double* A, const double* B, int nb, int nr, int oa, int ob, Out& out) {
   switch (nb) {
-    case 1: return AddAtBFixed<NA, 1>(A, B, nr, oa, ob, out);
-    case 2: return AddAtBFixed<NA, 2>(A, B, nr, oa, ob, out);
-    default: return AddAtBFixed<NA, 3>(A, B, nr, oa, ob, out);
+    case 1: return AddAtBFixed<NA, 1, kHalf>(A, B, nr, oa, ob, out);
+    case 2: return AddAtBFixed<NA, 2, kHalf>(A, B, nr, oa, ob, out);
+    default: return AddAtBFixed<NA, 3, kHalf>(A, B, nr, oa, ob, out);
   }
 }
 
-template <typename Out>
+template <Half kHalf, typename Out>
 void AddAtB(const double* A, int na, const double* B, int nb, int nr, int oa, int ob, Out& out) {
   static_assert(ChainSolver::kMaxBlockSize == 3);
-  switch (na) {
-    case 1: return AddAtBRows<1>(A, B, nb, nr, oa, ob, out);
-    case 2: return AddAtBRows<2>(A, B, nb, nr, oa, ob, out);
-    default: return AddAtBRows<3>(A, B, nb, nr, oa, ob, out);
+  if constexpr (kHalf == Half::kSelf) {  // na == nb
+    switch (na) {
+      case 1: return AddAtBFixed<1, 1, kHalf>(A, B, nr, oa, ob, out);
+      case 2: return AddAtBFixed<2, 2, kHalf>(A, B, nr, oa, ob, out);
+      default: return AddAtBFixed<3, 3, kHalf>(A, B, nr, oa, ob, out);
+    }
+  } else {
+    switch (na) {
+      case 1: return AddAtBRows<1, kHalf>(A, B, nb, nr, oa, ob, out);
+      case 2: return AddAtBRows<2, kHalf>(A, B, nb, nr, oa, ob, out);
+      default: return AddAtBRows<3, kHalf>(A, B, nb, nr, oa, ob, out);
+    }
   }
 }
 }  // namespace
@@ -153,6 +170,8 @@ Status ChainSolver::Bind(std::span<const Node> nodes, std::span<const Global> gl
   gs_.resize(n);
   dx_.resize(n);
   saved_.resize(n * kNodeDim + static_cast<size_t>(global_dim_));
+  linearised_at_.resize(saved_.size());
+  linearised_ = -1;
   return Status::Ok();
 }
 
@@ -218,14 +237,26 @@ bool ChainSolver::Evaluate(Normal* normal, double* cost) const {
       for (int b = 0; b < f.num_blocks; ++b) {
         const Location& lb = bf.at[b];
         const double* Jb = J[b].data();
-        if (la.stage >= 0 && lb.stage == la.stage) {
-          AddAtB(Ja, la.size, Jb, lb.size, nr, la.offset, lb.offset, normal->D[la.stage]);
+        // A pair within one node or within the globals: once, both halves written (a block with
+        // itself: its upper triangle); b < a there was written with a < b.
+        const bool same = la.stage == lb.stage;
+        if (same && b < a) continue;
+        if (la.stage >= 0 && same) {
+          if (a == b) {
+            AddAtB<Half::kSelf>(Ja, la.size, Jb, lb.size, nr, la.offset, lb.offset, normal->D[la.stage]);
+          } else {
+            AddAtB<Half::kMirror>(Ja, la.size, Jb, lb.size, nr, la.offset, lb.offset, normal->D[la.stage]);
+          }
         } else if (la.stage >= 0 && lb.stage == la.stage + 1) {
-          AddAtB(Ja, la.size, Jb, lb.size, nr, la.offset, lb.offset, normal->U[la.stage]);
+          AddAtB<Half::kOne>(Ja, la.size, Jb, lb.size, nr, la.offset, lb.offset, normal->U[la.stage]);
         } else if (la.stage >= 0 && lb.stage < 0) {
-          AddAtB(Ja, la.size, Jb, lb.size, nr, la.offset, lb.offset, normal->B[la.stage]);
-        } else if (la.stage < 0 && lb.stage < 0) {
-          AddAtB(Ja, la.size, Jb, lb.size, nr, la.offset, lb.offset, normal->C);
+          AddAtB<Half::kOne>(Ja, la.size, Jb, lb.size, nr, la.offset, lb.offset, normal->B[la.stage]);
+        } else if (same) {  // both globals
+          if (a == b) {
+            AddAtB<Half::kSelf>(Ja, la.size, Jb, lb.size, nr, la.offset, lb.offset, normal->C);
+          } else {
+            AddAtB<Half::kMirror>(Ja, la.size, Jb, lb.size, nr, la.offset, lb.offset, normal->C);
+          }
         }
         // The other pairs (a later node with an earlier one, a global with a node) are the
         // transposes of blocks kept above.
@@ -311,6 +342,39 @@ void ChainSolver::SaveState() {
   }
 }
 
+void ChainSolver::MarkLinearised(int k) {
+  size_t i = 0;
+  for (const Node& nd : nodes_) {
+    for (int j = 0; j < 3; ++j) linearised_at_[i++] = nd.pose[j];
+    for (int j = 0; j < 2; ++j) linearised_at_[i++] = nd.gnss_bias[j];
+  }
+  for (const Global& gl : globals_) {
+    for (int j = 0; j < gl.size; ++j) linearised_at_[i++] = gl.block[j];
+  }
+  linearised_ = k;
+}
+
+bool ChainSolver::LinearisedHere() const {
+  if (linearised_ < 0) return false;
+  // Bits, not values: the marginal must be what evaluating anew would give.
+  auto same = [](double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; };
+  size_t i = 0;
+  for (const Node& nd : nodes_) {
+    for (int j = 0; j < 3; ++j) {
+      if (!same(linearised_at_[i++], nd.pose[j])) return false;
+    }
+    for (int j = 0; j < 2; ++j) {
+      if (!same(linearised_at_[i++], nd.gnss_bias[j])) return false;
+    }
+  }
+  for (const Global& gl : globals_) {
+    for (int j = 0; j < gl.size; ++j) {
+      if (!same(linearised_at_[i++], gl.block[j])) return false;
+    }
+  }
+  return true;
+}
+
 void ChainSolver::RestoreState() {
   size_t k = 0;
   for (const Node& nd : nodes_) {
@@ -340,7 +404,9 @@ ChainSolver::Summary ChainSolver::Solve(const Options& options) {
   int cur = 0;
   double cost = 0.0;
   s.iterations = 1;
+  linearised_ = -1;
   if (nodes_.empty() || !Evaluate(&normal_[cur], &cost)) return s;
+  bool linearised = true;  // normal_[cur] is of the current values
   s.usable = true;
   s.initial_cost = s.final_cost = cost;
   // Warm-started from the last solution. The window has directions the data hardly pin (a common
@@ -372,7 +438,7 @@ ChainSolver::Summary ChainSolver::Solve(const Options& options) {
       Step();
       // The candidate's linearisation is computed with its cost unless this is the last step:
       // a step is kept far more often than not.
-      const bool ok = Evaluate(last ? nullptr : &normal_[1 - cur], &new_cost);
+      const bool ok = Evaluate(last && !options.keep_linearisation ? nullptr : &normal_[1 - cur], &new_cost);
       if (ok && model_change > 0.0 && (cost - new_cost) / model_change > options.min_relative_decrease) {
         accepted = true;
         const double rho = (cost - new_cost) / model_change;
@@ -383,6 +449,7 @@ ChainSolver::Summary ChainSolver::Solve(const Options& options) {
         cost = new_cost;
         ++s.successful_steps;
         cur = 1 - cur;
+        linearised = !last || options.keep_linearisation;
         if (small_step || small_change) {
           s.converged = true;
           break;
@@ -401,14 +468,19 @@ ChainSolver::Summary ChainSolver::Solve(const Options& options) {
     }
   }
   s.final_cost = cost;
+  if (linearised) MarkLinearised(cur);
   return s;
 }
 
 Expected<ChainSolver::Marginal> ChainSolver::NewestMarginal() {
   if (nodes_.empty()) return MakeError("chain solver: no nodes");
-  double cost = 0.0;
-  Normal& h = normal_[0];
-  if (!Evaluate(&h, &cost)) return MakeError("chain solver: the factors do not evaluate");
+  last_marginal_reused_ = LinearisedHere();
+  if (!last_marginal_reused_) {
+    double cost = 0.0;
+    if (!Evaluate(&normal_[0], &cost)) return MakeError("chain solver: the factors do not evaluate");
+    MarkLinearised(0);
+  }
+  const Normal& h = normal_[linearised_];
   // Eliminate nodes 0..n-2 (ridge 1e-9); what stays is the information of [x_{n-1}, globals].
   const size_t n = nodes_.size();
   MatG Ct = h.C;

@@ -81,6 +81,10 @@ class ChainSolver {
     // steps through the Cauchy loss's non-convex region took other minima (1.4 m from Ceres's path
     // on chain_solver_test's multipath drive; the lever-arm test's RMSE 1.11 m instead of < 0.9).
     double min_relative_decrease = 1e-3;
+    // A NewestMarginal will follow: the last step's candidate is evaluated with its Jacobians too
+    // (not its cost alone), so that the solution's linearisation is at hand and the marginal does
+    // not evaluate every factor again (issue 20: one cost-only evaluation instead of a full one).
+    bool keep_linearisation = false;
   };
   struct Summary {
     int iterations = 0;  // as Ceres counts them: the evaluation at the start, then one per step
@@ -104,7 +108,11 @@ class ChainSolver {
 
   // Minimises from the current values of the blocks (warm start), in place.
   Summary Solve(const Options& options);
+  // At the current values: the last Solve's linearisation when it is of exactly these values (the
+  // same bits), else the factors evaluated anew.
   Expected<Marginal> NewestMarginal();
+  // Whether the last NewestMarginal used the linearisation the solve kept (for tests and benches).
+  bool last_marginal_reused() const { return last_marginal_reused_; }
 
  private:
   using Mat5 = Eigen::Matrix<double, kNodeDim, kNodeDim>;
@@ -144,6 +152,9 @@ class ChainSolver {
   double ModelCostChange(const Normal& normal) const;  // -(g'dx + dx'H dx / 2)
   void SaveState();
   void RestoreState();
+  // The linearisation normal_[k] is of the current values: remember them, or check them.
+  void MarkLinearised(int k);
+  bool LinearisedHere() const;
   void Step();  // x += dx
 
   std::vector<Node> nodes_;
@@ -159,6 +170,9 @@ class ChainSolver {
   std::vector<Vec5> dx_;
   VecG dxG_;
   std::vector<double> saved_;
+  int linearised_ = -1;               // normal_[linearised_] is at linearised_at_ (-1: none)
+  std::vector<double> linearised_at_;
+  bool last_marginal_reused_ = false;
 };
 
 }  // namespace rimodo::estimator

@@ -147,6 +147,35 @@ TEST(ChainSolver, TheNewestMarginalIsCeresCovarianceWithRobustLossesAndTheHeadin
   EXPECT_NEAR(m->heading_rate_bias_std, ref->heading_rate_bias_std, 1e-6 * ref->heading_rate_bias_std);
 }
 
+TEST(ChainSolver, AMarginalFromTheLinearisationTheSolveKeptIsTheSameBitsAsOneEvaluatedAnew) {
+  PoseGraph kept(Window(Solver::kChain, 4)), anew(Window(Solver::kChain, 4));
+  Drive a(&kept), b(&anew);
+  int reused = 0;
+  for (int k = 0; k < 120; ++k) {
+    a.Step();
+    b.Step();
+    ASSERT_TRUE(kept.Solve(0, /*marginals_next=*/true).usable);
+    ASSERT_TRUE(anew.Solve(0, /*marginals_next=*/false).usable);
+    // Keeping the linearisation does not change the solve.
+    ASSERT_EQ(std::memcmp(kept.newest().pose, anew.newest().pose, sizeof(kept.newest().pose)), 0) << "update " << k;
+    auto mk = kept.NewestMarginals();
+    auto ma = anew.NewestMarginals();
+    ASSERT_TRUE(mk) << mk.error();
+    ASSERT_TRUE(ma) << ma.error();
+    reused += kept.last_marginals_reused_solve() ? 1 : 0;
+    EXPECT_FALSE(anew.last_marginals_reused_solve());
+    const Eigen::Matrix3d pk = mk->pose_covariance, pa = ma->pose_covariance;
+    EXPECT_EQ(std::memcmp(pk.data(), pa.data(), sizeof(double) * 9), 0) << "update " << k << "\n" << pk << "\n" << pa;
+    EXPECT_EQ(mk->scale_std, ma->scale_std);
+    EXPECT_EQ(mk->heading_rate_bias_std, ma->heading_rate_bias_std);
+  }
+  EXPECT_EQ(reused, 120);
+  // A factor added since the solve: the graph has changed, the marginal is evaluated anew.
+  a.Step();
+  ASSERT_TRUE(kept.NewestMarginals());
+  EXPECT_FALSE(kept.last_marginals_reused_solve());
+}
+
 TEST(ChainSolver, RefusesAFactorThatJoinsNodesThatAreNotNeighbours) {
   double p[3][3] = {}, b[3][2] = {};
   double scale = 1.0;

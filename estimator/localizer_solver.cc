@@ -27,11 +27,15 @@ LocalizerSolution LocalizerSolver::Solve(const LocalizerWork& work) {
   }
   // A solver that fell behind (several nodes at once) starts further from the optimum: more iterations.
   const int behind = static_cast<int>(std::min<size_t>(work.size(), 10));
+  // Solving does not move the newest node's stamp: whether the covariance is due is known before,
+  // and the solve then keeps its linearisation for it.
+  const bool covariance_due = graph_.empty() || !last_covariance_t_ns_ ||
+                              ToSeconds(graph_.newest().t_ns - *last_covariance_t_ns_) >= options_.covariance_period_s;
   const PoseGraph::Summary summary =
-      graph_.Solve(options_.graph.window_s > 0.0 ? options_.graph.max_iterations * behind : 0);
+      graph_.Solve(options_.graph.window_s > 0.0 ? options_.graph.max_iterations * behind : 0, covariance_due);
   const PoseGraph::Node& newest = graph_.newest();
   bool covariance_ok = true;
-  if (!last_covariance_t_ns_ || ToSeconds(newest.t_ns - *last_covariance_t_ns_) >= options_.covariance_period_s) {
+  if (covariance_due) {
     if (auto m = graph_.NewestMarginals()) {
       last_marginals_ = *m;
       last_covariance_t_ns_ = newest.t_ns;

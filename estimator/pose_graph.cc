@@ -246,6 +246,7 @@ void PoseGraph::AddCourse(double yaw_grid_rad, double std_rad) {
 
 ceres::ResidualBlockId PoseGraph::Track(ceres::ResidualBlockId id) {
   added_[id] = next_added_++;
+  chain_bound_ = false;
   ChainSolver::Factor f;
   f.cost = problem_->GetCostFunctionForResidualBlock(id);
   f.loss = problem_->GetLossFunctionForResidualBlock(id);
@@ -260,10 +261,13 @@ ceres::ResidualBlockId PoseGraph::Track(ceres::ResidualBlockId id) {
 }
 
 Status PoseGraph::BindChain() {
+  if (chain_bound_) return Status::Ok();
   chain_nodes_.clear();
   for (const auto& n : nodes_) chain_nodes_.push_back({n->pose, n->gnss_bias});
   std::array<ChainSolver::Global, 3> globals{{{&scale_, 1}, {&compass_bias_, 1}, {heading_calib_, 2}}};
-  return chain_.Bind(chain_nodes_, std::span(globals.data(), has_heading_calibration() ? 3 : 2), chain_factors_);
+  Status s = chain_.Bind(chain_nodes_, std::span(globals.data(), has_heading_calibration() ? 3 : 2), chain_factors_);
+  chain_bound_ = s.ok();
+  return s;
 }
 
 void PoseGraph::InAddedOrder(std::vector<ceres::ResidualBlockId>* blocks) const {
@@ -352,7 +356,7 @@ void PoseGraph::MarginaliseOldest() {
   ++marginalised_total_;
 }
 
-PoseGraph::Summary PoseGraph::Solve(int iterations) {
+PoseGraph::Summary PoseGraph::Solve(int iterations, bool marginals_next) {
   Summary out;
   if (nodes_.empty()) return out;
   if (options_.window_s > 0.0) {
@@ -371,6 +375,7 @@ PoseGraph::Summary PoseGraph::Solve(int iterations) {
       ChainSolver::Options co;
       co.max_iterations = max_iterations;
       co.function_tolerance = options_.function_tolerance;
+      co.keep_linearisation = marginals_next;
       const ChainSolver::Summary cs = chain_.Solve(co);
       out.iterations = cs.iterations;
       out.usable = cs.usable;

@@ -127,13 +127,16 @@ class PoseGraph {
   void AddCourse(double yaw_grid_rad, double std_rad);
 
   // Marginalises what left the window, then solves (with `iterations` instead of the option's, if > 0).
-  Summary Solve(int iterations = 0);
+  // marginals_next: NewestMarginals() will follow; the chain solver then keeps the solution's
+  // linearisation for it (the same result, one evaluation of every factor fewer).
+  Summary Solve(int iterations = 0, bool marginals_next = false);
   // Marginal covariance of the newest pose, and the std of s and b (Ceres's Covariance).
   struct Marginals {
     Eigen::Matrix3d pose_covariance = Eigen::Matrix3d::Zero();
     double scale_std = 0.0, compass_bias_std = 0.0, heading_scale_std = 0.0, heading_rate_bias_std = 0.0;
   };
   Expected<Marginals> NewestMarginals();          // forward elimination along the chain (ChainSolver)
+  bool last_marginals_reused_solve() const { return chain_.last_marginal_reused(); }
   Expected<Marginals> NewestMarginalsByCeres();   // Ceres's Covariance (the reference, slower)
 
   bool empty() const { return nodes_.empty(); }
@@ -172,6 +175,7 @@ class PoseGraph {
   std::vector<ChainSolver::Factor> chain_factors_;
   std::vector<ChainSolver::Node> chain_nodes_;
   ChainSolver chain_;
+  bool chain_bound_ = false;  // chain_ is bound to the graph as it is (no factor added or removed since)
 };
 
 }  // namespace rimodo::estimator
