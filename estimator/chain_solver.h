@@ -16,8 +16,9 @@
 // O(n (5 + G)^3), with no symbolic analysis, ordering or allocation per solve. Ceres spent most of
 // a fixed-lag update (1.5 ms for ~100 nodes) in exactly those: a new reduced program, an AMD
 // ordering, CHOLMOD's symbolic and supernodal factorisation, the J^T J product's structure, every
-// solve. The residuals, their autodiff Jacobians (the kinematics written once, pose_graph_factors.h)
-// and the robust losses stay Ceres's: the cost functions are evaluated directly.
+// solve. The residuals (the kinematics written once, pose_graph_factors.h; their Jacobians by hand,
+// checked against autodiff's) and the robust losses stay Ceres's: the cost functions are evaluated
+// directly.
 //
 // The minimiser follows Ceres's Levenberg-Marquardt (trust region): damping diag(J^T J) / radius
 // with the diagonal clamped to [1e-6, 1e32], radius 1e4 at the start, a step kept when the cost
