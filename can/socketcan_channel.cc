@@ -133,8 +133,10 @@ Expected<std::unique_ptr<SocketCanChannel>> SocketCanChannel::Open(boost::asio::
   int ifindex = 0;
   auto fd = OpenSocket(options, &ifindex);
   if (!fd) return MakeError(fd.error());
-  return std::unique_ptr<SocketCanChannel>(
+  std::unique_ptr<SocketCanChannel> channel(
       new SocketCanChannel(io, options, std::move(on_frame), std::move(on_link), *fd, ifindex));
+  if (!channel->socket_.is_open()) return MakeError("the event loop refused the socket of " + options.iface);
+  return channel;
 }
 
 SocketCanChannel::SocketCanChannel(boost::asio::io_context& io, ChannelOptions options, Handler on_frame,
@@ -142,12 +144,17 @@ SocketCanChannel::SocketCanChannel(boost::asio::io_context& io, ChannelOptions o
     : options_(std::move(options)),
       on_frame_(std::move(on_frame)),
       on_link_(std::move(on_link)),
-      socket_(io, fd),
+      rx_(std::make_unique<ReceiveBatch>()),
+      socket_(io, [this] { return ReadBatch(); }, [this] { HandleBatch(); }),
       retry_timer_(io),
       link_timer_(io),
       queue_(options_.send_queue_capacity),
       ifindex_(ifindex) {
   received_.iface = options_.iface;
+  if (socket_.Assign(fd)) {
+    ::close(fd);  // the event loop refused it: Open fails
+    return;
+  }
   CheckLink();  // an interface that exists but is down starts as down
   ArmLinkCheck(options_.link_check_ms);
 }
@@ -164,9 +171,7 @@ void SocketCanChannel::Close() {
 
 void SocketCanChannel::CloseSocket() {
   ++generation_;
-  boost::system::error_code ignored;
-  socket_.cancel(ignored);
-  socket_.close(ignored);
+  socket_.Close();  // what was outstanding on it never completes
   send_waiting_ = false;
 }
 
@@ -175,59 +180,71 @@ void SocketCanChannel::Start() {
   ArmReceive();
 }
 
-void SocketCanChannel::ArmReceive() {
-  if (closed_ || !receiving_ || !socket_.is_open()) return;
-  const uint64_t gen = generation_;
-  socket_.async_wait(boost::asio::posix::stream_descriptor::wait_read,
-                     [this, gen](const boost::system::error_code& ec) {
-                       if (ec || closed_ || gen != generation_) return;  // aborted: closed or reopened
-                       DrainReceive();
-                       if (gen == generation_) ArmReceive();
-                     });
-}
-
-void SocketCanChannel::DrainReceive() {
-  // Read what is queued with recvmmsg, up to kBatch frames a call; a call that returns fewer found
-  // the queue empty, so one frame costs one call (not a second that says EAGAIN). Bounded per
-  // wake-up, so other handlers get their turn. Each frame carries its kernel timestamp and the
-  // overflow counter.
-  constexpr int kBatch = 32;
-  constexpr size_t kControl = CMSG_SPACE(sizeof(ScmTimestamping)) + CMSG_SPACE(sizeof(uint32_t)) + 64;
+// Up to kBatch frames a recvmmsg, each with its kernel stamp and the overflow counter in its control
+// data. Read inside the reactor (ReactorSocket), handed on in HandleBatch.
+struct SocketCanChannel::ReceiveBatch {
+  static constexpr int kBatch = 32;
+  static constexpr size_t kControl = CMSG_SPACE(sizeof(ScmTimestamping)) + CMSG_SPACE(sizeof(uint32_t)) + 64;
   struct canfd_frame raws[kBatch];
   struct iovec iovs[kBatch];
   alignas(struct cmsghdr) char controls[kBatch][kControl];
   struct mmsghdr msgs[kBatch];
-  for (int round = 0; round < 1024 / kBatch; ++round) {
-    for (int i = 0; i < kBatch; ++i) {
-      iovs[i] = {&raws[i], sizeof(raws[i])};
-      msgs[i] = {};
-      msgs[i].msg_hdr.msg_iov = &iovs[i];
-      msgs[i].msg_hdr.msg_iovlen = 1;
-      msgs[i].msg_hdr.msg_control = controls[i];
-      msgs[i].msg_hdr.msg_controllen = kControl;
-    }
-    const int got = ::recvmmsg(socket_.native_handle(), msgs, kBatch, MSG_DONTWAIT, nullptr);
-    if (got < 0) {
-      const int err = errno;
-      if (err == EAGAIN || err == EWOULDBLOCK || err == EINTR) return;
-      if (err == ENETDOWN) {
-        SetLink(LinkState::kDown, "recvmsg: network is down");
-      } else if (err == ENODEV) {
-        SetLink(LinkState::kGone, "recvmsg: the interface was deleted");
-      } else {
-        ++counters_.rx_errors;
-      }
-      return;  // the socket's pending error is consumed; the loop re-arms
-    }
-    ++counters_.rx_calls;
-    bool open = true;
-    for (int i = 0; i < got && open; ++i) open = Deliver(raws[i], msgs[i].msg_len, msgs[i].msg_hdr);
-    // The outputs these frames made due go out now, together (even if a handler closed or
-    // reopened this channel: they are the output channel's).
-    if (on_batch_) on_batch_();
-    if (!open) return;  // the handler closed the channel
-    if (got < kBatch) return;
+  int got = 0;  // recvmmsg's result
+  int err = 0;  // its errno when it failed
+};
+
+void SocketCanChannel::ArmReceive() {
+  if (closed_ || !receiving_ || !socket_.is_open()) return;
+  socket_.StartRead();
+}
+
+ReactorSocket::Read SocketCanChannel::ReadBatch() {
+  // A call that returns fewer than kBatch found the queue empty: the socket then waits for the
+  // next frame's edge with no further call (not a second recvmmsg that says EAGAIN, not an
+  // epoll_ctl). A full batch is handled, then the next is read at once.
+  ReceiveBatch& b = *rx_;
+  for (int i = 0; i < ReceiveBatch::kBatch; ++i) {
+    b.iovs[i] = {&b.raws[i], sizeof(b.raws[i])};
+    b.msgs[i] = {};
+    b.msgs[i].msg_hdr.msg_iov = &b.iovs[i];
+    b.msgs[i].msg_hdr.msg_iovlen = 1;
+    b.msgs[i].msg_hdr.msg_control = b.controls[i];
+    b.msgs[i].msg_hdr.msg_controllen = ReceiveBatch::kControl;
   }
+  b.got = ::recvmmsg(socket_.native_handle(), b.msgs, ReceiveBatch::kBatch, MSG_DONTWAIT, nullptr);
+  if (b.got < 0) {
+    b.err = errno;
+    if (b.err == EAGAIN || b.err == EWOULDBLOCK) {
+      ++counters_.rx_empty_calls;
+      return ReactorSocket::Read::kWouldBlock;
+    }
+    return ReactorSocket::Read::kMore;  // an error (or EINTR): handled, then read again at once
+  }
+  return b.got < ReceiveBatch::kBatch ? ReactorSocket::Read::kDrained : ReactorSocket::Read::kMore;
+}
+
+void SocketCanChannel::HandleBatch() {
+  if (closed_) return;
+  ReceiveBatch& b = *rx_;
+  if (b.got < 0) {
+    if (b.err == ENETDOWN) {
+      SetLink(LinkState::kDown, "recvmsg: network is down");
+    } else if (b.err == ENODEV) {
+      SetLink(LinkState::kGone, "recvmsg: the interface was deleted");
+    } else if (b.err != EINTR) {
+      ++counters_.rx_errors;
+    }
+    ArmReceive();  // the socket's pending error is consumed (unless it was closed: gone)
+    return;
+  }
+  ++counters_.rx_calls;
+  const uint64_t gen = generation_;
+  bool open = true;
+  for (int i = 0; i < b.got && open; ++i) open = Deliver(b.raws[i], b.msgs[i].msg_len, b.msgs[i].msg_hdr);
+  // The outputs these frames made due go out now, together (even if a handler closed or
+  // reopened this channel: they are the output channel's).
+  if (on_batch_) on_batch_();
+  if (gen == generation_) ArmReceive();  // a reopened socket was armed by its reopening
 }
 
 bool SocketCanChannel::Deliver(const struct canfd_frame& raw, unsigned n, struct msghdr& msg) {
@@ -385,7 +402,7 @@ void SocketCanChannel::WaitAndRetrySend(bool use_timer) {
     retry_timer_.expires_after(std::chrono::milliseconds(1));
     retry_timer_.async_wait(resume);
   } else {
-    socket_.async_wait(boost::asio::posix::stream_descriptor::wait_write, resume);
+    socket_.AsyncWaitWritable(resume);
   }
 }
 
@@ -428,9 +445,7 @@ void SocketCanChannel::CheckLink() {
       return;
     }
     if (socket_.is_open()) CloseSocket();
-    boost::system::error_code ec;
-    socket_.assign(*fd, ec);
-    if (ec) {
+    if (const boost::system::error_code ec = socket_.Assign(*fd)) {
       ::close(*fd);
       backoff_ms_ = std::min(2 * backoff_ms_, options_.reopen_backoff_max_ms);
       return;

@@ -9,7 +9,6 @@
 #include <sys/socket.h>
 
 #include <boost/asio/io_context.hpp>
-#include <boost/asio/posix/stream_descriptor.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <cstdint>
 #include <functional>
@@ -18,6 +17,7 @@
 #include <vector>
 
 #include "can/frame.h"
+#include "can/reactor_socket.h"
 #include "can/send_queue.h"
 #include "common/expected.h"
 
@@ -63,6 +63,7 @@ struct ChannelCounters {
   uint64_t tx_retries = 0;            // ENOBUFS / EAGAIN waits
   uint64_t tx_calls = 0;              // sendmmsg calls (tx_frames / tx_calls: the frames per call)
   uint64_t rx_calls = 0;              // recvmmsg calls that returned frames
+  uint64_t rx_empty_calls = 0;        // recvmmsg calls that found nothing (EAGAIN: an edge with no frame left)
   uint64_t link_down = 0;             // times the link went down (or away)
   uint64_t reopen_attempts = 0;
   uint64_t reopens = 0;               // the interface came back and was opened again
@@ -113,7 +114,9 @@ class SocketCanChannel {
   SocketCanChannel(boost::asio::io_context& io, ChannelOptions options, Handler on_frame, LinkHandler on_link, int fd,
                    int ifindex);
   void ArmReceive();
-  void DrainReceive();
+  // The receive: one recvmmsg into rx_ (in the reactor), then its frames to the handlers.
+  ReactorSocket::Read ReadBatch();
+  void HandleBatch();
   // One received frame to the handler; false if the handler closed or reopened the channel.
   bool Deliver(const struct canfd_frame& raw, unsigned n, struct msghdr& msg);
   void TrySend();
@@ -129,7 +132,9 @@ class SocketCanChannel {
   LinkHandler on_link_;
   BatchHandler on_batch_;
   TimedFrame received_;  // the frame handed to on_frame_ (iface set once: no copy per frame)
-  boost::asio::posix::stream_descriptor socket_;
+  struct ReceiveBatch;
+  std::unique_ptr<ReceiveBatch> rx_;  // what ReadBatch read, until HandleBatch hands it on
+  ReactorSocket socket_;
   boost::asio::steady_timer retry_timer_;
   boost::asio::steady_timer link_timer_;
   SendQueue queue_;

@@ -150,11 +150,11 @@ void DaemonShell::LogChannelCounters() const {
   for (const auto& [name, ch] : channels_) {
     const auto& k = ch->counters();
     spdlog::info("{} ({}): rx {} (kernel dropped {}, error frames {}, errors {}), tx {} (replaced {}, dropped: "
-                 "queue full {}, link down {}, errors {}; retries {}); outages {}, reopened {}; calls: recvmmsg {}, "
-                 "sendmmsg {}",
+                 "queue full {}, link down {}, errors {}; retries {}); outages {}, reopened {}; calls: recvmmsg {} "
+                 "(and {} that found nothing), sendmmsg {}",
                  name, can::ToString(ch->link()), k.rx_frames, k.rx_kernel_dropped, k.rx_error_frames, k.rx_errors,
                  k.tx_frames, k.tx_replaced, k.tx_dropped_queue_full, k.tx_dropped_link, k.tx_errors, k.tx_retries,
-                 k.link_down, k.reopens, k.rx_calls, k.tx_calls);
+                 k.link_down, k.reopens, k.rx_calls, k.rx_empty_calls, k.tx_calls);
   }
 }
 
