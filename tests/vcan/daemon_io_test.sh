@@ -46,7 +46,12 @@ pids+=($!)
 "$rimodo" run --config "$work/load.toml" 2> "$work/load_rimodo.err" &
 rimodo_pid=$!
 pids+=($rimodo_pid)
-sleep 1
+# The flood starts once rimodo reads (its "running" line): frames sent before its socket is open
+# never reach it and are no one's drops, so a slow start-up (a busy machine: more than the 1 s
+# this waited before) read as thousands of frames lost.
+for _ in $(seq 300); do grep -q " running: reading" "$work/load_rimodo.err" 2>/dev/null && break; sleep 0.1; done
+grep -q " running: reading" "$work/load_rimodo.err" || fail "rimodo run did not start reading within 30 s"
+sleep 0.2
 t0=$(now)
 timeout 10 cangen vcan0 -g 0 -p 10 -I 110 -L 8 -D r
 t1=$(now)
