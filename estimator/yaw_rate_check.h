@@ -19,8 +19,8 @@
 // the disagreement where that is larger) and, since the pose was driven on that heading, the
 // position (the window's lateral displacement, integral v (integral r dt) dt, taken through the
 // bins in time order). Without the second, a drift of 0.1 deg/s per second on the long cruise had
-// moved odom 1.5 m sideways by the time it was found, against a sent 0.3 m std (106 frames
-// beyond 3 sigma with VALID=1 after detection and before it).
+// moved odom 1.5 m sideways by the time it was found, against a sent 0.3 m std (178 RIMODO_ODOM
+// frames beyond 3 sigma with VALID=1 over three seeds, before and after detection; 14 with it).
 #pragma once
 
 #include <array>
@@ -57,7 +57,7 @@ class YawRateCheck {
   // One comparison at the car's speed speed_mps (its sign ignored); returns what the sensor had
   // moved the pose by when this step faulted it.
   std::optional<Missed> Add(TimeNs t_ns, double sensor_radps, double wheels_radps, double wheels_margin_radps,
-                            double speed_mps = 0.0);
+                            double speed_mps);
   bool faulted() const { return faulted_; }
   uint64_t checks() const { return checks_; }
   uint64_t faults() const { return faults_; }

@@ -17,7 +17,7 @@ TEST(YawRateCheck, AgreesWithTheWheelsThroughNoiseAndTurns) {
   TimeNs t = 0;
   for (int i = 0; i < 6000; ++i, t += kStepNs) {
     const double w = 0.3 * std::sin(i * 0.002);  // turns up to 0.3 rad/s
-    EXPECT_FALSE(check.Add(t, 1.02 * w + noise(rng), w + noise(rng), 0.002));
+    EXPECT_FALSE(check.Add(t, 1.02 * w + noise(rng), w + noise(rng), 0.002, 5.0));
   }
   EXPECT_FALSE(check.faulted());
   EXPECT_EQ(check.faults(), 0u);
@@ -28,11 +28,11 @@ TEST(YawRateCheck, FaultsAStuckSensorAfterPersistSAndReturnsWhatItTurnedTheHeadi
   YawRateCheck::Options o;
   YawRateCheck check(o);
   TimeNs t = 0;
-  for (int i = 0; i < 100; ++i, t += kStepNs) check.Add(t, 0.0, 0.0, 0.0);
+  for (int i = 0; i < 100; ++i, t += kStepNs) check.Add(t, 0.0, 0.0, 0.0, 0.0);
   // The car turns at 0.2 rad/s; the sensor is stuck at 0.
   std::optional<YawRateCheck::Missed> turned;
   int steps = 0;
-  for (; !turned && steps < 200; ++steps, t += kStepNs) turned = check.Add(t, 0.0, 0.2, 0.0);
+  for (; !turned && steps < 200; ++steps, t += kStepNs) turned = check.Add(t, 0.0, 0.2, 0.0, 0.0);
   ASSERT_TRUE(turned);
   EXPECT_TRUE(check.faulted());
   EXPECT_EQ(check.faults(), 1u);
@@ -42,16 +42,16 @@ TEST(YawRateCheck, FaultsAStuckSensorAfterPersistSAndReturnsWhatItTurnedTheHeadi
   EXPECT_LT(steps * 0.01, o.persist_s);
   EXPECT_NEAR(steps * 0.01, o.heading_margin_rad / (0.2 * (1.0 - o.heading_relative)), 0.011);
   EXPECT_NEAR(turned->heading_rad, -0.2 * steps * 0.01, 0.2 * 0.011) << "it missed 0.2 rad/s until found";
-  EXPECT_EQ(turned->lateral_m, 0.0) << "no speed given: the car did not move on the wrong heading";
+  EXPECT_EQ(turned->lateral_m, 0.0) << "speed 0: the car did not move on the wrong heading";
   // Still stuck: no second fault while faulted; agreeing again: believed again once the window has
   // let go of the disagreement and recover_s have passed since.
-  for (int i = 0; i < 300; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.0, 0.2, 0.0));
+  for (int i = 0; i < 300; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.0, 0.2, 0.0, 0.0));
   EXPECT_EQ(check.faults(), 1u);
   const int recover = static_cast<int>(std::lround(o.recover_s / 0.01));
   const int window = static_cast<int>(std::lround(o.window_s / 0.01));
-  for (int i = 0; i < recover + 10; ++i, t += kStepNs) check.Add(t, 0.1, 0.1, 0.0);
+  for (int i = 0; i < recover + 10; ++i, t += kStepNs) check.Add(t, 0.1, 0.1, 0.0, 0.0);
   EXPECT_TRUE(check.faulted()) << "recover_s of agreeing rates, but the window still holds the stuck seconds";
-  for (int i = 0; i < window; ++i, t += kStepNs) check.Add(t, 0.1, 0.1, 0.0);
+  for (int i = 0; i < window; ++i, t += kStepNs) check.Add(t, 0.1, 0.1, 0.0, 0.0);
   EXPECT_FALSE(check.faulted());
   EXPECT_EQ(check.recoveries(), 1u);
 }
@@ -61,13 +61,13 @@ TEST(YawRateCheck, WidensItsMarginByTheTurnAndTheWheelsOwnDoubt) {
   TimeNs t = 0;
   // 0.5 rad/s against 0.55 for 2 s: 0.05 off, inside 0.05 + 15 % of 0.5; the headings 0.1 rad
   // apart, inside 0.03 + 10 % of the 1 rad turned.
-  for (int i = 0; i < 200; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.55, 0.5, 0.0));
+  for (int i = 0; i < 200; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.55, 0.5, 0.0, 0.0));
   // 0.06 off at no turn for 0.4 s: beyond 0.05, but inside it with the wheels' 0.02 doubt.
-  for (int i = 0; i < 40; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.06, 0.0, 0.02));
+  for (int i = 0; i < 40; ++i, t += kStepNs) EXPECT_FALSE(check.Add(t, 0.06, 0.0, 0.02, 0.0));
   EXPECT_EQ(check.faults(), 0u);
   // A sign error in a 0.1 rad/s turn is found.
   bool found = false;
-  for (int i = 0; i < 100; ++i, t += kStepNs) found |= check.Add(t, -0.1, 0.1, 0.0).has_value();
+  for (int i = 0; i < 100; ++i, t += kStepNs) found |= check.Add(t, -0.1, 0.1, 0.0, 0.0).has_value();
   EXPECT_TRUE(found);
 }
 
@@ -83,7 +83,7 @@ TEST(YawRateCheck, FaultsASlowDriftUnderTheRateMarginByTheHeadingsOverItsWindow)
     at_s = i * 0.01;
     const double drift = std::max(0.0, at_s - 1.0) * 0.002;
     missed_rad += drift * 0.01;
-    turned = check.Add(t, drift, 0.0, 0.0005);  // the wheels' doubt of a converged ratio at 5 m/s
+    turned = check.Add(t, drift, 0.0, 0.0005, 0.0);  // the wheels' doubt of a converged ratio at 5 m/s
   }
   ASSERT_TRUE(turned);
   EXPECT_EQ(check.heading_faults(), 1u);
